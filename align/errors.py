@@ -1,0 +1,9 @@
+"""Errors of the ``align`` stage."""
+
+from __future__ import annotations
+
+from ingest.errors import NavcertError
+
+
+class AlignmentError(NavcertError):
+    """The two streams cannot be put on one time base / frame (no overlap, too few epochs…)."""

@@ -1,0 +1,82 @@
+"""ingest — read INS and GNSS-reference recordings into one canonical :class:`FlightLog`.
+
+Conventions (written once here; every stage follows them)
+---------------------------------------------------------
+Frames
+    ``n``  local navigation frame NED (x north, y east, z down) at the current position.
+    ``b``  body frame FRD (x forward, y right, z down).
+    ``e``  ECEF (WGS-84).
+    ``C_nb`` rotates body vectors into NED: ``v_n = C_nb @ v_b``. Quaternions ``q_nb`` are
+    scalar first ``(w, x, y, z)`` and represent the same rotation. Euler angles are the
+    aerospace 3-2-1 sequence (yaw about z, then pitch about y, then roll about x).
+    ROS data (REP-103/REP-145: ENU navigation frame, FLU body frame) are converted to
+    NED/FRD in one place, :mod:`ingest.ros_convert`.
+Units
+    SI inside: m, m/s, m/s², rad, rad/s; latitude/longitude in degrees (``lat_deg``,
+    ``lon_deg``) because that is how every log stores them. The unit and frame are in every
+    column name: ``vel_n_mps``, ``fsp_b_x_mps2`` (specific force, body x), ``gyro_b_z_radps``.
+    Conversions are named constants in :mod:`ingest.units`.
+Time
+    int64 nanoseconds only, and the clock is named (:class:`ClockKind`): ``t_ns`` on the
+    stream's own clock, ``t_gps_ns`` on GPS time where the record carries GPS week/ms.
+    Leap seconds are applied only when converting to or from UTC (``align``).
+Signs
+    Errors are "INS minus reference". Accuracies (``sigma_*``) are 1-sigma.
+
+Public face: :func:`read_log`, :func:`load_flight`, :func:`detect_format`,
+:func:`write_log`, the record types and the error hierarchy.
+"""
+
+from ingest.errors import (
+    CorruptRecordError,
+    EmptyLogError,
+    IngestError,
+    IngestWarning,
+    MissingStreamError,
+    NavcertError,
+    RoleSelectionError,
+    UnsupportedFormatError,
+    WarningKind,
+)
+from ingest.flightlog import (
+    AltitudeDatum,
+    ClockKind,
+    ClockLink,
+    FlightLog,
+    Role,
+    SourceInfo,
+    Stream,
+)
+from ingest.registry import (
+    FORMATS,
+    RoleOverrides,
+    detect_format,
+    load_flight,
+    read_log,
+    write_log,
+)
+
+__all__ = [
+    "FORMATS",
+    "AltitudeDatum",
+    "ClockKind",
+    "ClockLink",
+    "CorruptRecordError",
+    "EmptyLogError",
+    "FlightLog",
+    "IngestError",
+    "IngestWarning",
+    "MissingStreamError",
+    "NavcertError",
+    "Role",
+    "RoleOverrides",
+    "RoleSelectionError",
+    "SourceInfo",
+    "Stream",
+    "UnsupportedFormatError",
+    "WarningKind",
+    "detect_format",
+    "load_flight",
+    "read_log",
+    "write_log",
+]

@@ -1,0 +1,5 @@
+"""``python -m navcert`` runs the command line."""
+
+from navcert.cli import main
+
+main()

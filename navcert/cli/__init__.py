@@ -1,0 +1,92 @@
+"""The ``navcert`` command line: one click group whose commands live in their own modules.
+
+Commands are imported only when invoked (``LazyGroup``), so ``navcert inspect`` never pays
+for importing the estimator or the report writer. Every :class:`~ingest.NavcertError` is
+printed as one clear line on stderr, without a traceback, and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from typing import Any
+
+import click
+
+from ingest.errors import NavcertError
+from navcert import __version__
+
+#: command name -> "module:attribute" of its click command
+COMMANDS: dict[str, str] = {
+    "inspect": "navcert.cli.inspect_cmd:inspect",
+    "export": "navcert.cli.inspect_cmd:export",
+    "simulate": "navcert.cli.simulate_cmd:simulate",
+    "sensitivity": "navcert.cli.sensitivity_cmd:sensitivity",
+    "align": "navcert.cli.align_cmd:align",
+    "process": "navcert.cli.process_cmd:process",
+    "batch": "navcert.cli.batch_cmd:batch",
+    "catalog": "navcert.cli.batch_cmd:catalog",
+    "campaign": "navcert.cli.batch_cmd:campaign",
+}
+
+#: exit status for "could not decide / unusable input / error"
+EXIT_ERROR = 2
+
+
+class LazyGroup(click.Group):
+    """A click group that imports each command's module on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(name for name in COMMANDS if self._load(name) is not None)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        return self._load(cmd_name)
+
+    @staticmethod
+    def _load(name: str) -> click.Command | None:
+        target = COMMANDS.get(name)
+        if target is None:
+            return None
+        module_name, attr = target.split(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name == module_name:
+                return None  # command not built in this version
+            raise
+        cmd = getattr(module, attr)
+        assert isinstance(cmd, click.Command)
+        return cmd
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="navcert")
+def cli() -> None:
+    """navcert: how good is this INS, and which error source dominates?
+
+    Reads INS and GNSS-reference recordings (.tlog, DataFlash .bin, MCAP, ROS 1/ROS 2 bags),
+    aligns them, estimates tilt, gyro drift and accelerometer bias with a Kalman filter and
+    RTS smoother, and writes acceptance reports.
+    """
+
+
+def main(argv: list[str] | None = None) -> Any:
+    """Console entry point: run the group, turning navcert errors into one line and exit 2."""
+    try:
+        return cli.main(args=argv, prog_name="navcert", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("navcert: aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as err:
+        err.show()
+        sys.exit(err.exit_code)
+    except NavcertError as err:
+        click.echo(f"navcert: error: {err}", err=True)
+        sys.exit(EXIT_ERROR)
+    except KeyboardInterrupt:
+        click.echo("navcert: interrupted", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

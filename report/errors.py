@@ -1,0 +1,13 @@
+"""Errors of the ``report`` stage."""
+
+from __future__ import annotations
+
+from ingest.errors import NavcertError
+
+
+class ReportError(NavcertError):
+    """A report could not be produced."""
+
+
+class ConfigError(ReportError):
+    """The acceptance-criteria configuration is invalid (names the file and the key)."""

@@ -1,0 +1,19 @@
+"""Shared test fixtures: the real third-party logs, read in place (never copied)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+REAL_LOGS = Path(os.environ.get("NAVCERT_REAL_LOGS", REPO.parent / "shared" / "real_logs"))
+
+
+@pytest.fixture(scope="session")
+def real_logs() -> Path:
+    """The folder of real logs (env NAVCERT_REAL_LOGS, default ../shared/real_logs)."""
+    if not REAL_LOGS.is_dir():
+        pytest.skip(f"real logs folder {REAL_LOGS} is absent (set NAVCERT_REAL_LOGS)")
+    return REAL_LOGS
