@@ -1,0 +1,47 @@
+"""Settings shared by the smoothers: priors and noise of the error sources.
+
+Defaults describe a navigation-grade INS (MODEL.md §5, the estimate issue): angle random walk
+0.002 °/√h, velocity random walk 20 µg/√Hz, bias random walks 0.001 °/h/√h and 5 µg/√h.
+All fields are SI (rad, rad/s, m/s², m, m/s); the names say the unit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ingest.units import (
+    ARCSEC_TO_RAD,
+    DEG_PER_H_TO_RAD_PER_S,
+    DEG_PER_SQRT_H_TO_RAD_PER_SQRT_S,
+    DEG_TO_RAD,
+    UG_TO_MPS2,
+)
+
+#: 1 µg/√Hz of velocity random walk in (m/s)/√s
+UG_PER_SQRT_HZ_TO_MPS_PER_SQRT_S = UG_TO_MPS2
+#: 1 °/h/√h of gyro bias random walk in (rad/s)/√s
+DEG_PER_H_PER_SQRT_H_TO_RADPS_PER_SQRT_S = DEG_PER_H_TO_RAD_PER_S / 60.0
+#: 1 µg/√h of accelerometer bias random walk in (m/s²)/√s
+UG_PER_SQRT_H_TO_MPS2_PER_SQRT_S = UG_TO_MPS2 / 60.0
+
+
+@dataclass(frozen=True, slots=True)
+class SmootherOptions:
+    """Priors (1σ at the first epoch) and process noise of the error-state models."""
+
+    # priors
+    tilt_sigma0_rad: float = 60.0 * ARCSEC_TO_RAD
+    heading_sigma0_rad: float = 0.1 * DEG_TO_RAD
+    gyro_bias_sigma0_radps: float = 0.02 * DEG_PER_H_TO_RAD_PER_S
+    accel_bias_sigma0_mps2: float = 100.0 * UG_TO_MPS2
+    #: None: taken from the first measurement's stated accuracy
+    pos_sigma0_m: float | None = None
+    vel_sigma0_mps: float | None = None
+    # process noise
+    angle_random_walk_rad_per_sqrt_s: float = 0.002 * DEG_PER_SQRT_H_TO_RAD_PER_SQRT_S
+    velocity_random_walk_mps_per_sqrt_s: float = 20.0 * UG_PER_SQRT_HZ_TO_MPS_PER_SQRT_S
+    gyro_bias_rw_radps_per_sqrt_s: float = 0.001 * DEG_PER_H_PER_SQRT_H_TO_RADPS_PER_SQRT_S
+    accel_bias_rw_mps2_per_sqrt_s: float = 5.0 * UG_PER_SQRT_H_TO_MPS2_PER_SQRT_S
+    # measurement handling
+    gate_sigma: float = 5.0  # innovation gate, in σ of the innovation, per component
+    use_velocity: bool = True
