@@ -1,0 +1,233 @@
+"""The Kalman engine: one forward filter and one Rauch-Tung-Striebel smoother over a linear model.
+
+Everything sequential in the project happens in :func:`filter_smooth` (STYLE §9); the models
+(``estimate.ins3d``, ``estimate.channel``) build their transition matrices, noise and measurements
+as stacked arrays and hand them over in a :class:`KalmanSetup`.
+
+Shapes: ``n`` epochs, ``k`` states, ``m`` measurement components per epoch.
+
+- Epoch ``i`` is predicted from ``i − 1`` with ``Phi[i]`` and ``Qd[i]`` (``Phi[0]``/``Qd[0]`` are
+  ignored: epoch 0 starts from ``x0``/``P0``), then updated with the components of ``z[i]`` that
+  are finite (NaN = missing) and pass the innovation gate.
+- Updates are Joseph-form with Cholesky solves (LAPACK ``potrf``/``potrs``); every covariance is
+  kept symmetric and checked positive definite; a loss of definiteness raises
+  :class:`~estimate.errors.EstimationError` naming the epoch, never returns NaN.
+- Gate: a component whose innovation exceeds ``gate_sigma`` times its predicted innovation σ
+  (``sqrt(H P⁻ Hᵀ + R)`` diagonal) is rejected and counted; the others update together.
+
+The engine is plain numpy/LAPACK. filterpy's ``KalmanFilter`` gives the same numbers (checked in
+``tests/test_kalman.py``) but its per-step overhead is several times higher; see
+``benchmarks/estimate.py`` for both measured in one run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+from estimate.errors import EstimationError
+
+_potrf = lapack.dpotrf
+_potrs = lapack.dpotrs
+
+
+@dataclass(frozen=True)
+class KalmanSetup:
+    """A linear-Gaussian model over ``n`` epochs (units are the caller's; shapes below).
+
+    ``state_names`` (k,); ``x0`` (k,) and ``P0`` (k, k) at epoch 0; ``Phi`` (n, k, k) and
+    ``Qd`` (n, k, k) with ``Phi[i]`` propagating epoch ``i − 1`` to ``i`` (index 0 ignored);
+    ``z`` (n, m) measurements, NaN where a component is missing; ``H`` (n, m, k); ``R`` (n, m)
+    measurement noise variances (must be > 0 wherever ``z`` is finite); ``gate_sigma``: innovation
+    gate in σ per component (``math.inf`` disables it).
+    """
+
+    state_names: tuple[str, ...]
+    x0: np.ndarray
+    P0: np.ndarray
+    Phi: np.ndarray
+    Qd: np.ndarray
+    z: np.ndarray
+    H: np.ndarray
+    R: np.ndarray
+    gate_sigma: float = 5.0
+
+
+@dataclass(frozen=True)
+class KalmanRun:
+    """Filter and smoother output (shapes with ``n`` epochs, ``k`` states, ``m`` components).
+
+    ``x_pred``/``P_pred`` (n, k)/(n, k, k): before the update at each epoch (epoch 0: the prior);
+    ``x_filt``/``P_filt``: after it; ``x_smooth``/``P_smooth``: RTS smoothed.
+    ``innov`` (n, m): z − H x⁻, NaN where the component was missing; rejected components keep their
+    innovation and are flagged in ``rejected`` (n, m) bool. ``innov_var`` (n, m): H P⁻ Hᵀ + R
+    diagonal, NaN where missing. ``nis`` (n,): νᵀ S⁻¹ ν over the accepted components (NaN when
+    none), ``dof`` (n,) int: number of accepted components.
+    """
+
+    state_names: tuple[str, ...]
+    x_filt: np.ndarray
+    P_filt: np.ndarray
+    x_pred: np.ndarray
+    P_pred: np.ndarray
+    x_smooth: np.ndarray
+    P_smooth: np.ndarray
+    innov: np.ndarray
+    innov_var: np.ndarray
+    nis: np.ndarray
+    dof: np.ndarray
+    rejected: np.ndarray
+
+    @property
+    def n_rejected(self) -> int:
+        """Measurement components rejected by the gate over the whole run."""
+        return int(self.rejected.sum())
+
+
+def _check_setup(s: KalmanSetup) -> tuple[int, int, int]:
+    """Validate shapes and values; return (n, k, m)."""
+    k = len(s.state_names)
+    if s.x0.shape != (k,) or s.P0.shape != (k, k):
+        raise EstimationError(
+            f"Kalman setup: x0 {s.x0.shape} / P0 {s.P0.shape} do not match {k} state names"
+        )
+    if s.z.ndim != 2:
+        raise EstimationError(f"Kalman setup: z must be (n, m), got shape {s.z.shape}")
+    n, m = s.z.shape
+    if n < 1:
+        raise EstimationError("Kalman setup: no epochs")
+    expected = {"Phi": (n, k, k), "Qd": (n, k, k), "H": (n, m, k), "R": (n, m)}
+    for name, shape in expected.items():
+        got = getattr(s, name).shape
+        if got != shape:
+            raise EstimationError(f"Kalman setup: {name} has shape {got}, expected {shape}")
+    for name in ("x0", "P0", "Phi", "Qd", "H"):
+        if not np.all(np.isfinite(getattr(s, name))):
+            raise EstimationError(f"Kalman setup: {name} contains NaN or infinity")
+    used = np.isfinite(s.z)
+    bad_r = used & ~(s.R > 0.0)
+    if bad_r.any():
+        i, j = np.argwhere(bad_r)[0]
+        raise EstimationError(
+            f"Kalman setup: measurement variance R[{i}, {j}] = {s.R[i, j]} is not > 0", epoch=int(i)
+        )
+    if not s.gate_sigma > 0.0:
+        raise EstimationError(f"Kalman setup: gate_sigma must be > 0, got {s.gate_sigma}")
+    return n, k, m
+
+
+def _chol_or_raise(A: np.ndarray, what: str, epoch: int) -> np.ndarray:
+    """Lower Cholesky factor of a symmetric matrix, or EstimationError naming the epoch."""
+    c, info = _potrf(A, lower=1, clean=0)
+    if info != 0:
+        raise EstimationError(
+            f"{what} lost positive definiteness (LAPACK potrf info={info})", epoch=epoch
+        )
+    return np.asarray(c)
+
+
+def filter_smooth(setup: KalmanSetup) -> KalmanRun:
+    """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc."""
+    n, k, m = _check_setup(setup)
+    Phi, Qd, z, H, R = setup.Phi, setup.Qd, setup.z, setup.H, setup.R
+    gate = float(setup.gate_sigma)
+    avail_all = np.isfinite(z)
+
+    x_pred = np.empty((n, k))
+    P_pred = np.empty((n, k, k))
+    x_filt = np.empty((n, k))
+    P_filt = np.empty((n, k, k))
+    innov = np.full((n, m), np.nan)
+    innov_var = np.full((n, m), np.nan)
+    nis = np.full(n, np.nan)
+    dof = np.zeros(n, dtype=np.int64)
+    rejected = np.zeros((n, m), dtype=bool)
+    eye = np.eye(k)
+
+    x = np.array(setup.x0, dtype=np.float64)
+    P = 0.5 * (setup.P0 + setup.P0.T)
+    _chol_or_raise(P, "prior covariance P0", 0)
+    # --- the one sequential loop, forward ---
+    for i in range(n):
+        if i > 0:
+            F = Phi[i]
+            x = F @ x
+            P = F @ P @ F.T + Qd[i]
+            P = 0.5 * (P + P.T)
+        x_pred[i] = x
+        P_pred[i] = P
+        avail = avail_all[i]
+        if avail.any():
+            idx = np.flatnonzero(avail)
+            Hi = H[i, idx]
+            nu = z[i, idx] - Hi @ x
+            PHt = P @ Hi.T
+            S = Hi @ PHt
+            S[np.diag_indices_from(S)] += R[i, idx]
+            s_diag = np.diag(S).copy()
+            if not np.all(s_diag > 0.0):
+                raise EstimationError("innovation variance is not positive", epoch=i)
+            innov[i, idx] = nu
+            innov_var[i, idx] = s_diag
+            ok = np.abs(nu) <= gate * np.sqrt(s_diag)
+            if not ok.all():
+                rejected[i, idx[~ok]] = True
+                if ok.any():
+                    Hi, nu, PHt = Hi[ok], nu[ok], PHt[:, ok]
+                    S = S[np.ix_(ok, ok)]
+                    idx = idx[ok]
+                else:
+                    idx = idx[:0]
+            if idx.size:
+                c = _chol_or_raise(S, "innovation covariance", i)
+                Sinv_HP, _ = _potrs(c, PHt.T, lower=1)  # S⁻¹ H P, (a, k)
+                K = Sinv_HP.T
+                Sinv_nu, _ = _potrs(c, nu, lower=1)
+                nis[i] = float(nu @ Sinv_nu)
+                dof[i] = idx.size
+                x = x + K @ nu
+                IKH = eye - K @ Hi
+                P = IKH @ P @ IKH.T + (K * R[i, idx]) @ K.T
+                P = 0.5 * (P + P.T)
+        _chol_or_raise(P, "filtered covariance", i)
+        x_filt[i] = x
+        P_filt[i] = P
+
+    x_smooth, P_smooth = _rts(x_filt, P_filt, x_pred, P_pred, Phi)
+    return KalmanRun(
+        state_names=tuple(setup.state_names),
+        x_filt=x_filt,
+        P_filt=P_filt,
+        x_pred=x_pred,
+        P_pred=P_pred,
+        x_smooth=x_smooth,
+        P_smooth=P_smooth,
+        innov=innov,
+        innov_var=innov_var,
+        nis=nis,
+        dof=dof,
+        rejected=rejected,
+    )
+
+
+def _rts(
+    x_filt: np.ndarray, P_filt: np.ndarray, x_pred: np.ndarray, P_pred: np.ndarray, Phi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rauch-Tung-Striebel backward pass (the sequential part of the smoother)."""
+    n = x_filt.shape[0]
+    xs = x_filt.copy()
+    Ps = P_filt.copy()
+    for i in range(n - 2, -1, -1):
+        Pp = P_pred[i + 1]
+        c = _chol_or_raise(Pp, "predicted covariance (smoother)", i + 1)
+        # gain C = P_f Φᵀ P_p⁻¹  →  Cᵀ = P_p⁻¹ Φ P_f
+        Ct, _ = _potrs(c, Phi[i + 1] @ P_filt[i], lower=1)
+        C = Ct.T
+        xs[i] = x_filt[i] + C @ (xs[i + 1] - x_pred[i + 1])
+        P = P_filt[i] + C @ (Ps[i + 1] - Pp) @ Ct
+        P = 0.5 * (P + P.T)
+        _chol_or_raise(P, "smoothed covariance", i)
+        Ps[i] = P
+    return xs, Ps
