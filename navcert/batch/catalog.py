@@ -1,0 +1,181 @@
+"""The campaign catalog: one DuckDB file in the results folder, queryable with SQL.
+
+Tables (one row per flight found in ``flights``, failed ones included; the other tables are
+keyed by ``flight_id`` and hold the latest result of each flight):
+
+``runs``      run_id, started_utc, finished_utc, navcert_version, config_sha256, archive,
+              workers, scheduler, n_found, n_processed, n_skipped, n_failed, status
+``flights``   flight_id, status ('ok' | 'failed'), last_action ('processed' | 'skipped' |
+              'failed'), overall, exit_code, error, job_key, ins_path, gnss_path,
+              config_sha256, navcert_version, start_gps_s, duration_s, model, processed_utc,
+              last_run_id, output_dir, wall_s
+``inputs``    flight_id, role, path, sha256, format
+``estimates`` flight_id, name, value, sigma, unit     (units as in report.json)
+``verdicts``  flight_id, criterion, value, sigma, limit_value, unit, result
+``warnings``  flight_id, message
+``timings``   flight_id, stage, seconds
+
+Only the batch's parent process writes; each flight's rows are replaced in one transaction,
+so a run killed at any moment leaves either the old or the new rows of a flight, never a mix.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import duckdb
+
+from ingest.errors import NavcertError
+
+CATALOG_NAME = "catalog.duckdb"
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    run_id VARCHAR PRIMARY KEY, started_utc TIMESTAMP, finished_utc TIMESTAMP,
+    navcert_version VARCHAR, config_sha256 VARCHAR, archive VARCHAR, workers INTEGER,
+    scheduler VARCHAR, n_found INTEGER, n_processed INTEGER, n_skipped INTEGER,
+    n_failed INTEGER, status VARCHAR);
+CREATE TABLE IF NOT EXISTS flights (
+    flight_id VARCHAR PRIMARY KEY, status VARCHAR, last_action VARCHAR, overall VARCHAR,
+    exit_code INTEGER, error VARCHAR, job_key VARCHAR, ins_path VARCHAR, gnss_path VARCHAR,
+    config_sha256 VARCHAR, navcert_version VARCHAR, start_gps_s DOUBLE, duration_s DOUBLE,
+    model VARCHAR, processed_utc TIMESTAMP, last_run_id VARCHAR, output_dir VARCHAR,
+    wall_s DOUBLE);
+CREATE TABLE IF NOT EXISTS inputs (
+    flight_id VARCHAR, role VARCHAR, path VARCHAR, sha256 VARCHAR, format VARCHAR);
+CREATE TABLE IF NOT EXISTS estimates (
+    flight_id VARCHAR, name VARCHAR, value DOUBLE, sigma DOUBLE, unit VARCHAR);
+CREATE TABLE IF NOT EXISTS verdicts (
+    flight_id VARCHAR, criterion VARCHAR, value DOUBLE, sigma DOUBLE, limit_value DOUBLE,
+    unit VARCHAR, result VARCHAR);
+CREATE TABLE IF NOT EXISTS warnings (flight_id VARCHAR, message VARCHAR);
+CREATE TABLE IF NOT EXISTS timings (flight_id VARCHAR, stage VARCHAR, seconds DOUBLE);
+"""
+
+CHILD_TABLES = ("inputs", "estimates", "verdicts", "warnings", "timings")
+
+
+class CatalogError(NavcertError):
+    """The catalog cannot be opened or queried (names the file)."""
+
+
+@contextmanager
+def open_catalog(results: Path, *, read_only: bool = False) -> Iterator[duckdb.DuckDBPyConnection]:
+    """Open (creating when writable) the catalog of a results folder."""
+    path = results / CATALOG_NAME
+    if read_only and not path.is_file():
+        raise CatalogError(f"{path}: no catalog here (run `navcert batch` first)")
+    try:
+        con = duckdb.connect(str(path), read_only=read_only)
+    except duckdb.Error as err:
+        raise CatalogError(f"{path}: cannot open catalog: {err}") from err
+    try:
+        if not read_only:
+            con.execute(SCHEMA)
+        yield con
+    finally:
+        con.close()
+
+
+def _num(x: Any) -> float | None:
+    try:
+        return None if x is None else float(x)
+    except (TypeError, ValueError):
+        return None
+
+
+def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> None:
+    """Replace every row of one flight with ``record`` (a batch outcome, see runner)."""
+    fid = record["flight_id"]
+    report: Mapping[str, Any] = record.get("report") or {}
+    flight = report.get("flight") or {}
+    con.execute("BEGIN TRANSACTION")
+    try:
+        con.execute("DELETE FROM flights WHERE flight_id = ?", [fid])
+        for table in CHILD_TABLES:
+            con.execute(f"DELETE FROM {table} WHERE flight_id = ?", [fid])
+        con.execute(
+            "INSERT INTO flights VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            [
+                fid,
+                record["status"],
+                record.get("last_action", record["status"]),
+                report.get("overall"),
+                record.get("exit_code"),
+                record.get("error"),
+                record.get("job_key"),
+                record.get("ins_path"),
+                record.get("gnss_path"),
+                record.get("config_sha256"),
+                record.get("navcert_version"),
+                _num(flight.get("start_gps_s")),
+                _num(flight.get("duration_s")),
+                report.get("model"),
+                record.get("processed_utc"),
+                record.get("run_id"),
+                record.get("output_dir"),
+                _num(record.get("wall_s")),
+            ],
+        )
+        _insert_many(
+            con,
+            "inputs",
+            [
+                [fid, i.get("role"), i.get("path"), i.get("sha256"), i.get("format")]
+                for i in (report.get("inputs") or record.get("inputs") or [])
+            ],
+        )
+        _insert_many(
+            con,
+            "estimates",
+            [
+                [fid, name, _num(e.get("value")), _num(e.get("sigma")), e.get("unit")]
+                for name, e in (report.get("estimates") or {}).items()
+            ],
+        )
+        _insert_many(
+            con,
+            "verdicts",
+            [
+                [
+                    fid,
+                    v.get("criterion"),
+                    _num(v.get("value")),
+                    _num(v.get("sigma")),
+                    _num(v.get("limit")),
+                    v.get("unit"),
+                    v.get("result"),
+                ]
+                for v in (report.get("verdicts") or [])
+            ],
+        )
+        _insert_many(con, "warnings", [[fid, str(w)] for w in (report.get("warnings") or [])])
+        _insert_many(
+            con,
+            "timings",
+            [[fid, k, _num(v)] for k, v in (record.get("timings_s") or {}).items()],
+        )
+        con.execute("COMMIT")
+    except Exception:
+        con.execute("ROLLBACK")
+        raise
+
+
+def _insert_many(con: duckdb.DuckDBPyConnection, table: str, rows: Sequence[Sequence[Any]]) -> None:
+    if rows:
+        marks = ", ".join("?" * len(rows[0]))
+        con.executemany(f"INSERT INTO {table} VALUES ({marks})", rows)
+
+
+def query(results: Path, sql: str) -> tuple[list[str], list[tuple[Any, ...]]]:
+    """Run ``sql`` read-only against the catalog; returns column names and rows."""
+    with open_catalog(results, read_only=True) as con:
+        try:
+            cur = con.execute(sql)
+        except duckdb.Error as err:
+            raise CatalogError(f"{results / CATALOG_NAME}: query failed: {err}") from err
+        cols = [d[0] for d in (cur.description or [])]
+        return cols, list(cur.fetchall())

@@ -1,0 +1,157 @@
+"""Find the flights in an archive folder tree and pair INS with reference files.
+
+Two ways, in this order:
+
+1. A manifest ``flights.toml`` at the archive's root::
+
+       [[flight]]
+       id = "2026-03-01_F012"          # optional; default: the INS path without suffix
+       ins = "2026-03-01/F012_ins.bin" # relative to the archive root
+       gnss = "2026-03-01/F012_ref.tlog"   # optional: omit when one file holds both
+       ins_topic = ["/ins/fix"]        # optional role overrides, as for `navcert process`
+       gnss_topic = ["/gnss/fix"]
+
+2. Without a manifest, the naming rule: every log file (recognised by content, or carrying a
+   log suffix ``.bin .tlog .log .bag .mcap .db3``) and every ROS 2 bag folder (holding
+   ``metadata.yaml``) is a candidate. Two candidates in the same folder named
+   ``<name>_ins.<ext>`` and ``<name>_gnss.<ext>`` (also ``-ins``/``.ins`` and
+   ``_ref``/``_reference``/``_gps`` for the reference) form one flight ``<folder>/<name>``;
+   every other candidate is a flight whose INS and reference share one file. Hidden folders
+   and the results folder are skipped.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from ingest.errors import NavcertError
+from ingest.registry import detect_format
+
+MANIFEST_NAME = "flights.toml"
+LOG_SUFFIXES = {".bin", ".tlog", ".log", ".bag", ".mcap", ".db3"}
+_INS_RE = re.compile(r"^(?P<name>.+?)[_.-]ins$", re.IGNORECASE)
+_GNSS_RE = re.compile(r"^(?P<name>.+?)[_.-](gnss|ref|reference|gps)$", re.IGNORECASE)
+
+
+class ManifestError(NavcertError):
+    """The archive's manifest is invalid (names the file and the entry)."""
+
+
+@dataclass(frozen=True, slots=True)
+class FlightJob:
+    """One flight to process: paths are absolute; ``flight_id`` is unique in the archive."""
+
+    flight_id: str
+    ins: Path
+    gnss: Path | None = None
+    ins_topics: tuple[str, ...] = ()
+    gnss_topics: tuple[str, ...] = ()
+
+    @property
+    def inputs(self) -> tuple[Path, ...]:
+        return (self.ins,) if self.gnss is None else (self.ins, self.gnss)
+
+
+def discover(archive: Path, *, exclude: tuple[Path, ...] = ()) -> list[FlightJob]:
+    """The flights of ``archive``, sorted by id (manifest first, else the naming rule)."""
+    archive = archive.resolve()
+    if not archive.is_dir():
+        raise ManifestError(f"{archive}: archive folder does not exist")
+    manifest = archive / MANIFEST_NAME
+    if manifest.is_file():
+        return _from_manifest(manifest, archive)
+    return _by_naming_rule(archive, tuple(p.resolve() for p in exclude))
+
+
+def _from_manifest(manifest: Path, root: Path) -> list[FlightJob]:
+    try:
+        doc = tomllib.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise ManifestError(f"{manifest}: cannot read manifest: {err}") from err
+    entries = doc.get("flight", [])
+    if not isinstance(entries, list) or not entries:
+        raise ManifestError(f"{manifest}: no [[flight]] entries")
+    jobs: dict[str, FlightJob] = {}
+    for i, entry in enumerate(entries):
+        where = f"{manifest}: [[flight]] entry {i + 1}"
+        if not isinstance(entry, dict) or "ins" not in entry:
+            raise ManifestError(f"{where}: needs an 'ins' path")
+        ins = (root / str(entry["ins"])).resolve()
+        gnss = (root / str(entry["gnss"])).resolve() if entry.get("gnss") else None
+        fid = str(entry.get("id") or _strip_suffix(ins.relative_to(root).as_posix()))
+        if fid in jobs:
+            raise ManifestError(f"{where}: duplicate flight id {fid!r}")
+        jobs[fid] = FlightJob(
+            fid,
+            ins,
+            gnss,
+            tuple(str(t) for t in entry.get("ins_topic", ())),
+            tuple(str(t) for t in entry.get("gnss_topic", ())),
+        )
+    return [jobs[k] for k in sorted(jobs)]
+
+
+def _strip_suffix(rel: str) -> str:
+    p = Path(rel)
+    return p.with_suffix("").as_posix() if p.suffix.lower() in LOG_SUFFIXES else rel
+
+
+def _is_candidate(path: Path) -> bool:
+    if path.is_dir():
+        return (path / "metadata.yaml").is_file()
+    if path.suffix.lower() in LOG_SUFFIXES:
+        return True
+    try:
+        detect_format(path)
+    except NavcertError:
+        return False
+    return True
+
+
+def _candidates(root: Path, exclude: tuple[Path, ...]) -> list[Path]:
+    found: list[Path] = []
+    stack = [root]
+    while stack:
+        folder = stack.pop()
+        for child in sorted(folder.iterdir()):
+            if child.name.startswith(".") or child.resolve() in exclude:
+                continue
+            if child.is_dir():
+                if _is_candidate(child):
+                    found.append(child)  # a ROS 2 bag folder: do not descend
+                else:
+                    stack.append(child)
+            elif child.name != MANIFEST_NAME and _is_candidate(child):
+                found.append(child)
+    return sorted(found)
+
+
+def _by_naming_rule(root: Path, exclude: tuple[Path, ...]) -> list[FlightJob]:
+    cands = _candidates(root, exclude)
+    by_key: dict[tuple[Path, str], dict[str, Path]] = {}
+    singles: list[Path] = []
+    for path in cands:
+        stem = path.name if path.is_dir() else path.stem
+        m_ins, m_gnss = _INS_RE.match(stem), _GNSS_RE.match(stem)
+        if m_ins:
+            by_key.setdefault((path.parent, m_ins["name"]), {})["ins"] = path
+        elif m_gnss:
+            by_key.setdefault((path.parent, m_gnss["name"]), {})["gnss"] = path
+        else:
+            singles.append(path)
+    jobs: dict[str, FlightJob] = {}
+    for (folder, name), roles in by_key.items():
+        if "ins" in roles and "gnss" in roles:
+            fid = (folder / name).relative_to(root).as_posix()
+            jobs[fid] = FlightJob(fid, roles["ins"], roles["gnss"])
+        else:  # half a pair: process the file on its own (its flight will say what is missing)
+            singles.extend(roles.values())
+    for path in singles:
+        fid = _strip_suffix(path.relative_to(root).as_posix())
+        if fid in jobs:
+            fid = path.relative_to(root).as_posix()
+        jobs[fid] = FlightJob(fid, path)
+    return [jobs[k] for k in sorted(jobs)]

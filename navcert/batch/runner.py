@@ -1,0 +1,333 @@
+"""Run ``navcert process`` over every flight of an archive: parallel, resumable, isolated.
+
+Each flight is processed into a private staging folder ``RESULTS/.staging/…`` and moved into
+``RESULTS/flights/<id>/`` only when complete, with its ``outcome.json`` (status, job key,
+the report summary); the catalog is then updated in one transaction. A flight is skipped when
+its job key — the sha256 of its input files, the configuration, the navcert version and the
+processing options — equals the key of its stored successful outcome. A run killed at any
+moment (even ``kill -9``) leaves complete flight folders or none; the next run deletes stale
+staging folders, re-catalogues what is complete and processes the rest.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from ingest.errors import NavcertError
+from navcert import __version__
+from navcert.batch.catalog import open_catalog, upsert_flight
+from navcert.batch.discover import FlightJob, discover
+
+STAGING = ".staging"
+FLIGHTS = "flights"
+OUTCOME = "outcome.json"
+SUMMARY = "summary.json"
+
+
+@dataclass(frozen=True, slots=True)
+class BatchOptions:
+    """How to run a batch. ``scheduler`` = a Dask address (tcp://host:port) or None (local)."""
+
+    workers: int = max(1, os.cpu_count() or 1)
+    config_path: Path | None = None
+    scheduler: str | None = None
+    model: str = "auto"
+    pdf: bool = True
+    progress: bool = True
+
+
+@dataclass(slots=True)
+class BatchSummary:
+    run_id: str
+    found: int = 0
+    processed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    overall: dict[str, str] = field(default_factory=dict)  # flight -> pass/fail/inconclusive
+    wall_s: float = 0.0
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every flight was processed or skipped, 1 when any flight failed."""
+        return 1 if self.failed else 0
+
+
+def safe_name(flight_id: str) -> str:
+    """A folder name for a flight id (path separators and odd characters replaced)."""
+    keep = "".join(c if c.isalnum() or c in "-_." else "_" for c in flight_id)
+    return keep.strip(".") or "flight"
+
+
+def sha256_path(path: Path) -> str:
+    """sha256 of a file, or of a folder's files (relative names and contents, sorted)."""
+    h = hashlib.sha256()
+    files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
+    for f in files:
+        if path.is_dir():
+            h.update(f.relative_to(path).as_posix().encode() + b"\0")
+        with f.open("rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+    return h.hexdigest()
+
+
+def config_sha256(config_path: Path | None) -> str:
+    data = config_path.read_bytes() if config_path is not None else b"<default criteria>"
+    return hashlib.sha256(data).hexdigest()
+
+
+def job_key(job: FlightJob, options: BatchOptions) -> str:
+    """What makes a flight's result reusable: inputs, configuration, version, options."""
+    parts = {
+        "inputs": [sha256_path(p) if p.exists() else f"missing:{p}" for p in job.inputs],
+        "roles": [job.ins_topics, job.gnss_topics],
+        "config": config_sha256(options.config_path),
+        "version": __version__,
+        "model": options.model,
+        "pdf": options.pdf,
+    }
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+
+
+def _write_json_atomic(path: Path, obj: Any) -> None:
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    with tmp.open("w", encoding="utf-8") as fh:
+        json.dump(obj, fh, indent=2, default=str)
+        fh.flush()
+        os.fsync(fh.fileno())
+    tmp.replace(path)
+
+
+def process_job(job: FlightJob, key: str, results: str, options: BatchOptions) -> dict[str, Any]:
+    """Process one flight into its staging folder and publish it. Runs in a worker process.
+
+    Never raises for a bad flight: the failure and its reason are the returned record.
+    """
+    from navcert.pipeline import ProcessOptions, process_flight
+
+    root = Path(results)
+    final = root / FLIGHTS / safe_name(job.flight_id)
+    stage = root / STAGING / f"{safe_name(job.flight_id)}.{uuid.uuid4().hex[:8]}"
+    stage.mkdir(parents=True)
+    record: dict[str, Any] = {
+        "flight_id": job.flight_id,
+        "job_key": key,
+        "ins_path": str(job.ins),
+        "gnss_path": str(job.gnss) if job.gnss else None,
+        "config_sha256": config_sha256(options.config_path),
+        "navcert_version": __version__,
+        "output_dir": str(final),
+        "processed_utc": datetime.now(UTC).isoformat(),
+    }
+    t0 = time.perf_counter()
+    try:
+        popts = ProcessOptions(
+            model=options.model,
+            pdf=options.pdf,
+            ins_topics=job.ins_topics,
+            gnss_topics=job.gnss_topics,
+        )
+        outcome = process_flight(
+            job.ins, job.gnss, stage / "out", config_path=options.config_path, options=popts
+        )
+        record.update(
+            status="ok",
+            exit_code=outcome.exit_code,
+            report=outcome.report,
+            timings_s=dict(outcome.timings_s),
+        )
+    except NavcertError as err:
+        record.update(status="failed", error=str(err), exit_code=2)
+    except Exception as err:  # isolation: a crash in one flight must not stop the batch
+        record.update(
+            status="failed",
+            error=f"internal error: {type(err).__name__}: {err}",
+            exit_code=2,
+            traceback=traceback.format_exc(),
+        )
+    record["wall_s"] = time.perf_counter() - t0
+    (stage / "out").mkdir(exist_ok=True)
+    _write_json_atomic(stage / "out" / OUTCOME, record)
+    _publish(stage / "out", final, root / STAGING)
+    shutil.rmtree(stage, ignore_errors=True)
+    return record
+
+
+def _publish(src: Path, final: Path, staging: Path) -> None:
+    """Replace ``final`` by ``src`` so that a reader sees the old folder or the new one."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    old = None
+    if final.exists():
+        old = staging / f"{final.name}.old.{uuid.uuid4().hex[:8]}"
+        final.replace(old)
+    src.replace(final)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def load_outcome(results: Path, flight_id: str) -> dict[str, Any] | None:
+    path = results / FLIGHTS / safe_name(flight_id) / OUTCOME
+    try:
+        data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data
+
+
+def _iter_local(
+    todo: list[tuple[FlightJob, str]], results: Path, options: BatchOptions
+) -> Iterator[dict[str, Any]]:
+    if options.workers <= 1:
+        for job, key in todo:
+            yield process_job(job, key, str(results), options)
+        return
+    ctx = get_context("spawn")  # the parent holds a DuckDB connection: never fork it
+    with ProcessPoolExecutor(max_workers=options.workers, mp_context=ctx) as pool:
+        pending: set[Future[dict[str, Any]]] = {
+            pool.submit(process_job, job, key, str(results), options) for job, key in todo
+        }
+        jobs_of = dict(zip(pending, todo, strict=False))
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                try:
+                    yield fut.result()
+                except Exception as err:  # the worker process itself died
+                    job, key = jobs_of[fut]
+                    yield {
+                        "flight_id": job.flight_id,
+                        "job_key": key,
+                        "status": "failed",
+                        "error": f"worker process died: {err}",
+                        "ins_path": str(job.ins),
+                    }
+
+
+def _iter_dask(
+    todo: list[tuple[FlightJob, str]], results: Path, options: BatchOptions
+) -> Iterator[dict[str, Any]]:
+    from distributed import Client, as_completed
+
+    assert options.scheduler is not None
+    with Client(options.scheduler, timeout="30s") as client:  # type: ignore[no-untyped-call]
+        futures = [
+            client.submit(
+                process_job,
+                job,
+                key,
+                str(results),
+                options,
+                pure=False,
+                retries=3,
+                key=f"navcert-{safe_name(job.flight_id)}-{key[:12]}",
+            )
+            for job, key in todo
+        ]
+        jobs_of = {f.key: jk for f, jk in zip(futures, todo, strict=True)}
+        for fut in as_completed(futures):  # type: ignore[no-untyped-call]
+            try:
+                yield fut.result()
+            except Exception as err:  # retries exhausted (e.g. every worker died)
+                job, key = jobs_of[fut.key]
+                yield {
+                    "flight_id": job.flight_id,
+                    "job_key": key,
+                    "status": "failed",
+                    "error": f"dask task failed: {type(err).__name__}: {err}",
+                    "ins_path": str(job.ins),
+                }
+
+
+def run_batch(
+    archive: Path,
+    results: Path,
+    options: BatchOptions,
+    *,
+    on_record: Callable[[dict[str, Any], int, int], None] | None = None,
+) -> BatchSummary:
+    """Process every flight of ``archive`` into ``results`` (see module docstring)."""
+    results = results.resolve()
+    results.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(results / STAGING, ignore_errors=True)  # leftovers of a killed run
+    (results / STAGING).mkdir()
+    jobs = discover(archive, exclude=(results,))
+    run_id = datetime.now(UTC).strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
+    summary = BatchSummary(run_id=run_id, found=len(jobs))
+    t0 = time.perf_counter()
+    started = datetime.now(UTC)
+    cfg_sha = config_sha256(options.config_path)
+    with open_catalog(results) as con:
+        con.execute(
+            "INSERT INTO runs VALUES (?, ?, NULL, ?, ?, ?, ?, ?, ?, 0, 0, 0, 'running')",
+            [
+                run_id,
+                started,
+                __version__,
+                cfg_sha,
+                str(archive.resolve()),
+                options.workers,
+                options.scheduler,
+                len(jobs),
+            ],
+        )
+        todo: list[tuple[FlightJob, str]] = []
+        done_count = 0
+        for job in jobs:
+            key = job_key(job, options)
+            old = load_outcome(results, job.flight_id)
+            if old is not None and old.get("status") == "ok" and old.get("job_key") == key:
+                old.update(last_action="skipped", run_id=old.get("run_id", run_id))
+                upsert_flight(con, old)
+                summary.skipped.append(job.flight_id)
+                summary.overall[job.flight_id] = str((old.get("report") or {}).get("overall"))
+                done_count += 1
+                if on_record:
+                    on_record(old, done_count, len(jobs))
+            else:
+                todo.append((job, key))
+        stream: Iterable[dict[str, Any]] = (
+            _iter_dask(todo, results, options)
+            if options.scheduler
+            else _iter_local(todo, results, options)
+        )
+        for rec in stream:
+            rec["run_id"] = run_id
+            rec["last_action"] = "processed" if rec["status"] == "ok" else "failed"
+            upsert_flight(con, rec)
+            fid = rec["flight_id"]
+            if rec["status"] == "ok":
+                summary.processed.append(fid)
+                summary.overall[fid] = str((rec.get("report") or {}).get("overall"))
+            else:
+                summary.failed[fid] = str(rec.get("error"))
+            done_count += 1
+            if on_record:
+                on_record(rec, done_count, len(jobs))
+        summary.wall_s = time.perf_counter() - t0
+        con.execute(
+            "UPDATE runs SET finished_utc = ?, n_processed = ?, n_skipped = ?, n_failed = ?, "
+            "status = 'complete' WHERE run_id = ?",
+            [
+                datetime.now(UTC),
+                len(summary.processed),
+                len(summary.skipped),
+                len(summary.failed),
+                run_id,
+            ],
+        )
+    _write_json_atomic(results / SUMMARY, asdict(summary))
+    shutil.rmtree(results / STAGING, ignore_errors=True)
+    return summary
