@@ -1,0 +1,363 @@
+"""Write a :class:`FlightLog` as a MAVLink 2 telemetry log (.tlog), vectorised.
+
+What is written (system 1, component 1, sequence numbers in file order, valid CRCs,
+trailing zero payload bytes truncated as MAVLink 2 does):
+
+=====================  =====================================================================
+HEARTBEAT              1 Hz over the boot-clock span (generic vehicle, MAV_STATE_ACTIVE)
+SYSTEM_TIME            one per point of the log's boot → UTC ClockLink (if any)
+GLOBAL_POSITION_INT    one per INS row: lat/lon degE7, alt mm, velocity cm/s, hdg cdeg
+ATTITUDE               one per INS row with attitude (Euler from ``roll/pitch/yaw_rad``, or from
+                       ``q_nb`` when only the quaternion is present; rates if present)
+LOCAL_POSITION_NED     one per INS row with velocity: float32 m/s velocity (NaN kept), and
+                       the NED position from the first INS fix (pymap3d)
+HIGHRES_IMU            one per IMU row: SI float32, ``time_usec`` boot µs, ``fields_updated``
+                       bits cleared for NaN axes
+GPS_RAW_INT            one per GNSS row, with the MAVLink 2 extension h_acc/v_acc/vel_acc
+=====================  =====================================================================
+
+Clocks: INS and IMU must be on one boot clock (ClockKind.BOOT): ``time_boot_ms`` =
+round(t_ns / 1 ms), HIGHRES_IMU ``time_usec`` = round(t_ns / 1 µs). GNSS on that boot clock
+or on UTC goes to ``time_usec`` (boot µs, or UNIX µs, which the reader tells apart by size).
+Recorder timestamps: the log's boot → recorder ClockLink (interpolated, slope 1 outside),
+else its boot → UTC link, else boot time plus an offset putting the first boot sample at the
+first UTC GNSS time (or at 2020-01-01 when there is none). The boot → UTC link comes back
+exactly (SYSTEM_TIME at its points); the boot → recorder link is re-derived by the reader.
+
+Quantisation on the way back (read(write(x))): time 1 ms (INS), 1 µs (IMU, GNSS); lat/lon
+1e-7°; alt 1 mm; INS velocity float32 (LOCAL_POSITION_NED); Euler angles and rates float32;
+GNSS speed 1 cm/s and course 0.01° (so vel_n/vel_e to ~1 cm/s + speed × 8.7e-5); hdop 0.01;
+σ 1 mm (mm/s). Not representable, so not written: GNSS ``vel_d_mps`` and ``t_gps_ns``, INS
+``t_gps_ns`` and specific force. A NaN in an integer field is written as the field's
+"unknown" value (65535, 255, or 0 for lat/lon/σ) which the reader maps back to NaN.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pymap3d
+from scipy.spatial.transform import Rotation
+
+from ingest.errors import IngestError
+from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Stream
+from ingest.tlog_frames import (
+    HDR_V2,
+    MAGIC_V2,
+    TS_BYTES,
+    TS_MAX_US,
+    TS_MIN_US,
+    message_class,
+    message_id,
+    wire_dtype,
+    x25_crc,
+)
+from ingest.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG
+
+SYSID = 1
+COMPID = 1
+DEFAULT_EPOCH_US = 1_577_836_800_000_000  # 2020-01-01T00:00:00Z, recorder start w/o any link
+MAV_STATE_ACTIVE = 4
+
+
+@dataclass
+class _Batch:
+    """Messages of one type: wire-layout values and their recorder µs, shape (n,)."""
+
+    name: str
+    values: np.ndarray
+    rec_us: np.ndarray
+
+
+def write(log: FlightLog, path: Path) -> None:
+    """Write ``log`` to ``path`` as a tlog (atomically: temp file, then rename)."""
+    path = Path(path)
+    boot = [s for s in (log.ins, log.imu) if s is not None]
+    gnss = log.gnss
+    if not boot and gnss is None:
+        raise IngestError(path, "nothing to write: the log has no INS, GNSS or IMU stream")
+    for s in boot:
+        if s.clock is not ClockKind.BOOT:
+            raise IngestError(
+                path, f"tlog stores {s.role} time as vehicle boot time; stream is on {s.clock}"
+            )
+    if len({s.clock_id for s in boot}) > 1:
+        raise IngestError(path, "INS and IMU are on different boot clocks; a tlog has one")
+    boot_id = boot[0].clock_id if boot else (gnss.clock_id if gnss is not None else "")
+    if gnss is not None and not (
+        gnss.clock is ClockKind.UTC or (gnss.clock is ClockKind.BOOT and gnss.clock_id == boot_id)
+    ):
+        raise IngestError(
+            path,
+            f"tlog GPS_RAW_INT time is UNIX or vehicle boot time; GNSS is on {gnss.clock} "
+            f"({gnss.clock_id}); convert it first",
+        )
+    to_rec = _recorder_map(log, boot_id)
+    batches: list[_Batch] = []
+    boot_times = [s.t_ns for s in boot]
+    if gnss is not None and gnss.clock is ClockKind.BOOT:
+        boot_times.append(gnss.t_ns)
+    if boot_times:
+        t_all = np.concatenate(boot_times)
+        t0, t1 = int(t_all.min()), int(t_all.max())
+        hb_t = np.arange(t0, t1 + 1, NS_PER_S, dtype=np.int64)
+        batches.append(_heartbeat(hb_t, to_rec(hb_t)))
+        batches += _system_time(log, boot_id, to_rec)
+    elif gnss is not None:
+        hb_t = np.arange(int(gnss.t_ns[0]), int(gnss.t_ns[-1]) + 1, NS_PER_S, dtype=np.int64)
+        batches.append(_heartbeat(hb_t, hb_t // NS_PER_US))
+    if log.ins is not None:
+        batches += _ins(log.ins, to_rec(log.ins.t_ns))
+    if log.imu is not None:
+        batches.append(_highres_imu(log.imu, to_rec(log.imu.t_ns)))
+    if gnss is not None:
+        rec = to_rec(gnss.t_ns) if gnss.clock is ClockKind.BOOT else gnss.t_ns // NS_PER_US
+        batches.append(_gps_raw_int(gnss, rec))
+    data = _serialise(batches, path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        Path(tmp).replace(path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _link_points(log: FlightLog, boot_id: str, kind: ClockKind) -> tuple[np.ndarray, np.ndarray]:
+    """(boot ns, other ns) of the log's links between ``boot_id`` and a clock of ``kind``."""
+    for lk in log.clock_links:
+        if lk.from_id == boot_id and lk.to_clock is kind and len(lk.t_from_ns):
+            return lk.t_from_ns.astype(np.int64), lk.t_to_ns.astype(np.int64)
+        if lk.to_id == boot_id and lk.from_clock is kind and len(lk.t_from_ns):
+            return lk.t_to_ns.astype(np.int64), lk.t_from_ns.astype(np.int64)
+    return np.zeros(0, np.int64), np.zeros(0, np.int64)
+
+
+def _recorder_map(log: FlightLog, boot_id: str):  # type: ignore[no-untyped-def]
+    """A function boot ns (n,) → recorder UNIX µs (n,), int64 (see module docstring)."""
+    tb, tr = _link_points(log, boot_id, ClockKind.RECORDER)
+    if not len(tb):
+        tb, tr = _link_points(log, boot_id, ClockKind.UTC)
+    if len(tb):
+        order = np.argsort(tb, kind="stable")
+        # a monotone map keeps every stream's records in time order in the file
+        tb, tr = tb[order], np.maximum.accumulate(tr[order])
+
+        def via_link(t: np.ndarray) -> np.ndarray:
+            inside = np.interp(t.astype(np.float64), tb.astype(np.float64), tr.astype(np.float64))
+            out = np.where(t < tb[0], tr[0] + (t - tb[0]), inside)
+            out = np.where(t > tb[-1], tr[-1] + (t - tb[-1]), out)
+            return np.round(out / NS_PER_US).astype(np.int64)
+
+        return via_link
+    starts = [int(s.t_ns[0]) for s in (log.ins, log.imu) if s is not None and len(s)]
+    t0 = min(starts) if starts else 0
+    gnss = log.gnss
+    if gnss is not None and gnss.clock is ClockKind.UTC and len(gnss):
+        epoch_us = int(gnss.t_ns[0]) // NS_PER_US
+    else:
+        epoch_us = DEFAULT_EPOCH_US
+
+    def via_offset(t: np.ndarray) -> np.ndarray:
+        return epoch_us + (t.astype(np.int64) - t0) // NS_PER_US
+
+    return via_offset
+
+
+def _empty(name: str, n: int) -> np.ndarray:
+    mid = message_id(name)
+    assert mid is not None
+    return np.zeros(n, dtype=wire_dtype(mid))
+
+
+def _col(s: Stream, name: str) -> np.ndarray:
+    if name in s.data.columns:
+        return s.data[name].to_numpy(dtype=np.float64)
+    return np.full(len(s), np.nan)
+
+
+def _int(x: np.ndarray, scale: float, unknown: int, lo: int, hi: int) -> np.ndarray:
+    """round(x × scale) clipped to [lo, hi], NaN → ``unknown``; int64."""
+    v = np.round(np.nan_to_num(x * scale, nan=0.0))
+    return np.where(np.isnan(x), unknown, np.clip(v, lo, hi)).astype(np.int64)
+
+
+def _boot_ms(t_ns: np.ndarray) -> np.ndarray:
+    return (t_ns + NS_PER_MS // 2) // NS_PER_MS
+
+
+def _heartbeat(t_ns: np.ndarray, rec: np.ndarray) -> _Batch:
+    v = _empty("HEARTBEAT", len(t_ns))
+    v["system_status"] = MAV_STATE_ACTIVE
+    v["mavlink_version"] = 3
+    return _Batch("HEARTBEAT", v, rec)
+
+
+def _system_time(log: FlightLog, boot_id: str, to_rec) -> list[_Batch]:  # type: ignore[no-untyped-def]
+    tb, tu = _link_points(log, boot_id, ClockKind.UTC)
+    if not len(tb):
+        return []
+    v = _empty("SYSTEM_TIME", len(tb))
+    v["time_boot_ms"] = _boot_ms(tb)
+    v["time_unix_usec"] = (tu + NS_PER_US // 2) // NS_PER_US
+    return [_Batch("SYSTEM_TIME", v, to_rec(tb))]
+
+
+def _ins(s: Stream, rec: np.ndarray) -> list[_Batch]:
+    n = len(s)
+    ms = _boot_ms(s.t_ns)
+    lat, lon, alt = _col(s, "lat_deg"), _col(s, "lon_deg"), _col(s, "alt_m")
+    vn, ve, vd = _col(s, "vel_n_mps"), _col(s, "vel_e_mps"), _col(s, "vel_d_mps")
+    roll, pitch, yaw = _col(s, "roll_rad"), _col(s, "pitch_rad"), _col(s, "yaw_rad")
+    if np.isnan(roll).all() and s.has("q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z"):
+        q = np.column_stack([_col(s, c) for c in ("q_nb_x", "q_nb_y", "q_nb_z", "q_nb_w")])
+        ok = ~np.isnan(q).any(axis=1)
+        e = np.full((n, 3), np.nan)
+        e[ok] = Rotation.from_quat(q[ok]).as_euler("ZYX")
+        yaw, pitch, roll = e[:, 0], e[:, 1], e[:, 2]
+    g = _empty("GLOBAL_POSITION_INT", n)
+    g["time_boot_ms"] = ms
+    g["lat"] = _int(lat, 1e7, 0, -900_000_000, 900_000_000)
+    g["lon"] = _int(lon, 1e7, 0, -1_800_000_000, 1_800_000_000)
+    g["alt"] = _int(alt, 1e3, 0, -(2**31), 2**31 - 1)
+    first_alt = alt[~np.isnan(alt)][0] if (~np.isnan(alt)).any() else 0.0
+    g["relative_alt"] = _int(alt - first_alt, 1e3, 0, -(2**31), 2**31 - 1)
+    for f, v in (("vx", vn), ("vy", ve), ("vz", vd)):
+        g[f] = _int(v, 100.0, 0, -32767, 32767)
+    g["hdg"] = np.where(
+        np.isnan(yaw), 65535, _int(np.mod(yaw * RAD_TO_DEG, 360.0), 100.0, 65535, 0, 35999)
+    )
+    out = [_Batch("GLOBAL_POSITION_INT", g, rec)]
+    has_att = ~np.isnan(roll)
+    if has_att.any():
+        a = _empty("ATTITUDE", int(has_att.sum()))
+        a["time_boot_ms"] = ms[has_att]
+        for f, v in (("roll", roll), ("pitch", pitch), ("yaw", yaw)):
+            a[f] = v[has_att]
+        for f, c in (("rollspeed", "x"), ("pitchspeed", "y"), ("yawspeed", "z")):
+            a[f] = _col(s, f"rate_b_{c}_radps")[has_att]
+        out.append(_Batch("ATTITUDE", a, rec[has_att]))
+    has_vel = ~(np.isnan(vn) & np.isnan(ve) & np.isnan(vd))
+    if has_vel.any():
+        lp = _empty("LOCAL_POSITION_NED", int(has_vel.sum()))
+        lp["time_boot_ms"] = ms[has_vel]
+        fix = ~(np.isnan(lat) | np.isnan(lon) | np.isnan(alt))
+        if fix.any():
+            i0 = int(np.flatnonzero(fix)[0])
+            x, y, z = pymap3d.geodetic2ned(lat, lon, alt, lat[i0], lon[i0], alt[i0])
+        else:
+            x = y = z = np.full(n, np.nan)
+        for f, v in (("x", x), ("y", y), ("z", z), ("vx", vn), ("vy", ve), ("vz", vd)):
+            lp[f] = np.asarray(v)[has_vel]
+        out.append(_Batch("LOCAL_POSITION_NED", lp, rec[has_vel]))
+    return out
+
+
+def _highres_imu(s: Stream, rec: np.ndarray) -> _Batch:
+    v = _empty("HIGHRES_IMU", len(s))
+    v["time_usec"] = (s.t_ns + NS_PER_US // 2) // NS_PER_US
+    mask = np.zeros(len(s), np.int64)
+    for bit, (dst, src) in enumerate(
+        (
+            ("xacc", "accel_b_x_mps2"),
+            ("yacc", "accel_b_y_mps2"),
+            ("zacc", "accel_b_z_mps2"),
+            ("xgyro", "gyro_b_x_radps"),
+            ("ygyro", "gyro_b_y_radps"),
+            ("zgyro", "gyro_b_z_radps"),
+        )
+    ):
+        x = _col(s, src)
+        v[dst] = x
+        mask |= np.where(np.isnan(x), 0, 1 << bit)
+    v["fields_updated"] = mask
+    return _Batch("HIGHRES_IMU", v, rec)
+
+
+def _gps_raw_int(s: Stream, rec: np.ndarray) -> _Batch:
+    v = _empty("GPS_RAW_INT", len(s))
+    v["time_usec"] = (s.t_ns + NS_PER_US // 2) // NS_PER_US
+    v["fix_type"] = s.data["fix_type"].to_numpy(dtype=np.int64)
+    lat, lon, alt = _col(s, "lat_deg"), _col(s, "lon_deg"), _col(s, "alt_m")
+    v["lat"] = _int(lat, 1e7, 0, -900_000_000, 900_000_000)
+    v["lon"] = _int(lon, 1e7, 0, -1_800_000_000, 1_800_000_000)
+    v["alt"] = _int(alt, 1e3, 0, -(2**31), 2**31 - 1)
+    if s.alt_datum is AltitudeDatum.ELLIPSOID:
+        v["alt_ellipsoid"] = v["alt"]
+    v["eph"] = _int(_col(s, "hdop"), 100.0, 65535, 0, 65534)
+    v["epv"] = 65535
+    vn, ve = _col(s, "vel_n_mps"), _col(s, "vel_e_mps")
+    speed = np.hypot(vn, ve)
+    v["vel"] = _int(speed, 100.0, 65535, 0, 65534)
+    cog_deg = np.mod(np.arctan2(ve, vn) * RAD_TO_DEG, 360.0)
+    v["cog"] = np.where(np.isnan(speed), 65535, _int(cog_deg, 100.0, 65535, 0, 35999) % 36000)
+    v["satellites_visible"] = _int(_col(s, "num_sats"), 1.0, 255, 0, 254)
+    v["h_acc"] = _int(_col(s, "sigma_h_m"), 1e3, 0, 1, 2**32 - 1)
+    v["v_acc"] = _int(_col(s, "sigma_v_m"), 1e3, 0, 1, 2**32 - 1)
+    v["vel_acc"] = _int(_col(s, "sigma_vel_mps"), 1e3, 0, 1, 2**32 - 1)
+    v["epv"] = 65535
+    return _Batch("GPS_RAW_INT", v, rec)
+
+
+def _serialise(batches: list[_Batch], path: Path) -> bytes:
+    """Order every message by recorder time and build the byte stream (MAVLink 2 frames)."""
+    batches = [b for b in batches if len(b.values)]
+    rec = np.concatenate([b.rec_us for b in batches])
+    if len(rec) and (rec.min() < TS_MIN_US or rec.max() > TS_MAX_US):
+        raise IngestError(
+            path, "recorder timestamps would fall outside 2000-2100; the UTC times are implausible"
+        )
+    kind = np.concatenate([np.full(len(b.values), k) for k, b in enumerate(batches)])
+    order = np.lexsort((kind, rec))
+    pos = np.empty(len(order), np.int64)
+    pos[order] = np.arange(len(order))
+    seq = pos % 256
+    widths = [TS_BYTES + HDR_V2 + b.values.dtype.itemsize + 2 for b in batches]
+    big = np.zeros((len(order), max(widths)), np.uint8)
+    reclen = np.zeros(len(order), np.int64)
+    start = 0
+    for b, w in zip(batches, widths, strict=True):
+        n = len(b.values)
+        rows = pos[start : start + n]
+        recs, lens = _frames(b, seq[start : start + n])
+        big[rows, :w] = recs
+        reclen[rows] = lens
+        start += n
+    return big[np.arange(big.shape[1])[None, :] < reclen[:, None]].tobytes()
+
+
+def _frames(b: _Batch, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Records (n, w) uint8 and their lengths for one batch (payloads zero-truncated)."""
+    mid = message_id(b.name)
+    cls = message_class(mid) if mid is not None else None
+    assert mid is not None and cls is not None
+    n, size = len(b.values), b.values.dtype.itemsize
+    payload = np.ascontiguousarray(b.values).view(np.uint8).reshape(n, size)
+    nz = payload != 0
+    plen = np.where(nz.any(axis=1), size - np.argmax(nz[:, ::-1], axis=1), 1)
+    w = TS_BYTES + HDR_V2 + size + 2
+    rec = np.zeros((n, w), np.uint8)
+    rec[:, :TS_BYTES] = b.rec_us.astype(">u8").view(np.uint8).reshape(n, TS_BYTES)
+    rec[:, 8] = MAGIC_V2
+    rec[:, 9] = plen
+    rec[:, 12] = seq
+    rec[:, 13] = SYSID
+    rec[:, 14] = COMPID
+    rec[:, 15] = mid & 0xFF
+    rec[:, 16] = (mid >> 8) & 0xFF
+    rec[:, 17] = (mid >> 16) & 0xFF
+    rec[:, TS_BYTES + HDR_V2 :] = 0
+    rec[:, TS_BYTES + HDR_V2 : TS_BYTES + HDR_V2 + size] = np.where(
+        np.arange(size)[None, :] < plen[:, None], payload, 0
+    )
+    crc = x25_crc(rec[:, 9 : TS_BYTES + HDR_V2 + size], HDR_V2 - 1 + plen, int(cls.crc_extra))
+    rows = np.arange(n)
+    at = TS_BYTES + HDR_V2 + plen
+    rec[rows, at] = crc & 0xFF
+    rec[rows, at + 1] = crc >> 8
+    return rec, at + 2
