@@ -111,7 +111,7 @@ def check_gains(gains: Gains, params: LoopParams = DEFAULT_PARAMS) -> GainCheck:
     stable = bool(np.all(poles.real < -_MARGINAL_RATE_PER_S))
     wn2 = g * (1.0 / R - K2)
     p_mag = float(np.abs(pair[0]))
-    damping = float(-pair[0].real / p_mag) if p_mag > 0 else 0.0
+    damping = float(-pair[0].real / p_mag) + 0.0 if p_mag > 0 else 0.0  # + 0.0: no −0
     osc = float(np.max(np.abs(pair.imag)))
     period_s = 2.0 * math.pi / osc if osc > 0 else math.inf
 
