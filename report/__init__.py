@@ -1,7 +1,45 @@
 """report — rank observed error contributions against the sensitivity predictions, judge
 acceptance criteria, and write HTML/PDF/JSON reports. Imports ``estimate``, ``align``, ``ingest``.
+
+Public face: :func:`load_criteria` (TOML with units → :class:`Criteria`), :func:`build_report`
+(stages' results → :class:`Report`), :func:`write_outputs` (Report → ``report.html``,
+``report.pdf``, ``report.json``, ``estimate.parquet``, written atomically),
+:func:`report_dict` (the report.json content), :func:`rank_contributions`, :func:`judge`.
 """
 
+from report.atomic import atomic_write_bytes, atomic_write_dir
+from report.build import InputFile, Report, ReportWarning, build_report, inputs_from_sources
+from report.criteria import Criteria, Criterion, default_criteria_path, load_criteria
 from report.errors import ConfigError, ReportError
+from report.jsonout import SCHEMA, report_dict
+from report.outputs import render_outputs, write_outputs
+from report.ranking import Contribution, Ranking, rank_contributions
+from report.verdicts import EXIT_CODES, Verdict, evaluate, judge, overall
 
-__all__ = ["ConfigError", "ReportError"]
+__all__ = [
+    "EXIT_CODES",
+    "SCHEMA",
+    "ConfigError",
+    "Contribution",
+    "Criteria",
+    "Criterion",
+    "InputFile",
+    "Ranking",
+    "Report",
+    "ReportError",
+    "ReportWarning",
+    "Verdict",
+    "atomic_write_bytes",
+    "atomic_write_dir",
+    "build_report",
+    "default_criteria_path",
+    "evaluate",
+    "inputs_from_sources",
+    "judge",
+    "load_criteria",
+    "overall",
+    "rank_contributions",
+    "render_outputs",
+    "report_dict",
+    "write_outputs",
+]

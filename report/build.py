@@ -1,0 +1,256 @@
+"""The :class:`Report`: everything a report shows, judged and traceable, built from the stages.
+
+:func:`build_report` takes the aligned pair, the smoother's estimates (headline and every
+model run), the parsed criteria and the input inventory, and computes the verdicts, the
+ranking and the list of every warning raised on the way. Renderers (JSON, HTML, PDF) only
+format a Report; they compute nothing of their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+
+import numpy as np
+
+from align.pair import AlignedPair, ClockRelation, Gap
+from estimate.result import Confound, Consistency, Estimate, SourceEstimate
+from ingest.errors import IngestWarning
+from ingest.flightlog import SourceInfo
+from report.criteria import Criteria
+from report.errors import ReportError
+from report.quantity import UNITS, to_unit
+from report.ranking import Ranking, rank_contributions
+from report.verdicts import Measured, Verdict, evaluate, overall, radial_error_rate
+
+#: SI unit of an estimate -> the unit reports show it in
+DISPLAY_UNIT: dict[str, str] = {"rad/s": "deg/h", "m/s2": "ug", "rad": "arcsec"}
+
+
+@dataclass(frozen=True, slots=True)
+class InputFile:
+    path: str
+    sha256: str
+    format: str
+    role: str  # "ins", "gnss", "ins+gnss" …
+    size_bytes: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class ShownEstimate:
+    """An estimate in its report unit (``value``, ``sigma`` in ``unit``) and its SI origin."""
+
+    name: str
+    value: float
+    sigma: float
+    unit: str
+    value_si: float
+    sigma_si: float
+    unit_si: str
+    observability: float = math.nan
+    description: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class ReportWarning:
+    stage: str  # "ingest" | "align" | "estimate" | "report"
+    kind: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.stage}: [{self.kind}] {self.message}"
+
+
+@dataclass(frozen=True)
+class Report:
+    """A judged flight. Numbers for people are in ``ShownEstimate``/``Verdict`` units."""
+
+    inputs: tuple[InputFile, ...]
+    navcert_version: str
+    criteria: Criteria
+    flight_start_gps_s: float
+    duration_s: float
+    n_epochs: int
+    n_valid: int
+    mean_speed_mps: float
+    clock: ClockRelation
+    gaps: tuple[Gap, ...]
+    rejected: Mapping[str, int]
+    model: str
+    headline_reason: str
+    estimates: Mapping[str, ShownEstimate]
+    other_models: Mapping[str, Mapping[str, ShownEstimate]]
+    derived: Mapping[str, ShownEstimate]
+    ranking: Ranking
+    consistency: Consistency
+    confounds: tuple[Confound, ...]
+    residual_rms: Mapping[str, float]
+    verdicts: tuple[Verdict, ...]
+    overall: str
+    warnings: tuple[ReportWarning, ...]
+    pair: AlignedPair
+    estimate: Estimate
+    by_model: Mapping[str, Estimate] = field(default_factory=dict)
+    created_utc: str = ""
+
+
+def shown(e: SourceEstimate) -> ShownEstimate:
+    """An SI SourceEstimate in its report unit (rad/s → deg/h, m/s² → µg, rad → arcsec)."""
+    unit = DISPLAY_UNIT.get(e.unit, e.unit)
+    if unit in UNITS and e.unit in DISPLAY_UNIT:
+        value, sigma = to_unit(e.value, unit), to_unit(e.sigma, unit)
+    else:
+        value, sigma = e.value, e.sigma
+    return ShownEstimate(
+        e.name, value, sigma, unit, e.value, e.sigma, e.unit, e.observability, e.description
+    )
+
+
+def mean_ground_speed_mps(pair: AlignedPair) -> float:
+    """Mean horizontal speed over valid epochs: reference velocity, else the INS's [m/s]."""
+    for vel in (pair.ref_vel_ned_mps, pair.ins_vel_ned_mps):
+        v = np.asarray(vel, dtype=np.float64)
+        if v.ndim != 2 or v.shape[0] != len(pair):
+            continue
+        sp = np.hypot(v[:, 0], v[:, 1])
+        ok = np.asarray(pair.valid, dtype=bool) & np.isfinite(sp)
+        if ok.any():
+            return float(np.mean(sp[ok]))
+    return 0.0
+
+
+def _ingest_warnings(ws: Sequence[IngestWarning]) -> list[ReportWarning]:
+    return [ReportWarning("ingest", str(w.kind), str(w)) for w in ws]
+
+
+def collect_warnings(
+    pair: AlignedPair,
+    by_model: Mapping[str, Estimate],
+    ingest_warnings: Sequence[IngestWarning] = (),
+) -> list[ReportWarning]:
+    """Every warning of ingest, align and each estimate run, in stage order, without repeats."""
+    out = _ingest_warnings(ingest_warnings) + _ingest_warnings(pair.ingest_warnings)
+    out += [ReportWarning("align", str(w.kind), str(w.message)) for w in pair.warnings]
+    for name, est in by_model.items():
+        out += [
+            ReportWarning("estimate", str(w.kind), f"{name} model: {w.message}")
+            for w in est.warnings
+        ]
+    seen: set[tuple[str, str, str]] = set()
+    unique = []
+    for w in out:
+        key = (w.stage, w.kind, w.message)
+        if key not in seen:
+            seen.add(key)
+            unique.append(w)
+    return unique
+
+
+def inputs_from_sources(
+    sources: Sequence[SourceInfo], roles: Mapping[str, str] | None = None
+) -> tuple[InputFile, ...]:
+    """Input files; ``roles`` (path → role) wins over the roles the reader recorded."""
+    out = []
+    for s in sources:
+        role = (roles or {}).get(s.path) or "+".join(sorted(s.roles)) or "unknown"
+        out.append(InputFile(s.path, s.sha256, s.format, role, s.size_bytes))
+    return tuple(out)
+
+
+def build_report(
+    pair: AlignedPair,
+    headline: Estimate,
+    by_model: Mapping[str, Estimate],
+    criteria: Criteria,
+    *,
+    headline_reason: str = "",
+    inputs: Sequence[InputFile] = (),
+    ingest_warnings: Sequence[IngestWarning] = (),
+    navcert_version: str = "",
+) -> Report:
+    """Judge a flight: verdicts, ranking and traceability from the stages' results."""
+    if len(pair) < 2:
+        raise ReportError(f"aligned pair has {len(pair)} epoch(s); a report needs at least 2")
+    runs = dict(by_model) or {headline.model: headline}
+    warnings = collect_warnings(pair, runs, ingest_warnings)
+    measured = {n: Measured(e.value, e.sigma) for n, e in headline.sources.items()}
+    t = pair.t_s
+    for c in criteria.criteria:
+        if c.key != "radial_error_rate":
+            continue
+        m = radial_error_rate(
+            t,
+            pair.dpos_ned_m[:, :2],
+            pair.sigma_pos_ned_m[:, :2],
+            pair.valid,
+            percentile=c.percentile,
+            min_time_s=c.min_time_s,
+        )
+        if m is None:
+            warnings.append(
+                ReportWarning(
+                    "report",
+                    "short_flight",
+                    f"radial error rate not judged: no valid epoch after {c.min_time_s:g} s "
+                    f"(flight {pair.duration_s:.0f} s)",
+                )
+            )
+        else:
+            measured["radial_error_rate"] = m
+    consistent = headline.consistency.verdict == "consistent"
+    if not consistent:
+        warnings.append(
+            ReportWarning(
+                "report",
+                "inconsistent",
+                f"{headline.model} model innovations are {headline.consistency.verdict} "
+                f"(mean NIS {headline.consistency.nis_mean:.3g}, 95 % band "
+                f"[{headline.consistency.lower:.3g}, {headline.consistency.upper:.3g}]): "
+                "its σ may not be trustworthy",
+            )
+        )
+    verdicts = evaluate(criteria, measured, model=headline.model, consistent=consistent)
+    speed = mean_ground_speed_mps(pair)
+    ranking = rank_contributions(
+        headline.sources,
+        criteria.ins_sigmas_si,
+        criteria.loop,
+        speed_mps=speed,
+        duration_s=pair.duration_s,
+    )
+    other = {
+        name: {n: shown(e) for n, e in est.sources.items()}
+        for name, est in runs.items()
+        if est is not headline
+    }
+    return Report(
+        inputs=tuple(inputs),
+        navcert_version=navcert_version,
+        criteria=criteria,
+        flight_start_gps_s=float(pair.t_gps_ns[0]) / 1e9,
+        duration_s=pair.duration_s,
+        n_epochs=len(pair),
+        n_valid=int(np.count_nonzero(pair.valid)),
+        mean_speed_mps=speed,
+        clock=pair.clock,
+        gaps=tuple(pair.gaps),
+        rejected=dict(pair.rejected),
+        model=headline.model,
+        headline_reason=headline_reason,
+        estimates={n: shown(e) for n, e in headline.sources.items()},
+        other_models=other,
+        derived={n: shown(e) for n, e in headline.derived.items()},
+        ranking=ranking,
+        consistency=headline.consistency,
+        confounds=tuple(headline.confounds),
+        residual_rms=dict(headline.residual_rms),
+        verdicts=tuple(verdicts),
+        overall=overall(verdicts),
+        warnings=tuple(warnings),
+        pair=pair,
+        estimate=headline,
+        by_model=runs,
+        created_utc=datetime.now(UTC).replace(microsecond=0).isoformat(),
+    )

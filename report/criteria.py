@@ -1,0 +1,287 @@
+"""Acceptance criteria from a TOML file with explicit units → limits in SI.
+
+File format (the documented default is ``report/default_criteria.toml``)::
+
+    name = "navigation-grade INS"
+    [decision]
+    confidence = 0.95            # one-sided; k = Φ⁻¹(confidence) multiplies each σ
+    require_consistent = false   # true: an inconsistent filter makes every verdict inconclusive
+    [ins_class]                  # 1σ of each error source, for the PREDICTED contributions
+    gyro_drift = "0.01 deg/h"
+    accel_bias = "50 ug"
+    ...
+    [loop]
+    kind = "free"                # "free" | "designed" (omega0_fraction) | "gains" (K1/K2/K3)
+    [criteria]
+    gyro_drift = "0.01 deg/h"    # or a table: { limit = "0.01 deg/h" }
+    radial_error_rate = { limit = "2 nmi/h", percentile = 95, min_time = "15 min" }
+
+Every quantity is a string ``"<number> <unit>"`` (units in :mod:`report.quantity`); a bare
+number, an unknown unit, a unit of the wrong dimension, or an unknown key is a
+:class:`~report.errors.ConfigError` that names the file and the key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from statistics import NormalDist
+from typing import Any
+
+from report.errors import ConfigError
+from report.quantity import SI_UNIT, Quantity, UnitError, parse_quantity
+
+DEFAULT_NAME = "default_criteria.toml"
+
+
+@dataclass(frozen=True, slots=True)
+class CriterionSpec:
+    """What a criterion key means: its dimension, the estimates it judges, the report unit."""
+
+    dimension: str
+    estimates: tuple[str, ...]
+    unit: str  # unit the report shows values in
+    description: str
+
+
+#: criterion key -> meaning. Each named estimate gets its own verdict.
+CRITERIA: dict[str, CriterionSpec] = {
+    "gyro_drift": CriterionSpec(
+        "angular_rate",
+        ("gyro_drift_n", "gyro_drift_e"),
+        "deg/h",
+        "horizontal gyro drift, nav-frame north/east components (flight mean)",
+    ),
+    "accel_bias": CriterionSpec(
+        "acceleration",
+        ("accel_bias_n", "accel_bias_e"),
+        "ug",
+        "horizontal accelerometer bias, nav-frame north/east components",
+    ),
+    "tilt": CriterionSpec(
+        "angle", ("tilt_n_final", "tilt_e_final"), "arcsec", "tilt about north/east, last epoch"
+    ),
+    "heading_error": CriterionSpec(
+        "angle", ("heading_error_final",), "arcmin", "heading error at the last epoch (3-D model)"
+    ),
+    "gyro_bias_body": CriterionSpec(
+        "angular_rate",
+        ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z"),
+        "deg/h",
+        "gyro bias per body axis (3-D model)",
+    ),
+    "accel_bias_body": CriterionSpec(
+        "acceleration",
+        ("accel_bias_x", "accel_bias_y", "accel_bias_z"),
+        "ug",
+        "accelerometer bias per body axis (3-D model)",
+    ),
+    "radial_error_rate": CriterionSpec(
+        "speed",
+        ("radial_error_rate",),
+        "nmi/h",
+        "observed horizontal radial position error growth (INS − reference), percentile",
+    ),
+}
+
+#: ins_class key (the model's SOURCES) -> dimension
+INS_CLASS_KEYS: dict[str, str] = {
+    "gyro_drift": "angular_rate",
+    "accel_bias": "acceleration",
+    "radius_error": "length",
+    "gravity_error": "acceleration",
+    "gnss_vel_error": "speed",
+    "gnss_pos_error": "length",
+}
+
+LOOP_KINDS = ("free", "designed", "gains")
+
+
+@dataclass(frozen=True, slots=True)
+class Criterion:
+    """One acceptance criterion: ``|estimate| ≤ limit_si`` for each of ``spec.estimates``."""
+
+    key: str
+    limit_si: float
+    given: str  # the limit as written, e.g. "0.01 deg/h"
+    spec: CriterionSpec
+    percentile: float = 95.0  # radial_error_rate only
+    min_time_s: float = 900.0  # radial_error_rate only: ignore the first minutes
+
+
+@dataclass(frozen=True, slots=True)
+class LoopSpec:
+    """The INS loop the predictions assume (MODEL.md §2): free inertial, designed or given."""
+
+    kind: str = "free"
+    omega0_fraction: float = 0.01
+    K1_per_s: float = 0.0
+    K2_per_m: float = 0.0
+    K3_per_s: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Criteria:
+    """A parsed configuration. ``sha256`` is of the file's bytes (traceability)."""
+
+    path: str
+    sha256: str
+    name: str
+    confidence: float
+    k: float  # σ multiplier: Φ⁻¹(confidence)
+    require_consistent: bool
+    ins_sigmas_si: Mapping[str, float]  # model source -> 1σ in SI
+    ins_given: Mapping[str, str]
+    loop: LoopSpec
+    criteria: tuple[Criterion, ...] = field(default_factory=tuple)
+
+
+def default_criteria_path() -> Path:
+    """The packaged default file (a navigation-grade INS)."""
+    return Path(__file__).with_name(DEFAULT_NAME)
+
+
+def load_criteria(path: Path | str | None = None) -> Criteria:
+    """Read and check a criteria file (``None``: the packaged default)."""
+    p = Path(path) if path is not None else default_criteria_path()
+    try:
+        raw = p.read_bytes()
+    except OSError as err:
+        raise ConfigError(f"{p}: cannot read the criteria file ({err.strerror})") from err
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise ConfigError(f"{p}: not valid TOML ({err})") from err
+    return parse_criteria(doc, str(p), hashlib.sha256(raw).hexdigest())
+
+
+def _fail(path: str, key: str, why: str) -> ConfigError:
+    return ConfigError(f"{path}: key '{key}': {why}")
+
+
+def _quantity(path: str, key: str, value: Any, dimension: str) -> Quantity:
+    if not isinstance(value, str):
+        raise _fail(path, key, f"expected a string '<number> <unit>', got {value!r}")
+    try:
+        q = parse_quantity(value)
+    except UnitError as err:
+        raise _fail(path, key, str(err)) from None
+    if q.dimension != dimension:
+        raise _fail(
+            path,
+            key,
+            f"{value!r} is a {q.dimension}, expected a {dimension} (SI unit {SI_UNIT[dimension]})",
+        )
+    return q
+
+
+def _check_keys(path: str, where: str, table: Mapping[str, Any], allowed: set[str]) -> None:
+    for k in table:
+        if k not in allowed:
+            name = f"{where}.{k}" if where else k
+            raise _fail(path, name, f"unknown key; allowed here: {', '.join(sorted(allowed))}")
+
+
+def _table(path: str, doc: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    t = doc.get(key, {})
+    if not isinstance(t, dict):
+        raise _fail(path, key, "expected a table")
+    return t
+
+
+def _number(path: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise _fail(path, key, f"expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _criterion(path: str, key: str, value: Any) -> Criterion:
+    spec = CRITERIA[key]
+    name = f"criteria.{key}"
+    if isinstance(value, str):
+        q = _quantity(path, name, value, spec.dimension)
+        return Criterion(key, q.si, q.given, spec)
+    if not isinstance(value, dict):
+        raise _fail(path, name, "expected '<number> <unit>' or a table with 'limit'")
+    allowed = {"limit"} | ({"percentile", "min_time"} if key == "radial_error_rate" else set())
+    _check_keys(path, name, value, allowed)
+    if "limit" not in value:
+        raise _fail(path, f"{name}.limit", "missing")
+    q = _quantity(path, f"{name}.limit", value["limit"], spec.dimension)
+    percentile = _number(path, f"{name}.percentile", value.get("percentile", 95.0))
+    if not 0.0 < percentile <= 100.0:
+        raise _fail(path, f"{name}.percentile", f"must be in (0, 100], got {percentile}")
+    min_time_s = 900.0
+    if "min_time" in value:
+        min_time_s = _quantity(path, f"{name}.min_time", value["min_time"], "time").si
+    if q.si <= 0.0:
+        raise _fail(path, f"{name}.limit", f"must be positive, got {q.given!r}")
+    return Criterion(key, q.si, q.given, spec, percentile=percentile, min_time_s=min_time_s)
+
+
+def _loop(path: str, t: Mapping[str, Any]) -> LoopSpec:
+    _check_keys(path, "loop", t, {"kind", "omega0_fraction", "K1_per_s", "K2_per_m", "K3_per_s"})
+    kind = t.get("kind", "free")
+    if kind not in LOOP_KINDS:
+        raise _fail(path, "loop.kind", f"{kind!r} is not one of {', '.join(LOOP_KINDS)}")
+    frac = _number(path, "loop.omega0_fraction", t.get("omega0_fraction", 0.01))
+    if frac <= 0.0:
+        raise _fail(path, "loop.omega0_fraction", "must be positive")
+    gains = {
+        g: _number(path, f"loop.{g}", t.get(g, 0.0)) for g in ("K1_per_s", "K2_per_m", "K3_per_s")
+    }
+    if kind == "gains" and not all(g in t for g in gains):
+        raise _fail(path, "loop", "kind = 'gains' needs K1_per_s, K2_per_m and K3_per_s")
+    return LoopSpec(kind=kind, omega0_fraction=frac, **gains)
+
+
+def parse_criteria(doc: Mapping[str, Any], path: str = "<criteria>", sha256: str = "") -> Criteria:
+    """Check a parsed TOML document (see the module docstring) and convert it to SI."""
+    _check_keys(path, "", doc, {"name", "decision", "ins_class", "loop", "criteria"})
+    name = doc.get("name", "")
+    if not isinstance(name, str):
+        raise _fail(path, "name", "expected a string")
+    decision = _table(path, doc, "decision")
+    _check_keys(path, "decision", decision, {"confidence", "require_consistent"})
+    confidence = _number(path, "decision.confidence", decision.get("confidence", 0.95))
+    if not 0.5 <= confidence < 1.0:
+        raise _fail(path, "decision.confidence", f"must be in [0.5, 1), got {confidence}")
+    require = decision.get("require_consistent", False)
+    if not isinstance(require, bool):
+        raise _fail(path, "decision.require_consistent", "expected true or false")
+
+    ins = _table(path, doc, "ins_class")
+    _check_keys(path, "ins_class", ins, set(INS_CLASS_KEYS))
+    sigmas: dict[str, float] = {}
+    given: dict[str, str] = {}
+    for key, dim in INS_CLASS_KEYS.items():
+        if key in ins:
+            q = _quantity(path, f"ins_class.{key}", ins[key], dim)
+            if q.si < 0:
+                raise _fail(path, f"ins_class.{key}", "a 1σ cannot be negative")
+            sigmas[key], given[key] = q.si, q.given
+    if not sigmas:
+        raise _fail(path, "ins_class", "needs at least one error source's 1σ (e.g. gyro_drift)")
+
+    crit_table = _table(path, doc, "criteria")
+    _check_keys(path, "criteria", crit_table, set(CRITERIA))
+    criteria = tuple(_criterion(path, key, value) for key, value in crit_table.items())
+    for c in criteria:
+        if c.limit_si <= 0.0:
+            raise _fail(path, f"criteria.{c.key}", f"limit must be positive, got {c.given!r}")
+    return Criteria(
+        path=path,
+        sha256=sha256,
+        name=name,
+        confidence=confidence,
+        k=NormalDist().inv_cdf(confidence),
+        require_consistent=require,
+        ins_sigmas_si=sigmas,
+        ins_given=given,
+        loop=_loop(path, _table(path, doc, "loop")),
+        criteria=criteria,
+    )

@@ -1,0 +1,64 @@
+"""``report.html``: one self-contained page (inline CSS, figures as base64 data URIs, no script,
+no external resource), rendered by jinja2 with autoescaping so that every string that came
+from a log (file names, topic names, warning texts) is HTML-escaped.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+
+from ingest.units import RAD_TO_ARCSEC
+from report.build import Report
+from report.plots import Plot
+
+TEMPLATE = "report.html.j2"
+
+
+@dataclass(frozen=True, slots=True)
+class _ShownPlot:
+    id: str
+    title: str
+    caption: str
+    svg_b64: str
+
+
+def num(x: float | None, digits: int = 4) -> str:
+    """A number for people: ``digits`` significant figures, "—" when missing or not finite."""
+    if x is None:
+        return "—"
+    x = float(x)
+    if not math.isfinite(x):
+        return "—"
+    return f"{x:.{digits}g}"
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        autoescape=True, undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True
+    )
+
+
+def render_html(r: Report, plots: Sequence[Plot]) -> str:
+    """The report page as a string (UTF-8 when written)."""
+    text = Path(__file__).with_name(TEMPLATE).read_text(encoding="utf-8")
+    template = _environment().from_string(text)
+    shown = [
+        _ShownPlot(p.id, p.title, p.caption, base64.b64encode(p.svg).decode("ascii")) for p in plots
+    ]
+    title_input = Path(r.inputs[0].path).name if r.inputs else "flight"
+    return template.render(
+        r=r,
+        plots=shown,
+        num=num,
+        title_input=title_input,
+        contrib_tables=[
+            ("Position error", r.ranking.position, "m", 1.0),
+            ("Tilt", r.ranking.tilt, "arcsec", RAD_TO_ARCSEC),
+        ],
+    )

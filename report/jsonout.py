@@ -1,0 +1,193 @@
+"""``report.json``: the machine-readable summary (schema ``navcert.report/1``).
+
+The keys listed in :data:`REQUIRED_KEYS` are a contract that users' scripts rely on; more keys
+may be added, none removed or renamed without a new schema name. Non-finite numbers are
+written as ``null``. Units: ``estimates`` carry their own ``unit`` (angles in arcsec, rates
+in deg/h, accelerations in ug); contributions are in m (position) and arcsec (tilt).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from ingest.units import RAD_TO_ARCSEC
+from report.build import Report, ShownEstimate
+from report.ranking import Contribution
+
+SCHEMA = "navcert.report/1"
+REQUIRED_KEYS = (
+    "schema",
+    "inputs",
+    "navcert_version",
+    "config_sha256",
+    "flight",
+    "alignment",
+    "estimates",
+    "contributions",
+    "consistency",
+    "verdicts",
+    "overall",
+    "warnings",
+)
+
+
+def _num(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _clean(obj: Any) -> Any:
+    """Recursively replace non-finite floats by None (strict JSON)."""
+    if isinstance(obj, float):
+        return _num(obj)
+    if isinstance(obj, Mapping):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def _estimate(e: ShownEstimate) -> dict[str, Any]:
+    return {
+        "value": e.value,
+        "sigma": e.sigma,
+        "unit": e.unit,
+        "observability": e.observability,
+        "description": e.description,
+    }
+
+
+def _contribution(c: Contribution) -> dict[str, Any]:
+    scale = RAD_TO_ARCSEC if c.unit == "rad" else 1.0
+    unit = "arcsec" if c.unit == "rad" else c.unit
+    return {
+        "source": c.source,
+        "predicted": c.predicted * scale,
+        "observed": None if c.observed is None else c.observed * scale,
+        "observed_sigma": None if c.observed_sigma is None else c.observed_sigma * scale,
+        "observed_from": c.observed_from,
+        "unit": unit,
+        "rank_predicted": c.rank_predicted,
+        "rank_observed": c.rank_observed,
+    }
+
+
+def report_dict(r: Report) -> dict[str, Any]:
+    """The report.json content as a plain dict (see the module docstring and docs/report.md)."""
+    ck = r.clock
+    cons = r.consistency
+    d: dict[str, Any] = {
+        "schema": SCHEMA,
+        "inputs": [
+            {
+                "path": i.path,
+                "sha256": i.sha256,
+                "format": i.format,
+                "role": i.role,
+                "size_bytes": i.size_bytes,
+            }
+            for i in r.inputs
+        ],
+        "navcert_version": r.navcert_version,
+        "config_sha256": r.criteria.sha256,
+        "config": {
+            "path": r.criteria.path,
+            "name": r.criteria.name,
+            "confidence": r.criteria.confidence,
+            "k_sigma": r.criteria.k,
+            "require_consistent": r.criteria.require_consistent,
+            "ins_class": dict(r.criteria.ins_given),
+            "loop": r.criteria.loop.kind,
+        },
+        "flight": {
+            "start_gps_s": r.flight_start_gps_s,
+            "duration_s": r.duration_s,
+            "n_epochs": r.n_epochs,
+            "n_valid_epochs": r.n_valid,
+            "mean_ground_speed_mps": r.mean_speed_mps,
+        },
+        "alignment": {
+            "ins_to_reference_offset_s": ck.offset_s,
+            "sigma_s": ck.sigma_offset_s,
+            "drift_ppm": ck.drift_ppm,
+            "sigma_drift_ppm": ck.sigma_drift_ppm,
+            "method": ck.method,
+            "ambiguity": ck.ambiguity,
+            "t_mid_gps_s": ck.t_mid_gps_ns / 1e9,
+            "gaps": [
+                {
+                    "start_gps_s": g.t_start_gps_ns / 1e9,
+                    "end_gps_s": g.t_end_gps_ns / 1e9,
+                    "reason": g.reason,
+                }
+                for g in r.gaps
+            ],
+            "rejected": dict(r.rejected),
+        },
+        "model": r.model,
+        "headline_reason": r.headline_reason,
+        "estimates": {n: _estimate(e) for n, e in r.estimates.items()},
+        "derived": {n: _estimate(e) for n, e in r.derived.items()},
+        "contributions": {
+            "position": [_contribution(c) for c in r.ranking.position],
+            "tilt": [_contribution(c) for c in r.ranking.tilt],
+        },
+        "ranking": {
+            "statement": r.ranking.statement,
+            "loop": r.ranking.loop,
+            "speed_mps": r.ranking.speed_mps,
+            "duration_s": r.ranking.duration_s,
+            "observed_order_agrees": dict(r.ranking.agrees),
+            "paper_conclusion_holds": {
+                "predicted": r.ranking.paper_holds_predicted,
+                "observed": r.ranking.paper_holds_observed,
+            },
+        },
+        "consistency": {
+            "nis_mean": cons.nis_mean,
+            "dof": cons.dof,
+            "n_updates": cons.n_updates,
+            "lower": cons.lower,
+            "upper": cons.upper,
+            "verdict": cons.verdict,
+            "outliers_rejected": cons.outliers_rejected,
+            "gate_sigma": cons.gate_sigma,
+        },
+        "confounds": [
+            {"a": c.a, "b": c.b, "correlation": c.correlation, "explanation": c.explanation}
+            for c in r.confounds
+        ],
+        "residual_rms": dict(r.residual_rms),
+        "verdicts": [
+            {
+                "criterion": v.criterion,
+                "key": v.key,
+                "value": v.value,
+                "sigma": v.sigma,
+                "limit": v.limit,
+                "unit": v.unit,
+                "result": v.result,
+                "reason": v.reason,
+            }
+            for v in r.verdicts
+        ],
+        "overall": r.overall,
+        "warnings": [{"stage": w.stage, "kind": w.kind, "message": w.message} for w in r.warnings],
+        "created_utc": r.created_utc,
+    }
+    for name, est in r.other_models.items():
+        d[f"{name}_model"] = {"estimates": {n: _estimate(e) for n, e in est.items()}}
+    cleaned: dict[str, Any] = _clean(d)
+    return cleaned
+
+
+def report_json_bytes(r: Report) -> bytes:
+    """report.json as UTF-8 bytes (strict JSON, indented)."""
+    return (
+        json.dumps(report_dict(r), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+    ).encode()

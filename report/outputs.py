@@ -1,0 +1,53 @@
+"""Write a :class:`~report.build.Report` as its output directory, all files or none.
+
+``report.json`` (:mod:`report.jsonout`), ``report.html`` (:mod:`report.html`), ``report.pdf``
+(:mod:`report.pdf`, optional) and ``estimate.parquet`` (the headline model's smoothed states:
+``t_gps_s``, ``tilt_n_rad``, ``sigma_tilt_n_rad`` … one row per epoch).
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+from report.atomic import atomic_write_dir
+from report.build import Report
+from report.errors import ReportError
+from report.html import render_html
+from report.jsonout import report_json_bytes
+from report.pdf import render_pdf
+from report.plots import render_plots
+
+#: columns estimate.parquet must have (a contract)
+PARQUET_REQUIRED = ("t_gps_s", "tilt_n_rad", "tilt_e_rad", "sigma_tilt_n_rad", "sigma_tilt_e_rad")
+
+
+def estimate_parquet_bytes(r: Report) -> bytes:
+    """The headline model's smoothed states as Parquet bytes."""
+    states = r.estimate.states
+    missing = [c for c in PARQUET_REQUIRED if c not in states.columns]
+    if missing:
+        raise ReportError(
+            f"the {r.model} model's states lack {', '.join(missing)}: cannot write estimate.parquet"
+        )
+    buf = io.BytesIO()
+    states.reset_index(drop=True).to_parquet(buf, index=False)
+    return buf.getvalue()
+
+
+def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
+    """Every output file's name and content, rendered in memory."""
+    plots = render_plots(r)
+    files = {
+        "report.json": report_json_bytes(r),
+        "estimate.parquet": estimate_parquet_bytes(r),
+        "report.html": render_html(r, plots).encode("utf-8"),
+    }
+    if pdf:
+        files["report.pdf"] = render_pdf(r, plots)
+    return files
+
+
+def write_outputs(r: Report, out_dir: Path | str, *, pdf: bool = True) -> list[Path]:
+    """Render and write the outputs into ``out_dir`` atomically; returns the paths written."""
+    return atomic_write_dir(out_dir, render_outputs(r, pdf=pdf))

@@ -1,0 +1,214 @@
+"""``report.pdf``: the HTML report's content, printable (reportlab platypus, A4).
+
+Page 1 holds the overall result, the verdicts and the estimates; then the contributions and
+evidence; then one figure per page half; last the flight, traceability and warnings.
+Every string is XML-escaped before reportlab's paragraph markup sees it.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from typing import Any
+from xml.sax.saxutils import escape
+
+from reportlab.lib import colors
+from reportlab.lib.pagesizes import A4
+from reportlab.lib.styles import ParagraphStyle, getSampleStyleSheet
+from reportlab.lib.units import cm
+from reportlab.platypus import (
+    Image,
+    KeepTogether,
+    PageBreak,
+    Paragraph,
+    SimpleDocTemplate,
+    Spacer,
+    Table,
+    TableStyle,
+)
+
+from ingest.units import RAD_TO_ARCSEC
+from report.build import Report
+from report.html import num
+from report.plots import Plot
+
+RESULT_COLOURS = {"pass": "#2e7d32", "fail": "#c62828", "inconclusive": "#ef6c00"}
+WIDTH = A4[0] - 3.6 * cm
+
+
+def _p(text: str, style: ParagraphStyle) -> Paragraph:
+    return Paragraph(escape(text), style)
+
+
+def _table(
+    rows: Sequence[Sequence[str]], small: ParagraphStyle, widths: Sequence[float] | None = None
+) -> Table:
+    data = [[_p(str(c), small) for c in row] for row in rows]
+    t = Table(data, colWidths=widths, repeatRows=1)
+    t.setStyle(
+        TableStyle(
+            [
+                ("GRID", (0, 0), (-1, -1), 0.4, colors.grey),
+                ("BACKGROUND", (0, 0), (-1, 0), colors.HexColor("#eeeeee")),
+                ("VALIGN", (0, 0), (-1, -1), "TOP"),
+            ]
+        )
+    )
+    return t
+
+
+def _contrib_rows(items: Sequence[Any], scale: float) -> list[list[str]]:
+    rows = [["source", "predicted", "rank", "observed", "σ", "rank", "from"]]
+    for c in items:
+        rows.append(
+            [
+                c.source,
+                num(c.predicted * scale),
+                str(c.rank_predicted),
+                num(None if c.observed is None else c.observed * scale),
+                num(None if c.observed_sigma is None else c.observed_sigma * scale),
+                "—" if c.rank_observed is None else str(c.rank_observed),
+                c.observed_from or "not estimated",
+            ]
+        )
+    return rows
+
+
+def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
+    """The printable report as PDF bytes."""
+    ss = getSampleStyleSheet()
+    body, h1, h2 = ss["BodyText"], ss["Title"], ss["Heading2"]
+    small = ParagraphStyle("small", parent=body, fontSize=7.5, leading=9)
+    colour = RESULT_COLOURS.get(r.overall, "#000000")
+    story: list[Any] = [
+        Paragraph("INS acceptance report", h1),
+        Paragraph(
+            f'Overall: <font color="{colour}"><b>{escape(r.overall.upper())}</b></font>',
+            ss["Heading1"],
+        ),
+        _p(
+            f"navcert {r.navcert_version} · created {r.created_utc} · criteria "
+            f"“{r.criteria.name}” · headline model {r.model} ({r.headline_reason})",
+            body,
+        ),
+        Spacer(1, 0.3 * cm),
+        Paragraph("Verdicts", h2),
+        _p(
+            f"Pass when |value| + kσ ≤ limit, fail when |value| − kσ > limit, otherwise "
+            f"inconclusive; k = {num(r.criteria.k)} "
+            f"(one-sided {num(r.criteria.confidence * 100, 3)} %).",
+            small,
+        ),
+        _table(
+            [["criterion", "value", "σ", "limit", "unit", "result", "evidence"]]
+            + [
+                [
+                    v.criterion,
+                    num(v.value),
+                    num(v.sigma),
+                    num(v.limit),
+                    v.unit,
+                    v.result.upper(),
+                    v.reason,
+                ]
+                for v in r.verdicts
+            ],
+            small,
+            [2.8 * cm, 1.7 * cm, 1.5 * cm, 1.5 * cm, 1.2 * cm, 2.0 * cm, WIDTH - 10.7 * cm],
+        ),
+        Paragraph(f"Estimates ({r.model} model)", h2),
+        _table(
+            [["quantity", "value", "σ", "unit", "observability"]]
+            + [
+                [n, num(e.value), num(e.sigma), e.unit, num(e.observability, 3)]
+                for n, e in r.estimates.items()
+            ],
+            small,
+        ),
+    ]
+    for model, ests in r.other_models.items():
+        story += [
+            Paragraph(f"{model} model (beside the headline)", ss["Heading3"]),
+            _table(
+                [["quantity", "value", "σ", "unit"]]
+                + [[n, num(e.value), num(e.sigma), e.unit] for n, e in ests.items()],
+                small,
+            ),
+        ]
+    story += [
+        PageBreak(),
+        Paragraph("Error-source contributions: predicted vs observed", h2),
+        _p(r.ranking.statement, body),
+        Paragraph("Position error [m]", ss["Heading3"]),
+        _table(_contrib_rows(r.ranking.position, 1.0), small),
+        Paragraph("Tilt [arcsec]", ss["Heading3"]),
+        _table(_contrib_rows(r.ranking.tilt, RAD_TO_ARCSEC), small),
+        Paragraph("Evidence", h2),
+        _p(
+            f"Mean NIS {num(r.consistency.nis_mean)} over {r.consistency.n_updates} updates "
+            f"({r.consistency.dof} components); 95 % band [{num(r.consistency.lower)}, "
+            f"{num(r.consistency.upper)}] → {r.consistency.verdict}; "
+            f"{r.consistency.outliers_rejected} outliers rejected.",
+            body,
+        ),
+    ]
+    if r.confounds:
+        story.append(
+            _table(
+                [["confounded", "with", "correlation", "why"]]
+                + [[c.a, c.b, num(c.correlation, 3), c.explanation] for c in r.confounds],
+                small,
+            )
+        )
+    story += [PageBreak(), Paragraph("Figures", h2)]
+    for p in plots:
+        img = Image(io.BytesIO(p.png))
+        img._restrictSize(WIDTH, 11.5 * cm)
+        story.append(KeepTogether([_p(p.title, ss["Heading3"]), img, _p(p.caption, small)]))
+    story += [
+        PageBreak(),
+        Paragraph("Flight and alignment", h2),
+        _table(
+            [
+                ["quantity", "value"],
+                ["start (GPS seconds)", num(r.flight_start_gps_s, 12)],
+                ["duration [s]", num(r.duration_s, 6)],
+                ["reference epochs (valid)", f"{r.n_epochs} ({r.n_valid})"],
+                ["mean ground speed [m/s]", num(r.mean_speed_mps)],
+                [
+                    "INS → reference offset [s]",
+                    f"{num(r.clock.offset_s, 6)} ± {num(r.clock.sigma_offset_s, 2)}",
+                ],
+                [
+                    "clock drift [ppm]",
+                    f"{num(r.clock.drift_ppm)} ± {num(r.clock.sigma_drift_ppm, 2)}",
+                ],
+                ["clock method", r.clock.method],
+            ],
+            small,
+        ),
+        Paragraph("Traceability", h2),
+        _table(
+            [["input", "role", "format", "sha256"]]
+            + [[i.path, i.role, i.format, i.sha256] for i in r.inputs]
+            + [[r.criteria.path, "criteria", "toml", r.criteria.sha256]],
+            small,
+            [6.0 * cm, 1.6 * cm, 1.6 * cm, WIDTH - 9.2 * cm],
+        ),
+        Paragraph(f"Warnings ({len(r.warnings)})", h2),
+    ]
+    story += [_p(str(w), small) for w in r.warnings] or [_p("none", small)]
+    buf = io.BytesIO()
+    doc = SimpleDocTemplate(
+        buf,
+        pagesize=A4,
+        leftMargin=1.8 * cm,
+        rightMargin=1.8 * cm,
+        topMargin=1.5 * cm,
+        bottomMargin=1.5 * cm,
+        title="navcert INS acceptance report",
+        author=f"navcert {r.navcert_version}",
+        invariant=1,
+    )
+    doc.build(story)
+    return buf.getvalue()
