@@ -1,0 +1,143 @@
+"""``navcert process``: one flight end to end (ingest → align → estimate → report)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from navcert.pipeline import MODELS, STAGES, ProcessOptions, process_flight, summary_text
+
+
+def _lever_arm(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[float, ...]:
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    parts = value.split(",")
+    try:
+        xyz = tuple(float(p) for p in parts)
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3:
+        raise click.BadParameter(f"expected X,Y,Z in metres (body FRD), got {value!r}")
+    return xyz
+
+
+class _StageBar:
+    """Progress per stage on stderr (tqdm); none with --quiet."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
+
+    def __call__(self, stage: str, state: str) -> None:
+        if self.bar is None:
+            return
+        if state == "start":
+            self.bar.set_description(stage)
+        else:
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+@click.command("process")
+@click.option(
+    "--ins",
+    "ins",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="INS log file (or ROS 2 bag folder).",
+)
+@click.option(
+    "--gnss",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Reference GNSS log, when not in the INS file.",
+)
+@click.option(
+    "--config",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Acceptance criteria TOML (default: navigation-grade INS).",
+)
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Output directory (written complete or not at all).",
+)
+@click.option(
+    "--model",
+    type=click.Choice(MODELS),
+    default="auto",
+    show_default=True,
+    help="Error model: auto picks 3d when the log has attitude.",
+)
+@click.option(
+    "--offset",
+    type=float,
+    default=None,
+    help="Given INS → reference clock offset [s] instead of estimating it.",
+)
+@click.option(
+    "--lever-arm",
+    callback=_lever_arm,
+    default=None,
+    help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD.",
+)
+@click.option("--ins-topic", multiple=True, help="Message type / topic of the INS (repeatable).")
+@click.option(
+    "--gnss-topic", multiple=True, help="Message type / topic of the reference (repeatable)."
+)
+@click.option("--no-pdf", is_flag=True, help="Do not write report.pdf.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def process(
+    ins: Path,
+    gnss: Path | None,
+    config: Path | None,
+    out: Path,
+    model: str,
+    offset: float | None,
+    lever_arm: tuple[float, float, float],
+    ins_topic: tuple[str, ...],
+    gnss_topic: tuple[str, ...],
+    no_pdf: bool,
+    quiet: bool,
+) -> None:
+    """Judge one flight's INS against a reference and write its acceptance report.
+
+    Writes OUT/report.html, report.pdf, report.json and estimate.parquet (all or none) and
+    prints the estimates, the verdicts and the overall result.
+
+    \b
+    Exit status:
+      0  the INS passes every criterion
+      1  it fails at least one criterion
+      2  could not decide (a verdict is inconclusive and none fails),
+         or the input is unusable / an error occurred (one line on stderr)
+    """
+    options = ProcessOptions(
+        model=model,
+        offset_s=offset,
+        lever_arm_b_m=lever_arm,
+        ins_topics=ins_topic or None,
+        gnss_topics=gnss_topic or None,
+        pdf=not no_pdf,
+    )
+    bar = _StageBar(enabled=not quiet)
+    try:
+        outcome = process_flight(ins, gnss, out, config_path=config, options=options, progress=bar)
+    finally:
+        bar.close()
+    click.echo(summary_text(outcome.report))
+    click.echo(f"outputs: {out}")
+    timing = ", ".join(f"{k} {v:.2f} s" for k, v in outcome.timings_s.items())
+    click.echo(f"time: {timing}", err=True)
+    sys.exit(outcome.exit_code)

@@ -1,0 +1,195 @@
+"""One flight end to end: ingest → align → estimate → report, as one function.
+
+:func:`process_flight` is what ``navcert process`` and the batch runner call. It loads the
+acceptance criteria first (a bad configuration fails before any log is read), runs each
+stage, and writes the output directory atomically (complete or absent). Every failure is a
+:class:`~ingest.errors.NavcertError` (an unexpected exception inside a stage becomes a
+:class:`PipelineError` naming the stage, unless ``NAVCERT_DEBUG`` is set in the environment).
+
+Exit codes (:attr:`FlightOutcome.exit_code`): 0 the INS passes every criterion, 1 it fails at
+least one, 2 no criterion fails but at least one is inconclusive; errors are exit 2 too (the
+command line turns the raised NavcertError into one line on stderr).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ingest.errors import NavcertError
+from navcert import __version__
+
+STAGES = ("ingest", "align", "estimate", "report")
+MODELS = ("auto", "3d", "channel", "both")
+
+#: progress callback: (stage name, "start" | "done")
+Progress = Callable[[str, str], None]
+
+
+class PipelineError(NavcertError):
+    """An unexpected failure inside a stage (a bug, reported as one line naming the stage)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ProcessOptions:
+    """How to process a flight. Empty topic tuples (or None) keep the format defaults."""
+
+    model: str = "auto"
+    offset_s: float | None = None  # user-given INS → reference clock offset [s]
+    lever_arm_b_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # INS → antenna, body FRD [m]
+    ins_topics: tuple[str, ...] | None = None
+    gnss_topics: tuple[str, ...] | None = None
+    pdf: bool = True
+
+
+@dataclass(frozen=True)
+class FlightOutcome:
+    """The result of one flight: verdict, exit code, report.json content, files, timings."""
+
+    overall: str  # "pass" | "fail" | "inconclusive"
+    exit_code: int
+    report: dict[str, Any]
+    outputs: tuple[Path, ...]
+    timings_s: Mapping[str, float] = field(default_factory=dict)
+
+
+@contextmanager
+def _stage(name: str, timings: dict[str, float], progress: Progress | None) -> Iterator[None]:
+    if progress is not None:
+        progress(name, "start")
+    t0 = time.perf_counter()
+    try:
+        yield
+    except NavcertError:
+        raise
+    except Exception as err:
+        if os.environ.get("NAVCERT_DEBUG"):
+            raise
+        raise PipelineError(
+            f"internal error in the {name} stage: {type(err).__name__}: {err} "
+            "(set NAVCERT_DEBUG=1 for the traceback, and please report it)"
+        ) from err
+    timings[name] = time.perf_counter() - t0
+    if progress is not None:
+        progress(name, "done")
+
+
+def _same(a: str | Path, b: str | Path) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return str(a) == str(b)
+
+
+def _input_roles(paths: Mapping[str, Path], sources: Any) -> dict[str, str]:
+    roles: dict[str, str] = {}
+    for s in sources:
+        for role, p in paths.items():
+            if _same(s.path, p):
+                roles[s.path] = role
+    return roles
+
+
+def process_flight(
+    ins_path: Path | str,
+    gnss_path: Path | str | None,
+    out_dir: Path | str,
+    config_path: Path | str | None = None,
+    options: ProcessOptions = ProcessOptions(),
+    progress: Progress | None = None,
+) -> FlightOutcome:
+    """Process one flight into ``out_dir`` (report.html/.pdf/.json, estimate.parquet).
+
+    ``gnss_path`` None (or the INS file itself): the reference is read from the INS file.
+    Raises NavcertError (ConfigError, IngestError, AlignmentError, EstimationError,
+    ReportError, PipelineError) and then writes nothing.
+    """
+    from report.criteria import load_criteria
+
+    if options.model not in MODELS:
+        raise NavcertError(f"unknown model {options.model!r}; choose one of {', '.join(MODELS)}")
+    timings: dict[str, float] = {}
+    criteria = load_criteria(config_path)
+    ins_path = Path(ins_path)
+    two_files = gnss_path is not None and not _same(ins_path, gnss_path)
+
+    with _stage("ingest", timings, progress):
+        from ingest.registry import RoleOverrides, load_flight
+
+        ins_topics = tuple(options.ins_topics or ()) or None
+        gnss_topics = tuple(options.gnss_topics or ()) or None
+        if two_files:
+            log = load_flight(
+                ins_path,
+                gnss_path,
+                ins_roles=RoleOverrides(ins=ins_topics),
+                gnss_roles=RoleOverrides(gnss=gnss_topics),
+            )
+            paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
+        else:
+            log = load_flight(ins_path, ins_roles=RoleOverrides(ins=ins_topics, gnss=gnss_topics))
+            paths = {"ins+gnss": ins_path}
+
+    with _stage("align", timings, progress):
+        from align import AlignOptions, align
+
+        lx, ly, lz = options.lever_arm_b_m
+        lever = (float(lx), float(ly), float(lz))
+        pair = align(log, AlignOptions(given_offset_s=options.offset_s, lever_arm_b_m=lever))
+
+    with _stage("estimate", timings, progress):
+        from estimate.smoother import run
+
+        est = run(pair, model=options.model)
+
+    with _stage("report", timings, progress):
+        from report.build import build_report, inputs_from_sources
+        from report.jsonout import report_dict
+        from report.outputs import write_outputs
+        from report.verdicts import EXIT_CODES
+
+        report = build_report(
+            pair,
+            est.headline,
+            est.by_model,
+            criteria,
+            headline_reason=est.reason,
+            inputs=inputs_from_sources(log.sources, _input_roles(paths, log.sources)),
+            ingest_warnings=log.warnings,
+            navcert_version=__version__,
+        )
+        outputs = write_outputs(report, out_dir, pdf=options.pdf)
+        content = report_dict(report)
+    return FlightOutcome(
+        overall=report.overall,
+        exit_code=EXIT_CODES[report.overall],
+        report=content,
+        outputs=tuple(outputs),
+        timings_s=timings,
+    )
+
+
+def summary_text(report: Mapping[str, Any]) -> str:
+    """A short plain-text summary of a report.json dict: estimates, verdicts, overall."""
+
+    def f(x: Any, digits: int = 4) -> str:
+        return "—" if x is None else f"{x:.{digits}g}"
+
+    lines = [f"model: {report.get('model', '?')} ({report.get('headline_reason', '')})", ""]
+    lines.append(f"{'estimate':<24}{'value':>12}   {'σ':>10}  unit")
+    for name, e in report.get("estimates", {}).items():
+        lines.append(f"{name:<24}{f(e['value']):>12} ± {f(e['sigma'], 3):>10}  {e['unit']}")
+    lines += ["", f"{'criterion':<24}{'value':>12}   {'σ':>10}  {'limit':>8}  {'unit':<7} result"]
+    for v in report.get("verdicts", []):
+        lines.append(
+            f"{v['criterion']:<24}{f(v['value']):>12} ± {f(v['sigma'], 3):>10}  "
+            f"{f(v['limit'], 3):>8}  {v['unit']:<7} {v['result'].upper()}"
+        )
+    n_warn = len(report.get("warnings", []))
+    lines += ["", f"warnings: {n_warn}", f"overall: {str(report.get('overall', '?')).upper()}"]
+    return "\n".join(lines)
