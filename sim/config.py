@@ -1,0 +1,124 @@
+"""The simulator's one configuration record, :class:`SimConfig`.
+
+Defaults describe a navigation-grade INS on an An-148-style aircraft at about 50° N. Field
+names carry their unit; angles given in degrees (``_deg``, ``_deg_per_h``, ``_arcsec``) are the
+user-facing edge and are converted to radians inside the simulator. A ``None`` bias means
+"draw it from the stated 1σ with the seed".
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from sim.errors import SimConfigError
+
+PROFILES = ("an148", "straight", "racetrack")
+MODES = ("free", "corrected")
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """What to simulate (see the field comments for units and meaning)."""
+
+    profile: str = "an148"
+    duration_s: float = 9000.0
+    seed: int = 0
+    # --- start and flight -------------------------------------------------------------------
+    start_lat_deg: float = 50.0
+    start_lon_deg: float = 30.0
+    start_heading_deg: float = 0.0  # true heading of the first leg, clockwise from north
+    ground_alt_m: float = 150.0  # aerodrome ellipsoidal height (an148)
+    cruise_alt_m: float = 10_600.0  # ellipsoidal height of the cruise
+    speed_mps: float = 230.0  # cruise ground speed (no wind: TAS = ground speed)
+    turn_rate_deg_s: float = 1.5  # rate one-half
+    roll_rate_max_deg_s: float = 5.0
+    leg_s: float = 480.0  # racetrack leg length (time)
+    ground_align_s: float = 120.0  # an148: stationary time before the take-off roll
+    start_time_utc: str = "2026-06-15T08:00:00"  # true start of the flight (UTC)
+    # --- rates ------------------------------------------------------------------------------
+    imu_rate_hz: float = 100.0
+    ins_rate_hz: float = 50.0  # INS output stream rate; imu_rate / ins_rate must be an integer
+    gnss_rate_hz: float = 5.0  # imu_rate / gnss_rate must be an integer
+    # --- GNSS reference ---------------------------------------------------------------------
+    gnss_sigma_h_m: float = 0.5  # 1σ per horizontal axis (north and east), as reported
+    gnss_sigma_v_m: float = 1.0  # 1σ vertical
+    gnss_sigma_vel_mps: float = 0.05  # 1σ per velocity axis (N, E, D)
+    gnss_noise: bool = True  # False: the reference is exact (its reported σ stay as given)
+    gnss_outages_s: tuple[tuple[float, float], ...] = ()  # (start, end) s since flight start
+    lever_arm_b_m: Vec3 = (0.0, 0.0, 0.0)  # GNSS antenna position in body FRD from the INS
+    # --- IMU errors -------------------------------------------------------------------------
+    gyro_bias_deg_per_h: Vec3 | None = None  # constant part, body x/y/z; None: drawn
+    gyro_bias_sigma_deg_per_h: float = 0.01
+    gyro_bias_rw_deg_per_h_per_sqrt_h: float = 0.001
+    angle_random_walk_deg_per_sqrt_h: float = 0.002
+    accel_bias_ug: Vec3 | None = None  # constant part, body x/y/z; None: drawn
+    accel_bias_sigma_ug: float = 35.0
+    accel_bias_rw_ug_per_sqrt_h: float = 5.0
+    velocity_random_walk_ug_per_sqrt_hz: float = 20.0
+    gyro_scale_ppm: Vec3 = (0.0, 0.0, 0.0)
+    accel_scale_ppm: Vec3 = (0.0, 0.0, 0.0)
+    # the paper's model errors: the INS's Earth radius and gravity are wrong by these
+    radius_error_m: float = 0.0
+    gravity_error_mps2: float = 0.0
+    # --- the INS ----------------------------------------------------------------------------
+    mode: str = "free"  # "free" (baro-damped vertical) or "corrected" (K1/K2/K3 on GNSS)
+    omega0_radps: float | None = None  # corrected: triple pole at −ω0; None: 0.01·ω_s
+    gains: tuple[float, float, float] | None = None  # corrected: explicit (K1, K2, K3)
+    baro_time_constant_s: float = 100.0  # free: third-order baro loop, poles at −1/τ
+    baro_noise_m: float = 0.0  # 1σ white noise on the barometric altitude
+    initial_tilt_arcsec: tuple[float, float] = (0.0, 0.0)  # INS − truth tilt N, E at start
+    initial_heading_error_deg: float = 0.0
+    # --- recorder clocks ----------------------------------------------------------------------
+    clock_offset_s: float = 3.25  # add to INS stamps (as GPS time) at mid-flight to get GPS time
+    clock_drift_ppm: float = 5.0
+    label: str = field(default="")
+
+    def __post_init__(self) -> None:
+        check(self)
+
+    @property
+    def imu_per_ins(self) -> int:
+        return round(self.imu_rate_hz / self.ins_rate_hz)
+
+    @property
+    def imu_per_gnss(self) -> int:
+        return round(self.imu_rate_hz / self.gnss_rate_hz)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict of every field."""
+        return asdict(self)
+
+
+def _ratio_ok(a: float, b: float) -> bool:
+    r = a / b
+    return r >= 1.0 and abs(r - round(r)) < 1e-9
+
+
+def check(cfg: SimConfig) -> None:
+    """Raise :class:`SimConfigError` naming the first inconsistent field."""
+    if cfg.profile not in PROFILES:
+        raise SimConfigError("profile", f"{cfg.profile!r} is not one of {', '.join(PROFILES)}")
+    if cfg.mode not in MODES:
+        raise SimConfigError("mode", f"{cfg.mode!r} is not one of {', '.join(MODES)}")
+    if not cfg.duration_s > 0:
+        raise SimConfigError("duration_s", f"must be positive, got {cfg.duration_s}")
+    for name in ("imu_rate_hz", "ins_rate_hz", "gnss_rate_hz", "speed_mps", "turn_rate_deg_s"):
+        if not getattr(cfg, name) > 0:
+            raise SimConfigError(name, f"must be positive, got {getattr(cfg, name)}")
+    for name in ("ins_rate_hz", "gnss_rate_hz"):
+        if not _ratio_ok(cfg.imu_rate_hz, getattr(cfg, name)):
+            raise SimConfigError(
+                name,
+                f"imu_rate_hz ({cfg.imu_rate_hz}) must be an integer multiple of {name} "
+                f"({getattr(cfg, name)})",
+            )
+    if abs(cfg.start_lat_deg) > 80.0:
+        raise SimConfigError("start_lat_deg", "must be within ±80° (no polar navigation)")
+    for start, end in cfg.gnss_outages_s:
+        if not 0 <= start < end:
+            raise SimConfigError("gnss_outages_s", f"({start}, {end}) is not 0 ≤ start < end")
+    if cfg.profile == "an148" and cfg.cruise_alt_m <= cfg.ground_alt_m:
+        raise SimConfigError("cruise_alt_m", "must be above ground_alt_m")

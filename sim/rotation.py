@@ -1,0 +1,125 @@
+"""Vectorised unit-quaternion algebra (scalar first ``(w, x, y, z)``), shapes (..., 4).
+
+``q_nb`` represents ``C_nb`` (body FRD → NED): ``v_n = rotate(q_nb, v_b)``. Euler angles are
+the aerospace 3-2-1 sequence (yaw, pitch, roll), radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product p ⊗ q, shapes (..., 4) broadcast."""
+    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    """Inverse of a unit quaternion, (..., 4)."""
+    out = q.copy()
+    out[..., 1:] *= -1.0
+    return out
+
+
+def from_rotvec(rv: np.ndarray) -> np.ndarray:
+    """Unit quaternion of the rotation vector ``rv`` [rad], (..., 3) → (..., 4).
+
+    Uses the Taylor series below 1e-4 rad so that tiny increments keep full precision.
+    """
+    theta2 = np.sum(rv * rv, axis=-1)
+    theta = np.sqrt(theta2)
+    small = theta < 1e-4
+    safe = np.where(small, 1.0, theta)
+    k = np.where(small, 0.5 - theta2 / 48.0 + theta2 * theta2 / 3840.0, np.sin(0.5 * safe) / safe)
+    w = np.where(
+        small, 1.0 - theta2 / 8.0 + theta2 * theta2 / 384.0, np.cos(0.5 * np.where(small, 0, theta))
+    )
+    return np.concatenate([w[..., None], k[..., None] * rv], axis=-1)
+
+
+def to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] (..., 3) of unit quaternion(s) (..., 4), angle in [0, π]."""
+    q = np.where(q[..., :1] < 0.0, -q, q)
+    v = q[..., 1:]
+    s = np.sqrt(np.sum(v * v, axis=-1))
+    w = q[..., 0]
+    angle = 2.0 * np.arctan2(s, w)
+    small = s < 1e-8
+    safe = np.where(small, 1.0, s)
+    # for small s: angle/s ≈ 2/w (1 + s²/(3w²)) ; exact enough below 1e-8
+    k = np.where(small, 2.0 / w * (1.0 - s * s / (3.0 * w * w)), angle / safe)
+    result: np.ndarray = k[..., None] * v
+    return result
+
+
+def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (..., 3) by unit quaternions q (..., 4): C(q) @ v."""
+    qv = q[..., 1:]
+    t = 2.0 * np.cross(qv, v)
+    return v + q[..., :1] * t + np.cross(qv, t)
+
+
+def from_euler(yaw_rad: np.ndarray, pitch_rad: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
+    """q_nb from 3-2-1 Euler angles [rad] (shapes (n,)) → (n, 4)."""
+    cy, sy = np.cos(0.5 * yaw_rad), np.sin(0.5 * yaw_rad)
+    cp, sp = np.cos(0.5 * pitch_rad), np.sin(0.5 * pitch_rad)
+    cr, sr = np.cos(0.5 * roll_rad), np.sin(0.5 * roll_rad)
+    return np.stack(
+        [
+            cy * cp * cr + sy * sp * sr,
+            cy * cp * sr - sy * sp * cr,
+            cy * sp * cr + sy * cp * sr,
+            sy * cp * cr - cy * sp * sr,
+        ],
+        axis=-1,
+    )
+
+
+def to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(yaw, pitch, roll) [rad] of q_nb (..., 4); yaw in (−π, π]."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return yaw, pitch, roll
+
+
+def to_dcm(q: np.ndarray) -> np.ndarray:
+    """Direction cosine matrix (..., 3, 3) of q (..., 4)."""
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-2,
+    )
+
+
+def cumulative_product(q: np.ndarray) -> np.ndarray:
+    """Running products P_k = q_0 ⊗ q_1 ⊗ … ⊗ q_{k−1}, shape (n + 1, 4), P_0 = identity.
+
+    Computed by a parallel prefix scan (log₂ n vectorised passes), renormalised at the end.
+    """
+    n = q.shape[0]
+    out = np.empty((n + 1, 4))
+    out[0] = (1.0, 0.0, 0.0, 0.0)
+    out[1:] = q
+    step = 1
+    while step <= n:
+        # out[i] ← out[i − step] ⊗ out[i] for i ≥ step (Hillis–Steele inclusive scan)
+        out[step:] = multiply(out[:-step].copy(), out[step:])
+        step *= 2
+    out /= np.linalg.norm(out, axis=-1, keepdims=True)
+    return out
