@@ -1,0 +1,487 @@
+"""Low-level ArduPilot DataFlash (.bin) layout: FMT table, record index and bulk decoding.
+
+A DataFlash log is a sequence of records ``A3 95 <type> <payload>``; the payload layout of
+each type is declared by a FMT record (type 128, 89 bytes: Type B, Length B, Name 4s,
+Format 16s, Columns 64s). Modern firmware writes FMT records lazily, interleaved with data.
+
+The file is memory-mapped and scanned in chunks with numpy (no Python object per record):
+
+1. every ``A3 95 80`` position is tried as a FMT record and validated (name, format
+   characters, declared length = 3 + size of the format);
+2. the record chain is followed from the first record: each record's successor is at
+   ``offset + length[type]``. Within a chunk the chain is found by pointer doubling over the
+   candidate header positions; when a successor is not a header the bytes up to the next
+   header are garbage (reported, then skipped), and a last record that runs past the end of
+   the file is truncated (reported with its offset);
+3. FMT candidates not on the chain (a chance ``A3 95 80`` inside a payload) are discarded
+   and the chain is rebuilt if any of them had contributed a length.
+
+Only the offsets of the message types asked for are kept, so memory grows with the streams
+kept, not with the file. :func:`decode` gathers one type's records into an ``(n, length)``
+byte array and views it through a structured dtype built from the FMT format string;
+scaling follows pymavlink's ``FORMAT_TO_STRUCT`` (``c``/``C``/``e``/``E`` ×0.01, ``L``
+×1e-7), so decoded values equal pymavlink's.
+"""
+
+from __future__ import annotations
+
+import mmap
+import re
+from collections.abc import Collection, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ingest.errors import (
+    CorruptRecordError,
+    EmptyLogError,
+    IngestWarning,
+    UnsupportedFormatError,
+    WarningKind,
+)
+
+HEAD1 = 0xA3
+HEAD2 = 0x95
+HEADER = bytes((HEAD1, HEAD2))
+FMT_TYPE = 0x80
+FMT_LEN = 89
+FMT_FORMAT = "BBnNZ"
+FMT_COLUMNS = ("Type", "Length", "Name", "Format", "Columns")
+
+#: format character -> (numpy dtype, multiplier applied on decode), as pymavlink's table.
+FORMAT_CHARS: dict[str, tuple[str | tuple[str, tuple[int]], float | None]] = {
+    "a": (("<i2", (32,)), None),
+    "b": ("i1", None),
+    "B": ("u1", None),
+    "g": ("<f2", None),
+    "h": ("<i2", None),
+    "H": ("<u2", None),
+    "i": ("<i4", None),
+    "I": ("<u4", None),
+    "f": ("<f4", None),
+    "d": ("<f8", None),
+    "n": ("S4", None),
+    "N": ("S16", None),
+    "Z": ("S64", None),
+    "c": ("<i2", 0.01),
+    "C": ("<u2", 0.01),
+    "e": ("<i4", 0.01),
+    "E": ("<u4", 0.01),
+    "L": ("<i4", 1.0e-7),
+    "M": ("i1", None),
+    "q": ("<i8", None),
+    "Q": ("<u8", None),
+}
+
+#: bytes per chunk of the chain scan; bounds the scan's temporary memory.
+CHUNK_BYTES = 8 << 20
+#: at most this many garbage runs are reported one by one; the rest are summed up.
+MAX_GARBAGE_WARNINGS = 20
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9_]{1,4}$")
+
+
+@dataclass(frozen=True, slots=True)
+class MessageFormat:
+    """One FMT definition: type id, name, record length (bytes, with header), layout."""
+
+    type_id: int
+    name: str
+    length: int
+    format: str
+    columns: tuple[str, ...]
+    offset: int  # byte offset of the FMT record that defined it
+    dtype: np.dtype | None = None  # record layout with a 3-byte header; None if undecodable
+    problem: str = ""  # why the format cannot be decoded, if it cannot
+
+    @property
+    def decodable(self) -> bool:
+        return self.dtype is not None
+
+
+@dataclass(slots=True)
+class ScanResult:
+    """What one pass over the file found."""
+
+    path: Path
+    size_bytes: int
+    formats: dict[int, MessageFormat]  # type id -> format (on the record chain)
+    counts: dict[int, int]  # type id -> records on the chain
+    offsets: dict[int, np.ndarray]  # type id -> int64 record offsets, for the types kept
+    warnings: list[IngestWarning] = field(default_factory=list)
+    first_time: dict[int, int] = field(default_factory=dict)  # type id -> min leading time
+    last_time: dict[int, int] = field(default_factory=dict)  # type id -> max leading time
+    end_offset: int = 0  # byte offset just past the last complete record
+
+    def type_id(self, name: str) -> int | None:
+        for t, f in self.formats.items():
+            if f.name == name:
+                return t
+        return None
+
+
+def record_dtype(fmt: str, columns: Iterable[str]) -> np.dtype:
+    """Packed structured dtype of a record (3-byte header then the columns). Raises KeyError."""
+    names: list[str] = ["_head"]
+    formats: list[object] = ["V3"]
+    seen: set[str] = set()
+    for i, (ch, col) in enumerate(zip(fmt, columns, strict=True)):
+        base, _ = FORMAT_CHARS[ch]
+        name = col if col and col not in seen else f"_{col}_{i}"
+        seen.add(name)
+        names.append(name)
+        formats.append(base)
+    return np.dtype({"names": names, "formats": formats})
+
+
+def _text(raw: bytes) -> str:
+    return raw.split(b"\0", 1)[0].decode("ascii", errors="replace")
+
+
+def _parse_fmt(buf: np.ndarray, off: int) -> MessageFormat | str:
+    """The FMT record at ``off``, or a reason why it is not a valid FMT record."""
+    body = bytes(buf[off + 3 : off + FMT_LEN])
+    type_id, length = body[0], body[1]
+    name = _text(body[2:6])
+    fmt = _text(body[6:22])
+    cols_txt = _text(body[22:86])
+    columns = tuple(cols_txt.split(",")) if cols_txt else ()
+    if not _NAME_RE.match(name):
+        return f"FMT record has an invalid message name {name!r}"
+    if type_id == FMT_TYPE and (name != "FMT" or length != FMT_LEN):
+        return "FMT record redefines type 128 (FMT itself) inconsistently"
+    bad = sorted({c for c in fmt if c not in FORMAT_CHARS})
+    problem = ""
+    dtype: np.dtype | None = None
+    if bad:
+        problem = f"format {fmt!r} has unknown characters {bad}"
+    elif len(columns) != len(fmt):
+        problem = f"format {fmt!r} has {len(fmt)} fields but {len(columns)} column names"
+    else:
+        dtype = record_dtype(fmt, columns)
+        if dtype.itemsize != length:
+            problem = f"format {fmt!r} needs {dtype.itemsize} bytes but Length says {length}"
+            dtype = None
+    if length < 3:
+        return f"FMT record for {name} declares an impossible length {length}"
+    return MessageFormat(type_id, name, length, fmt, columns, off, dtype, problem)
+
+
+def _find(buf: np.ndarray, lo: int, hi: int, third: int | None = None) -> np.ndarray:
+    """Offsets in [lo, hi) where a record header starts (optionally of one type), int64."""
+    n = len(buf)
+    hi = min(hi, n - 2)
+    if hi <= lo:
+        return np.zeros(0, np.int64)
+    a = buf[lo:hi]
+    b = buf[lo + 1 : hi + 1]
+    m = (a == HEAD1) & (b == HEAD2)
+    if third is not None:
+        m &= buf[lo + 2 : hi + 2] == third
+    return np.flatnonzero(m).astype(np.int64) + lo
+
+
+def _chain(starts: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """Indices of the candidates reached from candidate 0 following successor links.
+
+    ``nxt[i]`` is the candidate index after ``i`` or ``len(nxt)`` (leave the chunk).
+    Pointer doubling: after k rounds every node within 2**k steps of node 0 is marked.
+    """
+    n = len(starts)
+    jump = np.append(nxt, n)  # sentinel n -> n
+    reached = np.zeros(n + 1, bool)
+    reached[0] = True
+    while True:
+        idx = np.flatnonzero(reached)
+        new = jump[idx]
+        if reached[new].all():
+            break
+        reached[new] = True
+        jump = jump[jump]
+    return np.flatnonzero(reached[:n])
+
+
+class _Scanner:
+    def __init__(self, path: Path, buf: np.ndarray, keep: Collection[str]) -> None:
+        self.path = path
+        self.buf = buf
+        self.keep = keep
+        self.warnings: list[IngestWarning] = []
+        self.garbage_runs = 0
+        self.garbage_bytes = 0
+
+    def _garbage(self, offset: int, count: int, where: str) -> None:
+        self.garbage_runs += 1
+        self.garbage_bytes += count
+        if self.garbage_runs <= MAX_GARBAGE_WARNINGS:
+            self.warnings.append(
+                IngestWarning(
+                    WarningKind.GARBAGE,
+                    f"{count} bytes that are not DataFlash records {where}; skipped to the "
+                    f"next record header",
+                    str(self.path),
+                    offset=offset,
+                    count=count,
+                )
+            )
+
+    def _truncated(self, offset: int, what: str) -> None:
+        self.warnings.append(
+            IngestWarning(
+                WarningKind.TRUNCATED,
+                f"file ends inside {what} at byte {offset}; kept every record before it",
+                str(self.path),
+                offset=offset,
+            )
+        )
+
+    def _is_header(self, pos: int, lens: np.ndarray) -> bool:
+        buf = self.buf
+        return (
+            pos + 2 < len(buf)
+            and buf[pos] == HEAD1
+            and buf[pos + 1] == HEAD2
+            and bool(lens[buf[pos + 2]] > 0)
+        )
+
+    def _next_header(self, pos: int, lens: np.ndarray) -> int:
+        """Offset of the first record header of a known type after ``pos`` (or file size)."""
+        n = len(self.buf)
+        lo = pos + 1
+        while lo < n:
+            hi = min(n, lo + CHUNK_BYTES)
+            cand = _find(self.buf, lo, hi)
+            cand = cand[lens[self.buf[cand + 2]] > 0]
+            if len(cand):
+                return int(cand[0])
+            lo = hi
+        return n
+
+    def run(self, formats: dict[int, MessageFormat]) -> ScanResult:
+        buf = self.buf
+        n = len(buf)
+        lens = np.zeros(257, np.int64)
+        for t, f in formats.items():
+            lens[t] = f.length
+        lens[FMT_TYPE] = FMT_LEN
+        keep_ids = {t for t, f in formats.items() if f.name in self.keep} | {FMT_TYPE}
+        lead = np.zeros(256, np.int8)  # 1: leading TimeUS (Q), 2: leading TimeMS (I)
+        for t, f in formats.items():
+            if f.columns and f.columns[0] == "TimeUS" and f.format[:1] == "Q":
+                lead[t] = 1
+            elif f.columns and f.columns[0] == "TimeMS" and f.format[:1] == "I":
+                lead[t] = 2
+        counts = np.zeros(256, np.int64)
+        tmin = np.full(256, np.iinfo(np.int64).max, np.int64)
+        tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
+        kept: dict[int, list[np.ndarray]] = {t: [] for t in keep_ids}
+        pos = 0
+        end = 0
+        margin = 300  # > longest record (255 + header)
+        while pos < n:
+            if not self._is_header(pos, lens):
+                nxt = self._next_header(pos, lens)
+                if nxt >= n and n - pos < 3 and bytes(buf[pos:n]) == HEADER[: n - pos]:
+                    self._truncated(pos, "a record header")
+                    break
+                where = "at the start of the file" if pos == 0 else "between records"
+                if nxt >= n:
+                    where = "at the end of the file"
+                self._garbage(pos, nxt - pos, where)
+                pos = nxt
+                continue
+            hi = min(n, pos + CHUNK_BYTES)
+            cand = _find(buf, pos, hi + margin)
+            cand = cand[lens[buf[cand + 2]] > 0]
+            nx = cand + lens[buf[cand + 2]]
+            j = np.searchsorted(cand, nx)
+            inside = (nx < hi) & (j < len(cand))
+            succ = np.where(inside, j, len(cand))
+            on = _chain(cand, succ)
+            nodes = cand[on]
+            last = int(on[-1])
+            last_next = int(nx[last])
+            # garbage between chained records: successor header is past the expected offset
+            gap_idx = on[:-1][cand[succ[on[:-1]]] != nx[on[:-1]]]
+            for g in gap_idx:
+                start = int(nx[g])
+                self._garbage(start, int(cand[succ[g]] - start), "between records")
+            if last_next > n:
+                name = formats[int(buf[nodes[-1] + 2])].name
+                self._truncated(
+                    int(nodes[-1]),
+                    f"a {name} record ({n - int(nodes[-1])} of {last_next - int(nodes[-1])} bytes)",
+                )
+                nodes = nodes[:-1]
+                last_next = n
+                end = int(nodes[-1] + lens[buf[nodes[-1] + 2]]) if len(nodes) else end
+            else:
+                end = last_next
+            types = buf[nodes + 2].astype(np.int64)
+            counts += np.bincount(types, minlength=256)[:256]
+            self._times(nodes, types, lead, tmin, tmax)
+            for t in keep_ids:
+                sel = nodes[types == t]
+                if len(sel):
+                    kept[t].append(sel)
+            if last_next >= n:
+                break
+            pos = last_next
+        if self.garbage_runs > MAX_GARBAGE_WARNINGS:
+            self.warnings.append(
+                IngestWarning(
+                    WarningKind.GARBAGE,
+                    f"{self.garbage_runs} garbage runs in all ({self.garbage_bytes} bytes); "
+                    f"only the first {MAX_GARBAGE_WARNINGS} are listed",
+                    str(self.path),
+                    count=self.garbage_bytes,
+                )
+            )
+        return ScanResult(
+            path=self.path,
+            size_bytes=n,
+            formats=formats,
+            counts={t: int(c) for t, c in enumerate(counts) if c},
+            offsets={
+                t: (np.concatenate(v) if v else np.zeros(0, np.int64)) for t, v in kept.items()
+            },
+            warnings=self.warnings,
+            first_time={t: int(v) for t, v in enumerate(tmin) if counts[t] and lead[t]},
+            last_time={t: int(v) for t, v in enumerate(tmax) if counts[t] and lead[t]},
+            end_offset=end,
+        )
+
+    def _times(
+        self,
+        nodes: np.ndarray,
+        types: np.ndarray,
+        lead: np.ndarray,
+        tmin: np.ndarray,
+        tmax: np.ndarray,
+    ) -> None:
+        """Update per-type min/max of the leading time field (TimeUS µs or TimeMS ms → µs)."""
+        buf = self.buf
+        for kind, width, scale, dt in ((1, 8, 1, "<u8"), (2, 4, 1000, "<u4")):
+            sel = lead[types] == kind
+            if not sel.any():
+                continue
+            o = nodes[sel]
+            raw = buf[o[:, None] + np.arange(3, 3 + width)].view(dt).reshape(-1)
+            t = raw.astype(np.int64) * scale
+            ty = types[sel]
+            np.minimum.at(tmin, ty, t)
+            np.maximum.at(tmax, ty, t)
+
+
+def open_buffer(path: Path) -> tuple[np.ndarray, mmap.mmap | None]:
+    """The file's bytes as a read-only uint8 array (memory-mapped; empty files raise)."""
+    size = path.stat().st_size
+    if size == 0:
+        raise EmptyLogError(path, "file is empty (0 bytes)")
+    with path.open("rb") as fh:
+        mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    return np.frombuffer(mm, dtype=np.uint8), mm
+
+
+def read_formats(path: Path, buf: np.ndarray) -> tuple[dict[int, MessageFormat], list[str]]:
+    """All plausible FMT records (offset order; first definition of a type wins) + problems."""
+    formats: dict[int, MessageFormat] = {}
+    problems: list[str] = []
+    n = len(buf)
+    lo = 0
+    while lo < n:
+        hi = min(n, lo + CHUNK_BYTES)
+        for off in _find(buf, lo, hi, FMT_TYPE):
+            off = int(off)
+            if off + FMT_LEN > n:
+                continue
+            got = _parse_fmt(buf, off)
+            if isinstance(got, str):
+                problems.append(f"{off}:{got}")
+                continue
+            formats.setdefault(got.type_id, got)
+        lo = hi
+    return formats, problems
+
+
+def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
+    """Index the record chain of ``buf`` (the bytes of ``path``), keeping ``keep`` offsets."""
+    if len(buf) < 3 or bytes(buf[:2]) != HEADER:
+        head = bytes(buf[:8]).hex(" ")
+        raise UnsupportedFormatError(
+            path, f"not a DataFlash log: no record header A3 95 at byte 0 (first bytes {head})"
+        )
+    all_formats, problems = read_formats(path, buf)
+    if FMT_TYPE not in all_formats:
+        raise CorruptRecordError(path, "no valid FMT record (type 128) found", offset=0)
+    formats = dict(all_formats)
+    for _ in range(3):
+        result = _Scanner(path, buf, keep).run(formats)
+        fmt_offsets = _fmt_chain_offsets(path, buf, result, formats)
+        stray = {t for t, f in formats.items() if t != FMT_TYPE and f.offset not in fmt_offsets}
+        if not stray:
+            break
+        formats = {t: f for t, f in formats.items() if t not in stray}
+    on_chain_problems = [p for p in problems if int(p.split(":", 1)[0]) in fmt_offsets]
+    for p in on_chain_problems:
+        off_s, reason = p.split(":", 1)
+        result.warnings.append(
+            IngestWarning(
+                WarningKind.UNDECODABLE,
+                f"corrupt FMT record: {reason}; records it would define are skipped as garbage",
+                str(path),
+                offset=int(off_s),
+            )
+        )
+    for f in formats.values():
+        if f.problem and result.counts.get(f.type_id):
+            result.warnings.append(
+                IngestWarning(
+                    WarningKind.UNDECODABLE,
+                    f"FMT record for {f.name} (type {f.type_id}) is corrupt: {f.problem}; "
+                    f"its {result.counts[f.type_id]} records are skipped",
+                    str(path),
+                    offset=f.offset,
+                    count=result.counts[f.type_id],
+                )
+            )
+    return result
+
+
+def _fmt_chain_offsets(
+    path: Path, buf: np.ndarray, result: ScanResult, formats: dict[int, MessageFormat]
+) -> set[int]:
+    """Offsets of the FMT records that lie on the record chain (a second, FMT-only pass)."""
+    return {int(o) for o in result.offsets.get(FMT_TYPE, np.zeros(0, np.int64))}
+
+
+def decode(
+    buf: np.ndarray, offsets: np.ndarray, fmt: MessageFormat, fields: Iterable[str] | None = None
+) -> dict[str, np.ndarray]:
+    """Decode the records at ``offsets`` into columns (scaled as pymavlink scales them).
+
+    Integer fields without a multiplier keep their integer dtype; scaled fields and floats
+    become float64; strings stay ``bytes`` (``S`` dtype). Each column has shape (n,), and
+    ``a`` arrays shape (n, 32).
+    """
+    if fmt.dtype is None:
+        raise ValueError(f"{fmt.name}: {fmt.problem}")
+    idx = offsets[:, None] + np.arange(fmt.length)
+    rows = np.ascontiguousarray(buf[idx]).view(fmt.dtype).reshape(-1)
+    wanted = set(fields) if fields is not None else None
+    out: dict[str, np.ndarray] = {}
+    for ch, col in zip(fmt.format, fmt.columns, strict=True):
+        if wanted is not None and col not in wanted:
+            continue
+        if col not in (rows.dtype.names or ()):  # duplicated or empty column name
+            continue
+        raw = rows[col]
+        mult = FORMAT_CHARS[ch][1]
+        if mult is not None:
+            out[col] = raw.astype(np.float64) * mult
+        elif raw.dtype.kind == "f":
+            out[col] = raw.astype(np.float64)
+        else:
+            out[col] = raw.copy()
+    return out
