@@ -1,0 +1,246 @@
+"""Single MCAP files (magic ``\\x89MCAP0\\r\\n``): ROS 2 CDR, ROS 1 and JSON channels.
+
+Each channel is decoded by its encodings: ``cdr`` (schema ``ros2msg``) with a ROS 2
+typestore, ``ros1`` (schema ``ros1msg``) with a ROS 1 typestore (both built from the
+file's schemas over bundled definitions), ``json`` with navcert's JSON schemas
+(``docs/mcap_json_schema.md``; ``foxglove.LocationFix`` too). Channels of other types or
+encodings are listed as ignored.
+
+Reading is sequential (``mcap.stream_reader.StreamReader``), so a file without summary
+section reads fine. The inventory comes from the summary when present, else from a first
+pass. A file cut short or damaged part-way keeps every message before the damage and gets a
+``TRUNCATED`` warning with the byte offset; damage before the first message is an error.
+
+A folder of ``.mcap`` files is a ROS 2 bag (:mod:`ingest.ros2`), not this format.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
+from ingest.flightlog import FlightLog
+from ingest.mcap_schema import schema_bytes
+from ingest.registry import RoleOverrides
+from ingest.ros_common import (
+    META_KEY,
+    Container,
+    meta_json,
+    parse_meta,
+    read_container,
+    typestore_for,
+)
+from ingest.ros_decode import SUPPORTED_TYPES, Encoding
+from ingest.ros_encode import json_topics, navcert_metadata, ros_topics
+from ingest.ros_roles import TopicInfo
+from ingest.ros_write import check_target, merged
+
+FORMAT = "mcap"
+MAGIC = b"\x89MCAP0\r\n"
+McapEncoding = Literal["ros2", "json"]
+
+
+def sniff(path: Path, head: bytes) -> bool:
+    """A single MCAP file by its magic."""
+    return path.is_file() and head.startswith(MAGIC)
+
+
+def normalize_type(name: str) -> str:
+    """``sensor_msgs/Imu`` → ``sensor_msgs/msg/Imu``; other names unchanged."""
+    parts = name.split("/")
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else name
+
+
+@dataclass
+class _Scan:
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)
+    t_min: int | None = None
+    t_max: int | None = None
+    meta: dict[str, str] | None = None
+    damage: str | None = None
+    damage_offset: int | None = None
+
+
+def _records(
+    fh: io.BufferedReader, scan: _Scan, path: Path
+) -> Iterator[Header | Schema | Channel | Message | Metadata]:
+    """Yield the records of interest; on damage record where and stop."""
+    reader = StreamReader(fh, record_size_limit=1 << 30)
+    it = reader.records
+    good = 0
+    while True:
+        try:
+            rec = next(it)
+        except StopIteration:
+            return
+        except (McapError, ValueError, OSError, EOFError, MemoryError, KeyError) as err:
+            scan.damage = f"{type(err).__name__}: {err}"
+            scan.damage_offset = good
+            return
+        good = fh.tell()
+        if isinstance(rec, Header | Schema | Channel | Message | Metadata):
+            yield rec
+
+
+def _scan(path: Path) -> _Scan:
+    scan = _Scan()
+    with path.open("rb") as fh:
+        for rec in _records(fh, scan, path):  # type: ignore[arg-type]
+            if isinstance(rec, Message):
+                scan.counts[rec.channel_id] = scan.counts.get(rec.channel_id, 0) + 1
+                t = rec.log_time
+                scan.t_min = t if scan.t_min is None else min(scan.t_min, t)
+                scan.t_max = t if scan.t_max is None else max(scan.t_max, t)
+            elif isinstance(rec, Schema):
+                scan.schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                scan.channels[rec.id] = rec
+            elif isinstance(rec, Header):
+                scan.header = rec
+            elif isinstance(rec, Metadata) and rec.name == META_KEY:
+                scan.meta = dict(rec.metadata)
+    return scan
+
+
+def _encoding(ch: Channel, sc: Schema | None) -> Encoding | None:
+    if ch.message_encoding == "cdr":
+        return "cdr"
+    if ch.message_encoding == "ros1":
+        return "ros1"
+    if ch.message_encoding == "json" and sc is not None:
+        return "json"
+    return None
+
+
+def read(path: Path, roles: RoleOverrides) -> FlightLog:
+    """Read one MCAP file into a FlightLog."""
+    path = Path(path)
+    scan = _scan(path)
+    if scan.header is None:
+        raise CorruptRecordError(path, f"no MCAP header record ({scan.damage})", offset=0)
+    warnings: list[IngestWarning] = []
+    if scan.damage is not None:
+        if not scan.counts:
+            raise CorruptRecordError(
+                path, f"damaged before the first message ({scan.damage})", offset=scan.damage_offset
+            )
+        warnings.append(
+            IngestWarning(
+                WarningKind.TRUNCATED,
+                f"MCAP file ends or is damaged after {sum(scan.counts.values())} messages "
+                f"({scan.damage}); the messages before it are kept",
+                str(path),
+                offset=scan.damage_offset,
+            )
+        )
+    topics: dict[str, TopicInfo] = {}
+    encodings: dict[str, Encoding] = {}
+    chan_topic: dict[int, str] = {}
+    defs: dict[int, list[tuple[str, str]]] = {1: [], 2: []}
+    for cid, ch in scan.channels.items():
+        sc = scan.schemas.get(ch.schema_id)
+        msgtype = normalize_type(sc.name) if sc else "(no schema)"
+        enc = _encoding(ch, sc)
+        prev = topics.get(ch.topic)
+        n = scan.counts.get(cid, 0) + (prev.count if prev else 0)
+        # a topic is decodable only with a known type and encoding
+        label = msgtype if enc is not None else f"{msgtype} [{ch.message_encoding}]"
+        topics[ch.topic] = TopicInfo(ch.topic, label, n)
+        if enc is not None and msgtype in SUPPORTED_TYPES:
+            encodings[ch.topic] = enc
+            chan_topic[cid] = ch.topic
+        if sc is not None and sc.encoding in ("ros1msg", "ros2msg"):
+            defs[1 if sc.encoding == "ros1msg" else 2].append(
+                (msgtype, sc.data.decode("utf-8", "replace"))
+            )
+    store1, _ = typestore_for(defs[1], 1) if defs[1] else (None, [])
+    store2, _ = typestore_for(defs[2], 2) if defs[2] else (None, [])
+    stores = {t: (store1 if e == "ros1" else store2) for t, e in encodings.items() if e != "json"}
+
+    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
+        sub = _Scan()
+        with path.open("rb") as fh:
+            for rec in _records(fh, sub, path):  # type: ignore[arg-type]
+                if isinstance(rec, Message):
+                    topic = chan_topic.get(rec.channel_id)
+                    if topic is not None and topic in wanted:
+                        yield topic, rec.log_time, rec.data
+
+    header = scan.header
+    profile = header.profile or "(none)"
+    details = {
+        "storage": "mcap",
+        "profile": profile,
+        "library": header.library,
+        "serialization": ", ".join(sorted({ch.message_encoding for ch in scan.channels.values()})),
+        "ros_distro": "unknown",
+    }
+    meta = parse_meta(scan.meta.get("json", "")) if scan.meta else None
+    dur = (
+        (scan.t_max - scan.t_min) / 1e9
+        if scan.t_min is not None and scan.t_max is not None
+        else 0.0
+    )
+    container = Container(
+        path,
+        FORMAT,
+        [path],
+        list(topics.values()),
+        encodings,
+        None,
+        messages,
+        details,
+        warnings,
+        meta,
+        dur,
+    )
+    container.topic_stores = {t: s for t, s in stores.items() if s is not None}
+    return read_container(container, roles)
+
+
+def write(log: FlightLog, path: Path, encoding: McapEncoding = "ros2") -> None:
+    """Write ``log`` as one MCAP file: ROS 2 CDR channels (profile ros2) or JSON channels."""
+    path = Path(path)
+    check_target(log, path)
+    if encoding not in ("ros2", "json"):
+        raise IngestError(path, f"unknown MCAP encoding {encoding!r}; use 'ros2' or 'json'")
+    store = get_typestore(Stores.ROS2_HUMBLE) if encoding == "ros2" else None
+    topics = ros_topics(log) if encoding == "ros2" else json_topics(log)
+    with path.open("wb") as fh:
+        w = Writer(fh, compression=CompressionType.ZSTD)
+        w.start(profile="ros2" if encoding == "ros2" else "", library="navcert")
+        chans = []
+        schema_ids: dict[str, int] = {}
+        for t in topics:
+            if t.msgtype not in schema_ids:
+                if store is not None:
+                    text, _ = store.generate_msgdef(t.msgtype, ros_version=2)
+                    schema_ids[t.msgtype] = w.register_schema(t.msgtype, "ros2msg", text.encode())
+                else:
+                    schema_ids[t.msgtype] = w.register_schema(
+                        t.msgtype, "jsonschema", schema_bytes(t.msgtype)
+                    )
+            chans.append(
+                w.register_channel(t.topic, "cdr" if store else "json", schema_ids[t.msgtype])
+            )
+        w.add_metadata(META_KEY, {"json": meta_json(navcert_metadata(log))})
+        seq = [0] * len(topics)
+        for t_ns, k, raw in merged(topics, store, store.serialize_cdr if store else None):
+            w.add_message(
+                chans[k], log_time=t_ns, data=bytes(raw), publish_time=t_ns, sequence=seq[k]
+            )
+            seq[k] += 1
+        w.finish()  # type: ignore[no-untyped-call]

@@ -1,0 +1,129 @@
+"""ROS 1 bags (format 2.0, magic ``#ROSBAG V2.0\\n``), read and written through rosbags.
+
+Message definitions stored in the bag's connection records are used to decode (bundled
+Noetic definitions as fallback); decoding, roles and conversions are shared with ROS 2 and
+MCAP (:mod:`ingest.ros_common`). A bag whose index is missing (recording interrupted) or
+damaged is refused with the reason rosbags gives and the file name; ``rosbag reindex``
+repairs such bags.
+
+The writer produces an uncompressed bag with the topics of :mod:`ingest.ros_encode` and
+one ``/navcert/metadata`` ``std_msgs/String`` message (JSON: clocks, altitude datum) that
+the reader uses to restore the streams' clocks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+from rosbags.interfaces import Connection
+from rosbags.rosbag1 import Reader, ReaderError, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from ingest.errors import CorruptRecordError, IngestError
+from ingest.flightlog import FlightLog
+from ingest.registry import RoleOverrides
+from ingest.ros_common import (
+    META_TOPIC,
+    Container,
+    meta_json,
+    parse_meta,
+    read_container,
+    typestore_for,
+)
+from ingest.ros_decode import STRING, Encoding
+from ingest.ros_encode import navcert_metadata, ros_topics
+from ingest.ros_roles import TopicInfo
+from ingest.ros_write import check_target, merged
+
+FORMAT = "ros1"
+MAGIC = b"#ROSBAG V2.0\n"
+
+
+def sniff(path: Path, head: bytes) -> bool:
+    """ROS 1 bag version 2.0 by its first line."""
+    return head.startswith(MAGIC)
+
+
+def read(path: Path, roles: RoleOverrides) -> FlightLog:
+    """Read a ROS 1 bag into a FlightLog."""
+    path = Path(path)
+    try:
+        reader = Reader(path)
+        reader.open()
+    except ReaderError as err:
+        raise CorruptRecordError(path, f"cannot open ROS 1 bag ({err})") from err
+    except OSError as err:
+        raise IngestError(path, f"cannot open ROS 1 bag: {err}") from err
+    try:
+        return _read_open(path, reader, roles)
+    finally:
+        reader.close()
+
+
+def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
+    conns = reader.connections
+    topics: dict[str, TopicInfo] = {}
+    by_topic: dict[str, list[Connection]] = {}
+    for c in conns:
+        prev = topics.get(c.topic)
+        topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (prev.count if prev else 0))
+        by_topic.setdefault(c.topic, []).append(c)
+    store, skipped = typestore_for([(c.msgtype, c.msgdef.data) for c in conns], ros_version=1)
+
+    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
+        sel = [c for t in wanted for c in by_topic.get(t, [])]
+        if not sel:
+            return
+        try:
+            for conn, t, raw in reader.messages(connections=sel):
+                yield conn.topic, t, raw
+        except ReaderError as err:
+            raise CorruptRecordError(path, f"damaged ROS 1 bag ({err})") from err
+
+    meta = None
+    meta_info = topics.get(META_TOPIC)
+    if meta_info is not None and meta_info.msgtype == STRING:
+        for _, _, raw in messages({META_TOPIC}):
+            msg = store.deserialize_ros1(raw, STRING)
+            meta = parse_meta(getattr(msg, "data", ""))
+            break
+    details = {"storage": "rosbag1", "serialization": "ros1", "ros_distro": "ros1"}
+    if skipped:
+        details["definitions_not_parsed"] = ", ".join(skipped)
+    encodings: dict[str, Encoding] = dict.fromkeys(topics, "ros1")
+    dur = reader.duration / 1e9 if reader.message_count else 0.0
+    container = Container(
+        path,
+        FORMAT,
+        [path],
+        list(topics.values()),
+        encodings,
+        store,
+        messages,
+        details,
+        [],
+        meta,
+        dur,
+    )
+    return read_container(container, roles)
+
+
+def write(log: FlightLog, path: Path) -> None:
+    """Write ``log`` as a ROS 1 bag at ``path`` (which must not exist)."""
+    path = Path(path)
+    check_target(log, path)
+    store = get_typestore(Stores.ROS1_NOETIC)
+    topics = ros_topics(log)
+    writer = Writer(path)
+    writer.open()
+    try:
+        conns = [writer.add_connection(t.topic, t.msgtype, typestore=store) for t in topics]
+        meta_conn = writer.add_connection(META_TOPIC, STRING, typestore=store)
+        t_first = min(int(t.t_ns[0]) for t in topics if len(t.t_ns)) if topics else 0
+        text = store.types[STRING](data=meta_json(navcert_metadata(log)))
+        writer.write(meta_conn, max(t_first, 0), store.serialize_ros1(text, STRING))
+        for t, k, raw in merged(topics, store, store.serialize_ros1):
+            writer.write(conns[k], t, raw)
+    finally:
+        writer.close()

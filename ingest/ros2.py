@@ -1,0 +1,189 @@
+"""ROS 2 bags: a directory with ``metadata.yaml`` and sqlite3 (``.db3``) or MCAP storage.
+
+Recognised (``sniff``) as: a directory holding ``metadata.yaml`` or ``.db3``/``.mcap``
+files, or a single ``.db3`` file (``SQLite format 3\\0``). A directory of ``.mcap`` files
+without ``metadata.yaml`` is refused with a message telling the user to open the ``.mcap``
+files directly (each is then format ``mcap``); a single ``.mcap`` file is format ``mcap``.
+Only CDR serialisation is supported; any other ``serialization_format`` is refused up front,
+naming the topic and the format.
+
+Reading goes through ``rosbags.rosbag2.Reader``; decoding, roles and conversions are shared
+with ROS 1 and MCAP (:mod:`ingest.ros_common`). Writing (:func:`write`) produces a rosbag2
+version-9 bag with the topics of :mod:`ingest.ros_encode` and the navcert metadata in
+``custom_data``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Literal
+
+from rosbags.interfaces import Connection
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from ingest.errors import CorruptRecordError, IngestError, UnsupportedFormatError
+from ingest.flightlog import FlightLog
+from ingest.registry import RoleOverrides
+from ingest.ros_common import (
+    META_KEY,
+    Container,
+    meta_json,
+    parse_meta,
+    read_container,
+    typestore_for,
+)
+from ingest.ros_decode import Encoding
+from ingest.ros_encode import navcert_metadata, ros_topics
+from ingest.ros_roles import TopicInfo
+from ingest.ros_write import check_target, merged
+
+FORMAT = "ros2"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+Storage = Literal["sqlite3", "mcap"]
+
+
+def sniff(path: Path, head: bytes) -> bool:
+    """A bag directory (metadata.yaml or storage files) or a ``.db3`` sqlite file."""
+    if path.is_dir():
+        return (path / "metadata.yaml").is_file() or any(
+            p.suffix in (".db3", ".mcap") for p in path.iterdir()
+        )
+    return head.startswith(SQLITE_MAGIC)
+
+
+def _check_metadata(path: Path) -> None:
+    """Clear errors for the two ways a bag directory is unusable before rosbags sees it."""
+    meta = path / "metadata.yaml"
+    if not meta.is_file():
+        files = sorted(p.name for p in path.iterdir() if p.suffix in (".db3", ".mcap"))
+        hint = (
+            f"open the .mcap files directly, each is a standalone MCAP file ({', '.join(files)})"
+            if any(f.endswith(".mcap") for f in files)
+            else "recreate it with `ros2 bag reindex`"
+        )
+        raise UnsupportedFormatError(
+            path, f"folder has no metadata.yaml, so it is not a complete ROS 2 bag; {hint}"
+        )
+    from ruamel.yaml import YAML
+    from ruamel.yaml.error import YAMLError
+
+    try:
+        doc = YAML(typ="safe").load(meta.read_text(encoding="utf-8"))
+        topics = doc["rosbag2_bagfile_information"]["topics_with_message_count"]
+        formats = {
+            t["topic_metadata"]["name"]: t["topic_metadata"]["serialization_format"] for t in topics
+        }
+    except (YAMLError, KeyError, TypeError, OSError) as err:
+        raise IngestError(meta, f"cannot read the bag metadata: {err}") from err
+    bad = {t: f for t, f in formats.items() if f != "cdr"}
+    if bad:
+        listed = ", ".join(f"{t} ({f!r})" for t, f in sorted(bad.items()))
+        raise UnsupportedFormatError(
+            meta,
+            f"unsupported serialization format {sorted(set(bad.values()))!r} "
+            f"for topics {listed}; only 'cdr' is supported",
+        )
+
+
+def read(path: Path, roles: RoleOverrides) -> FlightLog:
+    """Read a ROS 2 bag directory (or a ``.db3`` file) into a FlightLog."""
+    path = Path(path)
+    if path.is_dir():
+        _check_metadata(path)
+    try:
+        reader = Reader(path)
+        reader.open()
+    except (ReaderError, FileNotFoundError) as err:
+        raise IngestError(path, f"cannot open ROS 2 bag: {err}") from err
+    try:
+        return _read_open(path, reader, roles)
+    finally:
+        reader.close()
+
+
+def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
+    conns = reader.connections
+    topics: dict[str, TopicInfo] = {}
+    for c in conns:
+        prev = topics.get(c.topic)
+        topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (prev.count if prev else 0))
+    defs = [
+        (c.msgtype, c.msgdef.data) for c in conns if c.msgdef.data and c.msgdef.format.name == "MSG"
+    ]
+    store, skipped = typestore_for(defs, ros_version=2)
+    storage = reader.storage
+    files = [Path(p) for p in getattr(storage, "paths", [])] or (
+        sorted(
+            p for p in path.iterdir() if p.suffix in (".db3", ".mcap") or p.name == "metadata.yaml"
+        )
+        if path.is_dir()
+        else [path]
+    )
+    md = getattr(storage, "metadata", None)
+    custom = getattr(md, "custom", None) or {}
+    meta = parse_meta(custom[META_KEY]) if META_KEY in custom else None
+    ident = "mcap" if any(f.suffix == ".mcap" for f in files) else "sqlite3"
+    details = {
+        "storage": ident,
+        "serialization": "cdr",
+        "ros_distro": str(reader.ros_distro or "unknown"),
+        "compression": str(reader.compression_mode or "none"),
+    }
+    if skipped:
+        details["definitions_not_parsed"] = ", ".join(skipped)
+    by_topic: dict[str, list[Connection]] = {}
+    for c in conns:
+        by_topic.setdefault(c.topic, []).append(c)
+
+    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
+        sel = [c for t in wanted for c in by_topic.get(t, [])]
+        if not sel:
+            return
+        try:
+            for conn, t, raw in reader.messages(connections=sel):
+                yield conn.topic, t, raw
+        except Exception as err:  # sqlite3/mcap storage errors on damaged files
+            raise CorruptRecordError(path, f"cannot read bag messages: {err}") from err
+
+    encodings: dict[str, Encoding] = dict.fromkeys(topics, "cdr")
+    dur = reader.duration / 1e9 if reader.message_count else 0.0
+    container = Container(
+        path,
+        FORMAT,
+        files,
+        list(topics.values()),
+        encodings,
+        store,
+        messages,
+        details,
+        [],
+        meta,
+        dur,
+    )
+    return read_container(container, roles)
+
+
+def write(log: FlightLog, path: Path, storage: Storage | None = None) -> None:
+    """Write ``log`` as a ROS 2 bag directory at ``path`` (which must not exist).
+
+    ``storage`` "sqlite3" (default) or "mcap"; when None, a path ending in ``.mcap`` or
+    ``_mcap`` selects MCAP storage. Topics: see :mod:`ingest.ros_encode`.
+    """
+    path = Path(path)
+    check_target(log, path)
+    if storage is None:
+        storage = "mcap" if path.suffix == ".mcap" or path.name.endswith("_mcap") else "sqlite3"
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    topics = ros_topics(log)
+    writer = Writer(path, version=9, storage_plugin=plugin)
+    writer.set_custom_data(META_KEY, meta_json(navcert_metadata(log)))
+    writer.open()
+    try:
+        conns = [writer.add_connection(t.topic, t.msgtype, typestore=store) for t in topics]
+        for t, k, raw in merged(topics, store, store.serialize_cdr):
+            writer.write(conns[k], t, raw)
+    finally:
+        writer.close()

@@ -1,0 +1,334 @@
+"""Decode serialised ROS / JSON navigation messages of one topic into flat numpy columns.
+
+A :class:`TopicDecoder` takes a topic's raw messages one by one (``add``) and decodes them
+in batches of :data:`BATCH` messages into a float64 array of shape ``(n, k)``, whose ``k``
+columns are the message's numeric fields in definition order (:data:`FIELDS`). Two paths:
+
+* **bulk**: for message types whose only variable-length field is ``header.frame_id``
+  (Imu, NavSatFix, TwistStamped, TwistWithCovarianceStamped), a batch of equal-length
+  messages is one byte matrix and each field a strided column of it (CDR little-endian
+  with its alignment rules, or ROS 1's packed layout). The first message of every batch is
+  also decoded by rosbags' typestore and must agree exactly, otherwise the batch falls
+  back to the other path — a layout surprise costs speed, never a wrong number.
+* **per message**: rosbags' typestore (``deserialize_cdr`` / ``deserialize_ros1``) or
+  ``json.loads`` for JSON-encoded MCAP channels, then the same fields are read by name.
+
+Header stamps become int64 ns (``sec * 1e9 + nanosec``). Frame conversion to NED/FRD is
+not done here but in :mod:`ingest.ros_assemble` via :mod:`ingest.ros_convert`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from operator import attrgetter
+from typing import Any, Literal
+
+import numpy as np
+from rosbags.typesys.store import Typestore
+
+Encoding = Literal["cdr", "ros1", "json"]
+BATCH = 4096
+
+IMU = "sensor_msgs/msg/Imu"
+NAVSATFIX = "sensor_msgs/msg/NavSatFix"
+TWIST = "geometry_msgs/msg/TwistStamped"
+TWIST_COV = "geometry_msgs/msg/TwistWithCovarianceStamped"
+ODOMETRY = "nav_msgs/msg/Odometry"
+STRING = "std_msgs/msg/String"
+J_LOCATION_FIX = "foxglove.LocationFix"
+J_INS = "navcert.InsSolution"
+J_IMU = "navcert.Imu"
+J_GNSS_VEL = "navcert.GnssVelocity"
+
+
+def _vec(prefix: str, axes: str = "xyz") -> list[tuple[str, str, int]]:
+    return [(f"{prefix}.{a}", "f8", 1) for a in axes]
+
+
+#: message type → its numeric fields in serialisation order: (attribute path, dtype, count).
+FIELDS: dict[str, list[tuple[str, str, int]]] = {
+    IMU: [
+        *_vec("orientation", "xyzw"),
+        ("orientation_covariance", "f8", 9),
+        *_vec("angular_velocity"),
+        ("angular_velocity_covariance", "f8", 9),
+        *_vec("linear_acceleration"),
+        ("linear_acceleration_covariance", "f8", 9),
+    ],
+    NAVSATFIX: [
+        ("status.status", "i1", 1),
+        ("status.service", "u2", 1),
+        ("latitude", "f8", 1),
+        ("longitude", "f8", 1),
+        ("altitude", "f8", 1),
+        ("position_covariance", "f8", 9),
+        ("position_covariance_type", "u1", 1),
+    ],
+    TWIST: [*_vec("twist.linear"), *_vec("twist.angular")],
+    TWIST_COV: [
+        *_vec("twist.twist.linear"),
+        *_vec("twist.twist.angular"),
+        ("twist.covariance", "f8", 36),
+    ],
+    ODOMETRY: [
+        *_vec("pose.pose.position"),
+        *_vec("pose.pose.orientation", "xyzw"),
+        ("pose.covariance", "f8", 36),
+        *_vec("twist.twist.linear"),
+        *_vec("twist.twist.angular"),
+        ("twist.covariance", "f8", 36),
+    ],
+}
+#: types whose bytes are a fixed layout once header.frame_id's length is known.
+BULK_TYPES = frozenset({IMU, NAVSATFIX, TWIST, TWIST_COV})
+
+#: JSON schema name → flat column names (missing keys decode as NaN).
+JSON_FIELDS: dict[str, list[str]] = {
+    J_LOCATION_FIX: [
+        "latitude",
+        "longitude",
+        "altitude",
+        *[f"position_covariance.{i}" for i in range(9)],
+        "position_covariance_type",
+        "fix_type",
+    ],
+    J_INS: [
+        "lat_deg",
+        "lon_deg",
+        "alt_m",
+        *[f"vel_ned_mps.{i}" for i in range(3)],
+        *[f"q_nb_wxyz.{i}" for i in range(4)],
+        *[f"rpy_rad.{i}" for i in range(3)],
+        *[f"fsp_b_mps2.{i}" for i in range(3)],
+        *[f"rate_b_radps.{i}" for i in range(3)],
+    ],
+    J_IMU: [*[f"gyro_b_radps.{i}" for i in range(3)], *[f"accel_b_mps2.{i}" for i in range(3)]],
+    J_GNSS_VEL: [*[f"vel_ned_mps.{i}" for i in range(3)], "sigma_vel_mps"],
+}
+
+SUPPORTED_TYPES = frozenset(FIELDS) | frozenset(JSON_FIELDS)
+
+
+def width(msgtype: str) -> int:
+    """Number of flat float columns of ``msgtype``."""
+    if msgtype in JSON_FIELDS:
+        return len(JSON_FIELDS[msgtype])
+    return sum(c for _, _, c in FIELDS[msgtype])
+
+
+class DecodeError(Exception):
+    """One message could not be decoded; ``index`` is its position in the topic."""
+
+    def __init__(self, index: int, reason: str) -> None:
+        self.index = index
+        super().__init__(reason)
+
+
+@dataclass(frozen=True, slots=True)
+class TopicData:
+    """One topic's decoded messages.
+
+    ``values`` has shape (n, k) in the order of :data:`FIELDS` / :data:`JSON_FIELDS`;
+    ``t_stamp_ns`` is the header/timestamp stamp (0 where the message's stamp was zero) and
+    ``t_recv_ns`` the container's log (receive) time, both int64 ns, shape (n,).
+    """
+
+    topic: str
+    msgtype: str
+    values: np.ndarray
+    t_stamp_ns: np.ndarray
+    t_recv_ns: np.ndarray
+    frame_id: str
+    bulk_batches: int = 0
+    slow_batches: int = 0
+
+
+def _getter(path: str) -> Callable[[Any], Any]:
+    return attrgetter(path)
+
+
+class TopicDecoder:
+    """Accumulates raw messages of one topic and decodes them in batches (see module doc)."""
+
+    def __init__(self, topic: str, msgtype: str, encoding: Encoding, typestore: Typestore | None):
+        if msgtype not in SUPPORTED_TYPES:
+            raise ValueError(f"no decoder for {msgtype}")
+        self.topic = topic
+        self.msgtype = msgtype
+        self.encoding = encoding
+        self.typestore = typestore
+        self._k = width(msgtype)
+        self._raws: list[bytes] = []
+        self._recv: list[int] = []
+        self._recv_done: list[int] = []
+        self.errors: list[DecodeError] = []
+        self._out_vals: list[np.ndarray] = []
+        self._out_stamp: list[np.ndarray] = []
+        self._count = 0
+        self._frame_id = ""
+        self._bulk = 0
+        self._slow = 0
+        self._getters = [(_getter(p), c) for p, _, c in FIELDS.get(msgtype, [])]
+
+    def add(self, raw: bytes | memoryview, t_recv_ns: int) -> None:
+        """Queue one serialised message received at ``t_recv_ns`` (int ns)."""
+        self._raws.append(bytes(raw))
+        self._recv.append(t_recv_ns)
+        if len(self._raws) >= BATCH:
+            self._flush()
+
+    def finish(self) -> TopicData:
+        """Decode what is queued and return the topic's columns."""
+        self._flush()
+        k = self._k
+        vals = np.concatenate(self._out_vals) if self._out_vals else np.empty((0, k))
+        stamp = np.concatenate(self._out_stamp) if self._out_stamp else np.empty(0, dtype=np.int64)
+        recv = np.asarray(self._recv_done, dtype=np.int64)
+        return TopicData(
+            self.topic, self.msgtype, vals, stamp, recv, self._frame_id, self._bulk, self._slow
+        )
+
+    # ---- internals -----------------------------------------------------------------------
+    def _flush(self) -> None:
+        if not self._raws:
+            return
+        raws, self._raws = self._raws, []
+        recv, self._recv = self._recv, []
+        start = self._count
+        got = None
+        if self.encoding != "json" and self.msgtype in BULK_TYPES:
+            got = self._bulk_decode(raws, start)
+        if got is not None:
+            vals, stamp = got
+            self._bulk += 1
+        else:
+            vals, stamp, ok = self._slow_decode(raws, start)
+            self._slow += 1
+            if not ok.all():
+                vals, stamp = vals[ok], stamp[ok]
+                recv = [r for r, k in zip(recv, ok, strict=True) if k]
+        self._out_vals.append(vals)
+        self._out_stamp.append(stamp)
+        self._recv_done.extend(recv)
+        self._count += len(raws)
+
+    def _deserialize(self, raw: bytes, index: int) -> Any:
+        assert self.typestore is not None
+        try:
+            if self.encoding == "cdr":
+                return self.typestore.deserialize_cdr(raw, self.msgtype)
+            return self.typestore.deserialize_ros1(raw, self.msgtype)
+        except Exception as err:  # rosbags raises several unrelated types on bad bytes
+            raise DecodeError(index, f"cannot deserialise {self.msgtype}: {err}") from err
+
+    def _row(self, msg: Any) -> tuple[list[float], int, str]:
+        row: list[float] = []
+        for get, count in self._getters:
+            v = get(msg)
+            if count == 1:
+                row.append(float(v))
+            else:
+                row.extend(float(x) for x in v)
+        st = msg.header.stamp
+        return row, int(st.sec) * 1_000_000_000 + int(st.nanosec), str(msg.header.frame_id)
+
+    def _slow_decode(
+        self, raws: list[bytes], start: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-message decode; undecodable messages are recorded in ``errors`` and masked."""
+        n = len(raws)
+        vals = np.empty((n, self._k))
+        stamp = np.empty(n, dtype=np.int64)
+        ok = np.ones(n, dtype=bool)
+        for i, raw in enumerate(raws):
+            try:
+                if self.encoding == "json":
+                    row, st, fid = _json_row(raw, self.msgtype, start + i)
+                else:
+                    row, st, fid = self._row(self._deserialize(raw, start + i))
+            except DecodeError as err:
+                self.errors.append(err)
+                ok[i] = False
+                continue
+            vals[i] = row
+            stamp[i] = st
+            if not self._frame_id:
+                self._frame_id = fid
+        return vals, stamp, ok
+
+    def _bulk_decode(self, raws: list[bytes], start: int) -> tuple[np.ndarray, np.ndarray] | None:
+        size = len(raws[0])
+        if size < 16 or any(len(r) != size for r in raws):
+            return None
+        buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), size)
+        cdr = self.encoding == "cdr"
+        if cdr and not (np.all(buf[:, 0] == 0) and np.all(buf[:, 1] == 1)):
+            return None  # not CDR little-endian
+        strlen_col = buf[:, 12:16].copy().view("<u4")[:, 0]
+        strlen = int(strlen_col[0])
+        if np.any(strlen_col != strlen) or 16 + strlen > size:
+            return None
+        if cdr:
+            sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
+        else:
+            sec = buf[:, 4:8].copy().view("<u4")[:, 0].astype(np.int64)
+        nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
+        pos = 16 + strlen
+        cols: list[np.ndarray] = []
+        for _, dt, count in FIELDS[self.msgtype]:
+            item = np.dtype("<" + dt)
+            if cdr:
+                rel = pos - 4
+                pos = 4 + (rel + item.itemsize - 1) // item.itemsize * item.itemsize
+            end = pos + item.itemsize * count
+            if end > size:
+                return None
+            cols.append(buf[:, pos:end].copy().view(item).astype(np.float64))
+            pos = end
+        if (not cdr and pos != size) or (cdr and not 0 <= size - pos < 8):
+            return None
+        vals = np.concatenate(cols, axis=1)
+        stamp = sec * 1_000_000_000 + nsec
+        # cross-check the first message against rosbags' own decoder
+        try:
+            row, st, fid = self._row(self._deserialize(raws[0], start))
+        except DecodeError:
+            return None
+        ref = np.asarray(row)
+        if st != stamp[0] or not np.array_equal(ref, vals[0], equal_nan=True):
+            return None
+        if not self._frame_id:
+            self._frame_id = fid
+        return vals, stamp
+
+
+def _flatten_json(obj: Any, name: str) -> float:
+    cur = obj
+    for part in name.split("."):
+        if isinstance(cur, dict):
+            cur = cur.get(part)
+        elif isinstance(cur, list) and part.isdigit() and int(part) < len(cur):
+            cur = cur[int(part)]
+        else:
+            return math.nan
+        if cur is None:
+            return math.nan
+    return float(cur) if isinstance(cur, int | float) and not isinstance(cur, bool) else math.nan
+
+
+def _json_row(raw: bytes, schema: str, index: int) -> tuple[list[float], int, str]:
+    try:
+        obj = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DecodeError(index, f"invalid JSON in {schema} message: {err}") from err
+    if not isinstance(obj, dict):
+        raise DecodeError(index, f"{schema} message is not a JSON object")
+    ts = obj.get("timestamp")
+    if not isinstance(ts, dict) or not isinstance(ts.get("sec"), int):
+        raise DecodeError(index, f"{schema} message lacks timestamp {{sec, nsec}}")
+    stamp = int(ts["sec"]) * 1_000_000_000 + int(ts.get("nsec", 0))
+    row = [_flatten_json(obj, f) for f in JSON_FIELDS[schema]]
+    return row, stamp, str(obj.get("frame_id", ""))

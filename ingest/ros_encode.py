@@ -1,0 +1,346 @@
+"""FlightLog → ROS messages (rosbags typed classes) and navcert JSON messages, per topic.
+
+Topics written (ROS encodings, ROS 1 and ROS 2 alike):
+
+* INS: ``/ins/fix`` NavSatFix (status FIX, covariance unknown), ``/ins/velocity``
+  TwistStamped (linear = velocity in ENU, frame ``enu``), ``/ins/imu`` Imu (orientation
+  FLU → ENU from ``q_nb`` or roll/pitch/yaw; the INS's rates and specific force in FLU, or
+  covariance[0] = −1 where the INS has none);
+* GNSS: ``/gnss/fix`` NavSatFix (status from ``fix_type``, diagonal ENU covariance
+  ``diag(σh², σh², σv²)`` when σ are known), ``/gnss/velocity``
+  TwistWithCovarianceStamped (ENU, linear variances σ_vel²);
+* raw IMU: ``/imu/data`` Imu (orientation covariance[0] = −1, body FLU).
+
+JSON encoding (single MCAP files, see ``docs/mcap_json_schema.md``): ``/ins/solution``
+``navcert.InsSolution``, ``/gnss/fix`` ``foxglove.LocationFix`` (+ ``fix_type``),
+``/gnss/velocity`` ``navcert.GnssVelocity``, ``/imu/data`` ``navcert.Imu``.
+
+Each topic is an :class:`OutTopic`: its times (int64 ns, also the header stamps) and a
+function producing the messages for a given typestore (ROS 1 headers have ``seq``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from rosbags.typesys.store import Typestore
+
+from ingest.flightlog import FlightLog, Stream
+from ingest.ros_convert import euler_to_quat_nb, frd_to_flu, ned_to_enu, quat_nb_to_ros
+from ingest.ros_decode import (
+    IMU,
+    J_GNSS_VEL,
+    J_IMU,
+    J_INS,
+    J_LOCATION_FIX,
+    NAVSATFIX,
+    TWIST,
+    TWIST_COV,
+)
+
+#: MAVLink fix_type → NavSatStatus.status
+FIX_TO_STATUS = {0: -1, 1: -1, 2: 0, 3: 0, 4: 1, 5: 2, 6: 2}
+SERVICE_GPS = 1
+FRAME_BODY = "base_link"
+FRAME_ENU = "enu"
+FRAME_GNSS = "gnss"
+
+
+@dataclass(frozen=True, slots=True)
+class OutTopic:
+    """One topic to write: ``t_ns`` (int64, shape (n,)) and ``make(typestore)`` → messages."""
+
+    topic: str
+    msgtype: str
+    t_ns: np.ndarray
+    make: Callable[[Typestore | None], Iterator[Any]]
+
+
+def _col(s: Stream, name: str) -> np.ndarray:
+    if name in s.data.columns:
+        return s.data[name].to_numpy(dtype=np.float64)
+    return np.full(len(s), np.nan)
+
+
+def _vec(s: Stream, names: list[str]) -> np.ndarray:
+    return np.stack([_col(s, n) for n in names], axis=1)
+
+
+def _has(s: Stream, names: list[str]) -> bool:
+    return all(n in s.data.columns for n in names) and bool(np.isfinite(_vec(s, names)).any())
+
+
+def attitude_q_nb(s: Stream) -> np.ndarray | None:
+    """(n, 4) q_nb from the q_nb_* columns, else from roll/pitch/yaw; None when absent."""
+    q_names = [f"q_nb_{c}" for c in "wxyz"]
+    if _has(s, q_names):
+        return _vec(s, q_names)
+    rpy_names = ["roll_rad", "pitch_rad", "yaw_rad"]
+    if _has(s, rpy_names):
+        return euler_to_quat_nb(_vec(s, rpy_names))
+    return None
+
+
+class _Ros:
+    """Typed-class message builders for one typestore (ROS 1 or ROS 2 flavour)."""
+
+    def __init__(self, store: Typestore) -> None:
+        t = store.types
+        self.Header = t["std_msgs/msg/Header"]
+        self.Time = t["builtin_interfaces/msg/Time"]
+        self.Vector3 = t["geometry_msgs/msg/Vector3"]
+        self.Quaternion = t["geometry_msgs/msg/Quaternion"]
+        self.Twist = t["geometry_msgs/msg/Twist"]
+        self.TwistStamped = t[TWIST]
+        self.TwistWithCovariance = t["geometry_msgs/msg/TwistWithCovariance"]
+        self.TwistWithCovarianceStamped = t[TWIST_COV]
+        self.NavSatStatus = t["sensor_msgs/msg/NavSatStatus"]
+        self.NavSatFix = t[NAVSATFIX]
+        self.Imu = t[IMU]
+        self.has_seq = "seq" in getattr(self.Header, "__dataclass_fields__", {})
+
+    def header(self, t_ns: int, frame_id: str, seq: int) -> Any:
+        sec, nsec = divmod(int(t_ns), 1_000_000_000)
+        stamp = self.Time(sec=sec, nanosec=nsec)
+        if self.has_seq:
+            return self.Header(seq=seq, stamp=stamp, frame_id=frame_id)
+        return self.Header(stamp=stamp, frame_id=frame_id)
+
+    def vec3(self, v: np.ndarray) -> Any:
+        return self.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _fix_topic(s: Stream, topic: str, gnss: bool) -> OutTopic:
+    t = s.t_ns
+    lat, lon, alt = _col(s, "lat_deg"), _col(s, "lon_deg"), _col(s, "alt_m")
+    if gnss:
+        fix = s.data["fix_type"].to_numpy()
+        status = np.array([FIX_TO_STATUS.get(int(f), -1) for f in fix], dtype=np.int8)
+        sh, sv = _col(s, "sigma_h_m"), _col(s, "sigma_v_m")
+    else:
+        status = np.zeros(len(t), dtype=np.int8)
+        sh = sv = np.full(len(t), np.nan)
+
+    def make(store: Typestore | None) -> Iterator[Any]:
+        assert store is not None
+        r = _Ros(store)
+        frame = FRAME_GNSS if gnss else FRAME_BODY
+        for i in range(len(t)):
+            known = math.isfinite(sh[i]) and math.isfinite(sv[i])
+            cov = np.zeros(9)
+            if known:
+                cov[0] = cov[4] = sh[i] ** 2
+                cov[8] = sv[i] ** 2
+            yield r.NavSatFix(
+                header=r.header(t[i], frame, i),
+                status=r.NavSatStatus(status=int(status[i]), service=SERVICE_GPS),
+                latitude=float(lat[i]),
+                longitude=float(lon[i]),
+                altitude=float(alt[i]),
+                position_covariance=cov,
+                position_covariance_type=2 if known else 0,
+            )
+
+    return OutTopic(topic, NAVSATFIX, t, make)
+
+
+def _velocity_topic(s: Stream, topic: str, with_cov: bool) -> OutTopic:
+    t = s.t_ns
+    v_enu = ned_to_enu(_vec(s, ["vel_n_mps", "vel_e_mps", "vel_d_mps"]))
+    sig = _col(s, "sigma_vel_mps")
+
+    def make(store: Typestore | None) -> Iterator[Any]:
+        assert store is not None
+        r = _Ros(store)
+        zero = r.Vector3(x=0.0, y=0.0, z=0.0)
+        for i in range(len(t)):
+            tw = r.Twist(linear=r.vec3(v_enu[i]), angular=zero)
+            if not with_cov:
+                yield r.TwistStamped(header=r.header(t[i], FRAME_ENU, i), twist=tw)
+                continue
+            cov = np.zeros(36)
+            if math.isfinite(sig[i]):
+                cov[0] = cov[7] = cov[14] = sig[i] ** 2
+            yield r.TwistWithCovarianceStamped(
+                header=r.header(t[i], FRAME_ENU, i),
+                twist=r.TwistWithCovariance(twist=tw, covariance=cov),
+            )
+
+    return OutTopic(topic, TWIST_COV if with_cov else TWIST, t, make)
+
+
+def _imu_topic(
+    t: np.ndarray,
+    topic: str,
+    q_nb: np.ndarray | None,
+    rate_frd: np.ndarray | None,
+    fsp_frd: np.ndarray | None,
+) -> OutTopic:
+    n = len(t)
+    q_ros = quat_nb_to_ros(q_nb) if q_nb is not None else None
+    rate = frd_to_flu(rate_frd) if rate_frd is not None else np.zeros((n, 3))
+    fsp = frd_to_flu(fsp_frd) if fsp_frd is not None else np.zeros((n, 3))
+    absent = np.zeros(9)
+    absent[0] = -1.0
+
+    def make(store: Typestore | None) -> Iterator[Any]:
+        assert store is not None
+        r = _Ros(store)
+        for i in range(n):
+            if q_ros is not None and np.isfinite(q_ros[i]).all():
+                w, x, y, z = q_ros[i]
+                q, qcov = r.Quaternion(x=x, y=y, z=z, w=w), np.zeros(9)
+            else:
+                q, qcov = r.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0), absent.copy()
+            rate_ok = rate_frd is not None and np.isfinite(rate[i]).all()
+            fsp_ok = fsp_frd is not None and np.isfinite(fsp[i]).all()
+            yield r.Imu(
+                header=r.header(t[i], FRAME_BODY, i),
+                orientation=q,
+                orientation_covariance=qcov,
+                angular_velocity=r.vec3(rate[i] if rate_ok else np.zeros(3)),
+                angular_velocity_covariance=np.zeros(9) if rate_ok else absent.copy(),
+                linear_acceleration=r.vec3(fsp[i] if fsp_ok else np.zeros(3)),
+                linear_acceleration_covariance=np.zeros(9) if fsp_ok else absent.copy(),
+            )
+
+    return OutTopic(topic, IMU, t, make)
+
+
+def _opt_vec(s: Stream, names: list[str]) -> np.ndarray | None:
+    return _vec(s, names) if _has(s, names) else None
+
+
+RATE = [f"rate_b_{a}_radps" for a in "xyz"]
+FSP = [f"fsp_b_{a}_mps2" for a in "xyz"]
+GYRO = [f"gyro_b_{a}_radps" for a in "xyz"]
+ACCEL = [f"accel_b_{a}_mps2" for a in "xyz"]
+VEL = ["vel_n_mps", "vel_e_mps", "vel_d_mps"]
+
+
+def ros_topics(log: FlightLog) -> list[OutTopic]:
+    """The ROS topics (see module doc) for ``log``'s streams."""
+    out: list[OutTopic] = []
+    if (s := log.ins) is not None:
+        if _has(s, ["lat_deg", "lon_deg"]):
+            out.append(_fix_topic(s, "/ins/fix", gnss=False))
+        if _has(s, VEL):
+            out.append(_velocity_topic(s, "/ins/velocity", with_cov=False))
+        q, rate, fsp = attitude_q_nb(s), _opt_vec(s, RATE), _opt_vec(s, FSP)
+        if q is not None or rate is not None or fsp is not None:
+            out.append(_imu_topic(s.t_ns, "/ins/imu", q, rate, fsp))
+    if (s := log.gnss) is not None:
+        out.append(_fix_topic(s, "/gnss/fix", gnss=True))
+        if _has(s, VEL):
+            out.append(_velocity_topic(s, "/gnss/velocity", with_cov=True))
+    if (s := log.imu) is not None:
+        out.append(_imu_topic(s.t_ns, "/imu/data", None, _vec(s, GYRO), _vec(s, ACCEL)))
+    return out
+
+
+# ---- JSON -----------------------------------------------------------------------------------
+def _ts(t_ns: int) -> dict[str, int]:
+    sec, nsec = divmod(int(t_ns), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _arr(v: np.ndarray) -> list[float | None] | None:
+    return [_num(x) for x in v] if np.isfinite(v).any() else None
+
+
+def _json_topic(
+    topic: str, schema: str, t: np.ndarray, rows: Callable[[int], dict[str, Any]]
+) -> OutTopic:
+    def make(_: Typestore | None) -> Iterator[Any]:
+        for i in range(len(t)):
+            obj = {"timestamp": _ts(t[i]), **{k: v for k, v in rows(i).items() if v is not None}}
+            yield json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+
+    return OutTopic(topic, schema, t, make)
+
+
+def json_topics(log: FlightLog) -> list[OutTopic]:
+    """The JSON-encoded topics (see module doc and docs/mcap_json_schema.md) for ``log``."""
+    out: list[OutTopic] = []
+    if (s := log.ins) is not None:
+        ipos = _vec(s, ["lat_deg", "lon_deg", "alt_m"])
+        vel = _vec(s, VEL)
+        qcols = [f"q_nb_{c}" for c in "wxyz"]
+        q = _vec(s, qcols) if _has(s, qcols) else None
+        rpy = _opt_vec(s, ["roll_rad", "pitch_rad", "yaw_rad"])
+        fsp, rate = _vec(s, FSP), _vec(s, RATE)
+
+        def ins_row(i: int) -> dict[str, Any]:
+            return {
+                "lat_deg": _num(ipos[i, 0]),
+                "lon_deg": _num(ipos[i, 1]),
+                "alt_m": _num(ipos[i, 2]),
+                "vel_ned_mps": _arr(vel[i]),
+                "q_nb_wxyz": _arr(q[i]) if q is not None else None,
+                "rpy_rad": _arr(rpy[i]) if rpy is not None else None,
+                "fsp_b_mps2": _arr(fsp[i]),
+                "rate_b_radps": _arr(rate[i]),
+            }
+
+        out.append(_json_topic("/ins/solution", J_INS, s.t_ns, ins_row))
+    if (s := log.gnss) is not None:
+        g = s
+        pos = _vec(g, ["lat_deg", "lon_deg", "alt_m"])
+        fix = g.data["fix_type"].to_numpy()
+        sh, sv = _col(g, "sigma_h_m"), _col(g, "sigma_v_m")
+
+        def fix_row(i: int) -> dict[str, Any]:
+            known = math.isfinite(sh[i]) and math.isfinite(sv[i])
+            cov = [0.0] * 9
+            if known:
+                cov[0] = cov[4] = float(sh[i]) ** 2
+                cov[8] = float(sv[i]) ** 2
+            return {
+                "frame_id": FRAME_GNSS,
+                "latitude": _num(pos[i, 0]),
+                "longitude": _num(pos[i, 1]),
+                "altitude": _num(pos[i, 2]),
+                "position_covariance": cov,
+                "position_covariance_type": 2 if known else 0,
+                "fix_type": int(fix[i]),
+            }
+
+        out.append(_json_topic("/gnss/fix", J_LOCATION_FIX, g.t_ns, fix_row))
+        if _has(g, VEL):
+            gv, gs = _vec(g, VEL), _col(g, "sigma_vel_mps")
+
+            def vel_row(i: int) -> dict[str, Any]:
+                return {"vel_ned_mps": _arr(gv[i]), "sigma_vel_mps": _num(gs[i])}
+
+            out.append(_json_topic("/gnss/velocity", J_GNSS_VEL, g.t_ns, vel_row))
+    if (s := log.imu) is not None:
+        gyro, acc = _vec(s, GYRO), _vec(s, ACCEL)
+
+        def imu_row(i: int) -> dict[str, Any]:
+            return {"gyro_b_radps": _arr(gyro[i]), "accel_b_mps2": _arr(acc[i])}
+
+        out.append(_json_topic("/imu/data", J_IMU, s.t_ns, imu_row))
+    return out
+
+
+def navcert_metadata(log: FlightLog) -> dict[str, Any]:
+    """Clock kinds, clock ids, altitude datum and sources of each stream (restored on read)."""
+    streams = {}
+    for name, s in (("ins", log.ins), ("gnss", log.gnss), ("imu", log.imu)):
+        if s is not None:
+            streams[name] = {
+                "clock": str(s.clock),
+                "clock_id": s.clock_id,
+                "alt_datum": str(s.alt_datum),
+                "source": s.source,
+            }
+    return {"navcert_metadata_version": 1, "streams": streams}
