@@ -89,6 +89,8 @@ NOT_USED = {
     "AHRS2": "no timestamp in the message",
     "AHRS3": "no timestamp in the message",
 }
+#: messages used for clock links rather than a role (not listed as ignored)
+CLOCK_MESSAGES = {"SYSTEM_TIME"}
 SNIFF_BYTES = 4096
 MAV_AUTOPILOT_INVALID = 8
 _FIRMWARE = re.compile(r"^(Ardu\w+|APM:\w+|PX4\w*)\s+V?\d+\.\d+\S*( \([0-9a-f]+\))?")
@@ -174,7 +176,9 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         duration_s=float(ts.max() - ts.min()) / 1e6,
         messages=counts,
         roles={str(r): "+".join(v) for r, v in choice.items() if v},
-        ignored=tuple(sorted(set(counts) - {n for v in choice.values() for n in v})),
+        ignored=tuple(
+            sorted(set(counts) - {n for v in choice.values() for n in v} - CLOCK_MESSAGES)
+        ),
         sha256=hashlib.sha256(buf).hexdigest(),
         details=_details(dec, sc, sysid, gnss_clock),
     )

@@ -35,7 +35,7 @@ GNSS speed 1 cm/s and course 0.01° (so vel_n/vel_e to ~1 cm/s + speed × 8.7e-5
 from __future__ import annotations
 
 import os
-import tempfile
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -118,13 +118,12 @@ def write(log: FlightLog, path: Path) -> None:
         rec = to_rec(gnss.t_ns) if gnss.clock is ClockKind.BOOT else gnss.t_ns // NS_PER_US
         batches.append(_gps_raw_int(gnss, rec))
     data = _serialise(batches, path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        Path(tmp).replace(path)
+        tmp.write_bytes(data)
+        tmp.replace(path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
