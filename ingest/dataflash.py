@@ -85,6 +85,16 @@ QUATERNION = (
     Field("Q3", "q_nb_y"),
     Field("Q4", "q_nb_z"),
 )
+#: navcert's NCF1 (written by :mod:`ingest.dataflash_write`): INS specific force and rate
+INS_INERTIAL = (
+    Field("FX", "fsp_b_x_mps2"),
+    Field("FY", "fsp_b_y_mps2"),
+    Field("FZ", "fsp_b_z_mps2"),
+    Field("RX", "rate_b_x_radps"),
+    Field("RY", "rate_b_y_radps"),
+    Field("RZ", "rate_b_z_radps"),
+)
+INS_INERTIAL_MSG = "NCF1"
 GPS_FIELDS = (
     *POSITION,
     Field("Status", "fix_type"),  # ArduPilot GPS_Status uses the MAVLink GPS_FIX_TYPE numbers
@@ -331,6 +341,12 @@ def _ins(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
                 cols[c] = np.where(q_nan, np.nan, cols[c])
         if q_src != primary:
             used.append(q_src)
+    if log.has(INS_INERTIAL_MSG) and _has_boot_time(log, INS_INERTIAL_MSG, BOOT_TIME):
+        fm = _first_instance(log, INS_INERTIAL_MSG)
+        k = _match(t, _boot_time(fm, BOOT_TIME))
+        for dst, v in _columns(fm, INS_INERTIAL).items():
+            cols[dst] = np.where(k >= 0, v.astype(np.float64)[np.maximum(k, 0)], np.nan)
+        used.append(INS_INERTIAL_MSG)
     if "yaw_rad" in cols:
         cols["yaw_rad"] = _wrap_pi(cols["yaw_rad"])
     source = "+".join(used)
@@ -539,7 +555,7 @@ def _duration_s(result: ScanResult) -> float:
 
 def _wanted(roles: RoleOverrides) -> set[str]:
     names = {*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *GNSS_DEFAULT}
-    names |= {*GNSS_ACCURACY.values(), *IMU_DEFAULT, "XKF4", "MSG", "VER"}
+    names |= {*GNSS_ACCURACY.values(), *IMU_DEFAULT, "XKF4", "MSG", "VER", INS_INERTIAL_MSG}
     for r in (roles.ins, roles.gnss, roles.imu):
         names |= set(r or ())
     return names

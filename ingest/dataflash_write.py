@@ -24,10 +24,9 @@ Quantisation (what ``read(write(x))`` returns, per field)
     GNSS velocity as float32 speed and course (≈1e-7 relative); ``hdop`` 0.01 (≤ 655.34);
     ``sigma_h_m``/``sigma_v_m``/``sigma_vel_mps`` 1 cm (0.01 … 655.35, clipped);
     ``fix_type``/``num_sats`` uint8. Euler angles are derived from ``q_nb`` when only the
-    quaternion is given and vice versa. Columns the input lacks are listed in
-    ``navcert: absent_<role>=…`` markers and dropped again by the reader. INS
-    ``fsp_b_*``/``rate_b_*``/``t_gps_ns`` have no place in these ArduPilot messages and are
-    not written (write the IMU stream for raw inertial data).
+    quaternion is given and vice versa. INS ``fsp_b_*``/``rate_b_*`` float32 (``NCF1``).
+    Columns the input lacks are listed in ``navcert: absent_<role>=…`` markers and dropped
+    again by the reader. INS ``t_gps_ns`` has no place in these messages and is not written.
 """
 
 from __future__ import annotations
@@ -97,6 +96,11 @@ XKQ_DEF = MessageDef(52, "XKQ", "QBffff", "TimeUS,C,Q1,Q2,Q3,Q4", "s#----", "F--
 POS_DEF = MessageDef(
     74, "POS", "QLLfff", "TimeUS,Lat,Lng,Alt,RelHomeAlt,RelOriginAlt", "sDUmmm", "FGG000"
 )
+#: navcert's own, self-described message for the INS specific force and angular rate (ArduPilot
+#: has no INS message for them; pymavlink and log viewers read it from its FMT like any other)
+NCF1_DEF = MessageDef(
+    45, "NCF1", "QBffffff", "TimeUS,C,FX,FY,FZ,RX,RY,RZ", "s#oooEEE", "F-000000"
+)  # fmt: skip
 IMU_DEF = MessageDef(
     163,
     "IMU",
@@ -116,6 +120,7 @@ ALL_DEFS = (
     XKF1_DEF,
     XKQ_DEF,
     POS_DEF,
+    NCF1_DEF,
     IMU_DEF,
 )
 UNITS = (
@@ -130,6 +135,8 @@ CARRIED = {
     Role.INS: (
         "lat_deg", "lon_deg", "alt_m", "vel_n_mps", "vel_e_mps", "vel_d_mps",
         "roll_rad", "pitch_rad", "yaw_rad", "q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z",
+        "fsp_b_x_mps2", "fsp_b_y_mps2", "fsp_b_z_mps2",
+        "rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps",
     ),
     Role.GNSS: (
         "lat_deg", "lon_deg", "alt_m", "fix_type", "num_sats", "hdop", "vel_n_mps",
@@ -139,6 +146,8 @@ CARRIED = {
 }  # fmt: skip
 EULER_COLS = ("roll_rad", "pitch_rad", "yaw_rad")
 QUAT_COLS = ("q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z")
+FSP_COLS = ("fsp_b_x_mps2", "fsp_b_y_mps2", "fsp_b_z_mps2")
+RATE_COLS = ("rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps")
 UINT16_MAX = 65535
 
 
@@ -300,7 +309,7 @@ def _ins_parts(s: Stream, t0_ns: int, path: Path) -> list[_Part]:
         e_deg, q = att[0] * RAD_TO_DEG, att[1]
         xkf1["Roll"] = _int(e_deg[:, 0], 100, -32767, 32767)
         xkf1["Pitch"] = _int(e_deg[:, 1], 100, -32767, 32767)
-        xkf1["Yaw"] = _int(np.mod(e_deg[:, 2], 360.0), 100, 0, 35999) % 36000
+        xkf1["Yaw"] = _int(np.mod(e_deg[:, 2], 360.0), 100, 0, 36000) % 36000
         parts.append(_part(XKQ_DEF, t_us, {"C": 0, **{f"Q{i + 1}": q[:, i] for i in range(4)}}, 4))
     parts.insert(0, _part(XKF1_DEF, t_us, xkf1, 3))
     alt = _col(s, "alt_m")
@@ -312,6 +321,12 @@ def _ins_parts(s: Stream, t0_ns: int, path: Path) -> list[_Part]:
         "RelOriginAlt": alt - (alt[0] if len(alt) else 0.0),
     }
     parts.append(_part(POS_DEF, t_us, pos, 5))
+    if s.has(*FSP_COLS) or s.has(*RATE_COLS):
+        v: dict[str, object] = {"C": 0}
+        for i, a in enumerate("XYZ"):
+            v[f"F{a}"] = _col(s, FSP_COLS[i])
+            v[f"R{a}"] = _col(s, RATE_COLS[i])
+        parts.append(_part(NCF1_DEF, t_us, v, 6))
     return parts
 
 
