@@ -1,0 +1,307 @@
+"""Clock relations: robust fits of clock links, and each stream's clock converted to GPS time.
+
+A :class:`~ingest.ClockLink` pairs instants of two clocks (e.g. ArduPilot boot TimeUS ↔ GPS
+week/ms). :func:`fit_link` fits ``t_to − t_from = offset + drift·(t_from − t_mid)`` per
+segment, robustly (outliers rejected by the median absolute deviation), splitting the link at
+clock jumps (persistent steps), each reported as a warning. :func:`nominal_gps_ns` converts a
+stream's own clock to GPS time: GPS as is, UTC/RECORDER/ROS through the leap-second table,
+BOOT through a chain of links to an absolute clock.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from align.pair import AlignWarning, AlignWarningKind
+from align.timesys import GPS_EPOCH_UNIX_S, gps_ns_from_utc_ns
+from ingest import ClockKind, ClockLink, Stream
+from ingest.units import NS_PER_S
+
+#: clocks that carry an absolute date (convertible to GPS without a link)
+ABSOLUTE = (ClockKind.GPS, ClockKind.UTC, ClockKind.ROS, ClockKind.RECORDER)
+
+#: link steps smaller than this (s) are jitter, never reported as a clock jump
+MIN_JUMP_S = 0.05
+#: samples on each side of a step used to confirm it is persistent
+JUMP_CONFIRM = 5
+
+
+@dataclass(frozen=True, slots=True)
+class LinkSegment:
+    """One jump-free stretch of a link.
+
+    ``t_to = t_from + base_ns + offset_s + drift·(t_from − mid)``.
+
+    Times in ns on the ``from`` clock; ``drift_ppm`` is the rate difference (to − from) in ppm;
+    sigmas are 1σ from the fit's residual scatter.
+    """
+
+    t_start_ns: int
+    t_end_ns: int
+    t_mid_ns: int
+    base_ns: int
+    offset_s: float
+    drift_ppm: float
+    sigma_offset_s: float
+    sigma_drift_ppm: float
+    n_used: int
+    n_outliers: int
+    rms_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class LinkFit:
+    """A fitted clock link (one or more segments separated by clock jumps)."""
+
+    from_id: str
+    from_clock: ClockKind
+    to_id: str
+    to_clock: ClockKind
+    segments: tuple[LinkSegment, ...]
+    source: str
+    warnings: tuple[AlignWarning, ...] = ()
+
+    def map(self, t_from_ns: np.ndarray) -> np.ndarray:
+        """Times on the ``from`` clock (int64 ns) → the ``to`` clock (int64 ns)."""
+        t = np.asarray(t_from_ns, np.int64)
+        seg = self._segment_index(t)
+        out = np.empty_like(t)
+        for i, s in enumerate(self.segments):
+            m = seg == i
+            x = (t[m] - s.t_mid_ns).astype(np.float64) / NS_PER_S
+            corr = np.round((s.offset_s + s.drift_ppm * 1e-6 * x) * NS_PER_S).astype(np.int64)
+            out[m] = t[m] + s.base_ns + corr
+        return out
+
+    def inverse(self, t_to_ns: np.ndarray) -> np.ndarray:
+        """Times on the ``to`` clock → the ``from`` clock (two fixed-point steps, < 1 ns)."""
+        t_to = np.asarray(t_to_ns, np.int64)
+        guess = t_to - self.segments[0].base_ns
+        for _ in range(3):
+            guess = guess + (t_to - self.map(guess))
+        return guess
+
+    def _segment_index(self, t: np.ndarray) -> np.ndarray:
+        starts = np.array([s.t_start_ns for s in self.segments], np.int64)
+        ends = np.array([s.t_end_ns for s in self.segments], np.int64)
+        idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(starts) - 1)
+        # between two segments: take the nearer one
+        nxt = np.clip(idx + 1, 0, len(starts) - 1)
+        after_end = t > ends[idx]
+        nearer_next = (starts[nxt] - t) < (t - ends[idx])
+        out: np.ndarray = np.where(after_end & nearer_next, nxt, idx)
+        return out
+
+
+def _robust_line(x: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Fit y = a + b·x rejecting outliers; returns (coef [a, b], inlier mask)."""
+    keep = np.ones(x.shape[0], bool)
+    coef = np.array([float(np.median(y)), 0.0])
+    for _ in range(5):
+        if keep.sum() >= 2 and np.ptp(x[keep]) > 0:
+            A = np.stack([np.ones(int(keep.sum())), x[keep]], axis=1)
+            coef = np.linalg.lstsq(A, y[keep], rcond=None)[0]
+        else:
+            coef = np.array([float(np.median(y[keep])), 0.0])
+        r = y - (coef[0] + coef[1] * x)
+        mad = 1.4826 * float(np.median(np.abs(r[keep] - np.median(r[keep]))))
+        new = np.abs(r) <= max(5.0 * mad, floor)
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    return coef, keep
+
+
+def _split_at_jumps(d_s: np.ndarray, floor_s: float) -> list[int]:
+    """Indices where a persistent step of ``d_s`` starts (a new segment begins there)."""
+    if d_s.shape[0] < 2 * JUMP_CONFIRM:
+        return []
+    step = np.diff(d_s)
+    mad = 1.4826 * float(np.median(np.abs(step - np.median(step))))
+    thr = max(MIN_JUMP_S, 10.0 * mad, 3.0 * floor_s)
+    cuts: list[int] = []
+    for i in np.flatnonzero(np.abs(step) > thr):
+        before = np.median(d_s[max(0, i - JUMP_CONFIRM + 1) : i + 1])
+        after = np.median(d_s[i + 1 : i + 1 + JUMP_CONFIRM])
+        if abs(after - before) > thr and (not cuts or i + 1 - cuts[-1] >= JUMP_CONFIRM):
+            cuts.append(int(i + 1))
+    return cuts
+
+
+def fit_link(link: ClockLink) -> LinkFit:
+    """Fit ``link`` robustly: offset + drift per jump-free segment, with 1σ and warnings.
+
+    Pairs whose ``to`` time is not plausible (≤ 0, e.g. a UNIX time still unset) are dropped
+    with a warning. Raises ``ValueError`` when fewer than one usable pair remains.
+    """
+    t_from = np.asarray(link.t_from_ns, np.int64)
+    t_to = np.asarray(link.t_to_ns, np.int64)
+    warns: list[AlignWarning] = []
+    ok = t_to > 0
+    if link.to_clock in (ClockKind.UTC, ClockKind.ROS, ClockKind.RECORDER):
+        ok &= t_to > GPS_EPOCH_UNIX_S * NS_PER_S  # an unset wall clock counts from 1970
+    if (~ok).any():
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.OTHER,
+                f"clock link {link.source}: {int((~ok).sum())} pairs with an unset "
+                f"{link.to_clock} time ignored",
+                count=int((~ok).sum()),
+            )
+        )
+    t_from, t_to = t_from[ok], t_to[ok]
+    order = np.argsort(t_from, kind="stable")
+    t_from, t_to = t_from[order], t_to[order]
+    if t_from.shape[0] == 0:
+        raise ValueError(f"clock link {link.source} has no usable pairs")
+    d = t_to - t_from
+    base = int(np.median(d))
+    d_s = (d - base).astype(np.float64) / NS_PER_S
+    floor_s = max(link.resolution_ns / NS_PER_S, 1e-6)
+    cuts = _split_at_jumps(d_s, floor_s)
+    bounds = [0, *cuts, t_from.shape[0]]
+    segs: list[LinkSegment] = []
+    for a, b in itertools.pairwise(bounds):
+        tf = t_from[a:b]
+        mid = int(tf[0] + (tf[-1] - tf[0]) // 2)
+        x = (tf - mid).astype(np.float64) / NS_PER_S
+        coef, keep = _robust_line(x, d_s[a:b], 3.0 * floor_s)
+        r = d_s[a:b][keep] - (coef[0] + coef[1] * x[keep])
+        n = int(keep.sum())
+        # residual scatter, never below the record's resolution (uniform quantisation)
+        sig = max(float(np.std(r)) if n > 2 else 0.0, floor_s / np.sqrt(12.0))
+        sxx = float(np.sum((x[keep] - x[keep].mean()) ** 2)) if n > 1 else 0.0
+        segs.append(
+            LinkSegment(
+                t_start_ns=int(tf[0]),
+                t_end_ns=int(tf[-1]),
+                t_mid_ns=mid,
+                base_ns=base,
+                offset_s=float(coef[0]),
+                drift_ppm=float(coef[1]) * 1e6,
+                sigma_offset_s=sig / np.sqrt(max(n, 1)),
+                sigma_drift_ppm=(sig / np.sqrt(sxx)) * 1e6 if sxx > 0 else float("inf"),
+                n_used=n,
+                n_outliers=int((~keep).sum()),
+                rms_s=float(np.sqrt(np.mean(r**2))) if n else 0.0,
+            )
+        )
+        if (~keep).any():
+            warns.append(
+                AlignWarning(
+                    AlignWarningKind.OTHER,
+                    f"clock link {link.source}: {int((~keep).sum())} outlying pairs ignored",
+                    count=int((~keep).sum()),
+                )
+            )
+    for c in cuts:
+        jump = float(d_s[c] - d_s[c - 1])
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.CLOCK_JUMP,
+                f"clock link {link.source}: {link.to_clock} − {link.from_clock} steps by "
+                f"{jump:+.3f} s at {link.from_clock} time {t_from[c] / NS_PER_S:.3f} s; "
+                "fitted separately on each side",
+            )
+        )
+    return LinkFit(
+        link.from_id,
+        link.from_clock,
+        link.to_id,
+        link.to_clock,
+        tuple(segs),
+        link.source,
+        tuple(warns),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Conversion:
+    """A stream's timestamps on GPS time, and how they were obtained."""
+
+    t_gps_ns: np.ndarray | None  # None when the clock has no path to an absolute time
+    method: str  # "gps", "leap_table", "link:<sources>", "none"
+    sigma_s: float
+    warnings: tuple[AlignWarning, ...] = ()
+
+
+def _absolute_to_gps(t_ns: np.ndarray, kind: ClockKind, ros_is_gps: bool) -> np.ndarray:
+    if kind == ClockKind.GPS or (kind == ClockKind.ROS and ros_is_gps):
+        return np.asarray(t_ns, np.int64)
+    return gps_ns_from_utc_ns(t_ns)
+
+
+def link_path(
+    start: str, links: tuple[ClockLink, ...], goal: str | None = None
+) -> list[tuple[int, bool]] | None:
+    """Shortest chain of links from clock ``start`` to ``goal`` (or to any absolute clock).
+
+    Returns ``[(link index, forward?), …]``; ``None`` when there is no such chain. Among
+    absolute clocks, a GPS clock is preferred at equal length.
+    """
+    prev: dict[str, tuple[str, int, bool] | None] = {start: None}
+    queue = deque([start])
+    found: list[str] = []
+    kinds: dict[str, ClockKind] = {}
+    for lk in links:
+        kinds[lk.from_id], kinds[lk.to_id] = lk.from_clock, lk.to_clock
+    while queue:
+        node = queue.popleft()
+        if node != start and (node == goal if goal is not None else kinds.get(node) in ABSOLUTE):
+            found.append(node)
+        for i, lk in enumerate(links):
+            for a, b, fwd in ((lk.from_id, lk.to_id, True), (lk.to_id, lk.from_id, False)):
+                if a == node and b not in prev:
+                    prev[b] = (node, i, fwd)
+                    queue.append(b)
+    if not found:
+        return None
+    if goal is None:
+        found.sort(key=lambda n: (_depth(prev, n), kinds[n] != ClockKind.GPS))
+    path: list[tuple[int, bool]] = []
+    node = found[0]
+    while (p := prev[node]) is not None:
+        path.append((p[1], p[2]))
+        node = p[0]
+    return path[::-1]
+
+
+def _depth(prev: dict[str, tuple[str, int, bool] | None], node: str) -> int:
+    k = 0
+    while (p := prev[node]) is not None:
+        node, k = p[0], k + 1
+    return k
+
+
+def nominal_gps_ns(
+    stream: Stream, links: tuple[ClockLink, ...], *, ros_is_gps: bool = False
+) -> Conversion:
+    """Convert ``stream.t_ns`` from its own clock to GPS time (see module docstring)."""
+    t = stream.t_ns
+    if stream.clock == ClockKind.GPS:
+        return Conversion(t, "gps", 0.0)
+    if stream.clock in ABSOLUTE:
+        method = "gps" if stream.clock == ClockKind.ROS and ros_is_gps else "leap_table"
+        return Conversion(_absolute_to_gps(t, stream.clock, ros_is_gps), method, 0.0)
+    path = link_path(stream.clock_id, links)
+    if path is None:
+        return Conversion(None, "none", float("inf"))
+    warns: list[AlignWarning] = []
+    sigma2 = 0.0
+    names: list[str] = []
+    cur = t
+    kind: ClockKind = stream.clock
+    for idx, fwd in path:
+        fit = fit_link(links[idx])
+        warns.extend(fit.warnings)
+        seg_sig = max(s.sigma_offset_s for s in fit.segments)
+        sigma2 += seg_sig**2
+        names.append(fit.source)
+        cur = fit.map(cur) if fwd else fit.inverse(cur)
+        kind = fit.to_clock if fwd else fit.from_clock
+    gps = _absolute_to_gps(cur, kind, ros_is_gps)
+    return Conversion(gps, "link:" + "+".join(names), float(np.sqrt(sigma2)), tuple(warns))

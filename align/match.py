@@ -1,0 +1,303 @@
+"""Clock relation INS → reference estimated from the motion both recorders saw.
+
+Times here are float seconds on a common origin; the INS times already carry the coarse
+prior (their nominal conversion to GPS time). The relation fitted is
+``t_ref = t_ins + δ + d·(t_ins − t_mid)`` (δ in s, d dimensionless, reported in ppm).
+
+1. Wide search (only when the INS has no absolute time): normalised FFT cross-correlation of
+   the two NED velocity records over every lag with enough overlap (the velocity vector, not
+   only the speed profile: a cruise at constant speed still has its turns).
+2. Coarse grid: mean squared velocity difference (per-trial mean removed) on a grid of trial
+   offsets around the prior; its prominent local minima give the ambiguity ratio.
+3. Fine: Gauss–Newton least squares over (δ, d) on every epoch, on high-passed velocity
+   differences (a moving average over ``highpass_s`` is removed from residuals and Jacobian,
+   which projects out slowly varying INS velocity errors such as Schuler oscillations), with
+   outlier rejection. The 1σ is the least-squares covariance scaled by the residual scatter
+   and inflated for the residuals' lag-1 autocorrelation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import find_peaks
+
+#: trial offsets in the coarse grid are this far apart (s)
+COARSE_STEP_S = 0.05
+#: at most this many reference epochs are used in the coarse grid (evenly picked)
+COARSE_MAX_EPOCHS = 3000
+#: the match is refused when the offset's 1σ exceeds this (s): no usable motion
+MAX_SIGMA_OFFSET_S = 0.2
+#: drift is estimated only when its 1σ would be below this (ppm); else it is held at 0
+MAX_SIGMA_DRIFT_PPM = 20.0
+
+
+@dataclass(frozen=True, slots=True)
+class MatchResult:
+    """Offset δ (s) and drift (ppm) at ``t_mid_s``, 1σ each, and the diagnostic curve."""
+
+    offset_s: float
+    sigma_offset_s: float
+    drift_ppm: float
+    sigma_drift_ppm: float
+    drift_estimated: bool
+    ambiguity: float
+    trial_offsets_s: np.ndarray
+    trial_cost: np.ndarray
+    n_used: int
+    rms_mps: float
+    coarse_offset_s: float
+
+
+class NoMotionError(ValueError):
+    """The data do not determine the offset (no usable motion, or no overlap)."""
+
+
+def wide_search(
+    t_ins: np.ndarray,
+    v_ins: np.ndarray,
+    t_ref: np.ndarray,
+    v_ref: np.ndarray,
+    min_overlap_s: float = 60.0,
+) -> tuple[float, float]:
+    """Best lag τ (s, ``t_ref ≈ t_ins + τ``) of two velocity records and its correlation.
+
+    ``v_*`` are (n, k): NED velocity (k = 3), or speed (k = 1). Both records are put on one
+    uniform grid (10 Hz, coarser for very long records) with a validity mask (zero across
+    gaps), and the masked normalised cross-correlation, summed over the k components, is
+    evaluated at every lag by FFT. Lags with less than ``min_overlap_s`` of overlap are skipped.
+    """
+    span = max(t_ins[-1], t_ref[-1]) - min(t_ins[0], t_ref[0])
+    dt = max(0.1, span / 2**20)
+
+    def grid(t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        g = np.arange(t[0], t[-1], dt)
+        step = np.diff(t)
+        w = np.ones(g.shape[0])
+        for i in np.flatnonzero(step > max(1.0, 5 * float(np.median(step)))):
+            w[(g > t[i]) & (g < t[i + 1])] = 0.0  # do not correlate across gaps
+        y = np.stack([np.interp(g, t, v[:, j]) for j in range(v.shape[1])], axis=1)
+        y = y - np.average(y, axis=0, weights=w)
+        return y, w, float(g[0])
+
+    a, wa, ta0 = grid(t_ins, v_ins)
+    b, wb, tb0 = grid(t_ref, v_ref)
+    nfft = 1 << int(np.ceil(np.log2(a.shape[0] + b.shape[0])))
+
+    def xc(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # c[k] = Σ_j x[j] y[j + k] for k = -(len x − 1) … len y − 1
+        r = np.fft.irfft(np.conj(np.fft.rfft(x, nfft)) * np.fft.rfft(y, nfft), nfft)
+        out: np.ndarray = np.concatenate((r[-(x.shape[0] - 1) :], r[: y.shape[0]]))
+        return out
+
+    num = sum(xc(a[:, j] * wa, b[:, j] * wb) for j in range(a.shape[1]))
+    ea = xc((a * a).sum(axis=1) * wa, wb)
+    eb = xc(wa, (b * b).sum(axis=1) * wb)
+    cnt = xc(wa, wb)
+    lags = (np.arange(-(a.shape[0] - 1), b.shape[0]) * dt) + (tb0 - ta0)
+    ok = (cnt * dt >= min_overlap_s) & (ea > 1e-12) & (eb > 1e-12)
+    if not ok.any():
+        raise NoMotionError(f"the two records never overlap by {min_overlap_s:.0f} s at any lag")
+    ncc = np.where(ok, num / np.sqrt(np.where(ok, ea * eb, 1.0)), -np.inf)
+    k = int(np.argmax(ncc))
+    return float(lags[k]), float(ncc[k])
+
+
+def cost_curve(
+    t_ins: np.ndarray,
+    v_ins: np.ndarray,
+    t_ref: np.ndarray,
+    v_ref: np.ndarray,
+    offsets: np.ndarray,
+    min_inside: float = 0.5,
+) -> np.ndarray:
+    """Mean squared velocity difference (m²/s², per-axis mean removed) at each trial offset."""
+    if t_ref.shape[0] > COARSE_MAX_EPOCHS:
+        pick = np.linspace(0, t_ref.shape[0] - 1, COARSE_MAX_EPOCHS).astype(np.int64)
+        t_ref, v_ref = t_ref[pick], v_ref[pick]
+    tq = t_ref[None, :] - offsets[:, None]
+    inside = (tq >= t_ins[0]) & (tq <= t_ins[-1])
+    total = np.zeros(offsets.shape[0])
+    cnt = inside.sum(axis=1)
+    for ax in range(3):
+        d = v_ref[None, :, ax] - np.interp(tq.ravel(), t_ins, v_ins[:, ax]).reshape(tq.shape)
+        d = np.where(inside, d, 0.0)
+        mean = d.sum(axis=1) / np.maximum(cnt, 1)
+        total += (np.where(inside, (d - mean[:, None]) ** 2, 0.0)).sum(axis=1)
+    out: np.ndarray = np.where(
+        cnt >= min_inside * t_ref.shape[0], total / np.maximum(cnt, 1), np.nan
+    )
+    return out
+
+
+def ambiguity_of(cost: np.ndarray) -> tuple[int, float]:
+    """Index of the best trial and the ratio best / second-best prominent local minimum."""
+    finite = np.isfinite(cost)
+    if not finite.any():
+        raise NoMotionError("no trial offset gives enough overlap")
+    c = np.where(finite, cost, np.nanmax(cost))
+    best = int(np.argmin(c))
+    span = float(c.max() - c.min())
+    if span <= 0:
+        return best, 1.0
+    peaks, _ = find_peaks(-np.concatenate(([c.max()], c, [c.max()])), prominence=0.05 * span)
+    mins = sorted(float(c[p - 1]) for p in peaks if p - 1 != best)
+    if not mins:
+        return best, 0.0
+    return best, float(c[best] / mins[0]) if mins[0] > 0 else 1.0
+
+
+def _segments(t: np.ndarray) -> np.ndarray:
+    """Segment label per epoch: a new segment starts after a step > 5 median steps."""
+    step = np.diff(t)
+    med = float(np.median(step)) if step.size else 1.0
+    return np.concatenate(([0], np.cumsum(step > 5 * med)))
+
+
+def highpass(x: np.ndarray, seg: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
+    """``x`` minus its centred moving average over ``window_s`` within each segment.
+
+    ``x`` is (m, k); the average is by epoch count (epochs are close to evenly spaced).
+    """
+    step = float(np.median(np.diff(t))) if t.shape[0] > 1 else 1.0
+    half = max(1, round(window_s / step / 2))
+    out = np.empty_like(x)
+    for s in np.unique(seg):
+        idx = np.flatnonzero(seg == s)
+        xs = x[idx]
+        cs = np.concatenate((np.zeros((1, x.shape[1])), np.cumsum(xs, axis=0)))
+        i = np.arange(idx.shape[0])
+        lo, hi = np.clip(i - half, 0, idx.shape[0]), np.clip(i + half + 1, 0, idx.shape[0])
+        out[idx] = xs - (cs[hi] - cs[lo]) / (hi - lo)[:, None]
+    return out
+
+
+def fine_fit(
+    t_ins: np.ndarray,
+    v_ins: np.ndarray,
+    t_ref: np.ndarray,
+    v_ref: np.ndarray,
+    w_ref: np.ndarray,
+    offset0: float,
+    t_mid: float,
+    *,
+    highpass_s: float,
+    drift0_ppm: float = 0.0,
+    fit_drift: bool = True,
+    max_gap_s: float = 1.0,
+) -> tuple[float, float, float, float, int, float, bool]:
+    """Gauss–Newton on (δ, d); returns δ, σδ, d_ppm, σd_ppm, epochs used, rms, drift fitted."""
+    a_ins = np.gradient(v_ins, t_ins, axis=0)
+    off, drift = offset0, drift0_ppm
+    use = np.ones(t_ref.shape[0], bool)
+    cov = np.full((2, 2), np.inf)
+    s2, rho = 1.0, 0.0
+    npar = 2 if fit_drift else 1
+    rms = float("nan")
+    for it in range(10):
+        k = 1.0 + drift * 1e-6
+        tq = (t_ref - off + drift * 1e-6 * t_mid) / k
+        j = np.clip(np.searchsorted(t_ins, tq, side="right") - 1, 0, t_ins.shape[0] - 2)
+        sel = (tq >= t_ins[0]) & (tq <= t_ins[-1]) & use & (t_ins[j + 1] - t_ins[j] <= max_gap_s)
+        if sel.sum() < 10:
+            raise NoMotionError("fewer than 10 reference epochs overlap the INS")
+        tqs, trs = tq[sel], t_ref[sel]
+        vi = np.stack([np.interp(tqs, t_ins, v_ins[:, i]) for i in range(3)], axis=1)
+        ai = np.stack([np.interp(tqs, t_ins, a_ins[:, i]) for i in range(3)], axis=1)
+        r = v_ref[sel] - vi
+        J = np.stack([ai / k, ai * ((tqs - t_mid) * 1e-6 / k)[:, None]], axis=2)[:, :, :npar]
+        # projecting out slow INS errors: high-pass residual and Jacobian alike
+        seg = _segments(trs)
+        rh = highpass(r, seg, trs, highpass_s)
+        Jh = highpass(J.reshape(-1, 3 * npar), seg, trs, highpass_s).reshape(J.shape)
+        wv = w_ref[sel]
+        N = np.einsum("m,mip,miq->pq", wv, Jh, Jh)
+        g = np.einsum("m,mip,mi->p", wv, Jh, rh)
+        if np.linalg.cond(N) > 1e14:
+            raise NoMotionError("velocity differences do not depend on the offset (no motion)")
+        dx = -np.linalg.solve(N, g)
+        off += float(dx[0])
+        if fit_drift:
+            drift += float(dx[1])
+        res = rh + np.einsum("mip,p->mi", Jh, dx)
+        s2 = float(np.einsum("m,mi,mi->", wv, res, res)) / max(3 * res.shape[0] - npar, 1)
+        cov = np.full((2, 2), np.inf)
+        cov[:npar, :npar] = np.linalg.inv(N) * s2
+        if res.shape[0] > 3:
+            num = float(np.sum(res[1:] * res[:-1]))
+            den = float(np.sum(res * res))
+            rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.98)
+        rms = float(np.sqrt(np.mean(np.sum(res**2, axis=1))))
+        # robust: drop epochs beyond 5 σ of the weighted residual scatter, then iterate
+        z = np.sqrt(wv * np.sum(res**2, axis=1) / 3.0)
+        new_use = use.copy()
+        new_use[np.flatnonzero(sel)[z > 5.0 * np.sqrt(s2)]] = False
+        if abs(dx[0]) < 1e-7 and np.array_equal(new_use, use) and it > 0:
+            break
+        use = new_use
+    infl = (1.0 + rho) / (1.0 - rho)
+    sig_off = float(np.sqrt(cov[0, 0] * infl))
+    sig_d = float(np.sqrt(cov[1, 1] * infl)) if fit_drift else float("nan")
+    return off, sig_off, drift, sig_d, int(use.sum()), rms, fit_drift
+
+
+def match_clocks(
+    t_ins: np.ndarray,
+    v_ins: np.ndarray,
+    t_ref: np.ndarray,
+    v_ref: np.ndarray,
+    sigma_vel_ref: np.ndarray,
+    t_mid: float,
+    *,
+    window_s: float,
+    wide: bool,
+    highpass_s: float = 30.0,
+    given_drift_ppm: float | None = None,
+    max_gap_s: float = 1.0,
+) -> MatchResult:
+    """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, 3) NED m/s, σ (m,)."""
+    center = 0.0
+    if wide:
+        center, _ = wide_search(t_ins, v_ins, t_ref, v_ref)
+    offsets = center + np.arange(-window_s, window_s + 1e-9, COARSE_STEP_S)
+    cost = cost_curve(t_ins, v_ins, t_ref, v_ref, offsets)
+    best, amb = ambiguity_of(cost)
+    coarse = float(offsets[best])
+    w = 1.0 / np.maximum(sigma_vel_ref, 1e-3) ** 2
+    fit_drift = given_drift_ppm is None
+    drift0 = given_drift_ppm if given_drift_ppm is not None else 0.0
+    res = fine_fit(
+        t_ins,
+        v_ins,
+        t_ref,
+        v_ref,
+        w,
+        coarse,
+        t_mid,
+        highpass_s=highpass_s,
+        max_gap_s=max_gap_s,
+        drift0_ppm=drift0,
+        fit_drift=fit_drift,
+    )
+    if fit_drift and not res[3] < MAX_SIGMA_DRIFT_PPM:
+        res = fine_fit(
+            t_ins,
+            v_ins,
+            t_ref,
+            v_ref,
+            w,
+            coarse,
+            t_mid,
+            highpass_s=highpass_s,
+            max_gap_s=max_gap_s,
+            drift0_ppm=0.0,
+            fit_drift=False,
+        )
+    off, sig_off, drift, sig_d, n_used, rms, fitted = res
+    if not sig_off < MAX_SIGMA_OFFSET_S or abs(off - coarse) > 5 * COARSE_STEP_S + 3 * sig_off:
+        raise NoMotionError(
+            f"the motion does not determine the clock offset (1σ {sig_off:.3f} s, coarse "
+            f"{coarse:+.3f} s, fine {off:+.3f} s); the flight needs speed or heading changes"
+        )
+    return MatchResult(off, sig_off, drift, sig_d, fitted, amb, offsets, cost, n_used, rms, coarse)

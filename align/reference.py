@@ -1,0 +1,164 @@
+"""Reference (GNSS) epochs: which are usable, their stated accuracies, and their outages.
+
+An epoch is rejected, with a reason counted in ``rejected``, when its fix type is below the
+minimum (``"fix type"``), its stated horizontal accuracy is worse than allowed (``"stated
+accuracy"``) or its position is missing (NaN, or exactly 0°/0° as receivers write before a
+fix: ``"no position"``). When the log states no accuracy, defaults by fix type are used and an
+ASSUMED warning says so (:data:`DEFAULT_SIGMAS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from align.pair import AlignWarning, AlignWarningKind, Gap
+from ingest import Stream
+from ingest.flightlog import FIX_3D, FIX_DGPS, FIX_RTK_FIXED, FIX_RTK_FLOAT
+from ingest.units import DEG_TO_RAD, NS_PER_S
+
+#: 1σ (horizontal m, vertical m, velocity per axis m/s) assumed by fix type when none is stated
+DEFAULT_SIGMAS: dict[int, tuple[float, float, float]] = {
+    FIX_3D: (2.5, 5.0, 0.2),
+    FIX_DGPS: (1.0, 2.0, 0.1),
+    FIX_RTK_FLOAT: (0.5, 1.0, 0.05),
+    FIX_RTK_FIXED: (0.02, 0.05, 0.02),
+}
+#: a reference step longer than this many median steps is an outage
+OUTAGE_STEPS = 3.0
+
+
+@dataclass(frozen=True, slots=True)
+class RefEpochs:
+    """Reference epochs on GPS time with validity and 1σ. Shapes (m,) and (m, 3)."""
+
+    t_gps_ns: np.ndarray
+    llh: np.ndarray  # rad, rad, m
+    vel_ned_mps: np.ndarray  # NaN where absent
+    sigma_pos_ned_m: np.ndarray
+    sigma_vel_ned_mps: np.ndarray
+    usable: np.ndarray  # bool
+    reason: np.ndarray  # object array: "" or the rejection reason
+
+
+def select_epochs(
+    gnss: Stream, t_gps_ns: np.ndarray, *, min_fix_type: int, max_sigma_h_m: float
+) -> tuple[RefEpochs, dict[str, int], list[AlignWarning]]:
+    """Classify each epoch of ``gnss`` (times ``t_gps_ns``, (m,) int64)."""
+    df = gnss.data
+    m = len(df)
+    warns: list[AlignWarning] = []
+    llh = np.stack(
+        [
+            df["lat_deg"].to_numpy(np.float64) * DEG_TO_RAD,
+            df["lon_deg"].to_numpy(np.float64) * DEG_TO_RAD,
+            df["alt_m"].to_numpy(np.float64),
+        ],
+        axis=1,
+    )
+    fix = df["fix_type"].to_numpy(np.float64)
+    if gnss.has("vel_n_mps", "vel_e_mps", "vel_d_mps"):
+        vel = df[["vel_n_mps", "vel_e_mps", "vel_d_mps"]].to_numpy(np.float64)
+    else:
+        vel = np.full((m, 3), np.nan)
+    fix_i = np.nan_to_num(fix, nan=0.0).astype(np.int64)
+    defaults = np.array(
+        [DEFAULT_SIGMAS.get(int(f), DEFAULT_SIGMAS[FIX_3D]) for f in np.clip(fix_i, 3, 6)]
+    ).reshape(m, 3)
+
+    def col(name: str, j: int) -> tuple[np.ndarray, int]:
+        v = df[name].to_numpy(np.float64) if name in df.columns else np.full(m, np.nan)
+        bad = ~(np.isfinite(v) & (v > 0))
+        return np.where(bad, defaults[:, j], v), int(bad.sum())
+
+    sh, nh = col("sigma_h_m", 0)
+    sv, nv = col("sigma_v_m", 1)
+    svel, nvel = col("sigma_vel_mps", 2)
+    if np.all(np.isnan(vel)):
+        nvel = 0
+    for name, k, j in (("horizontal", nh, 0), ("vertical", nv, 1), ("velocity", nvel, 2)):
+        if k:
+            warns.append(
+                AlignWarning(
+                    AlignWarningKind.ASSUMED,
+                    f"reference ({gnss.source}) states no {name} accuracy for {k} of {m} "
+                    f"epochs; assumed by fix type (3D fix: {DEFAULT_SIGMAS[FIX_3D][j]} m"
+                    f"{'/s' if j == 2 else ''} 1σ)",
+                    count=k,
+                )
+            )
+    reason = np.full(m, "", dtype=object)
+    no_pos = ~np.isfinite(llh).all(axis=1) | ((llh[:, 0] == 0) & (llh[:, 1] == 0))
+    reason[sh > max_sigma_h_m] = "stated accuracy"
+    reason[no_pos] = "no position"
+    reason[fix_i < min_fix_type] = "fix type"
+    usable = reason == ""
+    names, counts = np.unique(reason[~usable].astype(str), return_counts=True)
+    rejected = {str(r): int(c) for r, c in zip(names, counts, strict=True)}
+    ref = RefEpochs(
+        t_gps_ns=np.asarray(t_gps_ns, np.int64),
+        llh=llh,
+        vel_ned_mps=vel,
+        sigma_pos_ned_m=np.stack([sh, sh, sv], axis=1),
+        sigma_vel_ned_mps=np.stack([svel, svel, svel], axis=1),
+        usable=usable,
+        reason=reason,
+    )
+    return ref, rejected, warns
+
+
+def outages(t_gps_ns: np.ndarray, source: str) -> list[AlignWarning]:
+    """Warnings for reference steps longer than :data:`OUTAGE_STEPS` median steps."""
+    if t_gps_ns.shape[0] < 3:
+        return []
+    step = np.diff(t_gps_ns)
+    med = float(np.median(step))
+    warns: list[AlignWarning] = []
+    for i in np.flatnonzero(step > OUTAGE_STEPS * med):
+        a, b = int(t_gps_ns[i]), int(t_gps_ns[i + 1])
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.OUTAGE,
+                f"reference ({source}) has no epoch for {(b - a) / NS_PER_S:.1f} s "
+                f"(median step {med / NS_PER_S:.3f} s)",
+                a / NS_PER_S,
+                b / NS_PER_S,
+            )
+        )
+    return warns
+
+
+def stretch_gaps(t_gps_ns: np.ndarray, valid: np.ndarray, why: np.ndarray) -> list[Gap]:
+    """Stretches longer than :data:`OUTAGE_STEPS` median steps with no valid epoch.
+
+    ``why`` (m,) names why each invalid epoch is invalid; a gap's reason is the commonest among
+    the epochs inside it, or ``"reference outage"`` when the reference has no epoch there.
+    Leading and trailing invalid stretches are gaps too.
+    """
+    if t_gps_ns.shape[0] < 2:
+        return []
+    med = float(np.median(np.diff(t_gps_ns)))
+    iv = np.flatnonzero(valid)
+    gaps: list[Gap] = []
+
+    def reason(lo: int, hi: int) -> str:  # epochs lo..hi-1 are invalid
+        if hi <= lo:
+            return "reference outage"
+        names, counts = np.unique(why[lo:hi].astype(str), return_counts=True)
+        return str(names[int(np.argmax(counts))])
+
+    if iv.shape[0] == 0:
+        return [Gap(int(t_gps_ns[0]), int(t_gps_ns[-1]), reason(0, t_gps_ns.shape[0]))]
+    if iv[0] > 0:
+        gaps.append(Gap(int(t_gps_ns[0]), int(t_gps_ns[iv[0]]), reason(0, int(iv[0]))))
+    long = np.flatnonzero(np.diff(t_gps_ns[iv]) > OUTAGE_STEPS * med)
+    for j in long:
+        a, b = int(iv[j]), int(iv[j + 1])
+        gaps.append(Gap(int(t_gps_ns[a]), int(t_gps_ns[b]), reason(a + 1, b)))
+    if iv[-1] < t_gps_ns.shape[0] - 1:
+        last = int(iv[-1])
+        gaps.append(
+            Gap(int(t_gps_ns[last]), int(t_gps_ns[-1]), reason(last + 1, t_gps_ns.shape[0]))
+        )
+    return gaps

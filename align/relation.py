@@ -1,0 +1,253 @@
+"""The clock relation INS → reference: given, known from one recorder's clock, or estimated.
+
+See :class:`align.pair.ClockRelation` for the definition (``t_ref = t_ins + offset +
+drift·(t_ins − t_mid)``, ``t_ins`` after the INS clock's own conversion to GPS time).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from align.clock import fit_link
+from align.errors import AlignmentError
+from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
+from align.match import NoMotionError, match_clocks, wide_search
+from align.pair import AlignWarning, AlignWarningKind, ClockRelation
+from align.reference import RefEpochs
+from ingest import ClockKind, ClockLink
+from ingest.units import NS_PER_S
+
+if TYPE_CHECKING:
+    from align.core import AlignOptions
+
+#: the match is called ambiguous above this ratio (best / second-best local minimum)
+AMBIGUOUS_RATIO = 0.5
+#: with a known clock, a motion match further than this plus 3σ from it is warned about (s)
+VERIFY_TOLERANCE_S = 0.02
+
+
+@dataclass(frozen=True, slots=True)
+class Timing:
+    """What :func:`relate` needs about the two streams' times (int64 ns)."""
+
+    t_ins_nominal_ns: np.ndarray  # INS on GPS time by its own clock (or raw, if not absolute)
+    ins_absolute: bool
+    t_ref_ns: np.ndarray  # reference epochs on GPS time (m,)
+    ref_usable: np.ndarray  # (m,) bool
+    t_gnss_nominal_ns: np.ndarray | None  # reference epochs by the GNSS stream's own clock
+    shared: bool  # same recorder clock as the INS, or linked to it
+
+
+def _mid_ns(t: Timing, prior_ns: int) -> int:
+    """Middle of the overlap (INS nominal time), or of the INS span when there is none."""
+    lo = max(int(t.t_ins_nominal_ns[0]) + prior_ns, int(t.t_ref_ns[0]))
+    hi = min(int(t.t_ins_nominal_ns[-1]) + prior_ns, int(t.t_ref_ns[-1]))
+    if hi <= lo:
+        lo, hi = int(t.t_ins_nominal_ns[0]) + prior_ns, int(t.t_ins_nominal_ns[-1]) + prior_ns
+    return lo + (hi - lo) // 2 - prior_ns
+
+
+def _ref_velocity(
+    ref: RefEpochs, use: np.ndarray, t_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reference NED velocity and its 1σ at the used epochs (differentiated if not logged)."""
+    v = ref.vel_ned_mps[use]
+    sig = ref.sigma_vel_ned_mps[use, 0]
+    if np.isfinite(v).all():
+        return v, sig
+    llh = ref.llh[use]
+    v_e = np.gradient(ecef_from_llh(llh), t_s, axis=0)
+    vd = ned_from_ecef_vec(C_en_from_latlon(llh[:, 0], llh[:, 1]), v_e)
+    step = np.gradient(t_s)
+    sd = np.sqrt(2.0) * ref.sigma_pos_ned_m[use, 0] / np.maximum(2 * step, 1e-3)
+    bad = ~np.isfinite(v).all(axis=1)
+    return np.where(bad[:, None], vd, v), np.where(bad, sd, sig)
+
+
+def _match(
+    t: Timing,
+    vel_ins: np.ndarray,
+    ref: RefEpochs,
+    opt: AlignOptions,
+    files: str,
+    prior_ns: int,
+    window_s: float,
+    given_drift_ppm: float | None,
+) -> tuple[ClockRelation, list[AlignWarning]]:
+    use = t.ref_usable & np.isfinite(ref.llh).all(axis=1)
+    t0 = int(t.t_ref_ns[use][0])
+    tr = (t.t_ref_ns[use] - t0).astype(np.float64) / NS_PER_S
+    v_ref, s_ref = _ref_velocity(ref, use, tr)
+    good_i = np.isfinite(vel_ins).all(axis=1)
+    ti = (t.t_ins_nominal_ns[good_i] + prior_ns - t0).astype(np.float64) / NS_PER_S
+    vi = vel_ins[good_i]
+    good_r = np.isfinite(v_ref).all(axis=1)
+    tr, v_ref, s_ref = tr[good_r], v_ref[good_r], s_ref[good_r]
+    if ti.shape[0] < 3 or tr.shape[0] < 3:
+        raise AlignmentError(f"{files}: too few INS or reference velocities to match the clocks")
+    mid_ns = _mid_ns(t, prior_ns)
+    t_mid_s = (mid_ns + prior_ns - t0) / NS_PER_S
+    try:
+        m = match_clocks(
+            ti,
+            vi,
+            tr,
+            v_ref,
+            s_ref,
+            t_mid_s,
+            window_s=window_s,
+            wide=False,
+            highpass_s=opt.highpass_s,
+            given_drift_ppm=given_drift_ppm,
+            max_gap_s=opt.max_interp_gap_s,
+        )
+    except NoMotionError as err:
+        raise AlignmentError(
+            f"{files}: cannot estimate the INS → reference clock offset: {err}"
+        ) from err
+    warns: list[AlignWarning] = []
+    if m.ambiguity > AMBIGUOUS_RATIO:
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.AMBIGUOUS_MATCH,
+                "the clock match is ambiguous: the second-best offset costs only "
+                f"{1 / m.ambiguity:.2f}× "
+                f"the best (ratio {m.ambiguity:.2f}); check the offset or give --offset",
+            )
+        )
+    if not m.drift_estimated and given_drift_ppm is None:
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.ASSUMED,
+                "clock drift not observable from this flight's motion; assumed 0 ppm",
+            )
+        )
+    rel = ClockRelation(
+        offset_s=prior_ns / NS_PER_S + m.offset_s,
+        sigma_offset_s=m.sigma_offset_s,
+        drift_ppm=m.drift_ppm,
+        sigma_drift_ppm=m.sigma_drift_ppm if m.drift_estimated else 0.0,
+        t_mid_gps_ns=mid_ns,
+        method="estimated",
+        ambiguity=m.ambiguity,
+        trial_offsets_s=prior_ns / NS_PER_S + m.trial_offsets_s,
+        trial_cost=m.trial_cost,
+    )
+    return rel, warns
+
+
+def relate(
+    t: Timing,
+    llh_ins: np.ndarray,
+    vel_ins: np.ndarray,
+    ref: RefEpochs,
+    opt: AlignOptions,
+    files: str,
+) -> tuple[ClockRelation, list[AlignWarning]]:
+    """The clock relation for this flight, and warnings about how it was found."""
+    del llh_ins  # positions are not used: an offset is confounded with an along-track error
+    if opt.given_offset_s is not None:
+        return ClockRelation(
+            opt.given_offset_s, 0.0, opt.given_drift_ppm or 0.0, 0.0, _mid_ns(t, 0), "given"
+        ), []
+    if t.shared:
+        return _known(t, vel_ins, ref, opt, files)
+    prior_ns = 0
+    warns: list[AlignWarning] = []
+    if not t.ins_absolute:
+        use = t.ref_usable
+        t0 = int(t.t_ref_ns[use][0])
+        tr = (t.t_ref_ns[use] - t0) / NS_PER_S
+        v_ref, _ = _ref_velocity(ref, use, tr)
+        gi = np.isfinite(vel_ins).all(axis=1)
+        ti = (t.t_ins_nominal_ns[gi] - t.t_ins_nominal_ns[0]) / NS_PER_S
+        try:
+            lag, ncc = wide_search(ti, vel_ins[gi], tr, v_ref)
+        except NoMotionError as err:
+            raise AlignmentError(
+                f"{files}: cannot find the INS in the reference record: {err}"
+            ) from err
+        prior_ns = t0 - int(t.t_ins_nominal_ns[0]) + round(lag * NS_PER_S)
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.OTHER,
+                f"the INS clock has no absolute time; found it in the reference record by velocity "
+                f"cross-correlation (peak {ncc:.2f}), lag {prior_ns / NS_PER_S:.3f} s",
+            )
+        )
+    rel, w = _match(
+        t, vel_ins, ref, opt, files, prior_ns, opt.max_offset_search_s, opt.given_drift_ppm
+    )
+    return rel, warns + w
+
+
+def _known(
+    t: Timing, vel_ins: np.ndarray, ref: RefEpochs, opt: AlignOptions, files: str
+) -> tuple[ClockRelation, list[AlignWarning]]:
+    """One recorder (or linked clocks): the relation follows from the reference's own stamps."""
+    g = t.t_gnss_nominal_ns
+    if g is None:
+        raise AlignmentError(
+            f"{files}: INS and GNSS share a clock that has no link to GPS or UTC time"
+        )
+    use = t.ref_usable
+    d = t.t_ref_ns[use] - g[use]
+    mid = _mid_ns(t, 0)
+    warns: list[AlignWarning] = []
+    if np.all(d == 0):
+        rel = ClockRelation(0.0, 0.0, 0.0, 0.0, mid, "shared_clock")
+    else:
+        fit = fit_link(
+            ClockLink(
+                "recorder",
+                ClockKind.GPS,
+                "reference",
+                ClockKind.GPS,
+                g[use],
+                t.t_ref_ns[use],
+                "reference GPS stamps",
+                1_000,
+            )
+        )
+        warns += list(fit.warnings)
+        seg = max(fit.segments, key=lambda s: s.n_used)
+        off = (
+            seg.base_ns / NS_PER_S
+            + seg.offset_s
+            + seg.drift_ppm * 1e-6 * (mid - seg.t_mid_ns) / NS_PER_S
+        )
+        rel = ClockRelation(
+            off, seg.sigma_offset_s, seg.drift_ppm, seg.sigma_drift_ppm, mid, "link"
+        )
+    if opt.verify_shared_clock:
+        try:
+            chk, _ = _match(
+                t, vel_ins, ref, opt, files, round(rel.offset_s * NS_PER_S), 1.0, rel.drift_ppm
+            )
+        except AlignmentError:
+            return rel, warns
+        diff = chk.offset_s - rel.offset_s
+        if abs(diff) > 3 * chk.sigma_offset_s + VERIFY_TOLERANCE_S:
+            warns.append(
+                AlignWarning(
+                    AlignWarningKind.OTHER,
+                    f"the recorder's clocks say offset {rel.offset_s:+.3f} s but the motion says "
+                    f"{chk.offset_s:+.3f} ± {chk.sigma_offset_s:.3f} s: INS output latency "
+                    f"{diff:+.3f} s? (use --offset to override)",
+                )
+            )
+        rel = ClockRelation(
+            rel.offset_s,
+            rel.sigma_offset_s,
+            rel.drift_ppm,
+            rel.sigma_drift_ppm,
+            rel.t_mid_gps_ns,
+            rel.method,
+            chk.ambiguity,
+            chk.trial_offsets_s,
+            chk.trial_cost,
+        )
+    return rel, warns
