@@ -8,7 +8,7 @@ user-facing edge and are converted to radians inside the simulator. A ``None`` b
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from sim.errors import SimConfigError
@@ -86,6 +86,27 @@ class SimConfig:
     @property
     def imu_per_gnss(self) -> int:
         return round(self.imu_rate_hz / self.gnss_rate_hz)
+
+    def without_errors(self) -> SimConfig:
+        """This configuration with perfect sensors, Earth model, initial state and reference."""
+        zero = (0.0, 0.0, 0.0)
+        return replace(
+            self,
+            gyro_bias_deg_per_h=zero,
+            gyro_bias_rw_deg_per_h_per_sqrt_h=0.0,
+            angle_random_walk_deg_per_sqrt_h=0.0,
+            accel_bias_ug=zero,
+            accel_bias_rw_ug_per_sqrt_h=0.0,
+            velocity_random_walk_ug_per_sqrt_hz=0.0,
+            gyro_scale_ppm=zero,
+            accel_scale_ppm=zero,
+            radius_error_m=0.0,
+            gravity_error_mps2=0.0,
+            baro_noise_m=0.0,
+            initial_tilt_arcsec=(0.0, 0.0),
+            initial_heading_error_deg=0.0,
+            gnss_noise=False,
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict of every field."""
