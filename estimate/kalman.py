@@ -231,3 +231,32 @@ def _rts(
         _chol_or_raise(P, "smoothed covariance", i)
         Ps[i] = P
     return xs, Ps
+
+
+def smoothed_mean(
+    run: KalmanRun, Phi: np.ndarray, A: np.ndarray, chunk: int = 4096
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over the epochs of ``y_i = A[i] x_i`` and its exact smoothed covariance.
+
+    ``A`` (n, q, k) or (q, k); returns ``y_mean`` (q,) and ``cov`` (q, q), including the
+    correlation of the smoothed states across epochs: cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] for
+    i < j, with G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ the RTS gains (recomputed here in chunks).
+    """
+    n, k = run.x_smooth.shape
+    A3 = np.broadcast_to(A, (n, *A.shape[-2:])) if A.ndim == 2 else A
+    q = A3.shape[1]
+    y_mean = np.einsum("nqk,nk->q", A3, run.x_smooth) / n
+    cov = np.einsum("nqk,nkl,nrl->qr", A3, run.P_smooth, A3)
+    U = np.zeros((q, k))
+    cross = np.zeros((q, q))
+    for c0 in range(0, n - 1, chunk):
+        c1 = min(c0 + chunk, n - 1)
+        # Gᵀ = P_p[i+1]⁻¹ Φ[i+1] P_f[i], batched
+        Gt = np.linalg.solve(run.P_pred[c0 + 1 : c1 + 1], Phi[c0 + 1 : c1 + 1] @ run.P_filt[c0:c1])
+        G = np.swapaxes(Gt, 1, 2)
+        for i in range(c1 - c0):
+            j = c0 + i + 1
+            U = (U + A3[j - 1]) @ G[i]
+            cross += U @ run.P_smooth[j] @ A3[j].T
+    cov = (cov + cross + cross.T) / (n * n)
+    return y_mean, 0.5 * (cov + cov.T)

@@ -1,0 +1,241 @@
+"""The ``3d`` error-state smoother: :func:`estimate_3d` over an :class:`~align.pair.AlignedPair`.
+
+Model: ``estimate.ins3d_model`` (16 states: δr NED [m], δv NED [m/s], φ NED [rad], gyro bias
+body [rad/s], accelerometer bias body [m/s²], the baro-inertial vertical loop's integrator).
+The vertical loop's time constant is ``options.baro_time_constant_s`` when SmootherOptions has
+that field (None = free vertical channel), else :data:`DEFAULT_BARO_TAU_S`.
+Measurements: ``dpos_ned_m`` (with the lever-arm attitude term) and ``dvel_ned_mps`` at valid
+reference epochs, noise ``pair.sigma_*``. The run starts at the first valid epoch, whose
+position (and velocity) difference initialises the position (velocity) error state; invalid
+epochs and gaps are predicted through. Packing into the Estimate: ``estimate.ins3d_report``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from align.pair import AlignedPair
+from estimate.errors import EstimationError
+from estimate.ins3d_model import (
+    ATT,
+    BA,
+    BARO,
+    BG,
+    COMPONENTS,
+    N_STATES,
+    POS,
+    STATE_NAMES,
+    VEL,
+    discretise,
+    noise_density,
+    skew,
+    specific_force_from_velocity,
+    system_matrix,
+)
+from estimate.ins3d_report import pack_estimate
+from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
+from estimate.options import SmootherOptions
+from estimate.result import Estimate, EstimateWarning, EstimateWarningKind
+
+#: time constant of the INS's third-order baro-inertial vertical loop assumed when the options
+#: do not say [s] (a typical aircraft INS; the simulator's default)
+DEFAULT_BARO_TAU_S = 100.0
+#: prior σ of the velocity error when neither the options nor the first epoch give one [m/s]
+DEFAULT_VEL_SIGMA0_MPS = 1.0
+_CHUNK = 8192
+
+
+@dataclass(frozen=True)
+class Inputs3d:
+    """The pair's arrays from the first valid epoch on (n epochs), ready for the model."""
+
+    t_gps_ns: np.ndarray  # (n,) int64
+    t_s: np.ndarray  # (n,) s since the first epoch
+    lat_rad: np.ndarray  # (n,)
+    h_m: np.ndarray  # (n,)
+    vel_ned_mps: np.ndarray  # (n, 3) INS velocity
+    C_nb: np.ndarray  # (n, 3, 3)
+    fsp_ned_mps2: np.ndarray  # (n, 3) over the interval ending at each epoch
+    z: np.ndarray  # (n, 6) NaN = not used
+    sigma: np.ndarray  # (n, 6) measurement 1σ
+    lever_arm_b_m: np.ndarray  # (3,)
+    warnings: tuple[EstimateWarning, ...]
+
+
+def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
+    """Check the pair and cut it to the first valid epoch; derive specific force if needed."""
+    if pair.C_nb is None:
+        raise EstimationError(
+            "the 3d model needs the INS attitude (C_nb) and the aligned pair has none; "
+            "use model='channel'"
+        )
+    warnings: list[EstimateWarning] = []
+    dpos, dvel = pair.dpos_ned_m, pair.dvel_ned_mps
+    usable = pair.valid & np.all(np.isfinite(dpos), axis=1)
+    if usable.sum() < 2:
+        raise EstimationError(
+            f"the aligned pair has {int(usable.sum())} valid position epochs; at least 2 needed"
+        )
+    i0 = int(np.argmax(usable))
+    sl = slice(i0, None)
+    t_ns = np.asarray(pair.t_gps_ns[sl], dtype=np.int64)
+    dt_ns = np.diff(t_ns)
+    if np.any(dt_ns <= 0):
+        bad = int(np.argmax(dt_ns <= 0)) + 1 + i0
+        raise EstimationError("reference epochs are not strictly increasing in time", epoch=bad)
+    t_s = (t_ns - t_ns[0]).astype(np.float64) / 1e9
+    lat, h = pair.ins_llh[sl, 0], pair.ins_llh[sl, 2]
+    vel = pair.ins_vel_ned_mps[sl]
+    C = pair.C_nb[sl]
+    for name, arr in (("INS position", pair.ins_llh[sl]), ("INS velocity", vel), ("C_nb", C)):
+        if not np.all(np.isfinite(arr)):
+            j = int(np.argmax(~np.all(np.isfinite(arr.reshape(arr.shape[0], -1)), axis=1)))
+            raise EstimationError(f"{name} is not finite in the aligned pair", epoch=j + i0)
+
+    f_from_vel: np.ndarray | None = None
+    if pair.fsp_b_mps2 is None:
+        f_n = specific_force_from_velocity(t_s, lat, h, vel)
+        warnings.append(
+            EstimateWarning(
+                EstimateWarningKind.DERIVED_INPUT,
+                "the log has no specific force; it was derived from the INS velocity "
+                "(f = v̇ + (2ω_ie + ω_en) × v − g over each reference interval)",
+            )
+        )
+    else:
+        fb = pair.fsp_b_mps2[sl]
+        C_mid = C.copy()
+        C_mid[1:] = 0.5 * (C[1:] + C[:-1])
+        f_n = np.einsum("nij,nj->ni", C_mid, fb)
+        bad_f = ~np.all(np.isfinite(f_n), axis=1)
+        if bad_f.any():
+            f_from_vel = specific_force_from_velocity(t_s, lat, h, vel)
+            f_n[bad_f] = f_from_vel[bad_f]
+            warnings.append(
+                EstimateWarning(
+                    EstimateWarningKind.DERIVED_INPUT,
+                    f"specific force missing at {int(bad_f.sum())} epochs; derived there from "
+                    "the INS velocity",
+                )
+            )
+
+    valid = pair.valid[sl]
+    z = np.full((t_s.size, 6), np.nan)
+    sigma = np.full((t_s.size, 6), np.nan)
+    z[valid, 0:3] = dpos[sl][valid]
+    sigma[:, 0:3] = pair.sigma_pos_ned_m[sl]
+    if options.use_velocity:
+        z[valid, 3:6] = dvel[sl][valid]
+        sigma[:, 3:6] = pair.sigma_vel_ned_mps[sl]
+    no_sigma = np.isfinite(z) & ~(np.isfinite(sigma) & (sigma > 0.0))
+    if no_sigma.any():
+        z[no_sigma] = np.nan
+        warnings.append(
+            EstimateWarning(
+                EstimateWarningKind.OTHER,
+                f"{int(no_sigma.sum())} measurement components have no stated accuracy "
+                "(σ missing or ≤ 0) and were not used",
+            )
+        )
+    if not np.all(np.isfinite(z[0, 0:3])):
+        raise EstimationError("the first valid epoch has no usable position accuracy", epoch=i0)
+    return Inputs3d(
+        t_gps_ns=t_ns,
+        t_s=t_s,
+        lat_rad=lat,
+        h_m=h,
+        vel_ned_mps=vel,
+        C_nb=C,
+        fsp_ned_mps2=f_n,
+        z=z,
+        sigma=sigma,
+        lever_arm_b_m=np.asarray(pair.lever_arm_b_m, dtype=np.float64).reshape(3),
+        warnings=tuple(warnings),
+    )
+
+
+def baro_tau_s(options: SmootherOptions) -> float | None:
+    """The vertical loop's time constant [s] (None: free vertical channel)."""
+    tau: float | None = getattr(options, "baro_time_constant_s", DEFAULT_BARO_TAU_S)
+    return tau
+
+
+def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
+    """Φ, Q_d, H, R and the prior for the 16-state model; see the module docstring."""
+    n, k = inp.t_s.size, N_STATES
+    Q = noise_density(
+        options.angle_random_walk_rad_per_sqrt_s,
+        options.velocity_random_walk_mps_per_sqrt_s,
+        options.gyro_bias_rw_radps_per_sqrt_s,
+        options.accel_bias_rw_mps2_per_sqrt_s,
+    )
+    Phi = np.empty((n, k, k))
+    Qd = np.empty((n, k, k))
+    Phi[0] = np.eye(k)
+    Qd[0] = 0.0
+    dt = np.diff(inp.t_s)
+    for c0 in range(1, n, _CHUNK):
+        c1 = min(c0 + _CHUNK, n)
+        a, b = slice(c0 - 1, c1 - 1), slice(c0, c1)  # interval (i−1, i] for i in [c0, c1)
+        lat = 0.5 * (inp.lat_rad[a] + inp.lat_rad[b])
+        h = 0.5 * (inp.h_m[a] + inp.h_m[b])
+        v = 0.5 * (inp.vel_ned_mps[a] + inp.vel_ned_mps[b])
+        C = 0.5 * (inp.C_nb[a] + inp.C_nb[b])
+        F = system_matrix(lat, h, v, C, inp.fsp_ned_mps2[b], baro_tau_s(options))
+        Phi[b], Qd[b] = discretise(F, Q, dt[c0 - 1 : c1 - 1])
+
+    m = len(COMPONENTS)
+    H = np.zeros((n, m, k))
+    H[:, 0:3, POS] = np.eye(3)
+    H[:, 0:3, ATT] = skew(inp.C_nb @ inp.lever_arm_b_m)
+    H[:, 3:6, VEL] = np.eye(3)
+    R = inp.sigma**2
+
+    z = inp.z.copy()
+    x0 = np.zeros(k)
+    p0 = np.zeros(k)
+    x0[POS] = z[0, 0:3]
+    p0[POS] = options.pos_sigma0_m**2 if options.pos_sigma0_m is not None else R[0, 0:3]
+    z[0, 0:3] = np.nan  # used for the initial state
+    if np.all(np.isfinite(z[0, 3:6])):
+        x0[VEL] = z[0, 3:6]
+        p0[VEL] = options.vel_sigma0_mps**2 if options.vel_sigma0_mps is not None else R[0, 3:6]
+        z[0, 3:6] = np.nan
+    else:
+        v0 = options.vel_sigma0_mps
+        p0[VEL] = (v0 if v0 is not None else DEFAULT_VEL_SIGMA0_MPS) ** 2
+    p0[ATT] = (
+        options.tilt_sigma0_rad**2,
+        options.tilt_sigma0_rad**2,
+        options.heading_sigma0_rad**2,
+    )
+    p0[BG] = options.gyro_bias_sigma0_radps**2
+    p0[BA] = options.accel_bias_sigma0_mps2**2
+    p0[BARO] = options.accel_bias_sigma0_mps2**2
+    return KalmanSetup(
+        state_names=STATE_NAMES,
+        x0=x0,
+        P0=np.diag(p0),
+        Phi=Phi,
+        Qd=Qd,
+        z=z,
+        H=H,
+        R=np.where(np.isfinite(z), R, 1.0),
+        gate_sigma=options.gate_sigma,
+    )
+
+
+def run_3d(pair: AlignedPair, options: SmootherOptions) -> tuple[Inputs3d, KalmanSetup, KalmanRun]:
+    """Prepare, build and run the smoother; the pieces :func:`estimate_3d` packs."""
+    inp = prepare_inputs(pair, options)
+    setup = build_setup(inp, options)
+    return inp, setup, filter_smooth(setup)
+
+
+def estimate_3d(pair: AlignedPair, options: SmootherOptions | None = None) -> Estimate:
+    """Run the 16-state error-state smoother over ``pair`` and fill the whole Estimate."""
+    opts = options if options is not None else SmootherOptions()
+    inp, setup, run = run_3d(pair, opts)
+    return pack_estimate(inp, setup, run, opts)

@@ -1,0 +1,243 @@
+"""The 3-D INS error-state model: state layout, earth model, F matrix and its discretisation.
+
+Frames: NED navigation frame n, body FRD frame b; ``C_nb`` maps body to navigation.
+Error definitions (INS − true): position δr (NED, m), velocity δv (NED, m/s), attitude φ with
+``C_nb(INS) = (I − [φ×]) C_nb(true)`` (rad; φ_D is the heading error), gyro bias b_g and
+accelerometer bias b_a in body axes (measured − true; rad/s, m/s²).
+
+Phi-angle form (Titterton & Weston §12.3, with this φ sign)::
+
+    δṙ = F_rr δr + δv
+    δv̇ = f × φ + C b_a − (2ω_ie + ω_en) × δv + v × (2δω_ie + δω_en) + δg
+    φ̇  = −ω_in × φ + δω_in − C b_g
+    ḃ_g = w_bg,  ḃ_a = w_ba           (random walks; the random constant is the prior)
+
+with ARW/VRW white noise entering φ and δv. Vertical channel: a third-order baro-inertial loop
+on a barometric height taken as exact (the INS's own ``h' −= c1 e``, ``v_D' += c2 e + a``,
+``a' = c3 e`` with e = h − h_baro and c1, c2, c3 = 3/τ, 3/τ², 1/τ³, poles at −1/τ), adding
+the loop integrator a as state 16::
+
+    δṙ_D ∋ −c1 δr_D,   δv̇_D ∋ −c2 δr_D + a,   ȧ = −c3 δr_D
+
+With τ = None the vertical channel is free inertial (unstable, √(2g/R)) and a stays inert.
+Everything is stacked over epochs, shapes (n, 16, 16).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ingest.units import WGS84_A_M, WGS84_E2, WGS84_OMEGA_IE_RADPS
+
+STATE_NAMES: tuple[str, ...] = (
+    "dpos_n_m",
+    "dpos_e_m",
+    "dpos_d_m",
+    "dvel_n_mps",
+    "dvel_e_mps",
+    "dvel_d_mps",
+    "tilt_n_rad",
+    "tilt_e_rad",
+    "tilt_d_rad",
+    "gyro_bias_x_radps",
+    "gyro_bias_y_radps",
+    "gyro_bias_z_radps",
+    "accel_bias_x_mps2",
+    "accel_bias_y_mps2",
+    "accel_bias_z_mps2",
+    "baro_loop_accel_mps2",
+)
+N_STATES = len(STATE_NAMES)
+#: measurement components (INS − reference)
+COMPONENTS: tuple[str, ...] = (
+    "dpos_n_m",
+    "dpos_e_m",
+    "dpos_d_m",
+    "dvel_n_mps",
+    "dvel_e_mps",
+    "dvel_d_mps",
+)
+POS = slice(0, 3)
+VEL = slice(3, 6)
+ATT = slice(6, 9)
+BG = slice(9, 12)
+BA = slice(12, 15)
+BARO = 15  # integrator of the INS's baro-inertial vertical loop (INS internal, true value 0)
+HEADING = 8  # index of φ_D
+
+#: longest interval the third-order series is applied to directly; longer ones are halved and
+#: the halves composed (Φ = Φ_h Φ_h, Q = Φ_h Q_h Φ_hᵀ + Q_h)
+MAX_SERIES_DT_S = 1.0
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v×] for stacked vectors: (..., 3) -> (..., 3, 3)."""
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(
+        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
+    )
+
+
+def radii_m(lat_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """WGS-84 meridian and prime-vertical radii of curvature (R_M, R_N) [m], shapes (n,)."""
+    s2 = np.sin(lat_rad) ** 2
+    d = 1.0 - WGS84_E2 * s2
+    return WGS84_A_M * (1.0 - WGS84_E2) / d**1.5, WGS84_A_M / np.sqrt(d)
+
+
+def gravity_mps2(lat_rad: np.ndarray, h_m: np.ndarray) -> np.ndarray:
+    """WGS-84 normal gravity (Somigliana) with the free-air height term [m/s²], (n,)."""
+    s2 = np.sin(lat_rad) ** 2
+    g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / np.sqrt(1.0 - WGS84_E2 * s2)
+    g: np.ndarray = g0 * (1.0 - 2.0 * h_m / WGS84_A_M)
+    return g
+
+
+def earth_rates(
+    lat_rad: np.ndarray, h_m: np.ndarray, vel_ned_mps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Earth rate ω_ie and transport rate ω_en in NED [rad/s], each (n, 3)."""
+    R_M, R_N = radii_m(lat_rad)
+    Rm, Rn = R_M + h_m, R_N + h_m
+    cl, sl = np.cos(lat_rad), np.sin(lat_rad)
+    w_ie = WGS84_OMEGA_IE_RADPS * np.stack([cl, np.zeros_like(cl), -sl], -1)
+    vn, ve = vel_ned_mps[:, 0], vel_ned_mps[:, 1]
+    w_en = np.stack([ve / Rn, -vn / Rm, -ve * sl / cl / Rn], -1)
+    return w_ie, w_en
+
+
+def specific_force_from_velocity(
+    t_s: np.ndarray, lat_rad: np.ndarray, h_m: np.ndarray, vel_ned_mps: np.ndarray
+) -> np.ndarray:
+    """Navigation-frame specific force over each interval ending at epoch i [m/s²], (n, 3).
+
+    f = v̇ + (2ω_ie + ω_en) × v − g, with v̇ the backward difference (the interval mean); the
+    first row repeats the second. Used when the log has no specific force.
+    """
+    n = t_s.size
+    f = np.zeros((n, 3))
+    if n < 2:
+        return f
+    dv = np.diff(vel_ned_mps, axis=0) / np.diff(t_s)[:, None]
+    lat_m = 0.5 * (lat_rad[1:] + lat_rad[:-1])
+    h_m = 0.5 * (h_m[1:] + h_m[:-1])
+    v_m = 0.5 * (vel_ned_mps[1:] + vel_ned_mps[:-1])
+    w_ie, w_en = earth_rates(lat_m, h_m, v_m)
+    f[1:] = dv + np.cross(2.0 * w_ie + w_en, v_m)
+    f[1:, 2] -= gravity_mps2(lat_m, h_m)
+    f[0] = f[1]
+    return f
+
+
+def system_matrix(
+    lat_rad: np.ndarray,
+    h_m: np.ndarray,
+    vel_ned_mps: np.ndarray,
+    C_nb: np.ndarray,
+    fsp_ned_mps2: np.ndarray,
+    baro_tau_s: float | None,
+) -> np.ndarray:
+    """Continuous-time F (c, 16, 16) from the INS state over each interval (c epochs).
+
+    Inputs (c,), (c,), (c, 3), (c, 3, 3), (c, 3); SI units, radians; ``baro_tau_s`` [s] the
+    baro-inertial loop's time constant, None for a free vertical channel.
+    """
+    c = lat_rad.shape[0]
+    R_M, R_N = radii_m(lat_rad)
+    Rm, Rn = R_M + h_m, R_N + h_m
+    tl = np.tan(lat_rad)
+    cl, sl = np.cos(lat_rad), np.sin(lat_rad)
+    vn, ve, vd = vel_ned_mps[:, 0], vel_ned_mps[:, 1], vel_ned_mps[:, 2]
+    w_ie, w_en = earth_rates(lat_rad, h_m, vel_ned_mps)
+    Om = WGS84_OMEGA_IE_RADPS
+
+    # δω_ie = N_r δr, δω_en = M_r δr + M_v δv   (δL = δr_N/Rm, δh = −δr_D)
+    N_r = np.zeros((c, 3, 3))
+    N_r[:, 0, 0] = -Om * sl / Rm
+    N_r[:, 2, 0] = -Om * cl / Rm
+    M_r = np.zeros((c, 3, 3))
+    M_r[:, 0, 2] = ve / Rn**2
+    M_r[:, 1, 2] = -vn / Rm**2
+    M_r[:, 2, 0] = -ve / (cl**2 * Rn * Rm)
+    M_r[:, 2, 2] = -ve * tl / Rn**2
+    M_v = np.zeros((c, 3, 3))
+    M_v[:, 0, 1] = 1.0 / Rn
+    M_v[:, 1, 0] = -1.0 / Rm
+    M_v[:, 2, 1] = -tl / Rn
+
+    F = np.zeros((c, N_STATES, N_STATES))
+    # position (NED metres of the geodetic error)
+    F[:, 0, 0] = -vd / Rm
+    F[:, 0, 2] = vn / Rm
+    F[:, 1, 0] = ve * tl / Rm
+    F[:, 1, 1] = -(vd / Rn + vn * tl / Rm)
+    F[:, 1, 2] = ve / Rn
+    F[:, POS, VEL] = np.eye(3)
+    # velocity
+    V = skew(vel_ned_mps)
+    F[:, VEL, POS] = V @ (2.0 * N_r + M_r)
+    g = gravity_mps2(lat_rad, h_m)
+    F[:, 5, 2] += 2.0 * g / np.sqrt(R_M * R_N)
+    F[:, VEL, VEL] = -skew(2.0 * w_ie + w_en) + V @ M_v
+    F[:, VEL, ATT] = skew(fsp_ned_mps2)
+    F[:, VEL, BA] = C_nb
+    # attitude
+    F[:, ATT, POS] = N_r + M_r
+    F[:, ATT, VEL] = M_v
+    F[:, ATT, ATT] = -skew(w_ie + w_en)
+    F[:, ATT, BG] = -C_nb
+    if baro_tau_s is not None:
+        F[:, 2, 2] -= 3.0 / baro_tau_s
+        F[:, 5, 2] -= 3.0 / baro_tau_s**2
+        F[:, 5, BARO] = 1.0
+        F[:, BARO, 2] = -1.0 / baro_tau_s**3
+    return F
+
+
+def noise_density(
+    arw_rad_per_sqrt_s: float,
+    vrw_mps_per_sqrt_s: float,
+    gyro_bias_rw_radps_per_sqrt_s: float,
+    accel_bias_rw_mps2_per_sqrt_s: float,
+) -> np.ndarray:
+    """Continuous process-noise spectral density Q (16, 16), diagonal.
+
+    ARW and VRW are isotropic in body axes, so C Q Cᵀ = Q and Q does not depend on attitude.
+    """
+    q = np.zeros(N_STATES)
+    q[VEL] = vrw_mps_per_sqrt_s**2
+    q[ATT] = arw_rad_per_sqrt_s**2
+    q[BG] = gyro_bias_rw_radps_per_sqrt_s**2
+    q[BA] = accel_bias_rw_mps2_per_sqrt_s**2
+    return np.diag(q)
+
+
+def discretise(F: np.ndarray, Q: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Φ and Q_d (c, k, k) for constant F over intervals dt_s (c,) [s].
+
+    Third-order series Φ = I + F h + F²h²/2 + F³h³/6 and
+    Q_d = Q h + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6 on h = dt / 2^j ≤ MAX_SERIES_DT_S,
+    composed j times by squaring. For this model's spectrum (Schuler 1.2e-3 rad/s) the series
+    is exact to ~1e-6 relative at h = 1 s; the bias → velocity → position chain is exact.
+    """
+    c, k, _ = F.shape
+    j = np.zeros(c, dtype=np.int64)
+    long = dt_s > MAX_SERIES_DT_S
+    j[long] = np.ceil(np.log2(dt_s[long] / MAX_SERIES_DT_S)).astype(np.int64)
+    h = (dt_s / 2.0**j)[:, None, None]
+    Fh = F * h
+    F2 = Fh @ Fh
+    F3 = F2 @ Fh
+    Phi = np.eye(k) + Fh + F2 / 2.0 + F3 / 6.0
+    Qh = Q * h
+    FQ = Fh @ Qh
+    FQFt = FQ @ np.swapaxes(Fh, 1, 2)
+    F2Q = Fh @ FQ
+    Qd = Qh + (FQ + np.swapaxes(FQ, 1, 2)) / 2.0 + (F2Q + np.swapaxes(F2Q, 1, 2) + 2 * FQFt) / 6.0
+    for level in range(int(j.max(initial=0))):
+        sel = j > level
+        P_, Q_ = Phi[sel], Qd[sel]
+        Qd[sel] = P_ @ Q_ @ np.swapaxes(P_, 1, 2) + Q_
+        Phi[sel] = P_ @ P_
+    return Phi, 0.5 * (Qd + np.swapaxes(Qd, 1, 2))

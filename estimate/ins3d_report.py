@@ -1,0 +1,247 @@
+"""Packing a ``3d`` smoother run into the :class:`~estimate.result.Estimate`.
+
+Flight-mean sources (body biases, nav-frame drifts and accelerometer biases, the determined
+drift-minus-heading-rate combinations) are means over the epochs of the smoothed states, and
+their σ is the exact smoothed covariance of that mean (``estimate.kalman.smoothed_mean``), which
+counts the correlation of the smoothed states across epochs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+
+from estimate.evidence import (
+    consistency,
+    correlation,
+    innovations_frame,
+    separation,
+    smoothed_residual_rms,
+)
+from estimate.ins3d_model import (
+    ATT,
+    BA,
+    BG,
+    COMPONENTS,
+    HEADING,
+    N_STATES,
+    STATE_NAMES,
+    earth_rates,
+)
+from estimate.kalman import KalmanRun, KalmanSetup, smoothed_mean
+from estimate.options import SmootherOptions
+from estimate.result import (
+    Confound,
+    Estimate,
+    EstimateWarning,
+    EstimateWarningKind,
+    SourceEstimate,
+)
+
+if TYPE_CHECKING:
+    from estimate.ins3d import Inputs3d
+
+#: |ρ| at or above which two quantities are reported as confounded
+CONFOUND_RHO = 0.8
+#: observability ratio (posterior/prior σ) above which a source is reported as weakly observed
+WEAK_OBSERVABILITY = 0.8
+
+_NAV_NAMES = ("gyro_drift_n_radps", "gyro_drift_e_radps", "accel_bias_n_mps2", "accel_bias_e_mps2")
+
+_CONFOUNDS: tuple[tuple[str, str, str], ...] = (
+    (
+        "tilt_n",
+        "accel_bias_e",
+        "a north tilt φ_N and an east accelerometer bias make the same east velocity error "
+        "(−g·φ_N and b_E); only heading changes, which rotate the body-fixed bias relative to "
+        "the navigation frame, separate them",
+    ),
+    (
+        "tilt_e",
+        "accel_bias_n",
+        "an east tilt φ_E and a north accelerometer bias make the same north velocity error "
+        "(g·φ_E and b_N); only heading changes separate them",
+    ),
+    (
+        "gyro_drift_e",
+        "heading",
+        "a heading error ψ turns the horizontal Earth rate Ω·cos L (plus the transport rate "
+        "v_E/R) into an apparent east-axis rate; on a straight flight the data determine only "
+        "the difference gyro_drift_e_minus_heading_rate",
+    ),
+    (
+        "gyro_drift_n",
+        "heading",
+        "the transport rate v_N/R turns a heading error ψ into an apparent north-axis rate; on "
+        "a straight flight the data determine only gyro_drift_n_minus_heading_rate",
+    ),
+)
+
+
+def _states_frame(inp: Inputs3d, run: KalmanRun) -> pd.DataFrame:
+    x, P = run.x_smooth, run.P_smooth
+    data: dict[str, np.ndarray] = {"t_gps_s": inp.t_gps_ns.astype(np.float64) / 1e9}
+    for j, name in enumerate(STATE_NAMES):
+        data[name] = x[:, j]
+        data[f"sigma_{name}"] = np.sqrt(P[:, j, j])
+    C = inp.C_nb
+    for blk, names in ((BG, _NAV_NAMES[0:2]), (BA, _NAV_NAMES[2:4])):
+        val = np.einsum("nij,nj->ni", C, x[:, blk])
+        cov = C @ P[:, blk, blk] @ np.swapaxes(C, 1, 2)
+        for a, name in enumerate(names):
+            data[name] = val[:, a]
+            data[f"sigma_{name}"] = np.sqrt(cov[:, a, a])
+    return pd.DataFrame(data)
+
+
+def _mean_rows(inp: Inputs3d) -> tuple[list[str], np.ndarray]:
+    """Names and A (n, q, 16) of the flight-mean quantities (body, nav, determined)."""
+    n = inp.t_s.size
+    names: list[str] = []
+    A = np.zeros((n, 12, N_STATES))
+    for a, ax in enumerate("xyz"):
+        A[:, a, BG.start + a] = 1.0
+        A[:, 3 + a, BA.start + a] = 1.0
+        names.append(f"gyro_bias_{ax}")
+    names += [f"accel_bias_{ax}" for ax in "xyz"]
+    A[:, 6, BG] = inp.C_nb[:, 0]
+    A[:, 7, BG] = inp.C_nb[:, 1]
+    A[:, 8, BA] = inp.C_nb[:, 0]
+    A[:, 9, BA] = inp.C_nb[:, 1]
+    names += ["gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e"]
+    w_ie, w_en = earth_rates(inp.lat_rad, inp.h_m, inp.vel_ned_mps)
+    w_in = w_ie + w_en
+    # φ̇_N ∋ −(b_N + ω_E ψ), φ̇_E ∋ −(b_E − ω_N ψ): the combinations the data determine
+    A[:, 10, BG] = inp.C_nb[:, 0]
+    A[:, 10, HEADING] = w_in[:, 1]
+    A[:, 11, BG] = inp.C_nb[:, 1]
+    A[:, 11, HEADING] = -w_in[:, 0]
+    names += ["gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate"]
+    return names, A
+
+
+def heading_rate_coefficients(inp: Inputs3d) -> np.ndarray:
+    """(n, 2): the rates a unit heading error induces on the N and E axes, (−ω_E, ω_N) [rad/s]."""
+    w_ie, w_en = earth_rates(inp.lat_rad, inp.h_m, inp.vel_ned_mps)
+    w = w_ie + w_en
+    return np.stack([-w[:, 1], w[:, 0]], -1)
+
+
+def pack_estimate(
+    inp: Inputs3d, setup: KalmanSetup, run: KalmanRun, options: SmootherOptions
+) -> Estimate:
+    """The full Estimate of one ``3d`` run (see ``estimate/result.py`` for each field)."""
+    T = float(inp.t_s[-1])
+    warnings = list(inp.warnings)
+    names, A = _mean_rows(inp)
+    y, cov = smoothed_mean(run, setup.Phi, A)
+    sig = np.sqrt(np.diag(cov))
+    bg0 = math.sqrt(
+        options.gyro_bias_sigma0_radps**2 + options.gyro_bias_rw_radps_per_sqrt_s**2 * T / 3
+    )
+    ba0 = math.sqrt(
+        options.accel_bias_sigma0_mps2**2 + options.accel_bias_rw_mps2_per_sqrt_s**2 * T / 3
+    )
+    w_h = np.abs(heading_rate_coefficients(inp)).mean(axis=0)
+    prior = [bg0] * 3 + [ba0] * 3 + [bg0] * 2 + [ba0] * 2
+    prior += [math.hypot(bg0, w_h[0] * options.heading_sigma0_rad)]
+    prior += [math.hypot(bg0, w_h[1] * options.heading_sigma0_rad)]
+    sources: dict[str, SourceEstimate] = {}
+    derived: dict[str, SourceEstimate] = {}
+    for q, name in enumerate(names):
+        unit = "rad/s" if name.startswith("gyro") else "m/s2"
+        obs = float(sig[q] / prior[q])
+        if name.endswith("heading_rate"):
+            axis = name[11]
+            desc = (
+                f"flight mean of the {axis.upper()}-axis gyro drift minus the rate a heading "
+                "error induces through the Earth and transport rates; determined even when "
+                "the drift itself is confounded with heading"
+            )
+            derived[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
+        else:
+            frame = "body" if name[-1] in "xyz" else "navigation-frame (C_nb · body)"
+            desc = f"flight mean of the smoothed {frame} {name.replace('_', ' ')}"
+            sources[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
+    x_end, P_end = run.x_smooth[-1], run.P_smooth[-1]
+    for name, j, s0 in (
+        ("tilt_n_final", ATT.start, options.tilt_sigma0_rad),
+        ("tilt_e_final", ATT.start + 1, options.tilt_sigma0_rad),
+        ("heading_error_final", HEADING, options.heading_sigma0_rad),
+    ):
+        s = math.sqrt(P_end[j, j])
+        desc = f"attitude error φ at the last epoch ({name.split('_')[0]} axis)"
+        sources[name] = SourceEstimate(name, float(x_end[j]), s, "rad", s / s0, desc)
+
+    # correlations at the end, in the navigation frame
+    Cend = inp.C_nb[-1]
+    Tm = np.zeros((7, N_STATES))
+    Tm[0:3, ATT] = np.eye(3)
+    Tm[3:5, BG] = Cend[0:2]
+    Tm[5:7, BA] = Cend[0:2]
+    P_nav = Tm @ P_end @ Tm.T
+    idx = {"tilt_n": 0, "tilt_e": 1, "heading": 2, "gyro_drift_n": 3, "gyro_drift_e": 4}
+    idx |= {"accel_bias_n": 5, "accel_bias_e": 6}
+    correlations: dict[str, float] = {}
+    confounds: list[Confound] = []
+    for a, b, why in _CONFOUNDS:
+        rho = correlation(P_nav, idx[a], idx[b])
+        correlations[f"{a}~{b}"] = rho
+        if abs(rho) >= CONFOUND_RHO:
+            confounds.append(Confound(a, b, rho, why))
+            warnings.append(
+                EstimateWarning(
+                    EstimateWarningKind.CONFOUNDED, f"{a} and {b} are confounded (ρ = {rho:+.3f})"
+                )
+            )
+
+    cons = consistency(run, options.gate_sigma)
+    if cons.outliers_rejected:
+        warnings.append(
+            EstimateWarning(
+                EstimateWarningKind.OUTLIERS,
+                f"{cons.outliers_rejected} measurement components rejected by the "
+                f"{options.gate_sigma:g}σ innovation gate",
+            )
+        )
+    if cons.verdict in ("optimistic", "pessimistic"):
+        warnings.append(
+            EstimateWarning(
+                EstimateWarningKind.INCONSISTENT,
+                f"mean NIS {cons.nis_mean:.3f} outside its 95 % band "
+                f"[{cons.lower:.3f}, {cons.upper:.3f}]: the stated accuracies look {cons.verdict}",
+            )
+        )
+    observability = {name: src.observability for name, src in sources.items()}
+    observability |= {name: src.observability for name, src in derived.items()}
+    for name, src in sources.items():
+        if src.observability > WEAK_OBSERVABILITY:
+            warnings.append(
+                EstimateWarning(
+                    EstimateWarningKind.WEAK_OBSERVABILITY,
+                    f"{name}: posterior σ is {src.observability:.0%} of the prior; "
+                    "the flight tells little about it",
+                )
+            )
+    t_s = inp.t_gps_ns.astype(np.float64) / 1e9
+    resid = smoothed_residual_rms(
+        inp.z, setup.H, run.x_smooth, {"pos_m": (0, 1, 2), "vel_mps": (3, 4, 5)}
+    )
+    return Estimate(
+        model="3d",
+        t_gps_ns=inp.t_gps_ns,
+        states=_states_frame(inp, run),
+        sources=sources,
+        innovations=innovations_frame(t_s, run, COMPONENTS),
+        consistency=cons,
+        separation=separation(run, {n: j for j, n in enumerate(STATE_NAMES)}),
+        observability=observability,
+        correlations=correlations,
+        confounds=tuple(confounds),
+        derived=derived,
+        residual_rms=resid,
+        warnings=tuple(warnings),
+    )
