@@ -115,6 +115,12 @@ def _scan(path: Path) -> _Scan:
     return scan
 
 
+def damage_offset(path: Path) -> int | None:
+    """Byte offset after the last good record when ``path`` is damaged/truncated, else None."""
+    scan = _scan(path)
+    return scan.damage_offset if scan.damage is not None else None
+
+
 def _encoding(ch: Channel, sc: Schema | None) -> Encoding | None:
     if ch.message_encoding == "cdr":
         return "cdr"
@@ -211,8 +217,13 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
     return read_container(container, roles)
 
 
-def write(log: FlightLog, path: Path, encoding: McapEncoding = "ros2") -> None:
-    """Write ``log`` as one MCAP file: ROS 2 CDR channels (profile ros2) or JSON channels."""
+def write(
+    log: FlightLog, path: Path, encoding: McapEncoding = "ros2", *, chunk_size: int = 1 << 20
+) -> None:
+    """Write ``log`` as one MCAP file: ROS 2 CDR channels (profile ros2) or JSON channels.
+
+    ``chunk_size`` (bytes, before compression) bounds what a truncation can lose.
+    """
     path = Path(path)
     check_target(log, path)
     if encoding not in ("ros2", "json"):
@@ -220,7 +231,7 @@ def write(log: FlightLog, path: Path, encoding: McapEncoding = "ros2") -> None:
     store = get_typestore(Stores.ROS2_HUMBLE) if encoding == "ros2" else None
     topics = ros_topics(log) if encoding == "ros2" else json_topics(log)
     with path.open("wb") as fh:
-        w = Writer(fh, compression=CompressionType.ZSTD)
+        w = Writer(fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         w.start(profile="ros2" if encoding == "ros2" else "", library="navcert")
         chans = []
         schema_ids: dict[str, int] = {}

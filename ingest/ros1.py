@@ -13,6 +13,7 @@ the reader uses to restore the streams' clocks.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -45,6 +46,33 @@ def sniff(path: Path, head: bytes) -> bool:
     return head.startswith(MAGIC)
 
 
+def _index_problem(path: Path) -> tuple[int, str] | None:
+    """(offset, reason) when the bag header's index position is missing or past the end."""
+    size = path.stat().st_size
+    with path.open("rb") as fh:
+        head = fh.read(4096 + len(MAGIC))
+    body = head[len(MAGIC) :]
+    if len(body) < 4:
+        return len(head), "file ends inside the bag header"
+    hlen = struct.unpack_from("<I", body)[0]
+    fields = body[4 : 4 + hlen]
+    pos = 0
+    index_pos = None
+    while pos + 4 <= len(fields):
+        flen = struct.unpack_from("<I", fields, pos)[0]
+        name, _, value = fields[pos + 4 : pos + 4 + flen].partition(b"=")
+        if name == b"index_pos" and len(value) == 8:
+            index_pos = struct.unpack("<Q", value)[0]
+        pos += 4 + flen
+    if index_pos is None:
+        return len(MAGIC), "bag header has no index_pos field"
+    if index_pos == 0:
+        return len(MAGIC), "bag has no index (index_pos is 0)"
+    if index_pos >= size:
+        return size, f"index expected at byte offset {index_pos} but the file has {size} bytes"
+    return None
+
+
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a ROS 1 bag into a FlightLog."""
     path = Path(path)
@@ -52,7 +80,13 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         reader = Reader(path)
         reader.open()
     except ReaderError as err:
-        raise CorruptRecordError(path, f"cannot open ROS 1 bag ({err})") from err
+        where = _index_problem(path)
+        hint = "; the recording was probably interrupted, `rosbag reindex` can repair it"
+        if where is not None:
+            raise CorruptRecordError(
+                path, f"cannot open ROS 1 bag: {where[1]}{hint}", offset=where[0]
+            ) from err
+        raise CorruptRecordError(path, f"cannot open ROS 1 bag ({err}){hint}") from err
     except OSError as err:
         raise IngestError(path, f"cannot open ROS 1 bag: {err}") from err
     try:

@@ -87,6 +87,27 @@ def _check_metadata(path: Path) -> None:
         )
 
 
+def _open_error(path: Path, err: Exception) -> IngestError:
+    """Name the damaged storage file (and, for MCAP, the offset of the damage)."""
+    files = sorted(path.iterdir()) if path.is_dir() else [path]
+    for f in files:
+        if f.suffix == ".mcap":
+            from ingest.mcapfile import damage_offset
+
+            off = damage_offset(f)
+            if off is not None:
+                return CorruptRecordError(
+                    f,
+                    f"MCAP storage file of bag {path.name} is damaged or truncated ({err}); "
+                    "open the .mcap file directly (format mcap) to keep the messages before "
+                    "the damage",
+                    offset=off,
+                )
+        if f.suffix == ".db3" and "malformed" in str(err):
+            return CorruptRecordError(f, f"sqlite3 storage of bag {path.name} is damaged ({err})")
+    return IngestError(path, f"cannot open ROS 2 bag: {err}")
+
+
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a ROS 2 bag directory (or a ``.db3`` file) into a FlightLog."""
     path = Path(path)
@@ -96,7 +117,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         reader = Reader(path)
         reader.open()
     except (ReaderError, FileNotFoundError) as err:
-        raise IngestError(path, f"cannot open ROS 2 bag: {err}") from err
+        raise _open_error(path, err) from err
     try:
         return _read_open(path, reader, roles)
     finally:

@@ -292,7 +292,11 @@ def assemble_ins(
         parts.append((plan.ins_pos, cols, True))
     if plan.ins_att:
         a = attitude_cols(data[plan.ins_att])
-        if not all_nan(a, ["q_nb_w", "rate_b_x_radps", "fsp_b_x_mps2"]):
+        # the raw IMU topic stands in for the INS only when it carries an orientation
+        needed = (
+            ["q_nb_w"] if plan.ins_att == plan.imu else ["q_nb_w", "rate_b_x_radps", "fsp_b_x_mps2"]
+        )
+        if not all_nan(a, needed):
             parts.append((plan.ins_att, a, True))
     if plan.ins_vel:
         parts.append((plan.ins_vel, velocity_cols(data[plan.ins_vel]), False))
