@@ -6,6 +6,9 @@ Imports only ``align`` and ``ingest``.
 """
 
 from estimate.errors import EstimationError, ModelError
+from estimate.ins3d import estimate_3d
+from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
+from estimate.options import SmootherOptions
 from estimate.result import (
     Confound,
     Consistency,
@@ -14,14 +17,22 @@ from estimate.result import (
     EstimateWarningKind,
     SourceEstimate,
 )
+from estimate.smoother import EstimateSet, run
 
 __all__ = [
     "Confound",
     "Consistency",
     "Estimate",
+    "EstimateSet",
     "EstimateWarning",
     "EstimateWarningKind",
     "EstimationError",
+    "KalmanRun",
+    "KalmanSetup",
     "ModelError",
+    "SmootherOptions",
     "SourceEstimate",
+    "estimate_3d",
+    "filter_smooth",
+    "run",
 ]

@@ -41,8 +41,8 @@ def consistency(run: KalmanRun, gate_sigma: float, p: float = 0.95) -> Consisten
     n_updates = int(used.sum())
     dof_total = int(run.dof[used].sum())
     if n_updates == 0:
-        return Consistency(math.nan, 0, 0, math.nan, math.nan, "no updates", run.n_rejected,
-                           gate_sigma)  # fmt: skip
+        nan = math.nan
+        return Consistency(nan, 0, 0, nan, nan, "no updates", run.n_rejected, gate_sigma)
     nis_mean = float(run.nis[used].mean())
     lo, hi = chi2_band_of_mean(dof_total, n_updates, p)
     verdict = "consistent"

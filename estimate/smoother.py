@@ -1,0 +1,113 @@
+"""The smoother façade: :func:`run` picks and runs the error-state models over an AlignedPair.
+
+Models: ``"3d"`` (``estimate.ins3d``: 16-state error-state model; needs the INS attitude) and
+``"channel"`` (``estimate.channel``: the paper's two horizontal channels). ``"auto"`` runs
+every model the pair allows, with the headline from ``3d`` whenever the pair has attitude
+(MODEL.md §5: the channel model is biased by the couplings it neglects) and the channel model
+beside it as the paper's method; ``"both"`` insists on both.
+
+Usage::
+
+    from estimate import run, SmootherOptions
+    result = run(pair)                     # EstimateSet
+    result.headline.sources["gyro_drift_e"].value, result.reason
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from align.pair import AlignedPair
+from estimate.errors import EstimationError
+from estimate.ins3d import estimate_3d
+from estimate.options import SmootherOptions
+from estimate.result import Estimate
+
+MODELS = ("auto", "3d", "channel", "both")
+
+
+@dataclass(frozen=True, slots=True)
+class EstimateSet:
+    """The estimates of one flight: ``headline`` (the one to report), every model run in
+    ``by_model`` ("3d", "channel"), and ``reason``: why the headline came from that model."""
+
+    headline: Estimate
+    by_model: Mapping[str, Estimate]
+    reason: str
+
+
+def has_3d_inputs(pair: AlignedPair) -> bool:
+    """True when the pair has attitude and specific force (or the velocity to derive it)."""
+    return pair.C_nb is not None and (pair.fsp_b_mps2 is not None or len(pair) > 1)
+
+
+def _channel() -> Callable[[AlignedPair, SmootherOptions], Estimate] | None:
+    """The channel model's entry point, imported lazily (None when it is not installed)."""
+    try:
+        from estimate.channel import estimate_channel
+    except ImportError:
+        return None
+    fn: Callable[[AlignedPair, SmootherOptions], Estimate] = estimate_channel
+    return fn
+
+
+def run(
+    pair: AlignedPair, model: str = "auto", options: SmootherOptions | None = None
+) -> EstimateSet:
+    """Run ``model`` ("auto" | "3d" | "channel" | "both") over ``pair``; see the module doc.
+
+    Raises :class:`EstimationError` for an unknown model, for "3d"/"both" on a pair without
+    attitude, when the channel model is asked for but missing, or when no model can run.
+    """
+    if model not in MODELS:
+        raise EstimationError(f"unknown smoother model {model!r}; choose one of {MODELS}")
+    opts = options if options is not None else SmootherOptions()
+    can_3d = has_3d_inputs(pair)
+    channel = _channel()
+    if model in ("3d", "both") and not can_3d:
+        raise EstimationError(
+            f"model {model!r} needs the INS attitude (C_nb) and the aligned pair has none"
+        )
+    if model in ("channel", "both") and channel is None:
+        raise EstimationError(f"model {model!r} needs estimate.channel, which is not available")
+
+    by_model: dict[str, Estimate] = {}
+    if model in ("3d", "both") or (model == "auto" and can_3d):
+        by_model["3d"] = estimate_3d(pair, opts)
+    notes: list[str] = []
+    if channel is not None and model in ("channel", "both", "auto"):
+        if model == "auto" and "3d" in by_model:
+            try:
+                by_model["channel"] = channel(pair, opts)
+            except EstimationError as err:  # the headline stands; say why the comparison is absent
+                notes.append(f"the channel model could not run beside it: {err}")
+        else:
+            by_model["channel"] = channel(pair, opts)
+    elif model == "auto" and channel is None:
+        notes.append("the channel model (estimate.channel) is not available")
+    if not by_model:
+        raise EstimationError(
+            "no smoother can run on this pair: it has no attitude for the 3d model and the "
+            "channel model is not available"
+        )
+
+    if "3d" in by_model:
+        headline = by_model["3d"]
+        reason = "headline from the 3d error-state model: the log has INS attitude" + (
+            " and specific force"
+            if pair.fsp_b_mps2 is not None
+            else " (specific force derived from the INS velocity)"
+        )
+        if "channel" in by_model:
+            reason += "; the channel model (the paper's method) is shown beside it"
+    else:
+        headline = by_model["channel"]
+        reason = (
+            "headline from the channel model: the model asked for"
+            if model == "channel"
+            else "headline from the channel model: the log has no INS attitude for the 3d model"
+        )
+    if notes:
+        reason += "; " + "; ".join(notes)
+    return EstimateSet(headline=headline, by_model=by_model, reason=reason)
