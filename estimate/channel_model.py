@@ -1,0 +1,159 @@
+"""The paper's single-channel error model for the two horizontal channels, as a Kalman model.
+
+Each channel is the loop of :mod:`estimate.loop` augmented with its gyro drift and
+accelerometer bias as states. Signs follow the 3-D model (``estimate.ins3d_model``): errors
+are INS − true, ``C_nb(INS) = (I − [φ×]) C_nb(true)``, sensor errors measured − true, gyro
+drift and accelerometer bias in the navigation frame (C_nb · body). Neglecting Earth rate and
+the coupling between channels (the paper's model; MODEL.md §5)::
+
+    north:  δS_N' = δV_N − K3 δS_N
+            δV_N' = −K1 δV_N + g φ_E + b_N
+            φ_E'  = −(1/R_M − K2) δV_N − ε_E
+    east:   δS_E' = δV_E − K3 δS_E
+            δV_E' = −K1 δV_E − g φ_N + b_E
+            φ_N'  = (1/R_N − K2) δV_E − ε_N
+    ε', b' = white noise (random walks; with zero noise: random constants)
+
+so the paper's tilt α is −φ_E in the north channel (ω_dr = ε_E) and +φ_N in the east channel
+(ω_dr = −ε_N); both produce the specific-force error −g α. Radii include the height.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from estimate.errors import EstimationError
+from estimate.loop import Gains
+from ingest.units import WGS84_A_M, WGS84_E2
+
+#: state vector: north channel block, then east channel block
+STATE_NAMES: tuple[str, ...] = (
+    "dpos_n_m",
+    "dvel_n_mps",
+    "tilt_e_rad",
+    "gyro_drift_e_radps",
+    "accel_bias_n_mps2",
+    "dpos_e_m",
+    "dvel_e_mps",
+    "tilt_n_rad",
+    "gyro_drift_n_radps",
+    "accel_bias_e_mps2",
+)
+N_STATES = len(STATE_NAMES)
+IDX = {name: i for i, name in enumerate(STATE_NAMES)}
+#: offsets within a channel block
+S, V, PHI, DRIFT, BIAS = 0, 1, 2, 3, 4
+NORTH, EAST = 0, 5
+#: measured components (INS − reference) and the state each observes
+COMPONENTS: tuple[str, ...] = ("dpos_n_m", "dpos_e_m", "dvel_n_mps", "dvel_e_mps")
+COMPONENT_STATE = (NORTH + S, EAST + S, NORTH + V, EAST + V)
+
+
+def radii_m(lat_rad: float, h_m: float) -> tuple[float, float]:
+    """WGS-84 meridian and prime-vertical radii of curvature plus height (R_M + h, R_N + h) [m]."""
+    s2 = math.sin(lat_rad) ** 2
+    d = 1.0 - WGS84_E2 * s2
+    return WGS84_A_M * (1.0 - WGS84_E2) / d**1.5 + h_m, WGS84_A_M / math.sqrt(d) + h_m
+
+
+def normal_gravity_mps2(lat_rad: float, h_m: float) -> float:
+    """WGS-84 normal gravity (Somigliana) with the first-order free-air term [m/s²]."""
+    s2 = math.sin(lat_rad) ** 2
+    g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / math.sqrt(1.0 - WGS84_E2 * s2)
+    return g0 - 3.086e-6 * h_m
+
+
+def continuous_F(R_north_m: float, R_east_m: float, g_mps2: float, gains: Gains) -> np.ndarray:
+    """Continuous-time F (10, 10) of both channels (state order :data:`STATE_NAMES`)."""
+    K1, K2, K3 = gains.as_tuple()
+    F = np.zeros((N_STATES, N_STATES))
+    for base, R, sign in ((NORTH, R_north_m, 1.0), (EAST, R_east_m, -1.0)):
+        F[base + S, base + S] = -K3
+        F[base + S, base + V] = 1.0
+        F[base + V, base + V] = -K1
+        F[base + V, base + PHI] = sign * g_mps2  # north: +g φ_E, east: −g φ_N
+        F[base + V, base + BIAS] = 1.0
+        F[base + PHI, base + V] = -sign * (1.0 / R - K2)  # north: −(1/R−K2) δV_N, east: +
+        F[base + PHI, base + DRIFT] = -1.0  # φ' ∋ −ε (measured − true)
+    return F
+
+
+def continuous_Q(
+    vrw_mps_per_sqrt_s: float,
+    arw_rad_per_sqrt_s: float,
+    gyro_rw_radps_per_sqrt_s: float,
+    accel_rw_mps2_per_sqrt_s: float,
+) -> np.ndarray:
+    """Diagonal power spectral densities (10, 10) of the white noises driving each state."""
+    q = np.zeros(N_STATES)
+    for base in (NORTH, EAST):
+        q[base + V] = vrw_mps_per_sqrt_s**2
+        q[base + PHI] = arw_rad_per_sqrt_s**2
+        q[base + DRIFT] = gyro_rw_radps_per_sqrt_s**2
+        q[base + BIAS] = accel_rw_mps2_per_sqrt_s**2
+    return np.diag(q)
+
+
+def reference_noise_Q(
+    gains: Gains, sigma_vel_mps: float, sigma_pos_m: float, dt_s: float
+) -> np.ndarray:
+    """PSD (10, 10) of the reference errors fed back through the gains of a corrected loop.
+
+    A white reference error of variance σ² sampled every ``dt_s`` is modelled as continuous
+    white noise of PSD σ² dt entering through K1, K2 (velocity) and K3 (position), with the
+    paper's signs (north: α = −φ_E; east: α = +φ_N). Its correlation with the measurement noise
+    is neglected.
+    """
+    K1, K2, K3 = gains.as_tuple()
+    Q = np.zeros((N_STATES, N_STATES))
+    for base, tilt_sign in ((NORTH, -1.0), (EAST, 1.0)):
+        gv = np.zeros(N_STATES)
+        gv[base + V] = K1
+        gv[base + PHI] = tilt_sign * K2
+        gs = np.zeros(N_STATES)
+        gs[base + S] = K3
+        Q += (np.outer(gv, gv) * sigma_vel_mps**2 + np.outer(gs, gs) * sigma_pos_m**2) * dt_s
+    return Q
+
+
+def van_loan(F: np.ndarray, Qc: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretisation over ``dt_s`` (Van Loan).
+
+    Φ = e^{F dt}, Qd = ∫₀^dt e^{Fs} Qc e^{Fᵀs} ds; both (k, k).
+    """
+    k = F.shape[0]
+    A = np.zeros((2 * k, 2 * k))
+    A[:k, :k] = -F
+    A[:k, k:] = Qc
+    A[k:, k:] = F.T
+    B = scipy.linalg.expm(A * dt_s)
+    Phi = B[k:, k:].T
+    Qd = Phi @ B[:k, k:]
+    return Phi, 0.5 * (Qd + Qd.T)
+
+
+def discretise(F: np.ndarray, Qc: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stacked Φ (n, k, k) and Qd (n, k, k) between consecutive epochs ``t_s`` (n,) [s].
+
+    ``Phi[i]`` takes epoch i−1 to i (``Phi[0]`` = I, ``Qd[0]`` = 0). Intervals are grouped to
+    the microsecond so that a regular log needs one matrix exponential per distinct step.
+    """
+    n, k = t_s.shape[0], F.shape[0]
+    dt = np.diff(t_s)
+    if np.any(~np.isfinite(dt)) or np.any(dt <= 0.0):
+        i = int(np.flatnonzero(~(dt > 0.0))[0]) + 1
+        raise EstimationError("epoch times are not strictly increasing", epoch=i)
+    Phi = np.empty((n, k, k))
+    Qd = np.empty((n, k, k))
+    Phi[0], Qd[0] = np.eye(k), np.zeros((k, k))
+    keys = np.round(dt * 1e6).astype(np.int64)
+    uniq, inverse = np.unique(keys, return_inverse=True)
+    for u, key in enumerate(uniq):
+        P_u, Q_u = van_loan(F, Qc, float(key) * 1e-6)
+        sel = np.flatnonzero(inverse == u) + 1
+        Phi[sel] = P_u
+        Qd[sel] = Q_u
+    return Phi, Qd
