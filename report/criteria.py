@@ -165,7 +165,9 @@ def _fail(path: str, key: str, why: str) -> ConfigError:
 
 def _quantity(path: str, key: str, value: Any, dimension: str) -> Quantity:
     if not isinstance(value, str):
-        raise _fail(path, key, f"expected a string '<number> <unit>', got {value!r}")
+        raise _fail(
+            path, key, f"expected a string '<number> <unit>' (the unit is required), got {value!r}"
+        )
     try:
         q = parse_quantity(value)
     except UnitError as err:
@@ -174,7 +176,8 @@ def _quantity(path: str, key: str, value: Any, dimension: str) -> Quantity:
         raise _fail(
             path,
             key,
-            f"{value!r} is a {q.dimension}, expected a {dimension} (SI unit {SI_UNIT[dimension]})",
+            f"{value!r} has dimension {q.dimension}, expected {dimension} "
+            f"(SI unit {SI_UNIT[dimension]})",
         )
     return q
 
@@ -206,7 +209,12 @@ def _criterion(path: str, key: str, value: Any) -> Criterion:
         q = _quantity(path, name, value, spec.dimension)
         return Criterion(key, q.si, q.given, spec)
     if not isinstance(value, dict):
-        raise _fail(path, name, "expected '<number> <unit>' or a table with 'limit'")
+        raise _fail(
+            path,
+            name,
+            f"expected '<number> <unit>' (the unit is required) or a table with 'limit', "
+            f"got {value!r}",
+        )
     allowed = {"limit"} | ({"percentile", "min_time"} if key == "radial_error_rate" else set())
     _check_keys(path, name, value, allowed)
     if "limit" not in value:

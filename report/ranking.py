@@ -32,7 +32,7 @@ from estimate.model import (
     LoopParams,
     design_gains,
     schuler_rate,
-    step_response,
+    unit_responses,
 )
 from estimate.result import SourceEstimate
 from ingest.units import RAD_TO_ARCSEC
@@ -44,6 +44,8 @@ OBSERVED_FROM: dict[str, tuple[str, ...]] = {
     "accel_bias": ("accel_bias_n", "accel_bias_e"),
 }
 OUTPUTS = ("position", "tilt")
+#: state order of the model's unit responses: x = [δV, α, δS] (MODEL.md §1)
+I_TILT, I_POS = 1, 2
 N_GRID = 241
 
 
@@ -129,12 +131,14 @@ def rank_contributions(
     curves: dict[str, dict[str, np.ndarray]] = {o: {} for o in OUTPUTS}
     lists: dict[str, tuple[Contribution, ...]] = {}
     peaks: dict[str, dict[str, float]] = {o: {} for o in OUTPUTS}
+    U = unit_responses(t, gains, params)  # (m, 3 states δV α δS, 6 sources)
     for s in sources:
-        resp = step_response(t, s, gains, params)
-        peaks["position"][s] = float(np.max(np.abs(resp.pos_m)))
-        peaks["tilt"][s] = float(np.max(np.abs(resp.tilt_rad)))
-        curves["position"][s] = np.abs(resp.pos_m) * sigmas_si[s]
-        curves["tilt"][s] = np.abs(resp.tilt_rad) * sigmas_si[s]
+        j = SOURCES.index(s)
+        pos, tilt = np.abs(U[:, I_POS, j]), np.abs(U[:, I_TILT, j])
+        peaks["position"][s] = float(np.max(pos))
+        peaks["tilt"][s] = float(np.max(tilt))
+        curves["position"][s] = pos * sigmas_si[s]
+        curves["tilt"][s] = tilt * sigmas_si[s]
     for output, unit in (("position", "m"), ("tilt", "rad")):
         pred = [peaks[output][s] * sigmas_si[s] for s in sources]
         obs_raw = [_observed(s, estimates) for s in sources]

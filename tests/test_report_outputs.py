@@ -1,0 +1,155 @@
+"""report.json keys (a contract), HTML escaping and self-containment, PDF pages and text,
+estimate.parquet columns — on objects built in the test (no upstream stage runs)."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+from pathlib import Path
+
+import pandas as pd
+import pypdf
+import pytest
+from test_report_factory import make_estimate, make_ingest_warnings, make_pair, make_sources
+
+from report.build import Report, build_report, inputs_from_sources
+from report.criteria import load_criteria
+from report.jsonout import REQUIRED_KEYS, SCHEMA, report_dict
+from report.outputs import PARQUET_REQUIRED, render_outputs
+from report.plots import PLOT_IDS
+
+EVIL = "<script>alert('x')</script>"
+
+
+def _report(evil: str = "", duration_s: float = 1200.0) -> Report:
+    pair = make_pair(duration_s=duration_s, warning_text=f"gap {evil}")
+    est = make_estimate(pair, warning_text=f"note {evil}")
+    chan = make_estimate(pair, model="channel")
+    return build_report(
+        pair,
+        est,
+        {"3d": est, "channel": chan},
+        load_criteria(),
+        headline_reason=f"attitude present {evil}",
+        inputs=inputs_from_sources(make_sources(f"/data/fl{evil}.bin")),
+        ingest_warnings=make_ingest_warnings(f"CRC {evil}"),
+        navcert_version="9.9.9",
+    )
+
+
+@pytest.fixture(scope="module")
+def outputs() -> dict[str, bytes]:
+    return render_outputs(_report(EVIL))
+
+
+def test_json_has_exactly_the_contract_keys(outputs: dict[str, bytes]) -> None:
+    d = json.loads(outputs["report.json"])
+    for key in REQUIRED_KEYS:
+        assert key in d, key
+    assert d["schema"] == SCHEMA == "navcert.report/1"
+    assert d["navcert_version"] == "9.9.9"
+    assert re.fullmatch(r"[0-9a-f]{64}", d["config_sha256"])
+    assert d["inputs"][0].keys() >= {"path", "sha256", "format", "role"}
+    assert d["inputs"][0]["role"] == "gnss+ins" and d["inputs"][0]["format"] == "dataflash"
+    assert d["flight"]["start_gps_s"] == pytest.approx(1.4e9)
+    assert d["flight"]["duration_s"] == pytest.approx(1200.0)
+    assert d["alignment"].keys() >= {"ins_to_reference_offset_s", "sigma_s", "drift_ppm"}
+    assert d["alignment"]["ins_to_reference_offset_s"] == pytest.approx(0.25)
+    units = {n: e["unit"] for n, e in d["estimates"].items()}
+    assert units["gyro_drift_n"] == units["gyro_drift_e"] == "deg/h"
+    assert units["accel_bias_n"] == units["accel_bias_e"] == "ug"
+    assert units["tilt_n_final"] == units["tilt_e_final"] == "arcsec"
+    assert d["estimates"]["gyro_drift_e"]["value"] == pytest.approx(0.008)
+    assert d["estimates"]["accel_bias_n"]["value"] == pytest.approx(40.0)
+    for e in d["estimates"].values():
+        assert e.keys() >= {"value", "sigma", "unit"}
+    for out in ("position", "tilt"):
+        rows = d["contributions"][out]
+        assert rows and all(
+            r.keys()
+            >= {"source", "predicted", "observed", "unit", "rank_predicted", "rank_observed"}
+            for r in rows
+        )
+    assert {r["unit"] for r in d["contributions"]["tilt"]} == {"arcsec"}
+    for v in d["verdicts"]:
+        assert v.keys() >= {"criterion", "value", "sigma", "limit", "unit", "result"}
+    assert d["overall"] in ("pass", "fail", "inconclusive")
+    stages = {w["stage"] for w in d["warnings"]}
+    assert {"ingest", "align", "estimate"} <= stages
+    assert "channel_model" in d and "gyro_drift_n" in d["channel_model"]["estimates"]
+    assert d["consistency"]["verdict"] == "consistent"
+
+
+def test_json_is_strict_with_nan_as_null() -> None:
+    pair = make_pair(duration_s=600.0)
+    est = make_estimate(pair, values={"gyro_drift_n": (float("nan"), float("nan"), "rad/s")})
+    d = report_dict(build_report(pair, est, {}, load_criteria()))
+    assert d["estimates"]["gyro_drift_n"]["value"] is None
+    json.dumps(d, allow_nan=False)  # raises on NaN/inf
+    assert d["overall"] == "inconclusive"  # missing estimates cannot pass
+
+
+def test_html_escapes_log_strings_and_is_self_contained(outputs: dict[str, bytes]) -> None:
+    html = outputs["report.html"].decode("utf-8")
+    assert "<script" not in html.lower()  # no script of ours, none injected
+    assert "&lt;script&gt;" in html  # the log text is shown, escaped
+    assert not re.search(r"""(src|href)\s*=\s*["']?(https?:|//|file:)""", html)
+    assert "@import" not in html and "url(" not in html
+    for pid in PLOT_IDS:
+        m = re.search(
+            rf'id="plot-{pid}".*?src="data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)"', html, re.S
+        )
+        assert m, pid
+        svg = base64.b64decode(m.group(1))
+        assert svg.lstrip().startswith(b"<?xml") and b"<svg" in svg
+        assert b"<script" not in svg
+    for sha in ("ab" * 32,):
+        assert sha in html
+    assert "9.9.9" in html
+
+
+def test_pdf_pages_and_text(outputs: dict[str, bytes]) -> None:
+    reader = pypdf.PdfReader(io.BytesIO(outputs["report.pdf"]))
+    assert len(reader.pages) >= 5
+    text = "\n".join(p.extract_text() for p in reader.pages)
+    first = reader.pages[0].extract_text()
+    assert "INS acceptance report" in first and "Verdicts" in first
+    for needle in (
+        "gyro_drift_n",
+        "radial_error_rate",
+        "predicted vs observed",
+        "Traceability",
+        "ab" * 32,
+    ):
+        assert needle in text.replace("\n", ""), needle
+    assert EVIL in text.replace("\n", "")  # shown literally, not interpreted as markup
+    n_images = sum(len(p.images) for p in reader.pages)
+    assert n_images == len(PLOT_IDS)
+
+
+def test_estimate_parquet_columns(outputs: dict[str, bytes], tmp_path: Path) -> None:
+    df = pd.read_parquet(io.BytesIO(outputs["estimate.parquet"]))
+    for c in PARQUET_REQUIRED:
+        assert c in df.columns
+    assert len(df) == 1201
+
+
+def test_verdicts_follow_the_estimates() -> None:
+    pair = make_pair(duration_s=600.0)
+    u = 4.84813681109536e-09  # 0.001 °/h in rad/s
+    est = make_estimate(
+        pair,
+        values={
+            "gyro_drift_n": (0.05 * u * 1000, 1 * u, "rad/s"),  # 0.05 °/h: fails 0.01 °/h
+            "gyro_drift_e": (0.0, 1 * u, "rad/s"),
+        },
+    )
+    d = report_dict(build_report(pair, est, {}, load_criteria()))
+    res = {v["criterion"]: v["result"] for v in d["verdicts"]}
+    assert res["gyro_drift_n"] == "fail" and res["gyro_drift_e"] == "pass"
+    assert res["accel_bias_n"] == "inconclusive"  # not estimated here
+    assert res["radial_error_rate"] == "inconclusive"  # 10-min flight < 15-min min_time
+    assert d["overall"] == "fail"
+    assert any(w["kind"] == "short_flight" for w in d["warnings"])
