@@ -544,13 +544,22 @@ def _details(log: _Log) -> dict[str, str]:
     return d
 
 
-def _duration_s(result: ScanResult) -> float:
-    """Span of the data records' leading time field (metadata records excluded), s."""
-    first = [v for t, v in result.first_time.items() if result.formats[t].name not in METADATA]
-    last = [v for t, v in result.last_time.items() if result.formats[t].name not in METADATA]
-    if not first:
+def _duration_s(result: ScanResult, used: set[str]) -> float:
+    """Span (s) of the leading time field of the messages used for the streams.
+
+    Falls back to every data message (metadata such as PARM/FMT/MSG excluded) when no used
+    message has a leading time field. One-off records (EV, ORGN) logged long after the data
+    (spark404: at 510 s, data 402–453 s) do not stretch the duration.
+    """
+    names = {t: result.formats[t].name for t in result.first_time}
+    chosen = [t for t, n in names.items() if n in used]
+    if not chosen:
+        chosen = [t for t, n in names.items() if n not in METADATA]
+    if not chosen:
         return 0.0
-    return (max(last) - min(first)) / 1e6
+    return (
+        max(result.last_time[t] for t in chosen) - min(result.first_time[t] for t in chosen)
+    ) / 1e6
 
 
 def _wanted(roles: RoleOverrides) -> set[str]:
@@ -594,7 +603,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         path=str(path),
         format=FORMAT,
         size_bytes=result.size_bytes,
-        duration_s=_duration_s(result),
+        duration_s=_duration_s(result, used),
         messages=messages,
         roles=role_map,
         ignored=tuple(sorted(n for n in messages if n not in used)),

@@ -20,7 +20,7 @@ Only the offsets of the message types asked for are kept, so memory grows with t
 kept, not with the file. :func:`decode` gathers one type's records into an ``(n, length)``
 byte array and views it through a structured dtype built from the FMT format string;
 scaling follows pymavlink's ``FORMAT_TO_STRUCT`` (``c``/``C``/``e``/``E`` ×0.01, ``L``
-×1e-7), so decoded values equal pymavlink's.
+×1e-7, computed as pymavlink does, ÷100 and ÷1e7), so decoded values equal pymavlink's.
 """
 
 from __future__ import annotations
@@ -413,8 +413,16 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
             path, f"not a DataFlash log: no record header A3 95 at byte 0 (first bytes {head})"
         )
     all_formats, problems = read_formats(path, buf)
-    if FMT_TYPE not in all_formats:
-        raise CorruptRecordError(path, "no valid FMT record (type 128) found", offset=0)
+    if not any(t != FMT_TYPE for t in all_formats):
+        reason = f" ({problems[0].split(':', 1)[1]})" if problems else ""
+        raise CorruptRecordError(
+            path, f"no valid FMT record defining a message type{reason}", offset=0
+        )
+    if FMT_TYPE not in all_formats:  # FMT's own layout is fixed: tolerate a damaged self-FMT
+        all_formats[FMT_TYPE] = MessageFormat(
+            FMT_TYPE, "FMT", FMT_LEN, FMT_FORMAT, FMT_COLUMNS, -1,
+            record_dtype(FMT_FORMAT, FMT_COLUMNS),
+        )  # fmt: skip
     formats = dict(all_formats)
     for _ in range(3):
         result = _Scanner(path, buf, keep).run(formats)
@@ -478,8 +486,8 @@ def decode(
             continue
         raw = rows[col]
         mult = FORMAT_CHARS[ch][1]
-        if mult is not None:
-            out[col] = raw.astype(np.float64) * mult
+        if mult is not None:  # divide by 1/mult, as pymavlink does (more exact than ×mult)
+            out[col] = raw.astype(np.float64) / (1.0 / mult)
         elif raw.dtype.kind == "f":
             out[col] = raw.astype(np.float64)
         else:

@@ -198,6 +198,26 @@ def _records(d: MessageDef, n: int, values: dict[str, object]) -> np.ndarray:
     return arr
 
 
+def encode(d: MessageDef, values: dict[str, object], n: int = 1) -> bytes:
+    """``n`` records of ``d`` as bytes, fields set from raw (unscaled) ``values``."""
+    return _records(d, n, values).tobytes()
+
+
+def encode_fmt(defs: Sequence[MessageDef]) -> bytes:
+    """The FMT records declaring ``defs``, as bytes."""
+    return _records(
+        FMT_DEF,
+        len(defs),
+        {
+            "Type": [d.type_id for d in defs],
+            "Length": [d.dtype.itemsize for d in defs],
+            "Name": [d.name.encode() for d in defs],
+            "Format": [d.format.encode() for d in defs],
+            "Columns": [d.columns.encode() for d in defs],
+        },
+    ).tobytes()
+
+
 def _part(d: MessageDef, time_us: np.ndarray, values: dict[str, object], priority: int) -> _Part:
     arr = _records(d, len(time_us), {"TimeUS": np.maximum(time_us, 0), **values})
     return _Part(time_us, arr.view(np.uint8).reshape(len(arr), -1), priority)
@@ -347,19 +367,9 @@ def _texts(d: MessageDef, field: str, texts: Sequence[str], extra: dict[str, obj
 
 def _metadata(markers: list[str]) -> list[_Part]:
     defs = ALL_DEFS
-    fmt = _records(
-        FMT_DEF,
-        len(defs),
-        {
-            "Type": [d.type_id for d in defs],
-            "Length": [d.dtype.itemsize for d in defs],
-            "Name": [d.name.encode() for d in defs],
-            "Format": [d.format.encode() for d in defs],
-            "Columns": [d.columns.encode() for d in defs],
-        },
-    )
+    fmt = np.frombuffer(encode_fmt(defs), np.uint8).reshape(len(defs), -1)
     minus = np.full(len(defs), -1, np.int64)
-    parts = [_Part(minus - 3, fmt.view(np.uint8).reshape(len(defs), -1), -1)]
+    parts = [_Part(minus - 3, fmt, -1)]
     fmtu = {
         "FmtType": [d.type_id for d in defs],
         "UnitIds": [d.units.encode() for d in defs],
