@@ -1,0 +1,67 @@
+"""Batch throughput: 8 short simulated flights processed with 1 and with 2 workers.
+
+Run: ``.venv/bin/python benchmarks/batch.py [--minutes 10]``. Prints flights/hour for each
+worker count and the speed-up (target ≥ 1.7× with 2 workers on a 2-core machine). Both runs
+start from an empty results folder, so nothing is skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from ingest import write_log
+from navcert.batch.runner import BatchOptions, run_batch
+from sim import SimConfig, simulate
+
+FORMATS = [("dataflash", ".bin"), ("tlog", ".tlog"), ("mcap", ".mcap"), ("ros1", ".bag")]
+
+
+def make_archive(root: Path, minutes: float) -> None:
+    for i in range(8):
+        fmt, suffix = FORMATS[i % len(FORMATS)]
+        flight = simulate(
+            SimConfig(
+                profile="racetrack",
+                duration_s=60.0 * minutes,
+                seed=100 + i,
+                imu_rate_hz=50.0,
+                ins_rate_hz=10.0,
+                gnss_rate_hz=5.0,
+            )
+        )
+        write_log(flight.combined_log, root / f"F{i}{suffix}", fmt)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--minutes", type=float, default=10.0, help="flight length (min)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        t0 = time.perf_counter()
+        make_archive(root / "archive", args.minutes)
+        print(
+            f"archive of 8 × {args.minutes:g}-min flights made in {time.perf_counter() - t0:.1f} s"
+        )
+        rates = {}
+        for workers in (1, 2):
+            out = root / f"results{workers}"
+            shutil.rmtree(out, ignore_errors=True)
+            t0 = time.perf_counter()
+            summary = run_batch(root / "archive", out, BatchOptions(workers=workers, pdf=True))
+            wall = time.perf_counter() - t0
+            ok = len(summary.processed)
+            rates[workers] = ok / wall * 3600.0
+            print(
+                f"{workers} worker(s): {ok} flights in {wall:.1f} s = "
+                f"{rates[workers]:.0f} flights/h ({len(summary.failed)} failed)"
+            )
+        print(f"speed-up with 2 workers: {rates[2] / rates[1]:.2f}x (target ≥ 1.7x)")
+
+
+if __name__ == "__main__":
+    main()
