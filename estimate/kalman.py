@@ -1,6 +1,8 @@
 """The Kalman engine: one forward filter and one Rauch-Tung-Striebel smoother over a linear model.
 
-Everything sequential in the project happens in :func:`filter_smooth` (STYLE §9); the models
+Everything sequential in the estimator happens here (STYLE §9): the forward filter and the RTS
+pass in :func:`filter_smooth`, and the cross-epoch covariance recursion of
+:func:`smoothed_mean` (flight means with their exact σ). The models
 (``estimate.ins3d``, ``estimate.channel``) build their transition matrices, noise and measurements
 as stacked arrays and hand them over in a :class:`KalmanSetup`.
 

@@ -15,7 +15,7 @@ from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
 from estimate.errors import EstimationError
-from estimate.kalman import KalmanSetup, filter_smooth
+from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
 
 
 def _system(
@@ -185,3 +185,54 @@ def test_nonpositive_measurement_variance_is_reported() -> None:
     R[9, 1] = 0.0
     with pytest.raises(EstimationError, match=r"R\[9, 1\]"):
         filter_smooth(KalmanSetup(**{**setup.__dict__, "R": R}))
+
+
+def _batch_posterior(s: KalmanSetup) -> tuple[np.ndarray, np.ndarray]:
+    """Joint posterior of all epochs' states by batch least squares (mean (n·k,), cov)."""
+    n, k = s.Phi.shape[0], s.Phi.shape[1]
+    Lam = np.zeros((n * k, n * k))
+    eta = np.zeros(n * k)
+    P0i = np.linalg.inv(s.P0)
+    Lam[:k, :k] += P0i
+    eta[:k] += P0i @ s.x0
+    for i in range(1, n):
+        Qi = np.linalg.inv(s.Qd[i])
+        D = np.zeros((k, n * k))  # x_i − Φ x_{i−1}
+        D[:, i * k : (i + 1) * k] = np.eye(k)
+        D[:, (i - 1) * k : i * k] = -s.Phi[i]
+        Lam += D.T @ Qi @ D
+    for i in range(n):
+        ok = np.isfinite(s.z[i])
+        Hi = np.zeros((int(ok.sum()), n * k))
+        Hi[:, i * k : (i + 1) * k] = s.H[i, ok]
+        Ri = np.diag(1.0 / s.R[i, ok])
+        Lam += Hi.T @ Ri @ Hi
+        eta += Hi.T @ Ri @ s.z[i, ok]
+    cov = np.linalg.inv(Lam)
+    return cov @ eta, cov
+
+
+def test_smoother_and_flight_means_match_batch_least_squares() -> None:
+    rng = np.random.default_rng(8)
+    setup, _ = _system(rng, n=40, k=3, m=1)
+    z = setup.z.copy()
+    z[10:15] = np.nan
+    setup = KalmanSetup(**{**setup.__dict__, "z": z})
+    run = filter_smooth(setup)
+    mean, cov = _batch_posterior(setup)
+    n, k = run.x_smooth.shape
+    np.testing.assert_allclose(run.x_smooth.ravel(), mean, atol=1e-8)
+    for i in range(n):
+        np.testing.assert_allclose(
+            run.P_smooth[i], cov[i * k : (i + 1) * k, i * k : (i + 1) * k], atol=1e-9
+        )
+    A = rng.standard_normal((n, 2, k))  # a time-varying linear functional, like C_nb · b
+    y, c = smoothed_mean(run, setup.Phi, A)
+    big = np.zeros((2, n * k))
+    for i in range(n):
+        big[:, i * k : (i + 1) * k] = A[i] / n
+    np.testing.assert_allclose(y, big @ mean, atol=1e-9)
+    np.testing.assert_allclose(c, big @ cov @ big.T, rtol=1e-7, atol=1e-12)
+    # the cross-epoch terms matter: ignoring them gives a different answer
+    naive = np.einsum("nqk,nkl,nrl->qr", A, run.P_smooth, A) / n**2
+    assert not np.allclose(naive, c, rtol=0.05)
