@@ -28,6 +28,8 @@ ABSOLUTE = (ClockKind.GPS, ClockKind.UTC, ClockKind.ROS, ClockKind.RECORDER)
 MIN_JUMP_S = 0.05
 #: samples on each side of a step used to confirm it is persistent
 JUMP_CONFIRM = 5
+#: more steps than this in one link are jitter, not clock jumps
+MAX_JUMPS = 5
 
 
 @dataclass(frozen=True, slots=True)
@@ -163,8 +165,18 @@ def fit_link(link: ClockLink) -> LinkFit:
     d_s = (d - base).astype(np.float64) / NS_PER_S
     floor_s = max(link.resolution_ns / NS_PER_S, 1e-6)
     cuts = _split_at_jumps(d_s, floor_s)
+    if len(cuts) > MAX_JUMPS:  # not jumps but a jittery link (e.g. telemetry bursts)
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.OTHER,
+                f"clock link {link.source} is jittery ({len(cuts)} steps above "
+                f"{MIN_JUMP_S} s); fitted as one clock with outliers rejected",
+            )
+        )
+        cuts = []
     bounds = [0, *cuts, t_from.shape[0]]
     segs: list[LinkSegment] = []
+    n_out = 0
     for a, b in itertools.pairwise(bounds):
         tf = t_from[a:b]
         mid = int(tf[0] + (tf[-1] - tf[0]) // 2)
@@ -190,14 +202,16 @@ def fit_link(link: ClockLink) -> LinkFit:
                 rms_s=float(np.sqrt(np.mean(r**2))) if n else 0.0,
             )
         )
-        if (~keep).any():
-            warns.append(
-                AlignWarning(
-                    AlignWarningKind.OTHER,
-                    f"clock link {link.source}: {int((~keep).sum())} outlying pairs ignored",
-                    count=int((~keep).sum()),
-                )
+        n_out += int((~keep).sum())
+    if n_out:
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.OTHER,
+                f"clock link {link.source}: {n_out} of {t_from.shape[0]} pairs off the fitted "
+                "line (beyond 5 robust σ) ignored",
+                count=n_out,
             )
+        )
     for c in cuts:
         jump = float(d_s[c] - d_s[c - 1])
         warns.append(
@@ -241,7 +255,8 @@ def link_path(
     """Shortest chain of links from clock ``start`` to ``goal`` (or to any absolute clock).
 
     Returns ``[(link index, forward?), …]``; ``None`` when there is no such chain. Among
-    absolute clocks, a GPS clock is preferred at equal length.
+    absolute clocks at equal length GPS is preferred, then UTC, ROS, and last a recorder's
+    wall clock (whose stamps carry the transport latency).
     """
     prev: dict[str, tuple[str, int, bool] | None] = {start: None}
     queue = deque([start])
@@ -261,7 +276,7 @@ def link_path(
     if not found:
         return None
     if goal is None:
-        found.sort(key=lambda n: (_depth(prev, n), kinds[n] != ClockKind.GPS))
+        found.sort(key=lambda n: (_depth(prev, n), ABSOLUTE.index(kinds[n])))
     path: list[tuple[int, bool]] = []
     node = found[0]
     while (p := prev[node]) is not None:

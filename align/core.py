@@ -29,7 +29,7 @@ from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
 from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
 from align.timesys import iso_utc_from_gps_ns, leaps_between_gps
-from ingest import FlightLog, Stream
+from ingest import FlightLog, Stream, WarningKind
 from ingest.flightlog import T_GPS_NS
 from ingest.units import DEG_TO_RAD, NS_PER_S
 
@@ -56,7 +56,10 @@ class AlignOptions:
     - ``ros_time_is_gps``: ROS stamps are on GPS time (else UTC-like, the ROS convention).
     - ``highpass_s``: window of the moving average removed before the fine clock fit.
     - ``verify_shared_clock``: also match the motion when the clocks are known, and warn
-      when the data disagree with the clocks by more than 3σ + 20 ms.
+      when the data disagree with the clocks by more than 3σ + 20 ms (typically the GNSS
+      latency of an autopilot log, whose GPS records are stamped on arrival).
+    - ``estimate_shared_latency``: with known clocks, use the motion-matched offset (±1 s
+      around the clocks' value) instead, method ``"estimated"``.
     """
 
     given_offset_s: float | None = None
@@ -69,6 +72,7 @@ class AlignOptions:
     ros_time_is_gps: bool = False
     highpass_s: float = 30.0
     verify_shared_clock: bool = True
+    estimate_shared_latency: bool = False
 
 
 def _check_increasing(stream: Stream, name: str) -> tuple[Stream, list[AlignWarning]]:
@@ -99,13 +103,11 @@ def _reference_times(gnss: Stream, nominal: np.ndarray | None) -> tuple[np.ndarr
     have = np.zeros(m, bool) if nominal is None else np.ones(m, bool)
     if T_GPS_NS in gnss.data.columns:
         col = gnss.data[T_GPS_NS]
-        if col.dtype.kind in "iu":
-            own, ok = col.to_numpy(np.int64), np.ones(m, bool)
-        else:  # float (NaN where absent) or nullable integer
-            ok = col.notna().to_numpy()
-            own = np.where(ok, col.fillna(0).to_numpy(np.float64), 0).astype(np.int64)
-            if col.dtype.kind != "f":
-                own = np.where(ok, col.fillna(0).astype(np.int64).to_numpy(), 0)
+        ok = col.notna().to_numpy()
+        if col.dtype.kind == "f":  # NaN where absent (precision of float64: 256 ns)
+            own: np.ndarray = np.where(ok, col.fillna(0).to_numpy(np.float64), 0).astype(np.int64)
+        else:  # int64 or pandas' nullable Int64
+            own = col.fillna(0).astype(np.int64).to_numpy()
         t = np.where(ok, own, t)
         have |= ok
     return t, have
@@ -149,7 +151,9 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     if log.ins is None or len(log.ins) < 2:
         raise AlignmentError(f"{_files(log)}: no INS stream (or fewer than 2 INS records)")
     if log.gnss is None or len(log.gnss) == 0:
-        raise AlignmentError(f"{_files(log)}: no GNSS reference stream")
+        said = [str(w) for w in log.warnings if w.kind in (WarningKind.NO_FIX, WarningKind.GAP)]
+        more = f" (ingest: {'; '.join(said)})" if said else ""
+        raise AlignmentError(f"{_files(log)}: no GNSS reference stream{more}")
     warns: list[AlignWarning] = []
     ins, w1 = _check_increasing(log.ins, "INS")
     gnss, w2 = _check_increasing(log.gnss, "GNSS")
@@ -200,6 +204,12 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     iconv = nominal_gps_ns(ins, log.clock_links, ros_is_gps=opt.ros_time_is_gps)
     warns += iconv.warnings
     llh_ins, vel_ins, has_vel = _ins_arrays(ins)
+    if not np.isfinite(llh_ins).all(axis=1).any():
+        raise AlignmentError(
+            f"{_files(log)}: the INS stream ({ins.source}) has no position (latitude, longitude "
+            "and altitude are never all present), so there is no INS − reference difference "
+            "to form"
+        )
     shared = ins.clock_id == gnss.clock_id or (
         link_path(ins.clock_id, log.clock_links, goal=gnss.clock_id) is not None
     )
@@ -344,6 +354,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
                 t_ep[-1] / NS_PER_S,
             )
         )
+    warns += _datum_warnings(ins, gnss, dpos[valid])
     gaps.sort(key=lambda g: g.t_start_gps_ns)
     return AlignedPair(
         t_gps_ns=t_ep,
@@ -366,8 +377,29 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         rejected=dict(rejected),
         sources=log.sources,
         ingest_warnings=log.warnings,
-        warnings=tuple(warns),
+        warnings=tuple(dict.fromkeys(warns)),  # each warning once, in order
     )
+
+
+#: a mean vertical INS − reference difference above this (m) points at different datums
+DATUM_SUSPECT_M = 15.0
+
+
+def _datum_warnings(ins: Stream, gnss: Stream, dpos_valid: np.ndarray) -> list[AlignWarning]:
+    """Warn when the two altitudes are on different (or unknown) datums and differ a lot."""
+    if dpos_valid.shape[0] == 0:
+        return []
+    mean_d = float(np.nanmean(dpos_valid[:, 2]))
+    if abs(mean_d) <= DATUM_SUSPECT_M:
+        return []
+    return [
+        AlignWarning(
+            AlignWarningKind.OTHER,
+            f"INS − reference height is {-mean_d:+.1f} m on average: the altitudes may be on "
+            f"different datums (INS {ins.alt_datum}, reference {gnss.alt_datum}); vertical "
+            "differences include it",
+        )
+    ]
 
 
 def _files(log: FlightLog) -> str:

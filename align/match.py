@@ -120,7 +120,7 @@ def cost_curve(
     inside = (tq >= t_ins[0]) & (tq <= t_ins[-1])
     total = np.zeros(offsets.shape[0])
     cnt = inside.sum(axis=1)
-    for ax in range(3):
+    for ax in range(v_ins.shape[1]):
         d = v_ref[None, :, ax] - np.interp(tq.ravel(), t_ins, v_ins[:, ax]).reshape(tq.shape)
         d = np.where(inside, d, 0.0)
         mean = d.sum(axis=1) / np.maximum(cnt, 1)
@@ -203,14 +203,14 @@ def fine_fit(
         if sel.sum() < 10:
             raise NoMotionError("fewer than 10 reference epochs overlap the INS")
         tqs, trs = tq[sel], t_ref[sel]
-        vi = np.stack([np.interp(tqs, t_ins, v_ins[:, i]) for i in range(3)], axis=1)
-        ai = np.stack([np.interp(tqs, t_ins, a_ins[:, i]) for i in range(3)], axis=1)
+        vi = np.stack([np.interp(tqs, t_ins, v_ins[:, i]) for i in range(v_ins.shape[1])], axis=1)
+        ai = np.stack([np.interp(tqs, t_ins, a_ins[:, i]) for i in range(v_ins.shape[1])], axis=1)
         r = v_ref[sel] - vi
         J = np.stack([ai / k, ai * ((tqs - t_mid) * 1e-6 / k)[:, None]], axis=2)[:, :, :npar]
         # projecting out slow INS errors: high-pass residual and Jacobian alike
         seg = _segments(trs)
         rh = highpass(r, seg, trs, highpass_s)
-        Jh = highpass(J.reshape(-1, 3 * npar), seg, trs, highpass_s).reshape(J.shape)
+        Jh = highpass(J.reshape(J.shape[0], -1), seg, trs, highpass_s).reshape(J.shape)
         wv = w_ref[sel]
         N = np.einsum("m,mip,miq->pq", wv, Jh, Jh)
         g = np.einsum("m,mip,mi->p", wv, Jh, rh)
@@ -221,7 +221,7 @@ def fine_fit(
         if fit_drift:
             drift += float(dx[1])
         res = rh + np.einsum("mip,p->mi", Jh, dx)
-        s2 = float(np.einsum("m,mi,mi->", wv, res, res)) / max(3 * res.shape[0] - npar, 1)
+        s2 = float(np.einsum("m,mi,mi->", wv, res, res)) / max(res.size - npar, 1)
         cov = np.full((2, 2), np.inf)
         cov[:npar, :npar] = np.linalg.inv(N) * s2
         if res.shape[0] > 3:
@@ -230,7 +230,7 @@ def fine_fit(
             rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.98)
         rms = float(np.sqrt(np.mean(np.sum(res**2, axis=1))))
         # robust: drop epochs beyond 5 σ of the weighted residual scatter, then iterate
-        z = np.sqrt(wv * np.sum(res**2, axis=1) / 3.0)
+        z = np.sqrt(wv * np.mean(res**2, axis=1))
         new_use = use.copy()
         new_use[np.flatnonzero(sel)[z > 5.0 * np.sqrt(s2)]] = False
         if abs(dx[0]) < 1e-7 and np.array_equal(new_use, use) and it > 0:
@@ -256,7 +256,10 @@ def match_clocks(
     given_drift_ppm: float | None = None,
     max_gap_s: float = 1.0,
 ) -> MatchResult:
-    """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, 3) NED m/s, σ (m,)."""
+    """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, k) m/s, σ (m,).
+
+    ``v`` holds the k velocity components both records have (N, E, D or fewer).
+    """
     center = 0.0
     if wide:
         center, _ = wide_search(t_ins, v_ins, t_ref, v_ref)

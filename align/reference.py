@@ -58,10 +58,10 @@ def select_epochs(
         axis=1,
     )
     fix = df["fix_type"].to_numpy(np.float64)
-    if gnss.has("vel_n_mps", "vel_e_mps", "vel_d_mps"):
-        vel = df[["vel_n_mps", "vel_e_mps", "vel_d_mps"]].to_numpy(np.float64)
-    else:
-        vel = np.full((m, 3), np.nan)
+    vel = np.full((m, 3), np.nan)
+    for j, c in enumerate(("vel_n_mps", "vel_e_mps", "vel_d_mps")):
+        if gnss.has(c):
+            vel[:, j] = df[c].to_numpy(np.float64)
     fix_i = np.nan_to_num(fix, nan=0.0).astype(np.int64)
     defaults = np.array(
         [DEFAULT_SIGMAS.get(int(f), DEFAULT_SIGMAS[FIX_3D]) for f in np.clip(fix_i, 3, 6)]
@@ -108,22 +108,53 @@ def select_epochs(
     return ref, rejected, warns
 
 
+def nominal_step_ns(t_gps_ns: np.ndarray) -> float:
+    """The stream's nominal step (ns): the median step, or the mean one for bursty streams.
+
+    Telemetry links deliver messages in bursts (median step far below the mean); outages are
+    then judged against the mean step, so that the bursts are not each reported.
+    """
+    step = np.diff(t_gps_ns)
+    med = float(np.median(step))
+    mean = float(np.mean(step))
+    return mean if med < 0.5 * mean else med
+
+
+#: at most this many outages are reported one by one; the rest are summarised
+MAX_LISTED = 5
+
+
 def outages(t_gps_ns: np.ndarray, source: str) -> list[AlignWarning]:
-    """Warnings for reference steps longer than :data:`OUTAGE_STEPS` median steps."""
+    """Warnings for reference steps longer than :data:`OUTAGE_STEPS` nominal steps."""
     if t_gps_ns.shape[0] < 3:
         return []
     step = np.diff(t_gps_ns)
-    med = float(np.median(step))
+    nom = nominal_step_ns(t_gps_ns)
+    long = np.flatnonzero(step > OUTAGE_STEPS * nom)
     warns: list[AlignWarning] = []
-    for i in np.flatnonzero(step > OUTAGE_STEPS * med):
+    for i in sorted(long[np.argsort(step[long])[::-1][:MAX_LISTED]]):
         a, b = int(t_gps_ns[i]), int(t_gps_ns[i + 1])
         warns.append(
             AlignWarning(
                 AlignWarningKind.OUTAGE,
                 f"reference ({source}) has no epoch for {(b - a) / NS_PER_S:.1f} s "
-                f"(median step {med / NS_PER_S:.3f} s)",
+                f"(nominal step {nom / NS_PER_S:.3f} s)",
                 a / NS_PER_S,
                 b / NS_PER_S,
+            )
+        )
+    if long.shape[0] > MAX_LISTED:
+        rest = long.shape[0] - MAX_LISTED
+        warns.append(
+            AlignWarning(
+                AlignWarningKind.OUTAGE,
+                f"reference ({source}) has {long.shape[0]} outages longer than "
+                f"{OUTAGE_STEPS * nom / NS_PER_S:.2f} s in all, "
+                f"{float(step[long].sum()) / NS_PER_S:.1f} s together; the {rest} shorter "
+                "ones are not listed one by one",
+                float(t_gps_ns[0]) / NS_PER_S,
+                float(t_gps_ns[-1]) / NS_PER_S,
+                count=rest,
             )
         )
     return warns
@@ -138,7 +169,7 @@ def stretch_gaps(t_gps_ns: np.ndarray, valid: np.ndarray, why: np.ndarray) -> li
     """
     if t_gps_ns.shape[0] < 2:
         return []
-    med = float(np.median(np.diff(t_gps_ns)))
+    med = nominal_step_ns(t_gps_ns)
     iv = np.flatnonzero(valid)
     gaps: list[Gap] = []
 

@@ -53,18 +53,21 @@ def _mid_ns(t: Timing, prior_ns: int) -> int:
 def _ref_velocity(
     ref: RefEpochs, use: np.ndarray, t_s: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Reference NED velocity and its 1σ at the used epochs (differentiated if not logged)."""
+    """Reference NED velocity (m, 3) and its 1σ (m,) at the used epochs.
+
+    When the reference logs no velocity at all, it is differentiated from the positions
+    (σ from the position σ); an axis it never logs (e.g. no vertical velocity) stays NaN.
+    """
     v = ref.vel_ned_mps[use]
     sig = ref.sigma_vel_ned_mps[use, 0]
-    if np.isfinite(v).all():
+    if np.isfinite(v).any():
         return v, sig
     llh = ref.llh[use]
     v_e = np.gradient(ecef_from_llh(llh), t_s, axis=0)
     vd = ned_from_ecef_vec(C_en_from_latlon(llh[:, 0], llh[:, 1]), v_e)
     step = np.gradient(t_s)
     sd = np.sqrt(2.0) * ref.sigma_pos_ned_m[use, 0] / np.maximum(2 * step, 1e-3)
-    bad = ~np.isfinite(v).all(axis=1)
-    return np.where(bad[:, None], vd, v), np.where(bad, sd, sig)
+    return vd, sd
 
 
 def _match(
@@ -81,11 +84,12 @@ def _match(
     t0 = int(t.t_ref_ns[use][0])
     tr = (t.t_ref_ns[use] - t0).astype(np.float64) / NS_PER_S
     v_ref, s_ref = _ref_velocity(ref, use, tr)
-    good_i = np.isfinite(vel_ins).all(axis=1)
+    axes = np.isfinite(v_ref).any(axis=0) & np.isfinite(vel_ins).any(axis=0)
+    good_i = np.isfinite(vel_ins[:, axes]).all(axis=1)
     ti = (t.t_ins_nominal_ns[good_i] + prior_ns - t0).astype(np.float64) / NS_PER_S
-    vi = vel_ins[good_i]
-    good_r = np.isfinite(v_ref).all(axis=1)
-    tr, v_ref, s_ref = tr[good_r], v_ref[good_r], s_ref[good_r]
+    vi = vel_ins[good_i][:, axes]
+    good_r = np.isfinite(v_ref[:, axes]).all(axis=1)
+    tr, v_ref, s_ref = tr[good_r], v_ref[good_r][:, axes], s_ref[good_r]
     if ti.shape[0] < 3 or tr.shape[0] < 3:
         raise AlignmentError(f"{files}: too few INS or reference velocities to match the clocks")
     mid_ns = _mid_ns(t, prior_ns)
@@ -162,10 +166,12 @@ def relate(
         t0 = int(t.t_ref_ns[use][0])
         tr = (t.t_ref_ns[use] - t0) / NS_PER_S
         v_ref, _ = _ref_velocity(ref, use, tr)
-        gi = np.isfinite(vel_ins).all(axis=1)
+        axes = np.isfinite(v_ref).any(axis=0) & np.isfinite(vel_ins).any(axis=0)
+        gi = np.isfinite(vel_ins[:, axes]).all(axis=1)
+        gr = np.isfinite(v_ref[:, axes]).all(axis=1)
         ti = (t.t_ins_nominal_ns[gi] - t.t_ins_nominal_ns[0]) / NS_PER_S
         try:
-            lag, ncc = wide_search(ti, vel_ins[gi], tr, v_ref)
+            lag, ncc = wide_search(ti, vel_ins[gi][:, axes], tr[gr], v_ref[gr][:, axes])
         except NoMotionError as err:
             raise AlignmentError(
                 f"{files}: cannot find the INS in the reference record: {err}"
@@ -222,7 +228,7 @@ def _known(
         rel = ClockRelation(
             off, seg.sigma_offset_s, seg.drift_ppm, seg.sigma_drift_ppm, mid, "link"
         )
-    if opt.verify_shared_clock:
+    if opt.verify_shared_clock or opt.estimate_shared_latency:
         try:
             chk, _ = _match(
                 t, vel_ins, ref, opt, files, round(rel.offset_s * NS_PER_S), 1.0, rel.drift_ppm
@@ -230,6 +236,16 @@ def _known(
         except AlignmentError:
             return rel, warns
         diff = chk.offset_s - rel.offset_s
+        if opt.estimate_shared_latency:
+            warns.append(
+                AlignWarning(
+                    AlignWarningKind.OTHER,
+                    f"offset taken from the motion ({chk.offset_s:+.3f} ± "
+                    f"{chk.sigma_offset_s:.3f} s), not from the recorder's clocks "
+                    f"({rel.offset_s:+.3f} s), as asked",
+                )
+            )
+            return chk, warns
         if abs(diff) > 3 * chk.sigma_offset_s + VERIFY_TOLERANCE_S:
             warns.append(
                 AlignWarning(
