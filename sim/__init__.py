@@ -17,6 +17,7 @@ from sim.config import SimConfig
 from sim.errors import SimConfigError, SimError
 from sim.flight import SimFlight, n_imu_steps, simulate
 from sim.truth import SimTruth
+from sim.write import write_flight
 
 __all__ = [
     "ClockTruth",
@@ -27,4 +28,5 @@ __all__ = [
     "SimTruth",
     "n_imu_steps",
     "simulate",
+    "write_flight",
 ]

@@ -34,14 +34,20 @@ class SimTruth:
     clock: ClockTruth
     trajectory: pd.DataFrame
 
-    def write(self, out_dir: Path | str, stem: str = "truth") -> list[Path]:
-        """Write ``<stem>.json``, ``<stem>_errors.parquet`` and ``<stem>_trajectory.parquet``."""
+    def write(
+        self, out_dir: Path | str, stem: str = "truth", extra: dict[str, Any] | None = None
+    ) -> list[Path]:
+        """Write ``<stem>.json``, ``<stem>_errors.parquet`` and ``<stem>_trajectory.parquet``.
+
+        ``extra`` entries are added to the JSON document (e.g. the files written).
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = [out / f"{stem}.json", out / f"{stem}_errors.parquet"]
         paths.append(out / f"{stem}_trajectory.parquet")
         doc = dict(self.injected)
         doc["clock"] = self.clock.to_dict()
+        doc.update(extra or {})
         paths[0].write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n", encoding="utf-8")
         self.errors.to_parquet(paths[1], index=False)
         self.trajectory.to_parquet(paths[2], index=False)

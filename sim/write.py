@@ -1,0 +1,181 @@
+"""Write a simulated flight through ``ingest.write_log`` in each format, with its truth files.
+
+File names in ``out_dir`` (``stem`` defaults to ``flight``):
+
+=========  ===========================  ===========================================
+format     one recorder (split=False)   split=True (INS+IMU file, GNSS file)
+=========  ===========================  ===========================================
+tlog       ``flight.tlog``              ``flight_ins.tlog``, ``flight_gnss.tlog``
+dataflash  ``flight.bin``               ``flight_ins.bin``, ``flight_gnss.bin``
+mcap       ``flight.mcap``              ``flight_ins.mcap``, ``flight_gnss.mcap``
+ros1       ``flight.bag``               ``flight_ins.bag``, ``flight_gnss.bag``
+ros2       ``flight_ros2/`` (bag dir)   ``flight_ins_ros2/``, ``flight_gnss_ros2/``
+=========  ===========================  ===========================================
+
+plus ``truth.json``, ``truth_errors.parquet`` and ``truth_trajectory.parquet``. ``truth.json``
+lists every file written with the clock its streams are on.
+
+Format adaptations (the streams are otherwise written as simulated):
+
+- tlog keeps INS and IMU on a vehicle *boot* clock: ``t_boot = t_ins_utc − boot_epoch_utc_ns``
+  (the boot instant on the INS recorder's UTC clock, stated in truth.json), with the
+  recorder's UTC clock as the boot → UTC link (MAVLink SYSTEM_TIME). In one recorder the GNSS
+  is stamped on that boot clock; a separate tlog GNSS file holds UTC from the receiver
+  (t_gps − leap seconds), since a tlog cannot hold GPS time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ingest.flightlog import ClockKind, ClockLink, FlightLog, Stream
+from ingest.registry import FORMATS, write_log
+from ingest.units import NS_PER_S
+from sim.clock import UTC_TO_GPS_NS
+from sim.errors import SimError
+from sim.flight import SimFlight
+
+SUFFIX = {"tlog": ".tlog", "dataflash": ".bin", "mcap": ".mcap", "ros1": ".bag", "ros2": "_ros2"}
+BOOT_CLOCK_ID = "sim:ins_boot"
+GNSS_UTC_CLOCK_ID = "sim:gnss_receiver_utc"
+#: the INS recorder booted this long before its first sample (tlog boot clock)
+BOOT_LEAD_S = 600
+SYSTEM_TIME_EVERY_S = 1
+
+
+def file_name(fmt: str, stem: str) -> str:
+    if fmt not in SUFFIX:
+        raise SimError(f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
+    return stem + SUFFIX[fmt]
+
+
+def boot_epoch_utc_ns(log: FlightLog) -> int:
+    """The tlog boot instant on the INS recorder's UTC clock [ns], whole seconds."""
+    first = min(int(s.t_ns[0]) for s in (log.ins, log.imu, log.gnss) if s is not None)
+    return (first // NS_PER_S - BOOT_LEAD_S) * NS_PER_S
+
+
+def _on_boot(s: Stream | None, epoch_ns: int) -> Stream | None:
+    if s is None:
+        return None
+    data = s.data.copy()
+    data["t_ns"] = data["t_ns"].to_numpy(np.int64) - epoch_ns
+    return replace(s, data=data, clock=ClockKind.BOOT, clock_id=BOOT_CLOCK_ID)
+
+
+def _gps_to_utc(s: Stream) -> Stream:
+    data = s.data.copy()
+    data["t_ns"] = data["t_gps_ns"].to_numpy(np.int64) - UTC_TO_GPS_NS
+    return replace(s, data=data, clock=ClockKind.UTC, clock_id=GNSS_UTC_CLOCK_ID)
+
+
+def adapt(log: FlightLog, fmt: str) -> tuple[FlightLog, dict[str, Any]]:
+    """The log as format ``fmt`` can hold it, and a note of the clocks used (for truth.json)."""
+    if fmt != "tlog":
+        return log, {"clocks": _clocks(log)}
+    boot_streams = [s for s in (log.ins, log.imu) if s is not None]
+    if not boot_streams:  # a GNSS-only tlog: receiver UTC
+        assert log.gnss is not None
+        out = replace(log, gnss=_gps_to_utc(log.gnss), clock_links=())
+        return out, {"clocks": _clocks(out)}
+    epoch = boot_epoch_utc_ns(log)
+    t0 = min(int(s.t_ns[0]) for s in boot_streams)
+    t1 = max(int(s.t_ns[-1]) for s in boot_streams)
+    pts = np.arange(t0 // NS_PER_S, t1 // NS_PER_S + 2, SYSTEM_TIME_EVERY_S) * NS_PER_S
+    link = ClockLink(
+        BOOT_CLOCK_ID, ClockKind.BOOT, boot_streams[0].clock_id, ClockKind.UTC,
+        pts - epoch, pts, "recorder clock (SYSTEM_TIME)", 1000,
+    )  # fmt: skip
+    gnss = log.gnss
+    if gnss is not None:
+        same = gnss.clock_id == boot_streams[0].clock_id
+        gnss = _on_boot(gnss, epoch) if same else _gps_to_utc(gnss)
+    out = replace(
+        log,
+        ins=_on_boot(log.ins, epoch),
+        imu=_on_boot(log.imu, epoch),
+        gnss=gnss,
+        clock_links=(link,),
+    )
+    return out, {"clocks": _clocks(out), "boot_epoch_utc_ns": epoch}
+
+
+def _clocks(log: FlightLog) -> dict[str, str]:
+    return {
+        str(s.role): f"{s.clock.value}:{s.clock_id}"
+        for s in (log.ins, log.imu, log.gnss)
+        if s is not None
+    }
+
+
+def _without_imu(log: FlightLog) -> FlightLog:
+    return replace(log, imu=None)
+
+
+def write_flight(
+    flight: SimFlight,
+    out_dir: Path | str,
+    formats: Sequence[str] = FORMATS,
+    split: bool = False,
+    *,
+    stem: str = "flight",
+    imu: bool = True,
+    gnss_formats: Sequence[str] | None = None,
+    truth: bool = True,
+    on_file: Callable[[Path], None] | None = None,
+) -> list[Path]:
+    """Write ``flight`` in each of ``formats`` into ``out_dir``; return the paths written.
+
+    ``split``: INS (+ IMU) and GNSS in two files per format; ``gnss_formats`` (same length as
+    ``formats``) then chooses the GNSS file's format for each, e.g. an INS .bin with a GNSS
+    .mcap. ``imu=False`` leaves the raw IMU stream out (small sample files).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    bad = [f for f in [*formats, *(gnss_formats or ())] if f not in FORMATS]
+    if bad:
+        raise SimError(f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMATS)}")
+    if gnss_formats is not None and len(gnss_formats) != len(formats):
+        raise SimError("gnss_formats must name one GNSS format per INS format")
+    jobs: list[tuple[str, str, FlightLog]] = []
+    for i, fmt in enumerate(formats):
+        if split:
+            ins_log = flight.ins_log if imu else _without_imu(flight.ins_log)
+            jobs.append((fmt, f"{stem}_ins", ins_log))
+            g_fmt = gnss_formats[i] if gnss_formats is not None else fmt
+            jobs.append((g_fmt, f"{stem}_gnss", flight.gnss_log))
+        else:
+            log = flight.combined_log if imu else _without_imu(flight.combined_log)
+            jobs.append((fmt, stem, log))
+    written: list[Path] = []
+    files: dict[str, Any] = {}
+    for fmt, name, log in _unique(jobs):
+        path = out / file_name(fmt, name)
+        adapted, note = adapt(log, fmt)
+        write_log(adapted, path, fmt)
+        files[path.name] = {"format": fmt, **note}
+        written.append(path)
+        if on_file is not None:
+            on_file(path)
+    if truth:
+        paths = flight.truth.write(out, extra={"files": files})
+        written += paths
+        if on_file is not None:
+            for p in paths:
+                on_file(p)
+    return written
+
+
+def _unique(jobs: Iterable[tuple[str, str, FlightLog]]) -> list[tuple[str, str, FlightLog]]:
+    seen: set[tuple[str, str]] = set()
+    result = []
+    for fmt, name, log in jobs:
+        if (fmt, name) not in seen:
+            seen.add((fmt, name))
+            result.append((fmt, name, log))
+    return result
