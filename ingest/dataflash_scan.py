@@ -182,6 +182,18 @@ def _find(buf: np.ndarray, lo: int, hi: int, third: int | None = None) -> np.nda
     return np.flatnonzero(m).astype(np.int64) + lo
 
 
+def _confirmed(buf: np.ndarray, nxt: np.ndarray, lens: np.ndarray) -> np.ndarray:
+    """Mask: the record that would follow at ``nxt`` starts with a known header, or ``nxt``
+    is at/after the end of the file. Used to resynchronise after garbage, so that a chance
+    ``A3 95`` inside the garbage is not taken for a record."""
+    n = len(buf)
+    ok = nxt >= n
+    inner = np.flatnonzero(nxt + 2 < n)
+    p = nxt[inner]
+    ok[inner] = (buf[p] == HEAD1) & (buf[p + 1] == HEAD2) & (lens[buf[p + 2]] > 0)
+    return ok
+
+
 def _chain(starts: np.ndarray, nxt: np.ndarray) -> np.ndarray:
     """Indices of the candidates reached from candidate 0 following successor links.
 
@@ -253,6 +265,7 @@ class _Scanner:
             hi = min(n, lo + CHUNK_BYTES)
             cand = _find(self.buf, lo, hi)
             cand = cand[lens[self.buf[cand + 2]] > 0]
+            cand = cand[_confirmed(self.buf, cand + lens[self.buf[cand + 2]], lens)]
             if len(cand):
                 return int(cand[0])
             lo = hi
@@ -296,8 +309,14 @@ class _Scanner:
             cand = cand[lens[buf[cand + 2]] > 0]
             nx = cand + lens[buf[cand + 2]]
             j = np.searchsorted(cand, nx)
-            inside = (nx < hi) & (j < len(cand))
-            succ = np.where(inside, j, len(cand))
+            exact = cand[np.minimum(j, len(cand) - 1)] == nx
+            # after garbage, resynchronise on a header that is itself followed by a header
+            ci = np.flatnonzero(_confirmed(buf, nx, lens))
+            jc = np.searchsorted(cand[ci], nx)
+            jr = np.where(jc < len(ci), ci[np.minimum(jc, max(len(ci) - 1, 0))], len(cand))
+            jj = np.where(exact, j, jr) if len(ci) else np.where(exact, j, len(cand))
+            inside = (nx < hi) & (jj < len(cand))
+            succ = np.where(inside, jj, len(cand))
             on = _chain(cand, succ)
             nodes = cand[on]
             last = int(on[-1])
