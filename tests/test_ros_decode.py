@@ -1,0 +1,117 @@
+"""The bulk (byte-matrix) decoder agrees with rosbags' per-message decoder; bad messages."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+from test_ros_synth import synth_log
+
+from ingest import ros2
+from ingest.errors import WarningKind
+from ingest.registry import read_log
+from ingest.ros_decode import (
+    BULK_TYPES,
+    IMU,
+    NAVSATFIX,
+    TWIST,
+    TWIST_COV,
+    Encoding,
+    TopicDecoder,
+)
+from ingest.ros_encode import ros_topics
+
+TOPIC_OF = {
+    NAVSATFIX: "/gnss/fix",
+    TWIST: "/ins/velocity",
+    TWIST_COV: "/gnss/velocity",
+    IMU: "/imu/data",
+}
+
+
+def _raws(msgtype: str, encoding: Encoding) -> tuple[list[bytes], Any]:
+    store = get_typestore(Stores.ROS1_NOETIC if encoding == "ros1" else Stores.ROS2_HUMBLE)
+    ser = store.serialize_ros1 if encoding == "ros1" else store.serialize_cdr
+    ot = next(t for t in ros_topics(synth_log(60)) if t.topic == TOPIC_OF[msgtype])
+    return [bytes(ser(m, msgtype)) for m in ot.make(store)], store
+
+
+@pytest.mark.parametrize("encoding", ["cdr", "ros1"])
+@pytest.mark.parametrize("msgtype", sorted(BULK_TYPES))
+def test_bulk_equals_per_message(msgtype: str, encoding: Encoding) -> None:
+    raws, store = _raws(msgtype, encoding)
+    fast = TopicDecoder("/t", msgtype, encoding, store)
+    for i, r in enumerate(raws):
+        fast.add(r, i)
+    a = fast.finish()
+    assert a.bulk_batches == 1 and a.slow_batches == 0
+    slow = TopicDecoder("/t", msgtype, encoding, store)
+    vals, stamp, ok = slow._slow_decode(raws, 0)
+    assert ok.all()
+    assert np.array_equal(a.values, vals, equal_nan=True)
+    assert np.array_equal(a.t_stamp_ns, stamp)
+    assert a.frame_id in ("gnss", "enu", "base_link")
+
+
+def test_varying_frame_ids_fall_back_to_per_message() -> None:
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    raws, _ = _raws(TWIST, "cdr")
+    msg = store.deserialize_cdr(raws[1], TWIST)
+    msg.header.frame_id = "x" * 12  # longer frame id: different layout in one batch
+    raws[1] = bytes(store.serialize_cdr(msg, TWIST))
+    dec = TopicDecoder("/t", TWIST, "cdr", store)
+    for i, r in enumerate(raws):
+        dec.add(r, i)
+    out = dec.finish()
+    assert out.slow_batches == 1
+    assert out.values.shape == (len(raws), 6)
+    assert out.values[1, 0] == msg.twist.linear.x
+
+
+def test_undecodable_message_is_skipped_with_warning(tmp_path: Path) -> None:
+    """A bag with one damaged message: the rest is kept, the warning says which."""
+    from rosbags.rosbag2 import Writer
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    raws, _ = _raws(NAVSATFIX, "cdr")
+    path = tmp_path / "bag"
+    with Writer(path, version=9) as w:
+        conn = w.add_connection("/gnss/fix", NAVSATFIX, typestore=store)
+        for i, r in enumerate(raws):
+            data = r[:20] if i == 7 else r  # message 7 cut short
+            w.write(conn, 1_700_000_000 * 10**9 + i * 10**8, data)
+    log = read_log(path)
+    assert log.gnss is not None and len(log.gnss) == len(raws) - 1
+    w7 = [w for w in log.warnings if w.kind == WarningKind.UNDECODABLE]
+    assert len(w7) == 1 and w7[0].index == 7 and "/gnss/fix" in w7[0].message
+
+
+def test_zero_stamp_falls_back_to_receive_time(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import Writer
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    raws, _ = _raws(NAVSATFIX, "cdr")
+    path = tmp_path / "bag"
+    t_recv = [1_700_000_000 * 10**9 + i * 10**8 for i in range(len(raws))]
+    with Writer(path, version=9) as w:
+        conn = w.add_connection("/fix", NAVSATFIX, typestore=store)
+        for i, r in enumerate(raws):
+            msg = store.deserialize_cdr(r, NAVSATFIX)
+            if i < 5:
+                msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 0
+            w.write(conn, t_recv[i], store.serialize_cdr(msg, NAVSATFIX))
+    log = read_log(path)
+    assert log.gnss is not None
+    assert list(log.gnss.t_ns[:5]) == t_recv[:5]
+    warn = [w for w in log.warnings if "zero header stamp" in w.message]
+    assert len(warn) == 1 and warn[0].count == 5
+
+
+def test_writer_output_is_ros2_humble_compatible(tmp_path: Path) -> None:
+    """Bag metadata says what a ROS 2 user needs: cdr, storage, topic types."""
+    ros2.write(synth_log(20), tmp_path / "bag")
+    text = (tmp_path / "bag" / "metadata.yaml").read_text()
+    assert "serialization_format: cdr" in text and "sensor_msgs/msg/Imu" in text
