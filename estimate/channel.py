@@ -31,6 +31,7 @@ from estimate.channel_model import (
     continuous_F,
     continuous_Q,
     discretise,
+    fit_constants,
     normal_gravity_mps2,
     radii_m,
     reference_noise_Q,
@@ -171,12 +172,32 @@ def estimate_channel(
     setup = KalmanSetup(STATE_NAMES, x0, P0, Phi, Qd, z_used, H, np.nan_to_num(R, nan=1.0),
                         options.gate_sigma)  # fmt: skip
     run = filter_smooth(setup)
-    return _pack(pair, options, gains, setup, run, z, H, lat, h, n_bad_sigma)
+    residual = _residuals(setup, run, z, R, H)
+    return _pack(pair, options, gains, setup, run, residual, lat, h, n_bad_sigma)
+
+
+def _residuals(
+    setup: KalmanSetup, run: KalmanRun, z: np.ndarray, R: np.ndarray, H: np.ndarray
+) -> dict[str, float]:
+    """RMS residuals [m, m/s]: of the constant-parameter fit (``pos_m`` … : model mismatch plus
+    reference noise), of the smoother (``*_smoothed``), and the reference noise alone."""
+    Rf = np.nan_to_num(R, nan=1.0)
+    fit = fit_constants(setup.Phi, z, Rf, H, np.sqrt(np.diag(setup.P0)))
+    zero = np.zeros_like(run.x_smooth)
+    groups = {"pos_m": (0, 1), "vel_mps": (2, 3), "pos_n_m": (0,), "pos_e_m": (1,)}
+    out = smoothed_residual_rms(fit.residual, H, zero, groups)
+    smoothed = smoothed_residual_rms(z, H, run.x_smooth, {"pos_m": (0, 1), "vel_mps": (2, 3)})
+    out["pos_smoothed_m"], out["vel_smoothed_mps"] = smoothed["pos_m"], smoothed["vel_mps"]
+    both = np.isfinite(z[:, 0]) & np.isfinite(z[:, 1])
+    out["pos_noise_m"] = (
+        float(np.sqrt(np.mean(R[both, 0] + R[both, 1]))) if both.any() else math.nan
+    )
+    return out
 
 
 def _pack(
     pair: AlignedPair, options: SmootherOptions, gains: Gains, setup: KalmanSetup,
-    run: KalmanRun, z: np.ndarray, H: np.ndarray, lat: float, h: float, n_bad_sigma: int,
+    run: KalmanRun, residual: dict[str, float], lat: float, h: float, n_bad_sigma: int,
 ) -> Estimate:  # fmt: skip
     t_s = pair.t_s
     T = float(t_s[-1] - t_s[0])
@@ -228,9 +249,11 @@ def _pack(
     warnings: list[EstimateWarning] = [
         EstimateWarning(
             EstimateWarningKind.MODEL_MISMATCH,
-            "the channel model neglects Earth rate and the coupling between channels; its "
-            "drifts are biased on a real flight and its position residual is model mismatch "
-            "(MODEL.md §5): use the 3-D model for headline numbers",
+            "the channel model neglects Earth rate and the coupling between channels, so its "
+            "drifts are biased on a real flight (MODEL.md §5); with constant parameters it "
+            f"leaves {residual['pos_m']:.3g} m RMS horizontal position residual against "
+            f"{residual['pos_noise_m']:.3g} m from the reference noise alone; use the 3-D "
+            "model for headline numbers",
         )
     ]
     confounds: list[Confound] = []
@@ -282,10 +305,6 @@ def _pack(
                 f"{name}: posterior σ is {src.observability:.0%} of the prior",
             ))  # fmt: skip
 
-    residual = smoothed_residual_rms(
-        z, H, run.x_smooth,
-        {"pos_m": (0, 1), "vel_mps": (2, 3), "pos_n_m": (0,), "pos_e_m": (1,)},
-    )  # fmt: skip
     return Estimate(
         model="channel",
         t_gps_ns=pair.t_gps_ns.copy(),

@@ -21,6 +21,7 @@ so the paper's tilt α is −φ_E in the north channel (ω_dr = ε_E) and +φ_N 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -157,3 +158,44 @@ def discretise(F: np.ndarray, Qc: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarr
         Phi[sel] = P_u
         Qd[sel] = Q_u
     return Phi, Qd
+
+
+@dataclass(frozen=True, slots=True)
+class ConstantFit:
+    """Weighted least-squares fit of the noise-free channel model (random constants only).
+
+    ``params`` (10,): the state at the first epoch, in :data:`STATE_NAMES` order (drifts and
+    biases are constants). Tilt and accelerometer bias of one channel enter the measurements
+    only as g·φ0 ± b, so the fit is rank-deficient by one per channel; ``params`` is the
+    minimum-norm solution (in σ-scaled units) and ``rank`` says how many combinations the data
+    determine. ``residual`` (n, m): z − H x(t) in the measurement's unit (NaN where missing).
+    """
+
+    params: np.ndarray
+    rank: int
+    residual: np.ndarray
+
+
+def fit_constants(
+    Phi: np.ndarray, z: np.ndarray, R: np.ndarray, H: np.ndarray, scale: np.ndarray
+) -> ConstantFit:
+    """Fit x(t_i) = Φ(t_i) x0 to ``z`` (n, m), weights 1/√R (n, m), through ``H`` (n, m, k).
+
+    ``Phi`` (n, k, k) are the epoch-to-epoch transitions of the model *without* process noise;
+    ``scale`` (k,) the typical size of each state (its prior σ), used to condition the problem.
+    This is the "no choice of its parameters removes it" residual of MODEL.md §5: whatever the
+    model cannot follow with constant parameters is model mismatch (plus measurement noise).
+    """
+    n, _m, k = H.shape
+    Phi_cum = np.empty((n, k, k))
+    Phi_cum[0] = np.eye(k)
+    for i in range(1, n):  # Φ(t_i) = Φ_i Φ(t_{i−1})
+        Phi_cum[i] = Phi[i] @ Phi_cum[i - 1]
+    A = np.einsum("nmk,nkl->nml", H, Phi_cum) * scale[None, None, :]
+    used = np.isfinite(z)
+    w = 1.0 / np.sqrt(R[used])
+    p_scaled, _res, rank, _sv = np.linalg.lstsq(A[used] * w[:, None], z[used] * w, rcond=1e-10)
+    params = p_scaled * scale
+    model = np.einsum("nml,l->nm", A, p_scaled)
+    residual = np.where(used, z - model, np.nan)
+    return ConstantFit(params=params, rank=int(rank), residual=residual)
