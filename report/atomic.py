@@ -25,6 +25,12 @@ from report.errors import ReportError
 OUTPUT_NAMES = frozenset({"report.html", "report.pdf", "report.json", "estimate.parquet"})
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _fsync_dir(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
@@ -97,6 +103,7 @@ def atomic_write_dir(
         raise ReportError(f"{parent}: cannot write here ({err.strerror})") from err
     old: Path | None = None
     try:
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it 0700; outputs are for sharing
         for name, data in files.items():
             _write_synced(tmp / name, data)
         _fsync_dir(tmp)

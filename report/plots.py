@@ -101,6 +101,9 @@ def _ground_track(fig: Figure, r: Report) -> None:
         p.ins_llh[k, 1] * RAD_TO_DEG, p.ins_llh[k, 0] * RAD_TO_DEG, lw=1.0, ls="--", label="INS"
     )
     ax.plot(p.ref_llh[0, 1] * RAD_TO_DEG, p.ref_llh[0, 0] * RAD_TO_DEG, "go", label="start")
+    lat_mid = float(np.nanmedian(p.ref_llh[:, 0]))
+    if np.isfinite(lat_mid) and abs(np.cos(lat_mid)) > 0.05:
+        ax.set_aspect(1.0 / np.cos(lat_mid), adjustable="datalim")  # metres equal both ways
     ax.set_xlabel("longitude [deg]")
     ax.set_ylabel("latitude [deg]")
     ax.legend(loc="best", fontsize=8)
@@ -223,10 +226,14 @@ def _contrib(fig: Figure, r: Report) -> None:
     ):
         names = [c.source.replace("_", " ") for c in items]
         y = np.arange(len(items))
-        pred = np.array([max(c.predicted * scale, 1e-12) for c in items])
+        top = max(
+            [c.predicted * scale for c in items] + [(c.observed or 0.0) * scale for c in items]
+        )
+        floor = top * 1e-6 if top > 0 else 1e-12  # six decades shown; smaller bars sit on it
+        pred = np.array([max(c.predicted * scale, floor) for c in items])
         ax.barh(y - 0.2, pred, height=0.4, label="predicted (INS class σ)")
         obs = [c.observed for c in items]
-        ov = np.array([np.nan if o is None else max(o * scale, 1e-12) for o in obs])
+        ov = np.array([np.nan if o is None else max(o * scale, floor) for o in obs])
         os_ = np.array(
             [np.nan if c.observed_sigma is None else c.observed_sigma * scale for c in items]
         )
@@ -234,6 +241,7 @@ def _contrib(fig: Figure, r: Report) -> None:
         ax.set_yticks(y, names, fontsize=7)
         ax.invert_yaxis()
         ax.set_xscale("log")
+        ax.set_xlim(floor, max(top, floor) * 3.0)
         ax.set_xlabel(f"{'position' if unit == 'm' else 'tilt'} contribution [{unit}]")
         ax.grid(alpha=0.3, axis="x")
     axes[0].legend(loc="lower right", fontsize=7)
@@ -275,23 +283,33 @@ _DRAW = {
 }
 
 
-def _render(fig: Figure) -> tuple[bytes, bytes]:
-    svg, png = io.BytesIO(), io.BytesIO()
+#: figure margins (fractions of the figure), no layout engine: a fixed layout is ~2x faster
+_MARGINS = {"left": 0.1, "right": 0.97, "bottom": 0.1, "top": 0.9, "hspace": 0.25, "wspace": 0.5}
+_MARGINS_BY_ID = {"contributions": {"left": 0.15, "bottom": 0.14, "wspace": 0.65}}
+
+
+def _render(fig: Figure, svg: bool, png: bool) -> tuple[bytes, bytes]:
+    svg_buf, png_buf = io.BytesIO(), io.BytesIO()
     with mpl.rc_context({"svg.fonttype": "path", "svg.hashsalt": "navcert"}):
-        fig.savefig(svg, format="svg", metadata={"Date": None})
-        fig.savefig(png, format="png", dpi=PNG_DPI)
-    return svg.getvalue(), png.getvalue()
+        if svg:
+            fig.savefig(svg_buf, format="svg", metadata={"Date": None})
+        if png:
+            fig.savefig(png_buf, format="png", dpi=PNG_DPI)
+    return svg_buf.getvalue(), png_buf.getvalue()
 
 
-def render_plots(r: Report, ids: Sequence[str] = PLOT_IDS) -> list[Plot]:
-    """Draw the report's figures (see :data:`PLOT_IDS`); each as SVG and PNG bytes."""
+def render_plots(
+    r: Report, ids: Sequence[str] = PLOT_IDS, *, svg: bool = True, png: bool = True
+) -> list[Plot]:
+    """Draw the report's figures (see :data:`PLOT_IDS`); each as SVG and/or PNG bytes."""
     out = []
     for pid in ids:
         title, caption, draw = _DRAW[pid]
         tall = pid in ("position_differences", "velocity_differences", "biases")
-        fig = Figure(figsize=(8.0, 6.0 if tall else 4.0), layout="constrained")
+        fig = Figure(figsize=(8.0, 6.0 if tall else 4.0))
+        fig.subplots_adjust(**{**_MARGINS, **_MARGINS_BY_ID.get(pid, {})})
         draw(fig, r)
         fig.suptitle(title, fontsize=11)
-        svg, png = _render(fig)
-        out.append(Plot(pid, title, caption, svg, png))
+        svg_bytes, png_bytes = _render(fig, svg, png)
+        out.append(Plot(pid, title, caption, svg_bytes, png_bytes))
     return out
