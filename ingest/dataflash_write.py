@@ -442,8 +442,10 @@ def write(log: FlightLog, path: Path) -> None:
 
 
 def _assemble(parts: list[_Part]) -> np.ndarray:
-    """One byte array with every record in (TimeUS, priority) order."""
-    t = np.concatenate([p.time_us for p in parts])
+    """One byte array with the records interleaved in (TimeUS, priority) order."""
+    # each stream keeps its own record order (a backwards step stays where it is): sort on
+    # the running maximum of its times
+    t = np.concatenate([np.maximum.accumulate(p.time_us) for p in parts])
     prio = np.concatenate([np.full(len(p.time_us), p.priority) for p in parts])
     length = np.concatenate([np.full(len(p.time_us), p.rows.shape[1]) for p in parts])
     order = np.lexsort((prio, t))
