@@ -186,7 +186,11 @@ def test_estimate_fields_filled(runs) -> None:
     assert any(c.a == "tilt_e" and c.b == "accel_bias_n" for c in est.confounds)
     assert any(w.kind == EstimateWarningKind.MODEL_MISMATCH for w in est.warnings)
     assert est.observability["gyro_drift_e"] < 0.5  # drift is observable over 20 min
-    assert est.residual_rms["pos_m"] < 1.05 * 0.5 * math.sqrt(2)  # only measurement noise left
+    res = est.residual_rms
+    assert res["pos_noise_m"] == pytest.approx(0.5 * math.sqrt(2))
+    assert res["pos_smoothed_m"] < 1.05 * res["pos_noise_m"]  # only measurement noise left
+    # the constant-parameter fit cannot follow the random walks: a little above the noise
+    assert res["pos_noise_m"] < res["pos_m"] < 1.5 * res["pos_noise_m"]
     assert set(est.separation) == set(STATE_NAMES)
 
 
