@@ -28,7 +28,10 @@ Clocks
     INS and IMU ``t_ns`` are on the vehicle boot clock (``time_boot_ms``; ClockKind.BOOT,
     clock_id ``"<path>:boot"``). GPS_RAW_INT ``time_usec`` is UNIX µs when ≥ 2001-09-09 in µs,
     else boot µs (ArduPilot sends the boot time of the fix); which one is said in
-    ``SourceInfo.details["gnss_time"]``. UNIX time is ClockKind.UTC, clock_id ``"utc"``.
+    ``SourceInfo.details["gnss_time"]``. UNIX time is ClockKind.UTC: the receiver's is clock_id
+    ``"<path>:gnss_utc"`` (HIGHRES_IMU likewise ``"<path>:imu_utc"``), the autopilot's
+    SYSTEM_TIME ``"<path>:utc"``; they are named apart because nothing in the log says that
+    they agree.
     The 8-byte record timestamps are ClockKind.RECORDER, clock_id ``"<path>:recorder"``.
     ClockLinks: boot → recorder from every decoded record that carries ``time_boot_ms``
     (resolution 1 ms plus the unknown link latency), boot → UTC from SYSTEM_TIME records
@@ -139,6 +142,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         if name in counts and mid is not None:
             dec[name] = decode(buf, sc, mid, sysid if name in NAV_MESSAGES else None)
     warnings += _crc_warning(dec, sc, spath)
+    warnings += _other_systems(sc, sysid, spath)
     boot_id, rec_id = f"{spath}:boot", f"{spath}:recorder"
 
     ins = gnss = imu = None
@@ -159,15 +163,17 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         warnings += w
         gnss_clock = "unix" if on_unix else "boot"
         if len(df):
-            clock, cid = (ClockKind.UTC, "utc") if on_unix else (ClockKind.BOOT, boot_id)
+            clock, cid = (
+                (ClockKind.UTC, f"{spath}:gnss_utc") if on_unix else (ClockKind.BOOT, boot_id)
+            )
             gnss = _stream(Role.GNSS, df, clock, cid, name, path, warnings)
     if choice[Role.IMU]:
         (name,) = choice[Role.IMU]
         df, on_unix = imu_columns(dec[name].values, name)
-        clock, cid = (ClockKind.UTC, "utc") if on_unix else (ClockKind.BOOT, boot_id)
+        clock, cid = (ClockKind.UTC, f"{spath}:imu_utc") if on_unix else (ClockKind.BOOT, boot_id)
         imu = _stream(Role.IMU, df, clock, cid, name, path, warnings)
 
-    links = _clock_links(dec, sc, boot_id, rec_id)
+    links = _clock_links(dec, sc, boot_id, rec_id, f"{spath}:utc")
     ts = sc.ts_us
     info = SourceInfo(
         path=spath,
@@ -269,6 +275,26 @@ def _crc_warning(dec: dict[str, Decoded], sc: Scan, path: str) -> list[IngestWar
     ]
 
 
+def _other_systems(sc: Scan, sysid: int | None, path: str) -> list[IngestWarning]:
+    """A warning when navigation messages also come from systems other than the vehicle's."""
+    ids = [i for i in (message_id(n) for n in NAV_MESSAGES) if i is not None]
+    other = np.flatnonzero(np.isin(sc.msgid, ids) & (sc.sysid != sysid))
+    if sysid is None or not len(other):
+        return []
+    systems = ", ".join(str(int(x)) for x in np.unique(sc.sysid[other]))
+    return [
+        IngestWarning(
+            WarningKind.OTHER,
+            f"{len(other)} navigation record(s) from system(s) {systems} ignored; "
+            f"the vehicle is system {sysid} (most navigation messages)",
+            path,
+            offset=int(sc.offset[other[0]]),
+            index=int(other[0]),
+            count=len(other),
+        )
+    ]
+
+
 def _vehicle_sysid(sc: Scan) -> int | None:
     ids = [i for i in (message_id(n) for n in NAV_MESSAGES) if i is not None]
     nav = np.isin(sc.msgid, ids)
@@ -317,7 +343,7 @@ def _choose_roles(
 
 
 def _clock_links(
-    dec: dict[str, Decoded], sc: Scan, boot_id: str, rec_id: str
+    dec: dict[str, Decoded], sc: Scan, boot_id: str, rec_id: str, utc_id: str
 ) -> tuple[ClockLink, ...]:
     links: list[ClockLink] = []
     t_boot: list[np.ndarray] = []
@@ -348,7 +374,7 @@ def _clock_links(
                 ClockLink(
                     boot_id,
                     ClockKind.BOOT,
-                    "utc",
+                    utc_id,
                     ClockKind.UTC,
                     st.values["time_boot_ms"][ok].astype(np.int64) * NS_PER_MS,
                     st.values["time_unix_usec"][ok].astype(np.int64) * NS_PER_US,

@@ -19,10 +19,11 @@ GPS_RAW_INT            one per GNSS row, with the MAVLink 2 extension h_acc/v_ac
 Clocks: INS and IMU must be on one boot clock (ClockKind.BOOT): ``time_boot_ms`` =
 round(t_ns / 1 ms), HIGHRES_IMU ``time_usec`` = round(t_ns / 1 µs). GNSS on that boot clock
 or on UTC goes to ``time_usec`` (boot µs, or UNIX µs, which the reader tells apart by size).
-Recorder timestamps: the log's boot → recorder ClockLink (interpolated, slope 1 outside),
-else its boot → UTC link, else boot time plus an offset putting the first boot sample at the
-first UTC GNSS time (or at 2020-01-01 when there is none). The boot → UTC link comes back
-exactly (SYSTEM_TIME at its points); the boot → recorder link is re-derived by the reader.
+Recorder timestamps: the log's boot → recorder ClockLink (interpolated, slope 1 outside,
+made monotone), else its boot → UTC link, else the first boot sample at 2020-01-01T00:00Z
+(deliberately not at the GNSS UTC time: that would invent a boot ↔ UTC relation). The
+boot → UTC link comes back exactly (SYSTEM_TIME at its points); the boot → recorder link is
+re-derived by the reader.
 
 Quantisation on the way back (read(write(x))): time 1 ms (INS), 1 µs (IMU, GNSS); lat/lon
 1e-7°; alt 1 mm; INS velocity float32 (LOCAL_POSITION_NED); Euler angles and rates float32;
@@ -156,11 +157,8 @@ def _recorder_map(log: FlightLog, boot_id: str):  # type: ignore[no-untyped-def]
         return via_link
     starts = [int(s.t_ns[0]) for s in (log.ins, log.imu) if s is not None and len(s)]
     t0 = min(starts) if starts else 0
-    gnss = log.gnss
-    if gnss is not None and gnss.clock is ClockKind.UTC and len(gnss):
-        epoch_us = int(gnss.t_ns[0]) // NS_PER_US
-    else:
-        epoch_us = DEFAULT_EPOCH_US
+    # no link: nothing relates the boot clock to UTC, and the recorder must not invent it
+    epoch_us = DEFAULT_EPOCH_US
 
     def via_offset(t: np.ndarray) -> np.ndarray:
         return epoch_us + (t.astype(np.int64) - t0) // NS_PER_US

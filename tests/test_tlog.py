@@ -188,9 +188,9 @@ def test_round_trip_within_quantisation(tmp_path: Path, gnss_clock: ClockKind) -
     assert back.ins.clock is ClockKind.BOOT and back.ins.clock_id == boot_id  # type: ignore[union-attr]
     assert back.imu.clock_id == boot_id  # type: ignore[union-attr]
     assert back.gnss.clock is gnss_clock
-    assert back.gnss.clock_id == ("utc" if gnss_clock is ClockKind.UTC else boot_id)
+    assert back.gnss.clock_id == (f"{path}:gnss_utc" if gnss_clock is ClockKind.UTC else boot_id)
     utc = [lk for lk in back.clock_links if lk.to_clock is ClockKind.UTC]
-    assert len(utc) == 1 and utc[0].from_id == boot_id
+    assert len(utc) == 1 and utc[0].from_id == boot_id and utc[0].to_id == f"{path}:utc"
     np.testing.assert_array_equal(utc[0].t_from_ns, src.clock_links[0].t_from_ns)
     np.testing.assert_array_equal(utc[0].t_to_ns, src.clock_links[0].t_to_ns)
     rec = [lk for lk in back.clock_links if lk.to_clock is ClockKind.RECORDER]
