@@ -249,7 +249,9 @@ def write(
             )
         w.add_metadata(META_KEY, {"json": meta_json(navcert_metadata(log))})
         seq = [0] * len(topics)
-        for t_ns, k, raw in merged(topics, store, store.serialize_cdr if store else None):
+        for t_ns, k, raw in merged(
+            topics, store, store.serialize_cdr if store else None, "cdr" if store else None
+        ):
             w.add_message(
                 chans[k], log_time=t_ns, data=bytes(raw), publish_time=t_ns, sequence=seq[k]
             )

@@ -157,7 +157,7 @@ def write(log: FlightLog, path: Path) -> None:
         t_first = min(int(t.t_ns[0]) for t in topics if len(t.t_ns)) if topics else 0
         text = store.types[STRING](data=meta_json(navcert_metadata(log)))
         writer.write(meta_conn, max(t_first, 0), store.serialize_ros1(text, STRING))
-        for t, k, raw in merged(topics, store, store.serialize_ros1):
+        for t, k, raw in merged(topics, store, store.serialize_ros1, "ros1"):
             writer.write(conns[k], t, raw)
     finally:
         writer.close()

@@ -204,7 +204,7 @@ def write(log: FlightLog, path: Path, storage: Storage | None = None) -> None:
     writer.open()
     try:
         conns = [writer.add_connection(t.topic, t.msgtype, typestore=store) for t in topics]
-        for t, k, raw in merged(topics, store, store.serialize_cdr):
+        for t, k, raw in merged(topics, store, store.serialize_cdr, "cdr"):
             writer.write(conns[k], t, raw)
     finally:
         writer.close()

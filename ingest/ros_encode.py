@@ -41,6 +41,7 @@ from ingest.ros_decode import (
     NAVSATFIX,
     TWIST,
     TWIST_COV,
+    width,
 )
 
 #: MAVLink fix_type → NavSatStatus.status
@@ -53,12 +54,19 @@ FRAME_GNSS = "gnss"
 
 @dataclass(frozen=True, slots=True)
 class OutTopic:
-    """One topic to write: ``t_ns`` (int64, shape (n,)) and ``make(typestore)`` → messages."""
+    """One topic to write: ``t_ns`` (int64, shape (n,)) and ``make(typestore)`` → messages.
+
+    ``make`` builds rosbags typed messages (or JSON bytes) one by one from the same
+    ``values`` that :func:`ingest.ros_layout.encode_bulk` serialises in bulk.
+    """
 
     topic: str
     msgtype: str
     t_ns: np.ndarray
-    make: Callable[[Typestore | None], Iterator[Any]]
+    make: Callable[[Typestore | None, range | None], Iterator[Any]]
+    #: (n, k) numeric fields in ingest.ros_decode.FIELDS order, for bulk encoding (ROS only)
+    values: np.ndarray | None = None
+    frame_id: str = ""
 
 
 def _col(s: Stream, name: str) -> np.ndarray:
@@ -117,61 +125,63 @@ class _Ros:
 
 def _fix_topic(s: Stream, topic: str, gnss: bool) -> OutTopic:
     t = s.t_ns
-    lat, lon, alt = _col(s, "lat_deg"), _col(s, "lon_deg"), _col(s, "alt_m")
+    n = len(t)
+    vals = np.zeros((n, width(NAVSATFIX)))
     if gnss:
         fix = s.data["fix_type"].to_numpy()
-        status = np.array([FIX_TO_STATUS.get(int(f), -1) for f in fix], dtype=np.int8)
+        vals[:, 0] = [FIX_TO_STATUS.get(int(f), -1) for f in fix]
         sh, sv = _col(s, "sigma_h_m"), _col(s, "sigma_v_m")
-    else:
-        status = np.zeros(len(t), dtype=np.int8)
-        sh = sv = np.full(len(t), np.nan)
+        known = np.isfinite(sh) & np.isfinite(sv)
+        vals[:, 5] = vals[:, 9] = np.where(known, sh**2, 0.0)
+        vals[:, 13] = np.where(known, sv**2, 0.0)
+        vals[:, 14] = np.where(known, 2, 0)  # COVARIANCE_TYPE_DIAGONAL_KNOWN / UNKNOWN
+    vals[:, 1] = SERVICE_GPS
+    vals[:, 2], vals[:, 3], vals[:, 4] = _col(s, "lat_deg"), _col(s, "lon_deg"), _col(s, "alt_m")
+    frame = FRAME_GNSS if gnss else FRAME_BODY
 
-    def make(store: Typestore | None) -> Iterator[Any]:
+    def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
         assert store is not None
         r = _Ros(store)
-        frame = FRAME_GNSS if gnss else FRAME_BODY
-        for i in range(len(t)):
-            known = math.isfinite(sh[i]) and math.isfinite(sv[i])
-            cov = np.zeros(9)
-            if known:
-                cov[0] = cov[4] = sh[i] ** 2
-                cov[8] = sv[i] ** 2
+        for i in range(n) if rows is None else rows:
+            v = vals[i]
             yield r.NavSatFix(
                 header=r.header(t[i], frame, i),
-                status=r.NavSatStatus(status=int(status[i]), service=SERVICE_GPS),
-                latitude=float(lat[i]),
-                longitude=float(lon[i]),
-                altitude=float(alt[i]),
-                position_covariance=cov,
-                position_covariance_type=2 if known else 0,
+                status=r.NavSatStatus(status=int(v[0]), service=int(v[1])),
+                latitude=float(v[2]),
+                longitude=float(v[3]),
+                altitude=float(v[4]),
+                position_covariance=v[5:14].copy(),
+                position_covariance_type=int(v[14]),
             )
 
-    return OutTopic(topic, NAVSATFIX, t, make)
+    return OutTopic(topic, NAVSATFIX, t, make, vals, frame)
 
 
 def _velocity_topic(s: Stream, topic: str, with_cov: bool) -> OutTopic:
     t = s.t_ns
-    v_enu = ned_to_enu(_vec(s, ["vel_n_mps", "vel_e_mps", "vel_d_mps"]))
-    sig = _col(s, "sigma_vel_mps")
+    n = len(t)
+    msgtype = TWIST_COV if with_cov else TWIST
+    vals = np.zeros((n, width(msgtype)))
+    vals[:, 0:3] = ned_to_enu(_vec(s, ["vel_n_mps", "vel_e_mps", "vel_d_mps"]))
+    if with_cov:
+        sig = _col(s, "sigma_vel_mps")
+        vals[:, 6] = vals[:, 13] = vals[:, 20] = np.where(np.isfinite(sig), sig**2, 0.0)
 
-    def make(store: Typestore | None) -> Iterator[Any]:
+    def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
         assert store is not None
         r = _Ros(store)
-        zero = r.Vector3(x=0.0, y=0.0, z=0.0)
-        for i in range(len(t)):
-            tw = r.Twist(linear=r.vec3(v_enu[i]), angular=zero)
+        for i in range(n) if rows is None else rows:
+            v = vals[i]
+            tw = r.Twist(linear=r.vec3(v[0:3]), angular=r.vec3(v[3:6]))
             if not with_cov:
                 yield r.TwistStamped(header=r.header(t[i], FRAME_ENU, i), twist=tw)
                 continue
-            cov = np.zeros(36)
-            if math.isfinite(sig[i]):
-                cov[0] = cov[7] = cov[14] = sig[i] ** 2
             yield r.TwistWithCovarianceStamped(
                 header=r.header(t[i], FRAME_ENU, i),
-                twist=r.TwistWithCovariance(twist=tw, covariance=cov),
+                twist=r.TwistWithCovariance(twist=tw, covariance=v[6:42].copy()),
             )
 
-    return OutTopic(topic, TWIST_COV if with_cov else TWIST, t, make)
+    return OutTopic(topic, msgtype, t, make, vals, FRAME_ENU)
 
 
 def _imu_topic(
@@ -181,35 +191,44 @@ def _imu_topic(
     rate_frd: np.ndarray | None,
     fsp_frd: np.ndarray | None,
 ) -> OutTopic:
+    """Imu values: orientation xyzw [0:4], cov [4:13], rate [13:16], cov [16:25], accel
+    [25:28], cov [28:37]; a quantity that is absent (or NaN) gets covariance[0] = −1."""
     n = len(t)
-    q_ros = quat_nb_to_ros(q_nb) if q_nb is not None else None
-    rate = frd_to_flu(rate_frd) if rate_frd is not None else np.zeros((n, 3))
-    fsp = frd_to_flu(fsp_frd) if fsp_frd is not None else np.zeros((n, 3))
-    absent = np.zeros(9)
-    absent[0] = -1.0
+    vals = np.zeros((n, width(IMU)))
+    vals[:, 3] = 1.0  # identity quaternion where there is no orientation
+    if q_nb is not None:
+        q_ros = quat_nb_to_ros(q_nb)
+        ok = np.isfinite(q_ros).all(axis=1)
+        vals[ok, 0:3] = q_ros[ok, 1:4]
+        vals[ok, 3] = q_ros[ok, 0]
+        vals[~ok, 4] = -1.0
+    else:
+        vals[:, 4] = -1.0
+    for src, col, cov in ((rate_frd, 13, 16), (fsp_frd, 25, 28)):
+        if src is None:
+            vals[:, cov] = -1.0
+            continue
+        flu = frd_to_flu(src)
+        ok = np.isfinite(flu).all(axis=1)
+        vals[ok, col : col + 3] = flu[ok]
+        vals[~ok, cov] = -1.0
 
-    def make(store: Typestore | None) -> Iterator[Any]:
+    def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
         assert store is not None
         r = _Ros(store)
-        for i in range(n):
-            if q_ros is not None and np.isfinite(q_ros[i]).all():
-                w, x, y, z = q_ros[i]
-                q, qcov = r.Quaternion(x=x, y=y, z=z, w=w), np.zeros(9)
-            else:
-                q, qcov = r.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0), absent.copy()
-            rate_ok = rate_frd is not None and np.isfinite(rate[i]).all()
-            fsp_ok = fsp_frd is not None and np.isfinite(fsp[i]).all()
+        for i in range(n) if rows is None else rows:
+            v = vals[i]
             yield r.Imu(
                 header=r.header(t[i], FRAME_BODY, i),
-                orientation=q,
-                orientation_covariance=qcov,
-                angular_velocity=r.vec3(rate[i] if rate_ok else np.zeros(3)),
-                angular_velocity_covariance=np.zeros(9) if rate_ok else absent.copy(),
-                linear_acceleration=r.vec3(fsp[i] if fsp_ok else np.zeros(3)),
-                linear_acceleration_covariance=np.zeros(9) if fsp_ok else absent.copy(),
+                orientation=r.Quaternion(x=v[0], y=v[1], z=v[2], w=v[3]),
+                orientation_covariance=v[4:13].copy(),
+                angular_velocity=r.vec3(v[13:16]),
+                angular_velocity_covariance=v[16:25].copy(),
+                linear_acceleration=r.vec3(v[25:28]),
+                linear_acceleration_covariance=v[28:37].copy(),
             )
 
-    return OutTopic(topic, IMU, t, make)
+    return OutTopic(topic, IMU, t, make, vals, FRAME_BODY)
 
 
 def _opt_vec(s: Stream, names: list[str]) -> np.ndarray | None:
@@ -258,11 +277,11 @@ def _arr(v: np.ndarray) -> list[float | None] | None:
 
 
 def _json_topic(
-    topic: str, schema: str, t: np.ndarray, rows: Callable[[int], dict[str, Any]]
+    topic: str, schema: str, t: np.ndarray, row_of: Callable[[int], dict[str, Any]]
 ) -> OutTopic:
-    def make(_: Typestore | None) -> Iterator[Any]:
-        for i in range(len(t)):
-            obj = {"timestamp": _ts(t[i]), **{k: v for k, v in rows(i).items() if v is not None}}
+    def make(_: Typestore | None, rows: range | None = None) -> Iterator[Any]:
+        for i in range(len(t)) if rows is None else rows:
+            obj = {"timestamp": _ts(t[i]), **{k: v for k, v in row_of(i).items() if v is not None}}
             yield json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
 
     return OutTopic(topic, schema, t, make)

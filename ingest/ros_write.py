@@ -10,25 +10,55 @@ from rosbags.typesys.store import Typestore
 
 from ingest.errors import IngestError
 from ingest.flightlog import FlightLog
+from ingest.ros_decode import BULK_TYPES, Encoding
 from ingest.ros_encode import OutTopic
+from ingest.ros_layout import encode_bulk
 
 Serialize = Callable[[object, str], bytes | memoryview]
 
 
 def merged(
-    topics: Sequence[OutTopic], store: Typestore | None, serialize: Serialize | None
+    topics: Sequence[OutTopic],
+    store: Typestore | None,
+    serialize: Serialize | None,
+    encoding: Encoding | None = None,
 ) -> Iterator[tuple[int, int, bytes | memoryview]]:
     """``(t_ns, topic index, serialised message)`` of every topic, in time order.
 
     ``serialize(msg, msgtype)`` turns a typed message into bytes; ``None`` means the topic's
-    messages already are bytes (JSON).
+    messages already are bytes (JSON). With ``encoding`` ("cdr"/"ros1"), fixed-layout topics
+    are serialised in bulk (:func:`ingest.ros_layout.encode_bulk`) when the bulk bytes of the
+    first and last message equal rosbags' serialisation of the typed messages.
     """
 
     def one(k: int, ot: OutTopic) -> Iterator[tuple[int, int, bytes | memoryview]]:
-        for t, msg in zip(ot.t_ns.tolist(), ot.make(store), strict=True):
+        bulk = _bulk(ot, store, serialize, encoding)
+        if bulk is not None:
+            data, size = bulk
+            view = memoryview(data)
+            for i, t in enumerate(ot.t_ns.tolist()):
+                yield t, k, view[i * size : (i + 1) * size]
+            return
+        for t, msg in zip(ot.t_ns.tolist(), ot.make(store, None), strict=True):
             yield t, k, (msg if serialize is None else serialize(msg, ot.msgtype))
 
     return heapq.merge(*(one(k, ot) for k, ot in enumerate(topics)), key=lambda x: x[0])
+
+
+def _bulk(
+    ot: OutTopic, store: Typestore | None, serialize: Serialize | None, encoding: Encoding | None
+) -> tuple[bytes, int] | None:
+    if encoding is None or serialize is None or ot.values is None or ot.msgtype not in BULK_TYPES:
+        return None
+    n = len(ot.t_ns)
+    if n == 0:
+        return None
+    data, size = encode_bulk(ot.msgtype, encoding, ot.t_ns, ot.frame_id, ot.values)
+    for i in {0, n - 1}:
+        (msg,) = ot.make(store, range(i, i + 1))
+        if bytes(serialize(msg, ot.msgtype)) != data[i * size : (i + 1) * size]:
+            return None
+    return data, size
 
 
 def check_target(log: FlightLog, path: Path) -> None:

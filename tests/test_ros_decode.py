@@ -23,6 +23,7 @@ from ingest.ros_decode import (
     TopicDecoder,
 )
 from ingest.ros_encode import ros_topics
+from ingest.ros_layout import encode_bulk
 
 TOPIC_OF = {
     NAVSATFIX: "/gnss/fix",
@@ -36,7 +37,7 @@ def _raws(msgtype: str, encoding: Encoding) -> tuple[list[bytes], Any]:
     store = get_typestore(Stores.ROS1_NOETIC if encoding == "ros1" else Stores.ROS2_HUMBLE)
     ser = store.serialize_ros1 if encoding == "ros1" else store.serialize_cdr
     ot = next(t for t in ros_topics(synth_log(60)) if t.topic == TOPIC_OF[msgtype])
-    return [bytes(ser(m, msgtype)) for m in ot.make(store)], store
+    return [bytes(ser(m, msgtype)) for m in ot.make(store, None)], store
 
 
 @pytest.mark.parametrize("encoding", ["cdr", "ros1"])
@@ -54,6 +55,18 @@ def test_bulk_equals_per_message(msgtype: str, encoding: Encoding) -> None:
     assert np.array_equal(a.values, vals, equal_nan=True)
     assert np.array_equal(a.t_stamp_ns, stamp)
     assert a.frame_id in ("gnss", "enu", "base_link")
+
+
+@pytest.mark.parametrize("encoding", ["cdr", "ros1"])
+@pytest.mark.parametrize("msgtype", sorted(BULK_TYPES))
+def test_bulk_encoder_equals_rosbags_serialisation(msgtype: str, encoding: Encoding) -> None:
+    """Every message of the bulk encoder is byte-identical to rosbags' typed serialisation."""
+    raws, _ = _raws(msgtype, encoding)
+    ot = next(t for t in ros_topics(synth_log(60)) if t.topic == TOPIC_OF[msgtype])
+    assert ot.values is not None
+    data, size = encode_bulk(msgtype, encoding, ot.t_ns, ot.frame_id, ot.values)
+    assert size == len(raws[0])
+    assert [data[i * size : (i + 1) * size] for i in range(len(raws))] == raws
 
 
 def test_varying_frame_ids_fall_back_to_per_message() -> None:
