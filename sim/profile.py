@@ -42,6 +42,7 @@ ROLLOUT_S = 40.0
 STOP_S = 60.0
 SPEED_CHANGE_S = 300.0
 MIN_AN148_S = 900.0
+MIN_LEG_S = 30.0
 
 
 @dataclass(slots=True)
@@ -149,7 +150,13 @@ def _pattern(profile: str, leg_s: float) -> list[tuple[float, float]]:
 
 
 def _fill_pattern(plan: _Plan, cfg: SimConfig, t_start: float, t_end: float) -> None:
-    cycle = _pattern(cfg.profile, cfg.leg_s)
+    """Fly the pattern from ``t_start``; legs shrink when not even its first turn would fit."""
+    first_turn = _turn_duration(cfg, cfg.speed_mps, 180.0)
+    window = t_end - t_start
+    leg = cfg.leg_s
+    if leg + first_turn > window:
+        leg = max(MIN_LEG_S, window - first_turn - MIN_LEG_S)
+    cycle = _pattern(cfg.profile, leg)
     t = t_start
     i = 0
     while True:
@@ -181,6 +188,7 @@ def _an148_plan(cfg: SimConfig) -> tuple[_Plan, float]:
     h0 = cfg.ground_alt_m
     t_align = min(cfg.ground_align_s, 0.1 * d)
     fixed = t_align + TAKEOFF_ROLL_S + FIRST_STEP_S + APPROACH_S + ROLLOUT_S + STOP_S
+    speed_change = min(SPEED_CHANGE_S, 0.2 * (d - fixed))
     step1 = min(FIRST_STEP_M, cfg.cruise_alt_m - h0)
     upper = cfg.cruise_alt_m - h0 - step1  # climbed in step 2
     upper_down = cfg.cruise_alt_m - h0 - APPROACH_FROM_M
@@ -201,24 +209,24 @@ def _an148_plan(cfg: SimConfig) -> tuple[_Plan, float]:
     plan.aoa.add(t_lift - ROTATION_S, ROTATION_S, CLIMB_AOA_DEG * DEG_TO_RAD)
     plan.alt.add(t_lift, FIRST_STEP_S, step1)
     t_c2 = t_lift + FIRST_STEP_S
-    plan.speed.add(t_c2, SPEED_CHANGE_S, cfg.speed_mps - TAKEOFF_SPEED_MPS)
-    plan.aoa.add(t_c2, SPEED_CHANGE_S, (CRUISE_AOA_DEG - CLIMB_AOA_DEG) * DEG_TO_RAD)
+    plan.speed.add(t_c2, speed_change, cfg.speed_mps - TAKEOFF_SPEED_MPS)
+    plan.aoa.add(t_c2, speed_change, (CRUISE_AOA_DEG - CLIMB_AOA_DEG) * DEG_TO_RAD)
     if upper > 0:
         plan.alt.add(t_c2, t_climb2, upper)
-    t_cruise = t_c2 + max(t_climb2, SPEED_CHANGE_S) + 60.0
+    t_cruise = t_c2 + max(t_climb2, speed_change) + 60.0
     plan.phases.append((t_lift, t_cruise, 1))
 
     t_touch = d - STOP_S - ROLLOUT_S
     t_app = t_touch - APPROACH_S
     t_d = t_app - t_desc
-    t_slow = min(t_d, t_app - SPEED_CHANGE_S)
+    t_slow = min(t_d, t_app - speed_change)
     if t_d < t_cruise + 60.0:
         raise SimConfigError("duration_s", f"{d:.0f} s is too short for the an148 profile")
     plan.phases.append((t_cruise, t_d, 2))
     _fill_pattern(plan, cfg, t_cruise, t_d - 60.0)
     plan.alt.add(t_d, t_desc, -upper_down)
-    plan.speed.add(t_slow, SPEED_CHANGE_S, TAKEOFF_SPEED_MPS - cfg.speed_mps)
-    plan.aoa.add(t_slow, SPEED_CHANGE_S, (CLIMB_AOA_DEG - CRUISE_AOA_DEG) * DEG_TO_RAD)
+    plan.speed.add(t_slow, speed_change, TAKEOFF_SPEED_MPS - cfg.speed_mps)
+    plan.aoa.add(t_slow, speed_change, (CLIMB_AOA_DEG - CRUISE_AOA_DEG) * DEG_TO_RAD)
     plan.alt.add(t_app, APPROACH_S, -APPROACH_FROM_M)
     plan.phases.append((t_d, t_touch, 4))
     plan.aoa.add(t_touch - ROTATION_S, ROTATION_S + 10.0, -CLIMB_AOA_DEG * DEG_TO_RAD)

@@ -12,8 +12,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+import pandas as pd
 
 from ingest.flightlog import FlightLog, Role
+
+QUAT = ("q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z")
 
 #: default per-column tolerances (absolute, in the column's unit)
 BASE: dict[str, float] = {
@@ -97,14 +100,27 @@ def compare_logs(expected: FlightLog, decoded: FlightLog, fmt: str) -> dict[str,
         if b is None or len(b) != len(a):
             out[f"{role}.rows"] = float("inf")
             continue
+        b_data = _same_quaternion_sign(a.data, b.data)
         for col in a.data.columns:
             if col in skip.get(role, ()):
                 continue
-            if col not in b.data.columns:
+            if col not in b_data.columns:
                 out[f"{role}.{col}"] = float("inf")
                 continue
-            out[f"{role}.{col}"] = _diff(col, a.data[col].to_numpy(), b.data[col].to_numpy())
+            out[f"{role}.{col}"] = _diff(col, a.data[col].to_numpy(), b_data[col].to_numpy())
     return out
+
+
+def _same_quaternion_sign(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
+    """``b`` with q_nb flipped row by row to the sign of ``a``'s (q and −q are one rotation)."""
+    if not all(c in a.columns and c in b.columns for c in QUAT):
+        return b
+    qa = a[list(QUAT)].to_numpy(np.float64)
+    qb = b[list(QUAT)].to_numpy(np.float64)
+    sign = np.where(np.sum(qa * qb, axis=1) < 0.0, -1.0, 1.0)
+    b = b.copy()
+    b[list(QUAT)] = qb * sign[:, None]
+    return b
 
 
 def tolerance(fmt: str, role: Role, column: str) -> float:

@@ -26,7 +26,7 @@ Format adaptations (the streams are otherwise written as simulated):
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -136,26 +136,12 @@ def write_flight(
     .mcap. ``imu=False`` leaves the raw IMU stream out (small sample files).
     """
     out = Path(out_dir)
+    jobs = plan_files(flight, formats, split, stem=stem, imu=imu, gnss_formats=gnss_formats)
     out.mkdir(parents=True, exist_ok=True)
-    bad = [f for f in [*formats, *(gnss_formats or ())] if f not in FORMATS]
-    if bad:
-        raise SimError(f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMATS)}")
-    if gnss_formats is not None and len(gnss_formats) != len(formats):
-        raise SimError("gnss_formats must name one GNSS format per INS format")
-    jobs: list[tuple[str, str, FlightLog]] = []
-    for i, fmt in enumerate(formats):
-        if split:
-            ins_log = flight.ins_log if imu else _without_imu(flight.ins_log)
-            jobs.append((fmt, f"{stem}_ins", ins_log))
-            g_fmt = gnss_formats[i] if gnss_formats is not None else fmt
-            jobs.append((g_fmt, f"{stem}_gnss", flight.gnss_log))
-        else:
-            log = flight.combined_log if imu else _without_imu(flight.combined_log)
-            jobs.append((fmt, stem, log))
     written: list[Path] = []
     files: dict[str, Any] = {}
-    for fmt, name, log in _unique(jobs):
-        path = out / file_name(fmt, name)
+    for fmt, name, log in jobs:
+        path = out / name
         adapted, note = adapt(log, fmt)
         write_log(adapted, path, fmt)
         files[path.name] = {"format": fmt, **note}
@@ -171,11 +157,35 @@ def write_flight(
     return written
 
 
-def _unique(jobs: Iterable[tuple[str, str, FlightLog]]) -> list[tuple[str, str, FlightLog]]:
-    seen: set[tuple[str, str]] = set()
-    result = []
-    for fmt, name, log in jobs:
-        if (fmt, name) not in seen:
-            seen.add((fmt, name))
-            result.append((fmt, name, log))
-    return result
+def plan_files(
+    flight: SimFlight,
+    formats: Sequence[str] = FORMATS,
+    split: bool = False,
+    *,
+    stem: str = "flight",
+    imu: bool = True,
+    gnss_formats: Sequence[str] | None = None,
+) -> list[tuple[str, str, FlightLog]]:
+    """(format, file name, log before adaptation) of each file :func:`write_flight` writes."""
+    bad = [f for f in [*formats, *(gnss_formats or ())] if f not in FORMATS]
+    if bad:
+        raise SimError(f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMATS)}")
+    if gnss_formats is not None and len(gnss_formats) != len(formats):
+        raise SimError("gnss_formats must name one GNSS format per INS format")
+    jobs: list[tuple[str, str, FlightLog]] = []
+    for i, fmt in enumerate(formats):
+        if split:
+            ins_log = flight.ins_log if imu else _without_imu(flight.ins_log)
+            jobs.append((fmt, file_name(fmt, f"{stem}_ins"), ins_log))
+            g_fmt = gnss_formats[i] if gnss_formats is not None else fmt
+            jobs.append((g_fmt, file_name(g_fmt, f"{stem}_gnss"), flight.gnss_log))
+        else:
+            log = flight.combined_log if imu else _without_imu(flight.combined_log)
+            jobs.append((fmt, file_name(fmt, stem), log))
+    seen: set[str] = set()
+    unique = []
+    for job in jobs:
+        if job[1] not in seen:
+            seen.add(job[1])
+            unique.append(job)
+    return unique
