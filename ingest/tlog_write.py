@@ -63,6 +63,7 @@ SYSID = 1
 COMPID = 1
 DEFAULT_EPOCH_US = 1_577_836_800_000_000  # 2020-01-01T00:00:00Z, recorder start w/o any link
 MAV_STATE_ACTIVE = 4
+WRITE_CHUNK = 65_536  # messages framed at once (bounds the temporary arrays)
 
 
 @dataclass
@@ -121,7 +122,8 @@ def write(log: FlightLog, path: Path) -> None:
     data = _serialise(batches, path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
-        tmp.write_bytes(data)
+        with tmp.open("wb") as fh:
+            fh.write(memoryview(data))
         tmp.replace(path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -301,8 +303,8 @@ def _gps_raw_int(s: Stream, rec: np.ndarray) -> _Batch:
     return _Batch("GPS_RAW_INT", v, rec)
 
 
-def _serialise(batches: list[_Batch], path: Path) -> bytes:
-    """Order every message by recorder time and build the byte stream (MAVLink 2 frames)."""
+def _serialise(batches: list[_Batch], path: Path) -> np.ndarray:
+    """Order every message by recorder time; the file's bytes (MAVLink 2 frames), uint8."""
     batches = [b for b in batches if len(b.values)]
     rec = np.concatenate([b.rec_us for b in batches])
     if len(rec) and (rec.min() < TS_MIN_US or rec.max() > TS_MAX_US):
@@ -314,18 +316,36 @@ def _serialise(batches: list[_Batch], path: Path) -> bytes:
     pos = np.empty(len(order), np.int64)
     pos[order] = np.arange(len(order))
     seq = pos % 256
-    widths = [TS_BYTES + HDR_V2 + b.values.dtype.itemsize + 2 for b in batches]
-    big = np.zeros((len(order), max(widths)), np.uint8)
-    reclen = np.zeros(len(order), np.int64)
+    # pass 1: every record's length (payloads are zero-truncated) and its place in the file
+    reclen = np.empty(len(order), np.int64)
     start = 0
-    for b, w in zip(batches, widths, strict=True):
+    for b in batches:
         n = len(b.values)
-        rows = pos[start : start + n]
-        recs, lens = _frames(b, seq[start : start + n])
-        big[rows, :w] = recs
-        reclen[rows] = lens
+        reclen[pos[start : start + n]] = TS_BYTES + HDR_V2 + _payload_len(b.values) + 2
         start += n
-    return big[np.arange(big.shape[1])[None, :] < reclen[:, None]].tobytes()
+    at = np.zeros(len(order), np.int64)
+    np.cumsum(reclen[:-1], out=at[1:])
+    out = np.empty(int(reclen.sum()), np.uint8)
+    # pass 2: build the records chunk by chunk and scatter them into place
+    start = 0
+    for b in batches:
+        n = len(b.values)
+        for lo in range(0, n, WRITE_CHUNK):
+            hi = min(lo + WRITE_CHUNK, n)
+            sub = _Batch(b.name, b.values[lo:hi], b.rec_us[lo:hi])
+            recs, lens = _frames(sub, seq[start + lo : start + hi])
+            cols = np.arange(recs.shape[1])
+            mask = cols[None, :] < lens[:, None]
+            out[(at[pos[start + lo : start + hi]][:, None] + cols[None, :])[mask]] = recs[mask]
+        start += n
+    return out
+
+
+def _payload_len(values: np.ndarray) -> np.ndarray:
+    """Payload length of each message after MAVLink 2 zero truncation (at least 1 byte)."""
+    size = values.dtype.itemsize
+    nz = np.ascontiguousarray(values).view(np.uint8).reshape(len(values), size) != 0
+    return np.where(nz.any(axis=1), size - np.argmax(nz[:, ::-1], axis=1), 1).astype(np.int64)
 
 
 def _frames(b: _Batch, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -335,8 +355,7 @@ def _frames(b: _Batch, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     assert mid is not None and cls is not None
     n, size = len(b.values), b.values.dtype.itemsize
     payload = np.ascontiguousarray(b.values).view(np.uint8).reshape(n, size)
-    nz = payload != 0
-    plen = np.where(nz.any(axis=1), size - np.argmax(nz[:, ::-1], axis=1), 1)
+    plen = _payload_len(b.values)
     w = TS_BYTES + HDR_V2 + size + 2
     rec = np.zeros((n, w), np.uint8)
     rec[:, :TS_BYTES] = b.rec_us.astype(">u8").view(np.uint8).reshape(n, TS_BYTES)
