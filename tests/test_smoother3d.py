@@ -164,9 +164,9 @@ def test_gap_is_predicted_through_and_outliers_are_gated() -> None:
     fl = linear_pair("straight", duration_s=900.0, rate_hz=2.0, seed=21)
     valid = fl.pair.valid.copy()
     valid[600:720] = False  # a 60 s outage
-    dpos = fl.pair.dpos_ned_m.copy()
-    dpos[[100, 300, 1500], 0] += 40.0  # 80σ jumps
-    pair = dataclasses.replace(fl.pair, valid=valid, dpos_ned_m=dpos)
+    ref_llh = fl.pair.ref_llh.copy()
+    ref_llh[[100, 300, 1500], 0] += 40.0 / 6.37e6  # 40 m (80σ) jumps of the reference north
+    pair = dataclasses.replace(fl.pair, valid=valid, ref_llh=ref_llh)
     est = estimate_3d(pair)
     sig = est.states["sigma_dpos_n_m"].to_numpy()
     assert sig[660] > sig[610] > sig[590]  # uncertainty grows towards the middle of the gap

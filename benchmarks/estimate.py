@@ -1,0 +1,126 @@
+"""Benchmark: the ``3d`` smoother on a 3-hour flight with a 10 Hz reference (108 k epochs).
+
+Prints wall time and peak traced memory of ``estimate_3d`` (target < 20 s, < 2 GB) and, in the
+same run on the same KalmanSetup, the plain filterpy route (``KalmanFilter.predict/update`` per
+epoch + ``KalmanFilter.rts_smoother``) that navcert's own engine replaces, with the ratio.
+
+    .venv/bin/python benchmarks/estimate.py                  # 3 h, 10 Hz, synthetic linear flight
+    .venv/bin/python benchmarks/estimate.py --sim            # the simulator's racetrack + align
+    .venv/bin/python benchmarks/estimate.py --hours 1 --filterpy-epochs 20000
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+import tracemalloc
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from align.pair import AlignedPair
+from estimate import SmootherOptions, estimate_3d
+from estimate.ins3d import build_setup, prepare_inputs
+from estimate.ins3d_synth import linear_pair
+from estimate.kalman import KalmanSetup, filter_smooth
+
+
+def _pair(hours: float, rate_hz: float, use_sim: bool) -> AlignedPair:
+    if use_sim:
+        from align import AlignOptions, align
+        from sim import SimConfig, simulate
+
+        cfg = SimConfig(profile="racetrack", duration_s=hours * 3600, gnss_rate_hz=rate_hz, seed=1)
+        return align(simulate(cfg).combined_log, AlignOptions())
+    return linear_pair("racetrack", duration_s=hours * 3600, rate_hz=rate_hz, seed=1).pair
+
+
+def _measure(fn: Callable[[], Any], memory: bool = True) -> tuple[Any, float, float]:
+    """(result, seconds, peak traced MB): timed untraced, then (if ``memory``) run again
+    under tracemalloc, whose per-allocation overhead would distort the time."""
+    t0 = time.perf_counter()
+    out = fn()
+    dt = time.perf_counter() - t0
+    if not memory:
+        return out, dt, float("nan")
+    del out
+    tracemalloc.start()
+    out = fn()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return out, dt, peak / 2**20
+
+
+def filterpy_plain(s: KalmanSetup) -> tuple[np.ndarray, np.ndarray]:
+    """The plain filterpy route over the same setup (no gate; missing components skipped)."""
+    n, k = s.Phi.shape[0], s.Phi.shape[1]
+    kf = KalmanFilter(dim_x=k, dim_z=s.z.shape[1])
+    kf.x, kf.P = s.x0.copy(), s.P0.copy()
+    xs, Ps = np.empty((n, k)), np.empty((n, k, k))
+    for i in range(n):
+        if i > 0:
+            kf.predict(F=s.Phi[i], Q=s.Qd[i])
+        ok = np.isfinite(s.z[i])
+        if ok.any():
+            kf.dim_z = int(ok.sum())
+            kf.update(s.z[i, ok], R=np.diag(s.R[i, ok]), H=s.H[i, ok])
+        xs[i], Ps[i] = kf.x, kf.P
+    x_s, P_s, _, _ = kf.rts_smoother(xs, Ps, Fs=s.Phi, Qs=s.Qd)
+    return x_s, P_s
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--hours", type=float, default=3.0)
+    ap.add_argument("--rate-hz", type=float, default=10.0)
+    ap.add_argument("--sim", action="store_true", help="simulate + align instead of synthetic")
+    ap.add_argument("--filterpy-epochs", type=int, default=0, help="0: all epochs")
+    args = ap.parse_args()
+
+    pair = _pair(args.hours, args.rate_hz, args.sim)
+    opts = SmootherOptions()
+    n = len(pair)
+    print(f"flight: {args.hours:g} h, {args.rate_hz:g} Hz reference, {n} epochs")
+
+    est, t_est, mb_est = _measure(lambda: estimate_3d(pair, opts))
+    print(f"navcert estimate_3d (16 states, whole Estimate): {t_est:7.2f} s, peak {mb_est:.0f} MB")
+
+    setup, t_setup, _ = _measure(lambda: build_setup(prepare_inputs(pair, opts), opts), False)
+    _run, t_eng, _ = _measure(lambda: filter_smooth(setup), False)
+    print(f"  of which model build (Φ, Q_d, H):                {t_setup:7.2f} s")
+    print(f"  of which engine filter_smooth:                   {t_eng:7.2f} s")
+
+    m = args.filterpy_epochs or n
+    sub = KalmanSetup(
+        setup.state_names,
+        setup.x0,
+        setup.P0,
+        setup.Phi[:m],
+        setup.Qd[:m],
+        setup.z[:m],
+        setup.H[:m],
+        setup.R[:m],
+        gate_sigma=np.inf,
+    )
+    (x_fp, _), t_fp, _ = _measure(lambda: filterpy_plain(sub), False)
+    scale = n / m
+    print(
+        f"plain filterpy predict/update + rts_smoother on {m} epochs: {t_fp:7.2f} s"
+        + (f" (x{scale:.1f} -> {t_fp * scale:.1f} s for all)" if m < n else "")
+    )
+    ours_sub = filter_smooth(sub)
+    sig = np.sqrt(np.diagonal(ours_sub.P_smooth, axis1=1, axis2=2))
+    diff = float(np.max(np.abs(ours_sub.x_smooth - x_fp) / sig))
+    print(f"engine vs filterpy: max |Δx̂| / σ = {diff:.2e}")
+    print(f"speed-up of the engine over plain filterpy: {t_fp * scale / t_eng:5.1f}x")
+    print(f"process peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:7.0f} MB")
+    ok_t, ok_m = ("met" if t_est < 20 else "MISSED"), ("met" if mb_est < 2048 else "MISSED")
+    print(f"targets: < 20 s ({ok_t}), < 2 GB ({ok_m})")
+    print(f"consistency: {est.consistency.verdict}, mean NIS {est.consistency.nis_mean:.3f}")
+
+
+if __name__ == "__main__":
+    main()
