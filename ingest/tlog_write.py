@@ -123,7 +123,7 @@ def write(log: FlightLog, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
         with tmp.open("wb") as fh:
-            fh.write(memoryview(data))
+            data.tofile(fh)
         tmp.replace(path)
     except BaseException:
         tmp.unlink(missing_ok=True)
