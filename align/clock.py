@@ -101,20 +101,28 @@ class LinkFit:
 
 def _robust_line(x: np.ndarray, y: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
     """Fit y = a + b·x rejecting outliers; returns (coef [a, b], inlier mask)."""
+    # robust start: median of the slopes between points half the record apart, median intercept
+    h = x.shape[0] // 2
+    slope = 0.0
+    if h > 0:
+        dx = x[h:] - x[: x.shape[0] - h]
+        ok = dx > 0
+        if ok.any():
+            slope = float(np.median((y[h:] - y[: x.shape[0] - h])[ok] / dx[ok]))
+    coef = np.array([float(np.median(y - slope * x)), slope])
     keep = np.ones(x.shape[0], bool)
-    coef = np.array([float(np.median(y)), 0.0])
-    for _ in range(5):
+    for _ in range(6):
+        r = y - (coef[0] + coef[1] * x)
+        mad = 1.4826 * float(np.median(np.abs(r[keep] - np.median(r[keep]))))
+        new = np.abs(r) <= max(5.0 * mad, floor)
+        if np.array_equal(new, keep) and _ > 0:
+            break
+        keep = new
         if keep.sum() >= 2 and np.ptp(x[keep]) > 0:
             A = np.stack([np.ones(int(keep.sum())), x[keep]], axis=1)
             coef = np.linalg.lstsq(A, y[keep], rcond=None)[0]
         else:
             coef = np.array([float(np.median(y[keep])), 0.0])
-        r = y - (coef[0] + coef[1] * x)
-        mad = 1.4826 * float(np.median(np.abs(r[keep] - np.median(r[keep]))))
-        new = np.abs(r) <= max(5.0 * mad, floor)
-        if np.array_equal(new, keep):
-            break
-        keep = new
     return coef, keep
 
 
@@ -213,7 +221,9 @@ def fit_link(link: ClockLink) -> LinkFit:
             )
         )
     for c in cuts:
-        jump = float(d_s[c] - d_s[c - 1])
+        jump = float(
+            np.median(d_s[c : c + JUMP_CONFIRM]) - np.median(d_s[max(0, c - JUMP_CONFIRM) : c])
+        )
         warns.append(
             AlignWarning(
                 AlignWarningKind.CLOCK_JUMP,

@@ -28,7 +28,7 @@ from align.pair import AlignedPair, AlignWarning, AlignWarningKind
 from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
 from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
-from align.timesys import iso_utc_from_gps_ns, leaps_between_gps
+from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
 from ingest import FlightLog, Stream, WarningKind
 from ingest.flightlog import T_GPS_NS
 from ingest.units import DEG_TO_RAD, NS_PER_S
@@ -134,11 +134,6 @@ def _ins_arrays(ins: Stream) -> tuple[np.ndarray, np.ndarray, bool]:
     if ins.has(*VEL_COLS):
         return llh, df[list(VEL_COLS)].to_numpy(np.float64), True
     return llh, np.full_like(llh, np.nan), False
-
-
-def _range_text(t0_ns: int, t1_ns: int) -> str:
-    iso = f"{iso_utc_from_gps_ns(t0_ns)} – {iso_utc_from_gps_ns(t1_ns)}"
-    return f"{iso} (GPS {t0_ns / NS_PER_S:.3f}–{t1_ns / NS_PER_S:.3f} s)"
 
 
 def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
@@ -261,8 +256,8 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     if not keep.any():
         raise AlignmentError(
             f"{_files(log)}: INS and GNSS do not overlap in time: INS "
-            f"{_range_text(ins_lo, ins_hi)}, GNSS "
-            f"{_range_text(int(ref.t_gps_ns[0]), int(ref.t_gps_ns[-1]))}"
+            f"{gps_range_text(ins_lo, ins_hi)}, GNSS "
+            f"{gps_range_text(int(ref.t_gps_ns[0]), int(ref.t_gps_ns[-1]))}"
         )
     idx = np.flatnonzero(keep)
     t_ep = ref.t_gps_ns[idx]
@@ -342,7 +337,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     if n_valid < MIN_EPOCHS:
         raise AlignmentError(
             f"{_files(log)}: only {n_valid} usable reference epochs in the overlap "
-            f"{_range_text(int(t_ep[0]), int(t_ep[-1]))} (need {MIN_EPOCHS})"
+            f"{gps_range_text(int(t_ep[0]), int(t_ep[-1]))} (need {MIN_EPOCHS})"
         )
     span = (t_ep[-1] - t_ep[0]) / NS_PER_S
     if span < SHORT_OVERLAP_S:

@@ -17,6 +17,7 @@ from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
 from align.match import NoMotionError, match_clocks, wide_search
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
+from align.timesys import gps_range_text
 from ingest import ClockKind, ClockLink
 from ingest.units import NS_PER_S
 
@@ -92,6 +93,16 @@ def _match(
     tr, v_ref, s_ref = tr[good_r], v_ref[good_r][:, axes], s_ref[good_r]
     if ti.shape[0] < 3 or tr.shape[0] < 3:
         raise AlignmentError(f"{files}: too few INS or reference velocities to match the clocks")
+    lo_i = int(t.t_ins_nominal_ns[0]) + prior_ns
+    hi_i = int(t.t_ins_nominal_ns[-1]) + prior_ns
+    w_ns = round(window_s * NS_PER_S)
+    if hi_i + w_ns < int(t.t_ref_ns[use][0]) or lo_i - w_ns > int(t.t_ref_ns[use][-1]):
+        raise AlignmentError(
+            f"{files}: INS and GNSS do not overlap in time, even with the clock offset "
+            f"searched ±{window_s:g} s: INS "
+            f"{gps_range_text(lo_i, hi_i)}, GNSS "
+            f"{gps_range_text(int(t.t_ref_ns[use][0]), int(t.t_ref_ns[use][-1]))}"
+        )
     mid_ns = _mid_ns(t, prior_ns)
     t_mid_s = (mid_ns + prior_ns - t0) / NS_PER_S
     try:

@@ -111,7 +111,8 @@ def interval_mean(t_ins: np.ndarray, y: np.ndarray, tq: np.ndarray) -> np.ndarra
     """
     step = float(np.median(np.diff(tq))) if tq.shape[0] > 1 else 0.0
     edges = np.concatenate(([tq[0] - step], tq))
-    idx = np.searchsorted(t_ins, edges, side="right")  # samples with t ≤ edge
+    # samples with t ≤ edge (1 ns of slack: float seconds of ns-exact coincident stamps)
+    idx = np.searchsorted(t_ins, edges + 1e-9, side="right")
     fin = np.isfinite(y)
     cs = np.concatenate((np.zeros((1, y.shape[1])), np.cumsum(np.where(fin, y, 0.0), axis=0)))
     cn = np.concatenate((np.zeros((1, y.shape[1])), np.cumsum(fin, axis=0)))

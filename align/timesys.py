@@ -132,3 +132,9 @@ def iso_utc_from_gps_ns(t_gps_ns: int) -> str:
     t = int(utc_ns_from_gps_ns(np.array([t_gps_ns]))[0])
     stamp = dt.datetime.fromtimestamp(t // NS_PER_S, dt.UTC)
     return stamp.strftime("%Y-%m-%dT%H:%M:%S") + f".{t % NS_PER_S:09d}Z"
+
+
+def gps_range_text(t0_gps_ns: int, t1_gps_ns: int) -> str:
+    """``'<ISO UTC> – <ISO UTC> (GPS a–b s)'`` for error messages."""
+    iso = f"{iso_utc_from_gps_ns(t0_gps_ns)} – {iso_utc_from_gps_ns(t1_gps_ns)}"
+    return f"{iso} (GPS {t0_gps_ns / NS_PER_S:.3f}–{t1_gps_ns / NS_PER_S:.3f} s)"

@@ -16,7 +16,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from align.geodesy import C_en_from_latlon, ecef_from_llh, ecef_from_ned_vec, llh_from_ecef
-from align.timesys import gps_ns_from_utc_fields, utc_ns_from_gps_ns
+from align.timesys import gps_ns_from_utc_fields, leaps_between_gps, utc_ns_from_gps_ns
 from ingest import ClockKind, ClockLink, FlightLog, Role, SourceInfo, Stream
 from ingest.units import DEG_TO_RAD, G0_MPS2
 
@@ -141,6 +141,12 @@ class SynthFlight:
     truth_dvel_ned_mps: np.ndarray
     gnss_t_gps_ns: np.ndarray
 
+    def truth_at(self, t_gps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Injected INS errors (dpos NED m, dvel NED m/s) at reference epochs ``t_gps_ns``."""
+        idx = np.searchsorted(self.gnss_t_gps_ns, t_gps_ns)
+        assert np.array_equal(self.gnss_t_gps_ns[idx], t_gps_ns)
+        return self.truth_dpos_ned_m[idx], self.truth_dvel_ned_mps[idx]
+
     def true_t_ref_ns(self, t_ins_gps_ns: np.ndarray) -> np.ndarray:
         """The injected relation applied to INS timestamps (after leap conversion)."""
         sc = self.scenario
@@ -165,17 +171,23 @@ def _offset_llh(x_e: np.ndarray, llh: np.ndarray, d_n: np.ndarray) -> np.ndarray
     return llh_from_ecef(x_e + ecef_from_ned_vec(C, d_n))
 
 
-def make_flight(sc: Scenario) -> SynthFlight:
-    """Build INS and GNSS streams for ``sc`` (see module docstring)."""
+def make_flight(sc: Scenario, start_gps_ns: int = T_START_GPS_NS) -> SynthFlight:
+    """Build INS and GNSS streams for ``sc`` (see module docstring).
+
+    The INS samples are regular on its clock (after conversion to GPS time). On a UTC clock,
+    samples inside an inserted leap second (23:59:60, which POSIX cannot stamp) are left out,
+    as a recorder whose POSIX clock repeats that second would have them dropped by ingest.
+    """
     rng = np.random.default_rng(sc.seed)
     tr = sc.track
+    T0 = start_gps_ns
     # --- INS: regular on its own clock --------------------------------------------------------
     n_ins = int(sc.duration_s * sc.ins_rate_hz) + 1
-    t_ins_gps = T_START_GPS_NS + np.round(np.arange(n_ins) / sc.ins_rate_hz * 1e9).astype(np.int64)
+    t_ins_gps = T0 + np.round(np.arange(n_ins) / sc.ins_rate_hz * 1e9).astype(np.int64)
     t_mid = int(t_ins_gps[0] + (t_ins_gps[-1] - t_ins_gps[0]) // 2)
     x = (t_ins_gps - t_mid) / 1e9
     t_true_ns = t_ins_gps + np.round((sc.offset_s + sc.drift_ppm * 1e-6 * x) * 1e9).astype(np.int64)
-    tt = (t_true_ns - T_START_GPS_NS) / 1e9 + 20.0  # 20 s into the track
+    tt = (t_true_ns - T0) / 1e9 + 20.0  # 20 s into the track
     s = tr.at(tt)
     dpos, dvel = _ins_errors(sc, tt)
     llh = _offset_llh(s["x_e"], s["llh"], dpos)
@@ -206,12 +218,18 @@ def make_flight(sc: Scenario) -> SynthFlight:
     if sc.ins_clock == ClockKind.UTC:
         t_own = utc_ns_from_gps_ns(t_ins_gps)
         clock_id = "ins.bin:utc"
+        in_leap = np.zeros(n_ins, bool)
+        for leap in leaps_between_gps(int(t_ins_gps[0]), int(t_ins_gps[-1]) + 1_000_000_000):
+            in_leap |= (t_ins_gps >= leap - 1_000_000_000) & (t_ins_gps < leap)
     elif sc.ins_clock == ClockKind.GPS:
         t_own, clock_id = t_ins_gps, "ins.bin:gps"
     else:  # BOOT with no link: only the motion can place it
-        t_own = t_ins_gps - T_START_GPS_NS + 7_000_000_000
+        t_own = t_ins_gps - T0 + 7_000_000_000
         clock_id = "ins.bin:boot"
     ins_df.insert(0, "t_ns", t_own.astype(np.int64))
+    if sc.ins_clock == ClockKind.UTC and in_leap.any():
+        ins_df = ins_df.loc[~in_leap].reset_index(drop=True)
+        tt = tt[~in_leap]
     if sc.ins_gap is not None:
         a, b = sc.ins_gap
         keep = ~((tt - 20.0 >= a) & (tt - 20.0 < b))
@@ -219,12 +237,8 @@ def make_flight(sc: Scenario) -> SynthFlight:
     ins = Stream(Role.INS, ins_df, sc.ins_clock, clock_id, "SYNTH_INS")
     # --- GNSS: regular on GPS time -------------------------------------------------------------
     n_g = int(sc.duration_s * sc.gnss_rate_hz)
-    t_g = (
-        T_START_GPS_NS
-        + 500_000_000
-        + np.round(np.arange(n_g) / sc.gnss_rate_hz * 1e9).astype(np.int64)
-    )
-    tg = (t_g - T_START_GPS_NS) / 1e9 + 20.0
+    t_g = T0 + 500_000_000 + np.round(np.arange(n_g) / sc.gnss_rate_hz * 1e9).astype(np.int64)
+    tg = (t_g - T0) / 1e9 + 20.0
     g = tr.at(tg)
     rot_g: Rotation = g["rot"]  # type: ignore[assignment]
     lever = np.array(sc.lever_arm_b_m)
