@@ -33,7 +33,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -115,6 +115,16 @@ IMU_FIELDS = (
     Field("AccZ", "accel_b_z_mps2"),
 )
 
+
+def _src(*tables: tuple[Field, ...]) -> tuple[str, ...]:
+    return tuple(f.src for t in tables for f in t)
+
+
+#: fields decoded for each use (time and instance fields are always added: ALWAYS)
+ALWAYS = ("TimeUS", "TimeMS", "T", "I", "C")
+INS_FIELDS = _src(EULER, VEL_NED, POSITION, QUATERNION)
+GNSS_FIELDS = (*_src(GPS_FIELDS), "Spd", "GCrs", "VZ", "GWk", "GMS", "Week")
+
 #: default message choices per role, best first
 INS_PRIMARY = ("XKF1", "NKF1", "EKF1", "AHR2", "ATT")
 INS_POSITION = ("POS", "AHR2")
@@ -168,7 +178,7 @@ class _Log:
     def _texts(self) -> list[str]:
         if not self.has("MSG") or "Message" not in self.fields("MSG"):
             return []
-        return [b.decode("utf-8", "replace") for b in self.get("MSG")["Message"]]
+        return [b.decode("utf-8", "replace") for b in self.get("MSG", ["Message"])["Message"]]
 
     def has(self, name: str) -> bool:
         return self.available.get(name, 0) > 0 and self.result.type_id(name) in self.result.offsets
@@ -177,12 +187,21 @@ class _Log:
         t = self.result.type_id(name)
         return self.result.formats[t].columns if t is not None else ()
 
-    def get(self, name: str) -> dict[str, np.ndarray]:
-        if name not in self._cache:
+    def release(self) -> None:
+        """Forget the decoded columns (after a stream has been built from them)."""
+        self._cache.clear()
+
+    def get(self, name: str, fields: Iterable[str]) -> dict[str, np.ndarray]:
+        """The named fields (those the message has) of every record of ``name``."""
+        cache = self._cache.setdefault(name, {})
+        want = [f for f in (*fields, *ALWAYS) if f in self.fields(name)]
+        todo = [f for f in want if f not in cache]
+        if todo:
             t = self.result.type_id(name)
             assert t is not None
-            self._cache[name] = decode(self.buf, self.result.offsets[t], self.result.formats[t])
-        return self._cache[name]
+            fmt = self.result.formats[t]
+            cache.update(decode(self.buf, self.result.offsets[t], fmt, todo))
+        return {f: cache[f] for f in dict.fromkeys(want)}
 
 
 def _boot_time(m: Mapping[str, np.ndarray], fields: tuple[tuple[str, int], ...]) -> np.ndarray:
@@ -201,22 +220,24 @@ def _select(m: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarray]
     return {k: v[mask] for k, v in m.items()}
 
 
-def _first_instance(log: _Log, name: str) -> dict[str, np.ndarray]:
-    """Records of ``name`` from instance 0 (IMU/GPS ``I``) or the primary EKF core (``C``)."""
-    m = log.get(name)
+def _first_instance(log: _Log, name: str, fields: Iterable[str]) -> dict[str, np.ndarray]:
+    """``fields`` of ``name`` from instance 0 (IMU/GPS ``I``) or the primary EKF core (``C``)."""
+    m = log.get(name, fields)
     if "C" in m and len(m["C"]):
-        return _select(m, _primary_core(log, m))
-    if "I" in m and len(m["I"]):
+        keep = _primary_core(log, m)
+    elif "I" in m and len(m["I"]):
         inst = m["I"]
-        return _select(m, inst == (0 if (inst == 0).any() else inst.min()))
-    return m
+        keep = inst == (0 if (inst == 0).any() else inst.min())
+    else:
+        return m
+    return m if bool(keep.all()) else _select(m, keep)
 
 
 def _primary_core(log: _Log, m: Mapping[str, np.ndarray]) -> np.ndarray:
     """Mask of the records of the primary EKF core (XKF4.PI at each record's time)."""
     core = m["C"]
     if log.has("XKF4") and {"PI", "TimeUS"} <= set(log.fields("XKF4")) and "TimeUS" in m:
-        x4 = log.get("XKF4")
+        x4 = log.get("XKF4", ["PI"])
         order = np.argsort(x4["TimeUS"], kind="stable")
         t4, pi = x4["TimeUS"][order], x4["PI"][order]
         k = np.clip(np.searchsorted(t4, m["TimeUS"], side="right") - 1, 0, len(t4) - 1)
@@ -306,7 +327,7 @@ def _ins(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
                 f"INS message {primary} has no time, attitude, velocity or position fields "
                 f"(fields: {', '.join(log.fields(primary))})",
             )
-    m = _first_instance(log, primary)
+    m = _first_instance(log, primary, INS_FIELDS)
     t = _boot_time(m, BOOT_TIME)
     cols: dict[str, np.ndarray] = {T_NS: t}
     cols.update(_columns(m, EULER))
@@ -321,7 +342,7 @@ def _ins(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
             )
         )
         return None
-    pm = _first_instance(log, pos_src)
+    pm = _first_instance(log, pos_src, _src(POSITION))
     pt = _boot_time(pm, BOOT_TIME)
     nopos = (pm["Lat"] == 0) & (pm["Lng"] == 0)  # position not yet initialised
     for f in POSITION:
@@ -330,7 +351,7 @@ def _ins(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
     if pos_src != primary:
         used.append(pos_src)
     if q_src is not None:
-        qm = _first_instance(log, q_src)
+        qm = _first_instance(log, q_src, _src(QUATERNION))
         k = np.arange(len(t)) if q_src == primary else _match(t, _boot_time(qm, BOOT_TIME))
         for f in QUATERNION:
             v = qm[f.src].astype(np.float64)
@@ -342,7 +363,7 @@ def _ins(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
         if q_src != primary:
             used.append(q_src)
     if log.has(INS_INERTIAL_MSG) and _has_boot_time(log, INS_INERTIAL_MSG, BOOT_TIME):
-        fm = _first_instance(log, INS_INERTIAL_MSG)
+        fm = _first_instance(log, INS_INERTIAL_MSG, _src(INS_INERTIAL))
         k = _match(t, _boot_time(fm, BOOT_TIME))
         for dst, v in _columns(fm, INS_INERTIAL).items():
             cols[dst] = np.where(k >= 0, v.astype(np.float64)[np.maximum(k, 0)], np.nan)
@@ -350,7 +371,10 @@ def _ins(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
     if "yaw_rad" in cols:
         cols["yaw_rad"] = _wrap_pi(cols["yaw_rad"])
     source = "+".join(used)
-    return _stream(log, Role.INS, pd.DataFrame(cols), source, warns)
+    df = pd.DataFrame(cols)
+    del cols, m, pm  # only the frame is needed now: keep peak memory near the stream's size
+    log.release()
+    return _stream(log, Role.INS, df, source, warns)
 
 
 def _gnss(
@@ -365,7 +389,7 @@ def _gnss(
             log.path,
             f"GNSS message {gps} lacks Lat/Lng/Status (fields: {', '.join(log.fields(gps))})",
         )
-    m = _first_instance(log, gps)
+    m = _first_instance(log, gps, GNSS_FIELDS)
     cols: dict[str, np.ndarray] = _columns(m, GPS_FIELDS)
     fix = m["Status"].astype(np.int64)
     cols["fix_type"] = fix
@@ -417,7 +441,7 @@ def _gnss(
         raise MissingStreamError(log.path, f"{gps} records carry neither boot nor GPS time")
     cols[T_NS] = t
     if acc_name is not None and clock == ClockKind.BOOT:
-        am = _first_instance(log, acc_name)
+        am = _first_instance(log, acc_name, _src(GPA_FIELDS))
         k = _match(t, _boot_time(am, BOOT_TIME))
         for f in GPA_FIELDS:
             if f.src in am:
@@ -439,6 +463,8 @@ def _gnss(
                 count=len(fix),
             )
         )
+    del cols, m
+    log.release()
     stream = _stream(log, Role.GNSS, df, "+".join(used), warns, clock=clock)
     return stream, _clock_link(stream)
 
@@ -470,9 +496,12 @@ def _imu(log: _Log, names: tuple[str, ...] | None, warns: list[IngestWarning]) -
         raise RoleSelectionError(
             log.path, f"IMU message {name} lacks GyrX..AccZ (fields: {log.fields(name)})"
         )
-    m = _first_instance(log, name)
+    m = _first_instance(log, name, _src(IMU_FIELDS))
     cols = {T_NS: _boot_time(m, BOOT_TIME), **_columns(m, IMU_FIELDS)}
-    return _stream(log, Role.IMU, pd.DataFrame(cols), name, warns)
+    df = pd.DataFrame(cols)
+    del cols, m
+    log.release()
+    return _stream(log, Role.IMU, df, name, warns)
 
 
 def _stream(
@@ -527,7 +556,7 @@ def _details(log: _Log) -> dict[str, str]:
     """Vehicle, firmware, board and frame from VER and MSG records, where present."""
     d: dict[str, str] = {}
     if log.has("VER") and "FWS" in log.fields("VER"):
-        fws = log.get("VER")["FWS"]
+        fws = log.get("VER", ["FWS"])["FWS"]
         if len(fws):
             d["firmware"] = fws[0].decode("utf-8", "replace")
     for text in log.messages:

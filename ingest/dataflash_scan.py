@@ -27,9 +27,10 @@ from __future__ import annotations
 
 import mmap
 import re
-from collections.abc import Collection, Iterable
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -386,7 +387,7 @@ class _Scanner:
             if not sel.any():
                 continue
             o = nodes[sel]
-            raw = buf[o[:, None] + np.arange(3, 3 + width)].view(dt).reshape(-1)
+            raw = gather(buf, o + 3, width).view(dt).reshape(-1)
             t = raw.astype(np.int64) * scale
             ty = types[sel]
             np.minimum.at(tmin, ty, t)
@@ -483,32 +484,43 @@ def _fmt_chain_offsets(
     return {int(o) for o in result.offsets.get(FMT_TYPE, np.zeros(0, np.int64))}
 
 
+def gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
+    """The ``width`` bytes at each offset, as a contiguous (n, width) uint8 array.
+
+    Indexes a read-only sliding-window view of ``buf``, so that only the (n, width) result
+    is allocated (no (n, width) int64 index array).
+    """
+    if len(buf) < width:
+        return np.zeros((0, width), np.uint8)
+    windows = np.lib.stride_tricks.sliding_window_view(buf, width)
+    return np.ascontiguousarray(windows[offsets])
+
+
 def decode(
     buf: np.ndarray, offsets: np.ndarray, fmt: MessageFormat, fields: Iterable[str] | None = None
 ) -> dict[str, np.ndarray]:
     """Decode the records at ``offsets`` into columns (scaled as pymavlink scales them).
 
-    Integer fields without a multiplier keep their integer dtype; scaled fields and floats
-    become float64; strings stay ``bytes`` (``S`` dtype). Each column has shape (n,), and
-    ``a`` arrays shape (n, 32).
+    Only ``fields`` (default: all) are decoded, each gathered straight from the file, so
+    memory is that of the columns returned. Integer fields without a multiplier keep their
+    integer dtype; scaled fields and floats become float64; strings stay ``bytes`` (``S``
+    dtype). Each column has shape (n,), and ``a`` arrays shape (n, 32).
     """
     if fmt.dtype is None:
         raise ValueError(f"{fmt.name}: {fmt.problem}")
-    idx = offsets[:, None] + np.arange(fmt.length)
-    rows = np.ascontiguousarray(buf[idx]).view(fmt.dtype).reshape(-1)
     wanted = set(fields) if fields is not None else None
+    layout: Mapping[str, tuple[Any, ...]] = fmt.dtype.fields or {}
     out: dict[str, np.ndarray] = {}
     for ch, col in zip(fmt.format, fmt.columns, strict=True):
-        if wanted is not None and col not in wanted:
-            continue
-        if col not in (rows.dtype.names or ()):  # duplicated or empty column name
-            continue
-        raw = rows[col]
+        if (wanted is not None and col not in wanted) or col not in layout:
+            continue  # not asked for, or a duplicated / empty column name
+        dt, at = layout[col][0], layout[col][1]
+        raw = gather(buf, offsets + at, dt.itemsize).view(dt).reshape((len(offsets), *dt.shape))
         mult = FORMAT_CHARS[ch][1]
         if mult is not None:  # divide by 1/mult, as pymavlink does (more exact than ×mult)
             out[col] = raw.astype(np.float64) / (1.0 / mult)
         elif raw.dtype.kind == "f":
             out[col] = raw.astype(np.float64)
         else:
-            out[col] = raw.copy()
+            out[col] = raw
     return out

@@ -1,0 +1,149 @@
+"""Benchmark: navcert's DataFlash reader against pymavlink's plain ``recv_match`` loop.
+
+Generates a ~1,000,000-message .bin with navcert's writer (IMU at 100 Hz, INS at 10 Hz as
+XKF1+XKQ+POS+NCF1, GNSS at 5 Hz as GPS+GPA: mostly IMU, as real logs are), then measures in
+the same run:
+
+* navcert ``read_log``: wall time, messages/s, peak traced memory (tracemalloc; numpy
+  allocations included), next to the file size and the size of the streams it returns;
+* pymavlink ``DFReader_binary`` + ``recv_match()`` over every message (the baseline), with
+  its messages/s and peak traced memory;
+
+and prints the ratio. Run: ``.venv/bin/python benchmarks/ingest_dataflash.py [--messages N]
+[--pymavlink-limit N]`` (a limit stops the baseline after N messages and reports its rate).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from pymavlink.DFReader import DFReader_binary
+
+from ingest import ClockKind, FlightLog, Role, Stream, read_log, write_log
+
+IMU_HZ, INS_HZ, GNSS_HZ = 100, 10, 5
+MSGS_PER_S = IMU_HZ + 4 * INS_HZ + 2 * GNSS_HZ  # IMU; XKF1+XKQ+POS+NCF1; GPS+GPA
+
+
+def make_log(n_messages: int, seed: int = 0) -> FlightLog:
+    """A synthetic flight whose DataFlash file holds about ``n_messages`` data messages."""
+    rng = np.random.default_rng(seed)
+    dur_s = n_messages / MSGS_PER_S
+
+    def times(hz: int) -> np.ndarray:
+        return 1_000_000_000 + np.arange(int(dur_s * hz)) * (1_000_000_000 // hz)
+
+    t_imu, t_ins, t_gnss = times(IMU_HZ), times(INS_HZ), times(GNSS_HZ)
+    imu = pd.DataFrame({"t_ns": t_imu})
+    for a in "xyz":
+        imu[f"gyro_b_{a}_radps"] = rng.normal(0, 0.1, len(t_imu))
+        imu[f"accel_b_{a}_mps2"] = rng.normal(0, 1, len(t_imu))
+    n = len(t_ins)
+    ins = pd.DataFrame(
+        {
+            "t_ns": t_ins,
+            "lat_deg": 50 + np.cumsum(rng.normal(0, 1e-6, n)),
+            "lon_deg": 8 + np.cumsum(rng.normal(0, 1e-6, n)),
+            "alt_m": 3000 + rng.normal(0, 1, n),
+            "vel_n_mps": rng.normal(150, 5, n),
+            "vel_e_mps": rng.normal(0, 5, n),
+            "vel_d_mps": rng.normal(0, 1, n),
+            "roll_rad": rng.normal(0, 0.1, n),
+            "pitch_rad": rng.normal(0, 0.05, n),
+            "yaw_rad": rng.uniform(-np.pi, np.pi, n),
+        }
+    )
+    for a in "xyz":
+        ins[f"fsp_b_{a}_mps2"] = rng.normal(0, 1, n)
+        ins[f"rate_b_{a}_radps"] = rng.normal(0, 0.01, n)
+    m = len(t_gnss)
+    gnss = pd.DataFrame(
+        {
+            "t_ns": t_gnss,
+            "lat_deg": 50 + rng.normal(0, 1e-5, m),
+            "lon_deg": 8 + rng.normal(0, 1e-5, m),
+            "alt_m": 3000 + rng.normal(0, 2, m),
+            "fix_type": np.full(m, 3),
+            "sigma_h_m": np.full(m, 1.5),
+            "t_gps_ns": t_gnss + 1_400_000_000_000_000_000,
+        }
+    )
+    b = ClockKind.BOOT
+    return FlightLog(
+        Stream(Role.INS, ins, b, "bench", "bench"),
+        Stream(Role.GNSS, gnss, b, "bench", "bench"),
+        Stream(Role.IMU, imu, b, "bench", "bench"),
+        (),
+    )
+
+
+def bench_navcert(path: Path) -> tuple[float, int, int, int]:
+    """(seconds, messages in the file, peak traced bytes, bytes of the streams returned)."""
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    log = read_log(path)
+    dt = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    kept = sum(int(s.data.memory_usage(deep=True).sum()) for s in (log.ins, log.gnss, log.imu) if s)
+    return dt, sum(log.sources[0].messages.values()), peak, kept
+
+
+def bench_pymavlink(path: Path, limit: int | None) -> tuple[float, int, int]:
+    """(seconds, messages read, peak traced bytes) of DFReader_binary + recv_match()."""
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    count = 0
+    with contextlib.redirect_stderr(io.StringIO()):
+        reader = DFReader_binary(str(path), zero_time_base=True)
+        while reader.recv_match() is not None:
+            count += 1
+            if limit is not None and count >= limit:
+                break
+    dt = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return dt, count, peak
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--messages", type=int, default=1_000_000)
+    ap.add_argument("--pymavlink-limit", type=int, default=None)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.bin"
+        log = make_log(args.messages)
+        t0 = time.perf_counter()
+        write_log(log, path, "dataflash")
+        t_write = time.perf_counter() - t0
+        size = path.stat().st_size
+        n_data = sum(len(s) for s in (log.ins, log.gnss, log.imu) if s) + 2 * len(log.ins or [])
+        print(f"file: {size / 1e6:.1f} MB, written in {t_write:.2f} s")
+        dt, n_msgs, peak, kept = bench_navcert(path)
+        rate = n_msgs / dt
+        print(
+            f"navcert  read_log : {n_msgs:>9,} messages in {dt:7.2f} s = {rate:12,.0f} msg/s; "
+            f"peak traced {peak / 1e6:7.1f} MB (streams returned {kept / 1e6:.1f} MB, "
+            f"file {size / 1e6:.1f} MB)"
+        )
+        assert n_msgs >= n_data
+        pdt, pcount, ppeak = bench_pymavlink(path, args.pymavlink_limit)
+        prate = pcount / pdt
+        print(
+            f"pymavlink recv_match: {pcount:>9,} messages in {pdt:7.2f} s = {prate:12,.0f} msg/s; "
+            f"peak traced {ppeak / 1e6:7.1f} MB"
+        )
+        print(f"ratio (navcert / pymavlink messages per second): {rate / prate:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
