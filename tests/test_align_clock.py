@@ -4,19 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from test_align_synth import Track
 
 from align.clock import fit_link, link_path, nominal_gps_ns
 from align.match import ambiguity_of, match_clocks, wide_search
 from align.pair import AlignWarningKind
 from align.timesys import gps_ns_from_utc_ns
 from ingest import ClockKind, ClockLink, Role, Stream
-from test_align_synth import Track
 
 S = 1_000_000_000
 GPS0 = 1_400_000_000 * S
 
 
-def _link(n: int = 600, seed: int = 0, jump_at: int | None = None) -> tuple[ClockLink, dict]:
+def _link(n: int = 600, seed: int = 0, jump_at: int | None = None) -> tuple[ClockLink, dict[str, np.ndarray]]:
     """boot → GPS pairs at 5 Hz with 2 ms jitter, 40 ppm drift, a few outliers, maybe a jump."""
     rng = np.random.default_rng(seed)
     t_boot = (30 * S + np.arange(n) * 200_000_000).astype(np.int64)
@@ -121,7 +121,7 @@ def test_match_recovers_offset_and_drift_with_sub_sample_precision() -> None:
     off, drift_ppm, t_mid = -7.3217, 15.0, 600.0
     t_ref = np.arange(15.0, 1180.0, 0.1)
     t_of_ins = t_ins + off + drift_ppm * 1e-6 * (t_ins - t_mid)  # truth time of INS samples
-    v_ins = _velocities(tr, t_of_ins + 20.0) + [0.1, -0.05, 0.02]  # a velocity bias
+    v_ins = _velocities(tr, t_of_ins + 20.0) + np.array([0.1, -0.05, 0.02])  # a velocity bias
     v_ref = _velocities(tr, t_ref + 20.0) + rng.normal(0, 0.05, (t_ref.shape[0], 3))
     m = match_clocks(
         t_ins, v_ins, t_ref, v_ref, np.full(t_ref.shape[0], 0.05), t_mid, window_s=10.0, wide=False

@@ -53,7 +53,7 @@ def test_ecef_agrees_with_pymap3d_and_round_trips() -> None:
     back = llh_from_ecef(x)
     assert np.max(np.abs(back[:, :2] - llh[:, :2])) < 1e-12  # rad (< 0.01 mm)
     assert np.max(np.abs(back[:, 2] - llh[:, 2])) < 1e-6  # m
-    lat, lon, h = pymap3d.ecef2geodetic(x[:, 0], x[:, 1], x[:, 2], deg=False)
+    lat, _lon, h = pymap3d.ecef2geodetic(x[:, 0], x[:, 1], x[:, 2], deg=False)
     assert np.max(np.abs(back[:, 0] - lat)) < 1e-11 and np.max(np.abs(back[:, 2] - h)) < 1e-5
 
 

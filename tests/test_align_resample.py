@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation, Slerp
+from test_align_synth import Track
 
 from align.geodesy import C_en_from_latlon, ecef_from_ned_vec
 from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
-from test_align_synth import Track
 
 
 def test_hermite_position_on_a_turn_beats_linear_by_orders() -> None:

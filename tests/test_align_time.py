@@ -6,6 +6,7 @@ import calendar
 
 import numpy as np
 import pytest
+from test_align_synth import Scenario, make_flight
 
 from align import AlignWarningKind, align
 from align.timesys import (
@@ -19,7 +20,6 @@ from align.timesys import (
     utc_ns_from_gps_ns,
 )
 from ingest import ClockKind
-from test_align_synth import Scenario, make_flight
 
 S = 1_000_000_000
 
