@@ -417,3 +417,137 @@ def test_only_gnss_or_only_imu(tmp_path: Path) -> None:
         back = read_log(path, fmt="tlog")
         assert back.stream(keep) is not None and len(back.stream(keep)) == len(src.stream(keep))  # type: ignore[arg-type]
         assert all(back.stream(r) is None for r in Role if r is not keep)
+
+
+def _gps(t_us: int, fix: int, h_acc: int, cls: Any = mavlink.MAVLink_gps_raw_int_message) -> Any:
+    if cls is mavlink.MAVLink_gps2_raw_message:
+        return cls(
+            t_us,
+            fix,
+            -353_600_000,
+            1_491_600_000,
+            600_000,
+            120,
+            65535,
+            1000,
+            9000,
+            9,
+            2,
+            100,
+            0,
+            0,
+            h_acc,
+            3000,
+            150,
+            0,
+        )
+    return cls(
+        t_us,
+        fix,
+        -353_600_000,
+        1_491_600_000,
+        600_000,
+        120,
+        65535,
+        1000,
+        9000,
+        9,
+        0,
+        h_acc,
+        3000,
+        150,
+        0,
+        0,
+    )
+
+
+def test_crafted_messages_signed_frames_and_other_systems(tmp_path: Path) -> None:
+    """Frames packed by pymavlink (not by our writer): MAVLink 2 signing, GPS2_RAW, UNIX-time
+    GPS with accuracy extensions, SCALED_IMU, another system's messages, an unknown ID."""
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav.signing.secret_key = bytes(range(32))
+    mav.signing.link_id = 1
+    mav.signing.timestamp = 1
+    mav.signing.sign_outgoing = True
+    other = mavlink.MAVLink(None, srcSystem=7, srcComponent=1)
+    unix0 = 1_600_000_000_000_000
+    chunks: list[bytes] = []
+    for i in range(20):
+        ts = REC0 + i * 200_000
+        msgs: list[tuple[Any, Any]] = [
+            (mav, _gpi(1000 + 200 * i)),
+            (mav, _gps(unix0 + 200_000 * i, 3 if i else 1, 1800)),
+            (mav, _gps(unix0 + 200_000 * i, 4, 900, mavlink.MAVLink_gps2_raw_message)),
+            (
+                mav,
+                mavlink.MAVLink_scaled_imu_message(
+                    1000 + 200 * i, 10, -20, -1000, 5, -6, 7, 0, 0, 0, 0
+                ),
+            ),
+            (other, _gpi(50 + i)),
+        ]
+        for link, msg in msgs:
+            chunks.append(struct.pack(">Q", ts) + msg.pack(link))
+    # an unknown message ID (MAVLink 2, id 0x0ABCDE) that must be counted, not decoded
+    chunks.append(
+        struct.pack(">Q", REC0 + 5_000_000)
+        + bytes([0xFD, 2, 0, 0, 0, 1, 1, 0xDE, 0xBC, 0x0A, 1, 2, 0, 0])
+    )
+    path = tmp_path / "crafted.tlog"
+    path.write_bytes(b"".join(chunks))
+    assert tlog.sniff(path, b"")
+    log = read_log(path)
+    src = log.sources[0]
+    assert src.messages["GLOBAL_POSITION_INT"] == 40 and src.messages["UNKNOWN_703710"] == 1
+    assert src.details["vehicle_sysid"] == "1" and src.details["mavlink"] == "2"
+    other_w = [w for w in log.warnings if "system(s) 7" in w.message]
+    assert len(other_w) == 1 and other_w[0].count == 20
+    assert not [w for w in log.warnings if w.kind in (WarningKind.CRC, WarningKind.GARBAGE)]
+    assert log.ins is not None and len(log.ins) == 20  # system 7's records are not mixed in
+    gnss = log.gnss
+    assert gnss is not None and gnss.clock is ClockKind.UTC and gnss.clock_id == f"{path}:gnss_utc"
+    assert len(gnss) == 20 and gnss.t_ns[0] == unix0 * 1000
+    assert np.isnan(gnss.data["lat_deg"].iloc[0]) and gnss.data["fix_type"].iloc[0] == 1
+    row = gnss.data.iloc[5]
+    assert row["lat_deg"] == pytest.approx(-35.36) and row["alt_m"] == pytest.approx(600.0)
+    assert (row["sigma_h_m"], row["sigma_v_m"], row["sigma_vel_mps"]) == pytest.approx(
+        (1.8, 3.0, 0.15)
+    )
+    assert row["hdop"] == pytest.approx(1.2) and row["num_sats"] == 9
+    assert (row["vel_n_mps"], row["vel_e_mps"]) == pytest.approx((0.0, 10.0), abs=1e-9)  # 90°
+    nofix = [w for w in log.warnings if w.kind is WarningKind.NO_FIX]
+    assert len(nofix) == 1 and nofix[0].count == 1 and "never" not in nofix[0].message
+    assert log.imu is not None and log.sources[0].roles["imu"] == "SCALED_IMU"
+    imu0 = log.imu.data.iloc[0]
+    assert imu0["accel_b_z_mps2"] == pytest.approx(-9.80665) and imu0[
+        "gyro_b_y_radps"
+    ] == pytest.approx(-0.006)
+    g2 = read_log(path, RoleOverrides(gnss=("gps2_raw",)))
+    assert g2.gnss is not None and g2.sources[0].roles["gnss"] == "GPS2_RAW"
+    assert (g2.gnss.data["fix_type"] == 4).all()
+    assert g2.gnss.data["sigma_h_m"].iloc[0] == pytest.approx(0.9)
+
+
+def test_attitude_slerped_between_samples(tmp_path: Path) -> None:
+    """GLOBAL_POSITION_INT halfway between two ATTITUDE samples: attitude on the geodesic."""
+    recs: list[tuple[int, Any]] = []
+    for i in range(4):
+        yaw = 0.5 * i
+        recs.append(
+            (
+                REC0 + i * 200_000,
+                mavlink.MAVLink_attitude_message(1000 + 200 * i, 0.1, 0.0, yaw, 0.0, 0.0, 2.5),
+            )
+        )
+        recs.append((REC0 + i * 200_000 + 1, _gpi(1100 + 200 * i)))
+    recs.append((REC0 + 10_000_000, _gpi(5000)))  # 3.4 s after the last ATTITUDE: no attitude
+    path = tmp_path / "slerp.tlog"
+    crafted_tlog(path, recs)
+    log = read_log(path)
+    assert log.ins is not None
+    d = log.ins.data
+    # halfway in time: yaw halfway (a rotation about the down axis with roll fixed stays so)
+    np.testing.assert_allclose(d["yaw_rad"].iloc[:3], [0.25, 0.75, 1.25], atol=1e-6)
+    np.testing.assert_allclose(d["roll_rad"].iloc[:3], 0.1, atol=1e-6)
+    np.testing.assert_allclose(d["rate_b_z_radps"].iloc[:3], 2.5, atol=1e-6)
+    assert d.iloc[3:][["roll_rad", "q_nb_w"]].isna().all().all()  # after the last sample
