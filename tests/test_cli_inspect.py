@@ -160,3 +160,10 @@ def test_inspect_other_formats(real_logs: Path, name: str, fmt: str) -> None:
         assert set(entry["streams"]) == {"ins", "gnss", "imu"}
     else:  # e.g. a log with no navigation content: one clear line naming the file
         assert code == 2 and str(real_logs / name) in err and len(err.strip().splitlines()) == 1
+
+
+def test_export_to_unwritable_place(real_logs: Path, tmp_path: Path) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    code, _, err = run("export", str(real_logs / FSBATT), "--out", str(blocker / "sub"))
+    assert code == 2 and "cannot write the export" in err and "Traceback" not in err

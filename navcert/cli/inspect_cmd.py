@@ -276,5 +276,12 @@ def export(
 ) -> None:
     """Write FILE's canonical streams as Parquet (ins/gnss/imu.parquet) plus source.json."""
     log = read_log(file, _roles(ins_topic, gnss_topic, imu_topic))
-    for p in export_log(log, file, out_dir, csv):
+    try:
+        written = export_log(log, file, out_dir, csv)
+    except OSError as err:
+        click.echo(
+            f"navcert: error: cannot write the export of {file} to {out_dir}: {err}", err=True
+        )
+        sys.exit(EXIT_ERROR)
+    for p in written:
         click.echo(str(p))
