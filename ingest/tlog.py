@@ -77,13 +77,13 @@ from ingest.tlog_frames import (
     scan,
     valid_start,
 )
-from ingest.tlog_streams import IMU_MESSAGES, gnss_columns, imu_columns, ins_columns
-from ingest.tlog_write import write as write  # re-exported: the format module's writer
 from ingest.units import NS_PER_MS, NS_PER_US
 
 FORMAT = "tlog"
 
 INS_MESSAGES = ("GLOBAL_POSITION_INT", "ATTITUDE", "LOCAL_POSITION_NED")
+#: IMU messages usable for the IMU role, in order of preference (see ingest.tlog_streams)
+IMU_MESSAGES = ("HIGHRES_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3")
 GNSS_MESSAGES = ("GPS_RAW_INT", "GPS2_RAW")
 NAV_MESSAGES = (*INS_MESSAGES, *GNSS_MESSAGES, *IMU_MESSAGES)
 #: messages present in tlogs that are deliberately not used, with the reason
@@ -118,8 +118,17 @@ def sniff(path: Path, head: bytes) -> bool:
     return False
 
 
+def write(log: FlightLog, path: Path) -> None:
+    """Write ``log`` as a MAVLink 2 tlog (see :mod:`ingest.tlog_write`)."""
+    from ingest.tlog_write import write as write_tlog  # scipy/pymap3d only when writing
+
+    write_tlog(log, path)
+
+
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a tlog into a :class:`FlightLog` (see the module docstring for every choice)."""
+    from ingest.tlog_streams import gnss_columns, imu_columns, ins_columns  # scipy: lazily
+
     spath = str(path)
     buf = path.read_bytes()
     if not buf:

@@ -229,10 +229,6 @@ def _positive(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, x.astype(np.float64), np.nan)
 
 
-#: IMU messages usable for the IMU role, in order of preference
-IMU_MESSAGES = ("HIGHRES_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3")
-
-
 def imu_columns(imu: np.ndarray, name: str) -> tuple[pd.DataFrame, bool]:
     """IMU columns from HIGHRES_IMU (SI floats) or SCALED_IMU* (mG, mrad/s).
 
