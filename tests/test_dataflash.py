@@ -18,7 +18,8 @@ import pytest
 from pymavlink.DFReader import DFReader_binary
 
 from ingest import ClockKind, RoleOverrides, WarningKind, read_log
-from ingest.dataflash_scan import decode, open_buffer, read_formats, scan
+from ingest.dataflash_layout import decode, read_formats
+from ingest.dataflash_scan import open_buffer, scan
 from ingest.errors import RoleSelectionError
 from ingest.units import DEG_TO_RAD
 

@@ -21,8 +21,9 @@ from ingest import (
     read_log,
     write_log,
 )
-from ingest.dataflash_scan import FMT_LEN, open_buffer, scan
-from ingest.dataflash_write import MessageDef, encode, encode_fmt
+from ingest.dataflash_layout import FMT_LEN
+from ingest.dataflash_messages import MessageDef, encode, encode_fmt
+from ingest.dataflash_scan import open_buffer, scan
 from ingest.registry import RoleOverrides
 
 

@@ -1,0 +1,310 @@
+"""Building the INS, GNSS and IMU streams of a DataFlash log from its decoded messages.
+
+The message choices, field tables and time rules are in :mod:`ingest.dataflash_fields`; the
+behaviour is described in :mod:`ingest.dataflash`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ingest.cleanup import finalize_stream
+from ingest.dataflash_fields import (
+    BOOT_TIME,
+    EULER,
+    GNSS_ACCURACY,
+    GNSS_BOOT_TIME,
+    GNSS_DEFAULT,
+    GNSS_FIELDS,
+    GPA_FIELDS,
+    GPS_FIELDS,
+    GPS_TIME,
+    IMU_DEFAULT,
+    IMU_FIELDS,
+    INS_FIELDS,
+    INS_INERTIAL,
+    INS_INERTIAL_MSG,
+    INS_POSITION,
+    INS_PRIMARY,
+    INS_QUATERNION,
+    POSITION,
+    QUATERNION,
+    UNKNOWN_HDOP,
+    VEL_NED,
+    DecodedLog,
+    boot_time,
+    first_instance,
+    has_boot_time,
+    interp_at,
+    match_times,
+    select,
+    sources_of,
+    to_columns,
+    wrap_pi,
+)
+from ingest.errors import IngestWarning, MissingStreamError, RoleSelectionError, WarningKind
+from ingest.flightlog import (
+    T_GPS_NS,
+    T_NS,
+    AltitudeDatum,
+    ClockKind,
+    ClockLink,
+    Role,
+    Stream,
+)
+from ingest.units import DEG_TO_RAD, NS_PER_MS, NS_PER_S, S_PER_WEEK
+
+# ---- role resolution ------------------------------------------------------------------------
+
+
+def resolve_names(
+    log: DecodedLog, role: Role, names: tuple[str, ...] | None
+) -> tuple[str, ...] | None:
+    """User-given names checked against the file (RoleSelectionError), else None."""
+    if names is None:
+        return None
+    missing = [n for n in names if not log.has(n)]
+    if missing:
+        avail = ", ".join(f"{k} ({v})" for k, v in sorted(log.available.items()))
+        raise RoleSelectionError(
+            log.path,
+            f"{role} message(s) {missing} not in this log (or without records); "
+            f"messages available: {avail}",
+        )
+    return names
+
+
+def ins_stream(
+    log: DecodedLog, names: tuple[str, ...] | None, warns: list[IngestWarning]
+) -> Stream | None:
+    if names is None:
+        primary = next((n for n in INS_PRIMARY if log.has(n)), None)
+        if primary is None:
+            return None
+        pos_src = next((n for n in INS_POSITION if log.has(n)), None)
+        q_src = INS_QUATERNION.get(primary)
+        q_src = q_src if q_src is not None and log.has(q_src) else None
+    else:
+        primary = names[0]
+        pos_src = next((n for n in names if {"Lat", "Lng", "Alt"} <= set(log.fields(n))), None)
+        q_src = next((n for n in names if {"Q1", "Q2", "Q3", "Q4"} <= set(log.fields(n))), None)
+        usable = {"Roll", "VN", "Lat"} & set(log.fields(primary))
+        if not usable or not has_boot_time(log, primary, BOOT_TIME):
+            raise RoleSelectionError(
+                log.path,
+                f"INS message {primary} has no time, attitude, velocity or position fields "
+                f"(fields: {', '.join(log.fields(primary))})",
+            )
+    m = first_instance(log, primary, INS_FIELDS)
+    t = boot_time(m, BOOT_TIME)
+    cols: dict[str, np.ndarray] = {T_NS: t}
+    cols.update(to_columns(m, EULER))
+    cols.update(to_columns(m, VEL_NED))
+    used = [primary]
+    if pos_src is None:
+        warns.append(
+            IngestWarning(
+                WarningKind.OTHER,
+                f"no position message (POS/AHR2) for the INS from {primary}; INS stream omitted",
+                str(log.path),
+            )
+        )
+        return None
+    pm = first_instance(log, pos_src, sources_of(POSITION))
+    pt = boot_time(pm, BOOT_TIME)
+    nopos = (pm["Lat"] == 0) & (pm["Lng"] == 0)  # position not yet initialised
+    for f in POSITION:
+        v = np.where(nopos, np.nan, pm[f.src].astype(np.float64))
+        cols[f.dst] = v if pos_src == primary else interp_at(t, pt, v)
+    if pos_src != primary:
+        used.append(pos_src)
+    if q_src is not None:
+        qm = first_instance(log, q_src, sources_of(QUATERNION))
+        k = np.arange(len(t)) if q_src == primary else match_times(t, boot_time(qm, BOOT_TIME))
+        for f in QUATERNION:
+            v = qm[f.src].astype(np.float64)
+            cols[f.dst] = np.where(k >= 0, v[np.maximum(k, 0)], np.nan) if len(v) else v
+        q_nan = (k >= 0) & np.isnan(cols["q_nb_w"])  # an invalid attitude: Euler invalid too
+        for c in ("roll_rad", "pitch_rad", "yaw_rad"):
+            if c in cols:
+                cols[c] = np.where(q_nan, np.nan, cols[c])
+        if q_src != primary:
+            used.append(q_src)
+    if log.has(INS_INERTIAL_MSG) and has_boot_time(log, INS_INERTIAL_MSG, BOOT_TIME):
+        fm = first_instance(log, INS_INERTIAL_MSG, sources_of(INS_INERTIAL))
+        k = match_times(t, boot_time(fm, BOOT_TIME))
+        for dst, v in to_columns(fm, INS_INERTIAL).items():
+            cols[dst] = np.where(k >= 0, v.astype(np.float64)[np.maximum(k, 0)], np.nan)
+        used.append(INS_INERTIAL_MSG)
+    if "yaw_rad" in cols:
+        cols["yaw_rad"] = wrap_pi(cols["yaw_rad"])
+    source = "+".join(used)
+    df = pd.DataFrame(cols)
+    del cols, m, pm  # only the frame is needed now: keep peak memory near the stream's size
+    log.release()
+    return finish_stream(log, Role.INS, df, source, warns)
+
+
+def gnss_stream(
+    log: DecodedLog, names: tuple[str, ...] | None, warns: list[IngestWarning]
+) -> tuple[Stream | None, ClockLink | None]:
+    gps = (names or GNSS_DEFAULT)[0]
+    if names is None and not log.has(gps):
+        warns.append(IngestWarning(WarningKind.NO_FIX, "no GPS messages in the log", str(log.path)))
+        return None, None
+    if not {"Lat", "Lng", "Status"} <= set(log.fields(gps)):
+        raise RoleSelectionError(
+            log.path,
+            f"GNSS message {gps} lacks Lat/Lng/Status (fields: {', '.join(log.fields(gps))})",
+        )
+    m = first_instance(log, gps, GNSS_FIELDS)
+    cols: dict[str, np.ndarray] = to_columns(m, GPS_FIELDS)
+    fix = m["Status"].astype(np.int64)
+    cols["fix_type"] = fix
+    if "num_sats" in cols:
+        cols["num_sats"] = cols["num_sats"].astype(np.int64)
+    if "hdop" in cols:
+        cols["hdop"] = np.where(cols["hdop"] >= UNKNOWN_HDOP, np.nan, cols["hdop"])
+    if {"Spd", "GCrs"} <= m.keys():
+        crs = m["GCrs"] * DEG_TO_RAD
+        cols["vel_n_mps"] = m["Spd"] * np.cos(crs)
+        cols["vel_e_mps"] = m["Spd"] * np.sin(crs)
+    if "VZ" in m:
+        cols["vel_d_mps"] = m["VZ"].astype(np.float64)
+    for c in ("lat_deg", "lon_deg", "alt_m", "vel_n_mps", "vel_e_mps", "vel_d_mps"):
+        if c in cols:
+            bad = fix < 2 if c in ("lat_deg", "lon_deg", "vel_n_mps", "vel_e_mps") else fix < 3
+            cols[c] = np.where(bad, np.nan, cols[c].astype(np.float64))
+    used = [gps]
+    acc = (names[1:] if names else ()) or (GNSS_ACCURACY.get(gps),)
+    acc_name = next((a for a in acc if a is not None and log.has(a)), None)
+    t_gps: np.ndarray | None = None
+    for wk, ms in GPS_TIME:
+        if wk in m and ms in m:
+            week = m[wk].astype(np.int64)
+            t_gps = week * (S_PER_WEEK * NS_PER_S) + m[ms].astype(np.int64) * NS_PER_MS
+            t_gps = np.where(week > 0, t_gps, -1)
+            break
+    if has_boot_time(log, gps, GNSS_BOOT_TIME):
+        t = boot_time(m, GNSS_BOOT_TIME)
+        clock = ClockKind.BOOT
+    elif t_gps is not None:
+        keep = t_gps >= 0
+        if not keep.all():
+            warns.append(
+                IngestWarning(
+                    WarningKind.DROPPED,
+                    f"{gps} has no boot time; {int((~keep).sum())} records without GPS time "
+                    f"dropped (the stream is on GPS time)",
+                    str(log.path),
+                    count=int((~keep).sum()),
+                )
+            )
+        cols = {k: v[keep] for k, v in cols.items()}
+        m = select(m, keep)
+        t_gps = t_gps[keep]
+        fix = fix[keep]
+        t, clock = t_gps, ClockKind.GPS
+    else:
+        raise MissingStreamError(log.path, f"{gps} records carry neither boot nor GPS time")
+    cols[T_NS] = t
+    if acc_name is not None and clock == ClockKind.BOOT:
+        am = first_instance(log, acc_name, sources_of(GPA_FIELDS))
+        k = match_times(t, boot_time(am, BOOT_TIME))
+        for f in GPA_FIELDS:
+            if f.src in am:
+                v = am[f.src].astype(np.float64)
+                v = np.where(v > 0, v, np.nan)  # 0: not reported by the receiver
+                cols[f.dst] = np.where(k >= 0, v[np.maximum(k, 0)], np.nan)
+        used.append(acc_name)
+    if t_gps is not None and (t_gps >= 0).any():
+        cols[T_GPS_NS] = t_gps
+    df = pd.DataFrame(cols)
+    if T_GPS_NS in df and (df[T_GPS_NS] < 0).any():
+        df[T_GPS_NS] = df[T_GPS_NS].astype("Int64").mask(df[T_GPS_NS] < 0)
+    if not (fix >= 2).any():
+        warns.append(
+            IngestWarning(
+                WarningKind.NO_FIX,
+                f"{gps}: none of {len(fix)} records has a position fix (Status ≥ 2)",
+                str(log.path),
+                count=len(fix),
+            )
+        )
+    del cols, m
+    log.release()
+    stream = finish_stream(log, Role.GNSS, df, "+".join(used), warns, clock=clock)
+    return stream, clock_link_of(stream)
+
+
+def clock_link_of(s: Stream | None) -> ClockLink | None:
+    if s is None or s.clock == ClockKind.GPS or T_GPS_NS not in s.data:
+        return None
+    g = s.data[T_GPS_NS]
+    ok = g.notna().to_numpy()
+    if not ok.any():
+        return None
+    return ClockLink(
+        from_id=s.clock_id,
+        from_clock=s.clock,
+        to_id="gps",
+        to_clock=ClockKind.GPS,
+        t_from_ns=s.data[T_NS].to_numpy(np.int64)[ok],
+        t_to_ns=g.to_numpy()[ok].astype(np.int64),
+        source=f"{s.source.split('+')[0]} TimeUS ↔ week/ms",
+        resolution_ns=NS_PER_MS,
+    )
+
+
+def imu_stream(
+    log: DecodedLog, names: tuple[str, ...] | None, warns: list[IngestWarning]
+) -> Stream | None:
+    name = (names or IMU_DEFAULT)[0]
+    if names is None and not log.has(name):
+        return None
+    if not {f.src for f in IMU_FIELDS} <= set(log.fields(name)):
+        raise RoleSelectionError(
+            log.path, f"IMU message {name} lacks GyrX..AccZ (fields: {log.fields(name)})"
+        )
+    m = first_instance(log, name, sources_of(IMU_FIELDS))
+    cols = {T_NS: boot_time(m, BOOT_TIME), **to_columns(m, IMU_FIELDS)}
+    df = pd.DataFrame(cols)
+    del cols, m
+    log.release()
+    return finish_stream(log, Role.IMU, df, name, warns)
+
+
+def finish_stream(
+    log: DecodedLog,
+    role: Role,
+    df: pd.DataFrame,
+    source: str,
+    warns: list[IngestWarning],
+    *,
+    clock: ClockKind = ClockKind.BOOT,
+) -> Stream:
+    for c in df.columns:
+        if not isinstance(df[c].dtype, np.dtype):  # nullable Int64 t_gps_ns
+            continue
+        if df[c].dtype.kind in "ui" and c != T_NS:
+            df[c] = df[c].astype(np.int64)
+        elif df[c].dtype.kind == "f":
+            df[c] = df[c].astype(np.float64)
+    marker = log.marker
+    t_offset = 0
+    clock_id = f"{log.path}:boot"
+    if clock == ClockKind.BOOT and marker.get("clock"):
+        clock = ClockKind(marker["clock"])
+        t_offset = int(marker.get("t0_ns", "0"))
+        clock_id = marker.get("clock_id", f"{log.path}:{clock}")
+    elif clock == ClockKind.GPS:
+        clock_id = "gps"
+    if t_offset:
+        df[T_NS] = df[T_NS].astype(np.int64) + t_offset
+    absent = [c for c in marker.get(f"absent_{role.value}", "").split(",") if c in df.columns]
+    df = df.drop(columns=absent)
+    out, w = finalize_stream(df, role, log.path, source)
+    warns.extend(w)
+    datum = AltitudeDatum(marker.get(f"alt_{role.value}", AltitudeDatum.MSL.value))
+    return Stream(role, out, clock, clock_id, source, datum)
