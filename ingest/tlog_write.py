@@ -122,9 +122,13 @@ def write(log: FlightLog, path: Path) -> None:
     data = _serialise(batches, path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         with tmp.open("wb") as fh:
             data.tofile(fh)
         tmp.replace(path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise IngestError(path, f"cannot write the tlog: {err}") from err
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

@@ -401,6 +401,10 @@ def test_writer_rejects_unrepresentable_clocks(tmp_path: Path) -> None:
     with pytest.raises(IngestError, match="nothing to write"):
         write_log(FlightLog(None, None, None, ()), tmp_path / "y.tlog", "tlog")
     assert not (tmp_path / "x.tlog").exists()
+    write_log(src, tmp_path / "new" / "dir" / "z.tlog", "tlog")  # parents are created
+    (tmp_path / "blocker").write_text("")
+    with pytest.raises(IngestError, match=r"w\.tlog: cannot write the tlog"):
+        write_log(src, tmp_path / "blocker" / "w.tlog", "tlog")
 
 
 def test_only_gnss_or_only_imu(tmp_path: Path) -> None:
