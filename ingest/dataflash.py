@@ -113,7 +113,7 @@ def _duration_s(result: ScanResult, used: set[str]) -> float:
 
 def _wanted(roles: RoleOverrides) -> set[str]:
     names = {*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *GNSS_DEFAULT}
-    names |= {*GNSS_ACCURACY.values(), *IMU_DEFAULT, "XKF4", "MSG", "VER", INS_INERTIAL_MSG}
+    names |= {*GNSS_ACCURACY.values(), *IMU_DEFAULT, "XKF4", "MSG", "VER", "CMD", INS_INERTIAL_MSG}
     for r in (roles.ins, roles.gnss, roles.imu):
         names |= set(r or ())
     return names

@@ -83,6 +83,7 @@ GNSS_FIELDS = (*sources_of(GPS_FIELDS), "Spd", "GCrs", "VZ", "GWk", "GMS", "Week
 #: default message choices per role, best first
 INS_PRIMARY = ("XKF1", "NKF1", "EKF1", "AHR2", "ATT")
 INS_POSITION = ("POS", "AHR2")
+DCM_POSITION = "AHR2"  # the DCM fallback: its altitude is home-relative until home is set
 INS_QUATERNION = {"XKF1": "XKQ", "NKF1": "NKQ1", "AHR2": "AHR2"}
 GNSS_DEFAULT = ("GPS",)
 GNSS_ACCURACY = {"GPS": "GPA", "GPS2": "GPA2"}

@@ -12,6 +12,7 @@ import pandas as pd
 from ingest.cleanup import finalize_stream
 from ingest.dataflash_fields import (
     BOOT_TIME,
+    DCM_POSITION,
     EULER,
     GNSS_ACCURACY,
     GNSS_BOOT_TIME,
@@ -116,6 +117,8 @@ def ins_stream(
     nopos = (pm["Lat"] == 0) & (pm["Lng"] == 0)  # position not yet initialised
     for f in POSITION:
         v = np.where(nopos, np.nan, pm[f.src].astype(np.float64))
+        if f.src == "Alt" and pos_src == DCM_POSITION:
+            v = _dcm_alt_before_home(log, pt, v, warns)
         cols[f.dst] = v if pos_src == primary else interp_at(t, pt, v)
     if pos_src != primary:
         used.append(pos_src)
@@ -144,6 +147,36 @@ def ins_stream(
     del cols, m, pm  # only the frame is needed now: keep peak memory near the stream's size
     log.release()
     return finish_stream(log, Role.INS, df, source, warns)
+
+
+def _dcm_alt_before_home(
+    log: DecodedLog, t_ns: np.ndarray, alt_m: np.ndarray, warns: list[IngestWarning]
+) -> np.ndarray:
+    """AHR2 (DCM) altitude is home-relative until home is set: NaN before the home CMD.
+
+    ArduPilot writes the home location as mission item 0 (``CMD`` with ``CNum`` 0) when home
+    is set; before that the DCM's ``Alt`` is barometric altitude above the boot point, not
+    AMSL (dronekit log171: ≈0 m for 16 s after the first fix, then 589 m).
+    """
+    if not log.has("CMD") or not has_boot_time(log, "CMD", BOOT_TIME):
+        return alt_m
+    cmd = log.get("CMD", ["CNum"])
+    home = boot_time(cmd, BOOT_TIME)[cmd["CNum"] == 0] if "CNum" in cmd else []
+    if len(home) == 0:
+        return alt_m
+    before = (t_ns < int(np.min(home))) & np.isfinite(alt_m)
+    if before.any():
+        warns.append(
+            IngestWarning(
+                WarningKind.OTHER,
+                f"{DCM_POSITION} altitude before home was set (t < {np.min(home) / 1e9:.3f} s "
+                f"boot) is home-relative, not AMSL; {int(before.sum())} values set to NaN",
+                str(log.path),
+                index=int(np.flatnonzero(before)[0]),
+                count=int(before.sum()),
+            )
+        )
+    return np.where(before, np.nan, alt_m)
 
 
 def gnss_stream(

@@ -105,7 +105,8 @@ def test_log171_inventory(log171) -> None:  # type: ignore[no-untyped-def]
     assert "IMU2" in src.ignored and "GPS" not in src.ignored
     assert src.details["firmware"] == "APM:Copter V3.3-dev (ae3192b8)"
     assert src.details["frame"] == "QUAD"
-    assert log171.warnings == ()
+    (w,) = log171.warnings  # AHR2 (DCM) altitude is home-relative until home is set at 61.3 s
+    assert w.kind == WarningKind.OTHER and "home-relative" in w.message and w.count == 160
 
 
 def test_log171_streams_canberra(log171) -> None:  # type: ignore[no-untyped-def]
@@ -125,6 +126,8 @@ def test_log171_streams_canberra(log171) -> None:  # type: ignore[no-untyped-def
     ok = ins.dropna(subset=["lat_deg"])
     assert len(ok) > 1800
     assert ok.lat_deg.between(-35.3630, -35.3610).all()
+    alt = ins.alt_m.dropna()
+    assert alt.between(585.0, 606.0).all() and len(alt) == 1890  # AMSL only, after home
     assert ins.yaw_rad.between(-math.pi, math.pi).all() and ins.yaw_rad.gt(-math.pi).all()
     assert len(log171.imu) == 11916
     (link,) = log171.clock_links
