@@ -286,17 +286,20 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     C_en_i = C_en_from_latlon(llh_i[:, 0], llh_i[:, 1])
     if np.any(lever != 0):
         assert C_nb is not None  # checked above
-        dp_n, dv_n = lever_arm_offsets(np.nan_to_num(C_nb), lever, rate)
+        # the rate at the epoch itself (interpolated), not the interval mean reported
+        rate_at = lerp(rate_cols, br) if rate_cols is not None else None
+        dp_n, dv_n = lever_arm_offsets(np.nan_to_num(C_nb), lever, rate_at)
         pos_e = pos_e + ecef_from_ned_vec(C_en_i, dp_n)
         vel_n = vel_n + dv_n
         llh_i = llh_from_ecef(pos_e)
     ref_llh = ref.llh[idx]
     C_en_r = C_en_from_latlon(ref_llh[:, 0], ref_llh[:, 1])
     dpos = ned_from_ecef_vec(C_en_r, pos_e - ecef_from_llh(ref_llh))
-    vel_at_ref = ned_from_ecef_vec(C_en_r, ecef_from_ned_vec(C_en_i, vel_n))
-    vel_at_ref = np.where(np.isfinite(vel_at_ref), vel_at_ref, vel_n)
+    # velocity: NED components of each (the INS's in its own local frame), as in the phi-angle
+    # error model and the simulator's truth (C_nb(INS) = (I − [φ×]) C_nb(true)); rotating
+    # the INS velocity into the reference's frame would add δθ × v (0.04 m/s at 1 km, 230 m/s)
     ref_vel = ref.vel_ned_mps[idx]
-    dvel = vel_at_ref - ref_vel
+    dvel = vel_n - ref_vel
     ins_gap = ~br.ok
     valid = ref.usable[idx] & br.ok & att_ok & np.isfinite(dpos).all(axis=1)
 
@@ -356,7 +359,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         valid=valid,
         ins_llh=llh_i,
         ref_llh=ref_llh,
-        ins_vel_ned_mps=vel_at_ref,
+        ins_vel_ned_mps=vel_n,
         ref_vel_ned_mps=ref_vel,
         dpos_ned_m=dpos,
         dvel_ned_mps=dvel,

@@ -218,6 +218,11 @@ def fine_fit(
             raise NoMotionError("velocity differences do not depend on the offset (no motion)")
         dx = -np.linalg.solve(N, g)
         off += float(dx[0])
+        if abs(off - offset0) > 1.0:
+            raise NoMotionError(
+                f"the fine clock fit left the coarse match ({offset0:+.3f} s → {off:+.3f} s): "
+                "too little motion to fix the offset"
+            )
         if fit_drift:
             drift += float(dx[1])
         res = rh + np.einsum("mip,p->mi", Jh, dx)
@@ -267,6 +272,12 @@ def match_clocks(
     cost = cost_curve(t_ins, v_ins, t_ref, v_ref, offsets)
     best, amb = ambiguity_of(cost)
     coarse = float(offsets[best])
+    lo, mid = float(np.nanmin(cost)), float(np.nanmedian(cost))
+    if not mid - lo > 0.05 * lo + 1e-6:
+        raise NoMotionError(
+            f"the velocity match is flat over ±{window_s:g} s (cost {lo:.3g} to {mid:.3g} m²/s²): "
+            "no usable motion (the flight needs speed or heading changes)"
+        )
     w = 1.0 / np.maximum(sigma_vel_ref, 1e-3) ** 2
     fit_drift = given_drift_ppm is None
     drift0 = given_drift_ppm if given_drift_ppm is not None else 0.0

@@ -16,7 +16,9 @@ S = 1_000_000_000
 GPS0 = 1_400_000_000 * S
 
 
-def _link(n: int = 600, seed: int = 0, jump_at: int | None = None) -> tuple[ClockLink, dict[str, np.ndarray]]:
+def _link(
+    n: int = 600, seed: int = 0, jump_at: int | None = None
+) -> tuple[ClockLink, dict[str, np.ndarray]]:
     """boot → GPS pairs at 5 Hz with 2 ms jitter, 40 ppm drift, a few outliers, maybe a jump."""
     rng = np.random.default_rng(seed)
     t_boot = (30 * S + np.arange(n) * 200_000_000).astype(np.int64)

@@ -98,7 +98,11 @@ class Track:
         C = C_en_from_latlon(llh[:, 0], llh[:, 1])
         v_n = np.einsum("nji,nj->ni", C, ecef_from_ned_vec(np.repeat(C0, n, 0), v_local))
         yaw = np.arctan2(v_n[:, 1], v_n[:, 0])
-        roll = np.arctan(v * wk / G0_MPS2)
+        # roll follows the turn rate with 2-s ramps (the path's turn rate steps, roll does not)
+        knots_t = np.repeat(t0[1:-1], 2) + np.tile([-1.0, 1.0], len(t0) - 2)
+        knots_w = np.stack([w[:-1], w[1:]], axis=1).ravel()
+        w_smooth = np.interp(t, knots_t, knots_w) if len(w) > 1 else wk
+        roll = np.arctan(v * w_smooth / G0_MPS2)
         pitch = np.arctan2(-v_n[:, 2], np.hypot(v_n[:, 0], v_n[:, 1]))
         rate_n = np.zeros((n, 3))
         rate_n[:, 2] = wk
