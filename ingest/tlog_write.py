@@ -35,6 +35,7 @@ GNSS speed 1 cm/s and course 0.01° (so vel_n/vel_e to ~1 cm/s + speed × 8.7e-5
 
 from __future__ import annotations
 
+import contextlib
 import os
 import uuid
 from dataclasses import dataclass
@@ -126,11 +127,11 @@ def write(log: FlightLog, path: Path) -> None:
         with tmp.open("wb") as fh:
             data.tofile(fh)
         tmp.replace(path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise IngestError(path, f"cannot write the tlog: {err}") from err
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+    except BaseException as err:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise IngestError(path, f"cannot write the tlog: {err}") from err
         raise
 
 
