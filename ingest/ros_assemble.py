@@ -71,6 +71,11 @@ MAX_GAP_FACTOR = 2.5
 STATUS_TO_FIX = {-1: 1, 0: 3, 1: 4, 2: 5}
 
 Cols = dict[str, np.ndarray]
+TWIST_VAR = [f"twist.covariance.{i}" for i in (0, 7, 14)]
+
+
+def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
+    return [f"{prefix}.{a}" for a in axes]
 
 
 def topic_times(td: TopicData, path: str, warnings: list[IngestWarning]) -> np.ndarray:
@@ -101,22 +106,25 @@ def _sigma_from_diag(var: np.ndarray) -> np.ndarray:
 
 def position_cols(td: TopicData) -> Cols:
     """NavSatFix / LocationFix → lat_deg, lon_deg, alt_m, fix_type, sigma_h_m, sigma_v_m."""
-    v = td.values
     if td.msgtype == NAVSATFIX:
-        status = v[:, 0].astype(np.int64)
+        status = td.col("status.status").astype(np.int64)
         fix = np.array([STATUS_TO_FIX.get(int(s), 0) for s in status], dtype=np.int64)
-        lat, lon, alt, cov, ctype = v[:, 2], v[:, 3], v[:, 4], v[:, 5:14], v[:, 14]
+        lat, lon, alt = td.col("latitude"), td.col("longitude"), td.col("altitude")
+        cov = td.cols(*[f"position_covariance.{i}" for i in (0, 4, 8)])
+        ctype = td.col("position_covariance_type")
     elif td.msgtype == J_LOCATION_FIX:
-        lat, lon, alt, cov, ctype = v[:, 0], v[:, 1], v[:, 2], v[:, 3:12], v[:, 12]
-        given = v[:, 13]
+        lat, lon, alt = td.col("latitude"), td.col("longitude"), td.col("altitude")
+        cov = td.cols(*[f"position_covariance.{i}" for i in (0, 4, 8)])
+        ctype = td.col("position_covariance_type")
+        given = td.col("fix_type")
         default = np.where(np.isfinite(lat) & np.isfinite(lon), 3, 0)
         fix = np.where(np.isfinite(given), given, default).astype(np.int64)
     else:
         raise ValueError(td.msgtype)
     known = np.nan_to_num(ctype) > 0
     with np.errstate(invalid="ignore"):
-        sh = np.where(known, np.sqrt((cov[:, 0] + cov[:, 4]) / 2.0), np.nan)
-        sv = np.where(known, np.sqrt(cov[:, 8]), np.nan)
+        sh = np.where(known, np.sqrt((cov[:, 0] + cov[:, 1]) / 2.0), np.nan)
+        sv = np.where(known, np.sqrt(cov[:, 2]), np.nan)
     return {
         "lat_deg": lat,
         "lon_deg": lon,
@@ -129,16 +137,17 @@ def position_cols(td: TopicData) -> Cols:
 
 def velocity_cols(td: TopicData) -> Cols:
     """Twist*/Odometry/GnssVelocity → vel_{n,e,d}_mps and sigma_vel_mps."""
-    v = td.values
     if td.msgtype in (TWIST, TWIST_COV):
-        ned = enu_to_ned(v[:, 0:3])
-        sig = _sigma_from_diag(v[:, [6, 13, 20]]) if td.msgtype == TWIST_COV else None
+        lin = "twist.linear" if td.msgtype == TWIST else "twist.twist.linear"
+        ned = enu_to_ned(td.cols(*_xyz(lin)))
+        sig = _sigma_from_diag(td.cols(*TWIST_VAR)) if td.msgtype == TWIST_COV else None
     elif td.msgtype == ODOMETRY:
-        q_wxyz = quat_normalize(v[:, [6, 3, 4, 5]])
-        ned = enu_to_ned(rotate(q_wxyz, v[:, 43:46]))
-        sig = _sigma_from_diag(v[:, [49, 56, 63]])
+        q_wxyz = quat_normalize(td.cols(*_xyz("pose.pose.orientation", "wxyz")))
+        ned = enu_to_ned(rotate(q_wxyz, td.cols(*_xyz("twist.twist.linear"))))
+        sig = _sigma_from_diag(td.cols(*TWIST_VAR))
     elif td.msgtype == J_GNSS_VEL:
-        ned, sig = v[:, 0:3], v[:, 3]
+        ned = td.cols(*[f"vel_ned_mps.{i}" for i in range(3)])
+        sig = td.col("sigma_vel_mps")
     else:
         raise ValueError(td.msgtype)
     out = {"vel_n_mps": ned[:, 0], "vel_e_mps": ned[:, 1], "vel_d_mps": ned[:, 2]}
@@ -153,12 +162,13 @@ def _provided(cov0: np.ndarray) -> np.ndarray:
 
 def attitude_cols(td: TopicData) -> Cols:
     """Imu → q_nb_*, roll/pitch/yaw_rad, rate_b_*_radps, fsp_b_*_mps2 (NaN where absent)."""
-    v = td.values
-    q = v[:, [3, 0, 1, 2]]
-    q_ok = _provided(v[:, 4]) & (np.linalg.norm(q, axis=1) > 0)
+    q = td.cols(*_xyz("orientation", "wxyz"))
+    q_ok = _provided(td.col("orientation_covariance.0")) & (np.linalg.norm(q, axis=1) > 0)
     q_nb = np.where(q_ok[:, None], quat_ros_to_nb(np.where(q_ok[:, None], q, 1.0)), np.nan)
-    rate = np.where(_provided(v[:, 16])[:, None], flu_to_frd(v[:, 13:16]), np.nan)
-    fsp = np.where(_provided(v[:, 28])[:, None], flu_to_frd(v[:, 25:28]), np.nan)
+    rate_ok = _provided(td.col("angular_velocity_covariance.0"))[:, None]
+    rate = np.where(rate_ok, flu_to_frd(td.cols(*_xyz("angular_velocity"))), np.nan)
+    fsp_ok = _provided(td.col("linear_acceleration_covariance.0"))[:, None]
+    fsp = np.where(fsp_ok, flu_to_frd(td.cols(*_xyz("linear_acceleration"))), np.nan)
     out = quat_cols(q_nb)
     for i, ax in enumerate("xyz"):
         out[f"rate_b_{ax}_radps"] = rate[:, i]
@@ -183,10 +193,9 @@ def imu_cols(td: TopicData) -> Cols:
             **{f"accel_b_{ax}_mps2": a[f"fsp_b_{ax}_mps2"] for ax in "xyz"},
         }
     if td.msgtype == J_IMU:
-        v = td.values
         return {
-            **{f"gyro_b_{ax}_radps": v[:, i] for i, ax in enumerate("xyz")},
-            **{f"accel_b_{ax}_mps2": v[:, 3 + i] for i, ax in enumerate("xyz")},
+            **{f"gyro_b_{ax}_radps": td.col(f"gyro_b_radps.{i}") for i, ax in enumerate("xyz")},
+            **{f"accel_b_{ax}_mps2": td.col(f"accel_b_mps2.{i}") for i, ax in enumerate("xyz")},
         }
     raise ValueError(td.msgtype)
 
@@ -197,11 +206,11 @@ def solution_cols(td: TopicData) -> Cols:
     ``q_nb`` from ``q_nb_wxyz``, else from ``rpy_rad``; roll/pitch/yaw as given where given,
     else from ``q_nb``.
     """
-    v = td.values
-    out: Cols = {"lat_deg": v[:, 0], "lon_deg": v[:, 1], "alt_m": v[:, 2]}
+    out: Cols = {c: td.col(c) for c in ("lat_deg", "lon_deg", "alt_m")}
     for i, c in enumerate("ned"):
-        out[f"vel_{c}_mps"] = v[:, 3 + i]
-    q, rpy = v[:, 6:10], v[:, 10:13]
+        out[f"vel_{c}_mps"] = td.col(f"vel_ned_mps.{i}")
+    q = td.cols(*[f"q_nb_wxyz.{i}" for i in range(4)])
+    rpy = td.cols(*[f"rpy_rad.{i}" for i in range(3)])
     has_q = np.isfinite(q).all(axis=1)
     has_rpy = np.isfinite(rpy).all(axis=1)
     if has_q.any() or has_rpy.any():
@@ -212,8 +221,8 @@ def solution_cols(td: TopicData) -> Cols:
             att[name] = np.where(has_rpy, rpy[:, i], att[name])
         out.update(att)
     for i, ax in enumerate("xyz"):
-        out[f"fsp_b_{ax}_mps2"] = v[:, 13 + i]
-        out[f"rate_b_{ax}_radps"] = v[:, 16 + i]
+        out[f"fsp_b_{ax}_mps2"] = td.col(f"fsp_b_mps2.{i}")
+        out[f"rate_b_{ax}_radps"] = td.col(f"rate_b_radps.{i}")
     return out
 
 

@@ -112,6 +112,56 @@ JSON_FIELDS: dict[str, list[str]] = {
 SUPPORTED_TYPES = frozenset(FIELDS) | frozenset(JSON_FIELDS)
 
 
+def flat_names(msgtype: str) -> list[str]:
+    """Names of the flat columns of ``msgtype``: ``path`` or ``path.i`` for arrays."""
+    if msgtype in JSON_FIELDS:
+        return list(JSON_FIELDS[msgtype])
+    out: list[str] = []
+    for path, _, count in FIELDS[msgtype]:
+        out.extend([path] if count == 1 else [f"{path}.{i}" for i in range(count)])
+    return out
+
+
+def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
+    return [f"{prefix}.{a}" for a in axes]
+
+
+#: the flat columns navcert uses, per type (all others are dropped after each batch so
+#: that a 1 M-message IMU topic costs 13, not 37, float64 columns); JSON types keep all.
+KEEP: dict[str, list[str]] = {
+    IMU: [
+        *_xyz("orientation", "xyzw"),
+        "orientation_covariance.0",
+        *_xyz("angular_velocity"),
+        "angular_velocity_covariance.0",
+        *_xyz("linear_acceleration"),
+        "linear_acceleration_covariance.0",
+    ],
+    NAVSATFIX: [
+        "status.status",
+        "latitude",
+        "longitude",
+        "altitude",
+        "position_covariance.0",
+        "position_covariance.4",
+        "position_covariance.8",
+        "position_covariance_type",
+    ],
+    TWIST: _xyz("twist.linear"),
+    TWIST_COV: [*_xyz("twist.twist.linear"), *[f"twist.covariance.{i}" for i in (0, 7, 14)]],
+    ODOMETRY: [
+        *_xyz("pose.pose.orientation", "wxyz"),
+        *_xyz("twist.twist.linear"),
+        *[f"twist.covariance.{i}" for i in (0, 7, 14)],
+    ],
+}
+
+
+def kept_names(msgtype: str) -> list[str]:
+    """The flat columns a decoded :class:`TopicData` of ``msgtype`` holds, in order."""
+    return KEEP.get(msgtype, flat_names(msgtype))
+
+
 def width(msgtype: str) -> int:
     """Number of flat float columns of ``msgtype``."""
     if msgtype in JSON_FIELDS:
@@ -131,7 +181,7 @@ class DecodeError(Exception):
 class TopicData:
     """One topic's decoded messages.
 
-    ``values`` has shape (n, k) in the order of :data:`FIELDS` / :data:`JSON_FIELDS`;
+    ``values`` has shape (n, k), one column per name in ``names`` (:func:`kept_names`);
     ``t_stamp_ns`` is the header/timestamp stamp (0 where the message's stamp was zero) and
     ``t_recv_ns`` the container's log (receive) time, both int64 ns, shape (n,).
     """
@@ -144,6 +194,19 @@ class TopicData:
     frame_id: str
     bulk_batches: int = 0
     slow_batches: int = 0
+
+    @property
+    def names(self) -> list[str]:
+        return kept_names(self.msgtype)
+
+    def col(self, name: str) -> np.ndarray:
+        """One flat column by name, shape (n,)."""
+        return np.asarray(self.values[:, self.names.index(name)])
+
+    def cols(self, *names: str) -> np.ndarray:
+        """Several flat columns by name, shape (n, len(names))."""
+        idx = [self.names.index(n) for n in names]
+        return np.asarray(self.values[:, idx])
 
 
 def _getter(path: str) -> Callable[[Any], Any]:
@@ -172,6 +235,8 @@ class TopicDecoder:
         self._bulk = 0
         self._slow = 0
         self._getters = [(_getter(p), c) for p, _, c in FIELDS.get(msgtype, [])]
+        names = flat_names(msgtype)
+        self._keep = [names.index(n) for n in kept_names(msgtype)]
 
     def add(self, raw: bytes | memoryview, t_recv_ns: int) -> None:
         """Queue one serialised message received at ``t_recv_ns`` (int ns)."""
@@ -183,8 +248,7 @@ class TopicDecoder:
     def finish(self) -> TopicData:
         """Decode what is queued and return the topic's columns."""
         self._flush()
-        k = self._k
-        vals = np.concatenate(self._out_vals) if self._out_vals else np.empty((0, k))
+        vals = np.concatenate(self._out_vals) if self._out_vals else np.empty((0, len(self._keep)))
         stamp = np.concatenate(self._out_stamp) if self._out_stamp else np.empty(0, dtype=np.int64)
         recv = np.asarray(self._recv_done, dtype=np.int64)
         return TopicData(
@@ -210,7 +274,7 @@ class TopicDecoder:
             if not ok.all():
                 vals, stamp = vals[ok], stamp[ok]
                 recv = [r for r, k in zip(recv, ok, strict=True) if k]
-        self._out_vals.append(vals)
+        self._out_vals.append(np.ascontiguousarray(vals[:, self._keep]))
         self._out_stamp.append(stamp)
         self._recv_done.extend(recv)
         self._count += len(raws)

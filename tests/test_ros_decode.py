@@ -21,6 +21,8 @@ from ingest.ros_decode import (
     TWIST_COV,
     Encoding,
     TopicDecoder,
+    flat_names,
+    kept_names,
 )
 from ingest.ros_encode import ros_topics
 from ingest.ros_layout import encode_bulk
@@ -52,7 +54,8 @@ def test_bulk_equals_per_message(msgtype: str, encoding: Encoding) -> None:
     slow = TopicDecoder("/t", msgtype, encoding, store)
     vals, stamp, ok = slow._slow_decode(raws, 0)
     assert ok.all()
-    assert np.array_equal(a.values, vals, equal_nan=True)
+    keep = [flat_names(msgtype).index(n) for n in kept_names(msgtype)]
+    assert np.array_equal(a.values, vals[:, keep], equal_nan=True)
     assert np.array_equal(a.t_stamp_ns, stamp)
     assert a.frame_id in ("gnss", "enu", "base_link")
 
@@ -80,8 +83,8 @@ def test_varying_frame_ids_fall_back_to_per_message() -> None:
         dec.add(r, i)
     out = dec.finish()
     assert out.slow_batches == 1
-    assert out.values.shape == (len(raws), 6)
-    assert out.values[1, 0] == msg.twist.linear.x
+    assert out.values.shape == (len(raws), 3)
+    assert out.col("twist.linear.x")[1] == msg.twist.linear.x
 
 
 def test_undecodable_message_is_skipped_with_warning(tmp_path: Path) -> None:
