@@ -60,6 +60,8 @@ from ingest.units import RAD_PER_S_TO_DEG_PER_H, WGS84_OMEGA_IE_RADPS
 CONFOUND_RHO = 0.8
 #: posterior/prior σ above which a source is reported as weakly observed (as the 3-D model)
 WEAK_OBSERVABILITY = 0.8
+#: a heading-induced apparent drift above this fraction of the drift prior is a confound
+HEADING_CONFOUND_FRACTION = 0.1
 #: velocity prior when neither the options nor the log give one [m/s]
 DEFAULT_VEL_SIGMA0_MPS = 0.1
 
@@ -267,17 +269,21 @@ def _pack(
             warnings.append(EstimateWarning(
                 EstimateWarningKind.CONFOUNDED, f"{a} and {b} are confounded (ρ = {rho:+.3f})"
             ))  # fmt: skip
-    # a heading error ψ (not a state here) turns ω_in into apparent horizontal drifts
+    # a heading error ψ (not a state here) turns ω_in into apparent horizontal drifts: the
+    # 3-D model has φ_N' ∋ −(ε_N + ω_E ψ), φ_E' ∋ −(ε_E − ω_N ψ), so what this model calls
+    # ε_N is ε_N + ω_E ψ and ε_E is ε_E − ω_N ψ: structurally confounded (ρ = −sign(c))
     vel = pair.ins_vel_ned_mps[np.isfinite(pair.ins_vel_ned_mps).all(axis=1)]
     v_n, v_e = (float(vel[:, 0].mean()), float(vel[:, 1].mean())) if vel.size else (0.0, 0.0)
     R_north, R_east = radii_m(lat, h)
     w_n = WGS84_OMEGA_IE_RADPS * math.cos(lat) + v_e / R_east
     w_e = -v_n / R_north
-    for axis, w in (("e", w_n), ("n", w_e)):
-        rate = abs(w) * options.heading_sigma0_rad
-        confounds.append(Confound(f"gyro_drift_{axis}", "heading_error", math.nan, (
-            f"not separable in the channel model (no heading state): a heading error ψ adds "
-            f"an apparent {axis.upper()}-axis drift ψ·{w:+.3e} rad/s, "
+    for axis, c in (("n", w_e), ("e", -w_n)):
+        rate = abs(c) * options.heading_sigma0_rad
+        if rate < HEADING_CONFOUND_FRACTION * options.gyro_bias_sigma0_radps:
+            continue
+        confounds.append(Confound(f"gyro_drift_{axis}", "heading_error", -math.copysign(1.0, c), (
+            f"structural: the channel model has no heading state, so its {axis.upper()}-axis "
+            f"drift is the drift plus ψ·({c:+.3e} rad/s) from Earth and transport rates: "
             f"{rate * RAD_PER_S_TO_DEG_PER_H:.4f} °/h for the heading prior "
             f"{math.degrees(options.heading_sigma0_rad):.2f}°"
         )))  # fmt: skip

@@ -211,6 +211,12 @@ def test_estimate_fields_filled(runs) -> None:
     # tilt and accelerometer bias: the paper's inseparable pair on one straight leg
     assert abs(est.correlations["tilt_e~accel_bias_n"]) > 0.9
     assert any(c.a == "tilt_e" and c.b == "accel_bias_n" for c in est.confounds)
+    # northbound at 50° N: a heading error looks like an E-axis (Earth rate) and an N-axis
+    # (transport rate, 200 m/s) drift; both structural, with the 3-D model's signs
+    heading = {c.a: c for c in est.confounds if c.b == "heading_error"}
+    assert heading["gyro_drift_e"].correlation == 1.0
+    assert heading["gyro_drift_n"].correlation == 1.0
+    assert "0.0169 °/h" in heading["gyro_drift_e"].explanation  # Ω cos 50° · 0.1°
     assert any(w.kind == EstimateWarningKind.MODEL_MISMATCH for w in est.warnings)
     assert est.observability["gyro_drift_e"] < 0.5  # drift is observable over 20 min
     res = est.residual_rms
