@@ -44,7 +44,6 @@ and pymavlink read back.
 from __future__ import annotations
 
 import hashlib
-import re
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +54,6 @@ from ingest.errors import (
     EmptyLogError,
     IngestWarning,
     RoleSelectionError,
-    WarningKind,
 )
 from ingest.flightlog import (
     AltitudeDatum,
@@ -73,9 +71,16 @@ from ingest.tlog_frames import (
     Scan,
     decode,
     message_id,
-    message_name,
     scan,
     valid_start,
+)
+from ingest.tlog_inventory import (
+    NOT_USED,
+    counts_by_type,
+    crc_warning,
+    details,
+    other_systems_warning,
+    scan_warnings,
 )
 from ingest.units import NS_PER_MS, NS_PER_US
 
@@ -86,17 +91,9 @@ INS_MESSAGES = ("GLOBAL_POSITION_INT", "ATTITUDE", "LOCAL_POSITION_NED")
 IMU_MESSAGES = ("HIGHRES_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3")
 GNSS_MESSAGES = ("GPS_RAW_INT", "GPS2_RAW")
 NAV_MESSAGES = (*INS_MESSAGES, *GNSS_MESSAGES, *IMU_MESSAGES)
-#: messages present in tlogs that are deliberately not used, with the reason
-NOT_USED = {
-    "RAW_IMU": "raw sensor counts; the log gives no scale",
-    "AHRS2": "no timestamp in the message",
-    "AHRS3": "no timestamp in the message",
-}
 #: messages used for clock links rather than a role (not listed as ignored)
 CLOCK_MESSAGES = {"SYSTEM_TIME"}
 SNIFF_BYTES = 4096
-MAV_AUTOPILOT_INVALID = 8
-_FIRMWARE = re.compile(r"^(Ardu\w+|APM:\w+|PX4\w*)\s+V?\d+\.\d+\S*( \([0-9a-f]+\))?")
 
 
 def sniff(path: Path, head: bytes) -> bool:
@@ -140,8 +137,8 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
             f"no complete MAVLink record found in {len(buf)} bytes (first bytes: "
             f"{buf[:16].hex(' ')})",
         )
-    warnings = _scan_warnings(sc, spath)
-    counts = _counts(sc)
+    warnings = scan_warnings(sc, spath)
+    counts = counts_by_type(sc)
     sysid = _vehicle_sysid(sc)
     choice = _choose_roles(roles, counts, path)
     needed = {n for names in choice.values() for n in names} | {"SYSTEM_TIME", "HEARTBEAT"}
@@ -150,8 +147,8 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         mid = message_id(name)
         if name in counts and mid is not None:
             dec[name] = decode(buf, sc, mid, sysid if name in NAV_MESSAGES else None)
-    warnings += _crc_warning(dec, sc, spath)
-    warnings += _other_systems(sc, sysid, spath)
+    warnings += crc_warning(dec, sc, spath)
+    warnings += other_systems_warning(sc, sysid, _nav_ids(), spath)
     boot_id, rec_id = f"{spath}:boot", f"{spath}:recorder"
 
     ins = gnss = imu = None
@@ -195,7 +192,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
             sorted(set(counts) - {n for v in choice.values() for n in v} - CLOCK_MESSAGES)
         ),
         sha256=hashlib.sha256(buf).hexdigest(),
-        details=_details(dec, sc, sysid, gnss_clock),
+        details=details(dec, sc, sysid, gnss_clock),
     )
     return FlightLog(
         ins=ins,
@@ -221,92 +218,12 @@ def _stream(
     return Stream(role, out, clock, clock_id, source, AltitudeDatum.MSL)
 
 
-def _counts(sc: Scan) -> dict[str, int]:
-    ids, n = np.unique(sc.msgid, return_counts=True)
-    return {message_name(int(i)): int(c) for i, c in zip(ids, n, strict=True)}
-
-
-def _scan_warnings(sc: Scan, path: str) -> list[IngestWarning]:
-    out: list[IngestWarning] = []
-    if sc.garbage:
-        total = sum(n for _, n in sc.garbage)
-        out.append(
-            IngestWarning(
-                WarningKind.GARBAGE,
-                f"{len(sc.garbage)} region(s) of bytes that are not tlog records "
-                f"({total} bytes) skipped; reading resynchronised after each",
-                path,
-                offset=sc.garbage[0][0],
-                count=len(sc.garbage),
-            )
-        )
-    if sc.truncated_at is not None:
-        out.append(
-            IngestWarning(
-                WarningKind.TRUNCATED,
-                "the last record is cut off (file truncated); it was skipped",
-                path,
-                offset=sc.truncated_at,
-            )
-        )
-    back = np.flatnonzero(np.diff(sc.ts_us) < 0)
-    if len(back):
-        out.append(
-            IngestWarning(
-                WarningKind.NON_MONOTONIC,
-                f"recorder timestamps step back {len(back)} time(s) (largest "
-                f"{-np.diff(sc.ts_us).max() / 1e6:.3f} s); the message data keep their own "
-                "boot-clock times",
-                path,
-                offset=int(sc.offset[back[0] + 1]),
-                index=int(back[0] + 1),
-                count=len(back),
-            )
-        )
-    return out
-
-
-def _crc_warning(dec: dict[str, Decoded], sc: Scan, path: str) -> list[IngestWarning]:
-    bad = [d.bad_crc for d in dec.values() if len(d.bad_crc)]
-    if not bad:
-        return []
-    allbad = np.sort(np.concatenate(bad))
-    names = sorted(k for k, d in dec.items() if len(d.bad_crc))
-    return [
-        IngestWarning(
-            WarningKind.CRC,
-            f"{len(allbad)} record(s) failed the MAVLink CRC check ({', '.join(names)}); skipped",
-            path,
-            offset=int(sc.offset[allbad[0]]),
-            index=int(allbad[0]),
-            count=len(allbad),
-        )
-    ]
-
-
-def _other_systems(sc: Scan, sysid: int | None, path: str) -> list[IngestWarning]:
-    """A warning when navigation messages also come from systems other than the vehicle's."""
-    ids = [i for i in (message_id(n) for n in NAV_MESSAGES) if i is not None]
-    other = np.flatnonzero(np.isin(sc.msgid, ids) & (sc.sysid != sysid))
-    if sysid is None or not len(other):
-        return []
-    systems = ", ".join(str(int(x)) for x in np.unique(sc.sysid[other]))
-    return [
-        IngestWarning(
-            WarningKind.OTHER,
-            f"{len(other)} navigation record(s) from system(s) {systems} ignored; "
-            f"the vehicle is system {sysid} (most navigation messages)",
-            path,
-            offset=int(sc.offset[other[0]]),
-            index=int(other[0]),
-            count=len(other),
-        )
-    ]
+def _nav_ids() -> list[int]:
+    return [i for i in (message_id(n) for n in NAV_MESSAGES) if i is not None]
 
 
 def _vehicle_sysid(sc: Scan) -> int | None:
-    ids = [i for i in (message_id(n) for n in NAV_MESSAGES) if i is not None]
-    nav = np.isin(sc.msgid, ids)
+    nav = np.isin(sc.msgid, _nav_ids())
     if not nav.any():
         return None
     sys_ids, n = np.unique(sc.sysid[nav], return_counts=True)
@@ -391,43 +308,3 @@ def _clock_links(
                 )
             )
     return tuple(links)
-
-
-def _details(
-    dec: dict[str, Decoded], sc: Scan, sysid: int | None, gnss_time: str
-) -> dict[str, str]:
-    from ingest.tlog_frames import dialect
-
-    enums = dialect().enums
-    out: dict[str, str] = {}
-    if sysid is not None:
-        out["vehicle_sysid"] = str(sysid)
-    versions = {2 if v else 1 for v in np.unique(sc.v2)}
-    out["mavlink"] = "+".join(str(v) for v in sorted(versions))
-    hb = dec.get("HEARTBEAT")
-    if hb is not None and len(hb.values):
-        mine = sc.sysid[hb.index] == sysid if sysid is not None else np.ones(len(hb.index), bool)
-        vals = hb.values[mine & (hb.values["autopilot"] != MAV_AUTOPILOT_INVALID)]
-        if len(vals):
-            ap, vt = int(vals["autopilot"][0]), int(vals["type"][0])
-            out["autopilot"] = (
-                enums["MAV_AUTOPILOT"][ap].name if ap in enums["MAV_AUTOPILOT"] else str(ap)
-            )
-            out["vehicle_type"] = enums["MAV_TYPE"][vt].name if vt in enums["MAV_TYPE"] else str(vt)
-    av = dec.get("AUTOPILOT_VERSION")
-    if av is not None and len(av.values):
-        v = int(av.values["flight_sw_version"][0])
-        out["flight_sw_version"] = f"{v >> 24 & 0xFF}.{v >> 16 & 0xFF}.{v >> 8 & 0xFF}"
-    tx = dec.get("STATUSTEXT")
-    if tx is not None:
-        for raw in tx.values["text"]:
-            text = bytes(raw).split(b"\0", 1)[0].decode("ascii", "replace").strip()
-            if _FIRMWARE.match(text):
-                out["firmware"] = text
-                break
-    if gnss_time:
-        out["gnss_time"] = f"GPS time_usec on the {gnss_time} clock"
-    for name, why in NOT_USED.items():
-        if name in {message_name(int(i)) for i in np.unique(sc.msgid)}:
-            out[f"not_used.{name}"] = why
-    return out

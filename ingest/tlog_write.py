@@ -38,6 +38,7 @@ from __future__ import annotations
 import contextlib
 import os
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -145,7 +146,10 @@ def _link_points(log: FlightLog, boot_id: str, kind: ClockKind) -> tuple[np.ndar
     return np.zeros(0, np.int64), np.zeros(0, np.int64)
 
 
-def _recorder_map(log: FlightLog, boot_id: str):  # type: ignore[no-untyped-def]
+RecorderMap = Callable[[np.ndarray], np.ndarray]
+
+
+def _recorder_map(log: FlightLog, boot_id: str) -> RecorderMap:
     """A function boot ns (n,) → recorder UNIX µs (n,), int64 (see module docstring)."""
     tb, tr = _link_points(log, boot_id, ClockKind.RECORDER)
     if not len(tb):
@@ -202,7 +206,7 @@ def _heartbeat(t_ns: np.ndarray, rec: np.ndarray) -> _Batch:
     return _Batch("HEARTBEAT", v, rec)
 
 
-def _system_time(log: FlightLog, boot_id: str, to_rec) -> list[_Batch]:  # type: ignore[no-untyped-def]
+def _system_time(log: FlightLog, boot_id: str, to_rec: RecorderMap) -> list[_Batch]:
     tb, tu = _link_points(log, boot_id, ClockKind.UTC)
     if not len(tb):
         return []
