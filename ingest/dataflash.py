@@ -1,31 +1,50 @@
 """ArduPilot DataFlash (.bin) logs: reader and writer (format module ``"dataflash"``).
 
-Reading (:func:`read`)
-    The file is indexed and decoded in bulk by :mod:`ingest.dataflash_scan`. Streams:
+Modules: :mod:`~ingest.dataflash_layout` (FMT table, bulk decoding), :mod:`~ingest.
+dataflash_scan` (record index, garbage and truncation), :mod:`~ingest.dataflash_fields`
+(declarative vendor → canonical tables), :mod:`~ingest.dataflash_streams` (the streams),
+:mod:`~ingest.dataflash_messages` and :mod:`~ingest.dataflash_write` (the writer).
 
+Reading (:func:`read`)
     * INS: the EKF solution, the first of ``XKF1 > NKF1 > EKF1 > AHR2 > ATT`` with records
       (roll/pitch/yaw, velocity NED), position from ``POS`` (else ``AHR2``) interpolated
-      linearly onto the EKF record times, quaternion ``q_nb`` from ``XKQ``/``NKQ1`` (same
-      TimeUS as the EKF record; ``AHR2`` carries its own). Where ``XKF1``/``XKQ`` carry a
-      core index ``C``, the primary core is taken, from ``XKF4.PI`` at each record's time
-      (core 0 when there is no ``XKF4``).
+      linearly onto the EKF record times (NaN outside ``POS``'s span, across gaps of more
+      than 3 median steps, and where Lat = Lng = 0, i.e. not initialised), quaternion
+      ``q_nb`` from ``XKQ``/``NKQ1`` (same TimeUS as the EKF record; ``AHR2`` carries its
+      own). Where ``XKF1``/``XKQ`` carry a core index ``C``, the primary core is taken, from
+      ``XKF4.PI`` at each record's time (core 0 when there is no ``XKF4``). ``AHR2``
+      altitude before home is set (first ``CMD`` with ``CNum`` 0) is home-relative and
+      becomes NaN, with a warning. navcert's own ``NCF1`` adds ``fsp_b_*``/``rate_b_*``.
     * GNSS: ``GPS`` (instance 0) with ``GPA`` accuracies at the same TimeUS. Position and
-      velocity are NaN in records without a fix (Status < 2), altitude and vertical speed
-      also in 2-D fixes. ``HAcc``/``VAcc``/``SAcc`` of 0 (not reported) become NaN.
+      horizontal velocity are NaN in records without a fix (Status < 2), altitude and
+      vertical speed also in 2-D fixes; ``HAcc``/``VAcc``/``SAcc`` of 0 (not reported) and
+      HDop 655.35 (unknown) become NaN. No GPS, or no record with a fix: a NO_FIX warning.
     * IMU: ``IMU`` (instance 0).
+    * Role overrides name messages: the first INS name is the primary, the others add
+      position (Lat/Lng/Alt) and quaternion (Q1..Q4); the first GNSS name is the receiver,
+      a second its accuracies. Unknown names: :class:`RoleSelectionError` listing the
+      messages available.
 
     Time: ``t_ns = TimeUS·1000`` (or old ``TimeMS·10⁶``) on the boot clock
     (``ClockKind.BOOT``, clock id ``"<path>:boot"``). GPS records with week and ms of week
     give ``t_gps_ns = week·604800 s + ms`` (pure GPS time, no leap seconds) and a
-    :class:`ClockLink` boot → GPS. Old (3.3-era) GPS records have GPS ``TimeMS``/``Week``
-    and no ``TimeUS``; their boot time comes from their ``T`` field (boot ms). A GPS layout
-    with neither puts the GNSS stream on ``ClockKind.GPS`` (``t_ns = t_gps_ns``), dropping
-    (with a warning) records that have no GPS time. ``t_gps_ns`` is int64 when every record
-    has GPS time, else the pandas nullable ``Int64`` with ``<NA>`` where the week is 0.
+    :class:`ClockLink` boot → GPS (TimeUS is the record's write time: the link holds the
+    logging lag, which ``align`` estimates). Old (3.3-era) GPS records have GPS
+    ``TimeMS``/``Week`` and no ``TimeUS``; their boot time comes from their ``T`` field
+    (boot ms). A GPS layout with neither puts the GNSS stream on ``ClockKind.GPS``
+    (``t_ns = t_gps_ns``, clock id ``"gps"``), dropping (with a warning) records that have
+    no GPS time. ``t_gps_ns`` is int64 when every record has GPS time, else the pandas
+    nullable ``Int64`` with ``<NA>`` where the week is 0. Files written by navcert carry
+    ``navcert:`` MSG markers that restore the original clock kind, clock id, time origin,
+    altitude datum and absent columns (:mod:`ingest.dataflash_write`).
+
+    Inventory: message counts of every type on the record chain; ``duration_s`` is the span
+    of the leading time field of the messages used for the streams (boot-time PARM/FMT and
+    one-off EV/ORGN records do not count); details from VER/MSG (firmware, vehicle, frame).
 
 Writing (:func:`write`, in :mod:`ingest.dataflash_write`)
-    A modern-layout log (FMT, FMTU/UNIT/MULT, MSG, GPS+GPA, XKF1+XKQ+POS, IMU). See that
-    module for the clock mapping and the quantisation of each field.
+    A modern-layout log (FMT, FMTU/UNIT/MULT, MSG, GPS+GPA, XKF1+XKQ+POS(+NCF1), IMU). See
+    that module for the clock mapping and the quantisation of each field.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from ingest import (
     write_log,
 )
 from ingest.dataflash_layout import FMT_LEN
-from ingest.dataflash_messages import MessageDef, encode, encode_fmt
+from ingest.dataflash_messages import GPS_DEF, POS_DEF, XKF1_DEF, MessageDef, encode, encode_fmt
 from ingest.dataflash_scan import open_buffer, scan
 from ingest.registry import RoleOverrides
 
@@ -289,3 +289,32 @@ def test_old_gps_layout_clocks(tmp_path: Path) -> None:
     (w,) = log.warnings
     assert w.kind == WarningKind.DROPPED and w.count == 2 and "no boot time" in w.message
     assert int(log.gnss.t_ns[0]) == week_ns + (100_000 + 400) * 10**6
+
+
+XKF4_MIN = MessageDef(47, "XKF4", "QBb", "TimeUS,C,PI", "", "")
+
+
+def test_primary_core_follows_xkf4_and_first_gps_instance(tmp_path: Path) -> None:
+    """XKF1 of two EKF cores: the INS follows XKF4.PI (a lane switch at 1.0 s); GPS I=0."""
+    recs = []
+    for k in range(20):
+        t_us = 100_000 * (k + 1)
+        primary = 0 if t_us < 1_000_000 else 1
+        for core in (0, 1):
+            recs.append(encode(XKF4_MIN, {"TimeUS": t_us, "C": core, "PI": primary}))
+            vn = 10.0 * (core + 1)  # core 0 says 10 m/s north, core 1 says 20 m/s
+            recs.append(encode(XKF1_DEF, {"TimeUS": t_us, "C": core, "VN": vn, "Roll": 100}))
+        recs.append(encode(POS_DEF, {"TimeUS": t_us, "Lat": 450_000_000, "Lng": 70_000_000}))
+        for inst in (0, 1):
+            gps = {"TimeUS": t_us + 5, "I": inst, "Status": 3 + inst, "GWk": 2300, "GMS": k}
+            recs.append(encode(GPS_DEF, {**gps, "Lat": 450_000_000, "Lng": 70_000_000}))
+    path = tmp_path / "cores.bin"
+    path.write_bytes(encode_fmt([XKF4_MIN, XKF1_DEF, POS_DEF, GPS_DEF]) + b"".join(recs))
+    log = read_log(path)
+    assert log.ins is not None and log.gnss is not None
+    assert len(log.ins) == 20 and log.ins.source == "XKF1+POS"
+    vn = log.ins.data.vel_n_mps.to_numpy()
+    np.testing.assert_array_equal(vn, [10.0] * 9 + [20.0] * 11)
+    assert log.ins.data.roll_rad.iloc[0] == pytest.approx(np.radians(1.0))
+    assert len(log.gnss) == 20 and (log.gnss.data.fix_type == 3).all()  # instance 0 only
+    assert log.ins.data.lat_deg.eq(45.0).all()
