@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
 from operator import attrgetter
@@ -226,7 +227,7 @@ class TopicDecoder:
         self._k = width(msgtype)
         self._raws: list[bytes] = []
         self._recv: list[int] = []
-        self._recv_done: list[int] = []
+        self._recv_done = array("q")
         self.errors: list[DecodeError] = []
         self._out_vals: list[np.ndarray] = []
         self._out_stamp: list[np.ndarray] = []
@@ -250,7 +251,7 @@ class TopicDecoder:
         self._flush()
         vals = np.concatenate(self._out_vals) if self._out_vals else np.empty((0, len(self._keep)))
         stamp = np.concatenate(self._out_stamp) if self._out_stamp else np.empty(0, dtype=np.int64)
-        recv = np.asarray(self._recv_done, dtype=np.int64)
+        recv = np.frombuffer(self._recv_done, dtype=np.int64).copy()
         return TopicData(
             self.topic, self.msgtype, vals, stamp, recv, self._frame_id, self._bulk, self._slow
         )

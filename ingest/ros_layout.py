@@ -49,10 +49,12 @@ def encode_bulk(
     t_ns: np.ndarray,
     frame_id: str,
     values: np.ndarray,
+    seq0: int = 0,
 ) -> tuple[bytes, int]:
     """Serialise n messages; returns (all bytes, size of one message).
 
-    ``t_ns`` int64 (n,) header stamps; ``values`` (n, k) in :data:`FIELDS` order.
+    ``t_ns`` int64 (n,) header stamps; ``values`` (n, k) in :data:`FIELDS` order; ROS 1
+    header ``seq`` counts from ``seq0``.
     """
     fid = frame_id.encode()
     strlen = len(fid) + (1 if encoding == "cdr" else 0)
@@ -65,7 +67,7 @@ def encode_bulk(
         buf[:, 1] = 1  # CDR_LE encapsulation
         buf[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(n, 4)
     else:
-        buf[:, 0:4] = np.arange(n, dtype="<u4").view(np.uint8).reshape(n, 4)  # seq
+        buf[:, 0:4] = np.arange(seq0, seq0 + n, dtype="<u4").view(np.uint8).reshape(n, 4)  # seq
         buf[:, 4:8] = sec.astype("<u4").view(np.uint8).reshape(n, 4)
     buf[:, 8:12] = nsec.astype("<u4").view(np.uint8).reshape(n, 4)
     buf[:, 12:16] = np.frombuffer(np.uint32(strlen).astype("<u4").tobytes(), np.uint8)

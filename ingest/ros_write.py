@@ -14,6 +14,9 @@ from ingest.ros_decode import BULK_TYPES, Encoding
 from ingest.ros_encode import OutTopic
 from ingest.ros_layout import encode_bulk
 
+#: messages serialised per bulk block (bounds the writer's extra memory)
+BULK_BLOCK = 65_536
+
 Serialize = Callable[[object, str], bytes | memoryview]
 
 
@@ -32,12 +35,22 @@ def merged(
     """
 
     def one(k: int, ot: OutTopic) -> Iterator[tuple[int, int, bytes | memoryview]]:
-        bulk = _bulk(ot, store, serialize, encoding)
-        if bulk is not None:
-            data, size = bulk
-            view = memoryview(data)
-            for i, t in enumerate(ot.t_ns.tolist()):
-                yield t, k, view[i * size : (i + 1) * size]
+        if _bulk_ok(ot, store, serialize, encoding):
+            assert encoding is not None and ot.values is not None
+            times = ot.t_ns.tolist()
+            for start in range(0, len(times), BULK_BLOCK):
+                stop = min(start + BULK_BLOCK, len(times))
+                data, size = encode_bulk(
+                    ot.msgtype,
+                    encoding,
+                    ot.t_ns[start:stop],
+                    ot.frame_id,
+                    ot.values[start:stop],
+                    seq0=start,
+                )
+                view = memoryview(data)
+                for i in range(stop - start):
+                    yield times[start + i], k, view[i * size : (i + 1) * size]
             return
         for t, msg in zip(ot.t_ns.tolist(), ot.make(store, None), strict=True):
             yield t, k, (msg if serialize is None else serialize(msg, ot.msgtype))
@@ -45,20 +58,23 @@ def merged(
     return heapq.merge(*(one(k, ot) for k, ot in enumerate(topics)), key=lambda x: x[0])
 
 
-def _bulk(
+def _bulk_ok(
     ot: OutTopic, store: Typestore | None, serialize: Serialize | None, encoding: Encoding | None
-) -> tuple[bytes, int] | None:
+) -> bool:
+    """True when the bulk bytes of the first and last message equal rosbags' own."""
     if encoding is None or serialize is None or ot.values is None or ot.msgtype not in BULK_TYPES:
-        return None
+        return False
     n = len(ot.t_ns)
     if n == 0:
-        return None
-    data, size = encode_bulk(ot.msgtype, encoding, ot.t_ns, ot.frame_id, ot.values)
+        return False
     for i in {0, n - 1}:
+        data, _ = encode_bulk(
+            ot.msgtype, encoding, ot.t_ns[i : i + 1], ot.frame_id, ot.values[i : i + 1], seq0=i
+        )
         (msg,) = ot.make(store, range(i, i + 1))
-        if bytes(serialize(msg, ot.msgtype)) != data[i * size : (i + 1) * size]:
-            return None
-    return data, size
+        if bytes(serialize(msg, ot.msgtype)) != data:
+            return False
+    return True
 
 
 def check_target(log: FlightLog, path: Path) -> None:

@@ -131,3 +131,24 @@ def test_writer_output_is_ros2_humble_compatible(tmp_path: Path) -> None:
     ros2.write(synth_log(20), tmp_path / "bag")
     text = (tmp_path / "bag" / "metadata.yaml").read_text()
     assert "serialization_format: cdr" in text and "sensor_msgs/msg/Imu" in text
+
+
+def test_bulk_blocks_join_seamlessly(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Small bulk blocks: every message still equals rosbags' view (ROS 1 seq included)."""
+    from rosbags.highlevel import AnyReader
+
+    from ingest import ros1, ros_write
+
+    monkeypatch.setattr(ros_write, "BULK_BLOCK", 7)
+    log = synth_log(30)
+    ros1.write(log, tmp_path / "b.bag")
+    assert log.imu is not None
+    with AnyReader([tmp_path / "b.bag"]) as r:
+        conns = [c for c in r.connections if c.topic == "/imu/data"]
+        msgs = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages(connections=conns)]
+    assert [m.header.seq for m in msgs] == list(range(len(log.imu)))
+    gx = np.array([m.angular_velocity.x for m in msgs])
+    assert np.array_equal(gx, log.imu.data["gyro_b_x_radps"].to_numpy())
+    back = read_log(tmp_path / "b.bag")
+    assert back.imu is not None
+    assert np.array_equal(back.imu.t_ns, log.imu.t_ns)
