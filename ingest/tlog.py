@@ -152,7 +152,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
     boot_id, rec_id = f"{spath}:boot", f"{spath}:recorder"
 
     ins = gnss = imu = None
-    if choice[Role.INS]:
+    if choice[Role.INS] and len(dec["GLOBAL_POSITION_INT"].values):
         names = choice[Role.INS]
         df, w = ins_columns(
             dec["GLOBAL_POSITION_INT"].values,
@@ -167,13 +167,17 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         (name,) = choice[Role.GNSS]
         df, on_unix, w = gnss_columns(dec[name].values, name, spath)
         warnings += w
-        gnss_clock = "unix" if on_unix else "boot"
+        gnss_clock = (
+            ("on the UNIX clock" if on_unix else "on the boot clock")
+            if len(df)
+            else ("absent (time_usec = 0 in every record)")
+        )
         if len(df):
             clock, cid = (
                 (ClockKind.UTC, f"{spath}:gnss_utc") if on_unix else (ClockKind.BOOT, boot_id)
             )
             gnss = _stream(Role.GNSS, df, clock, cid, name, path, warnings)
-    if choice[Role.IMU]:
+    if choice[Role.IMU] and len(dec[choice[Role.IMU][0]].values):
         (name,) = choice[Role.IMU]
         df, on_unix = imu_columns(dec[name].values, name)
         clock, cid = (ClockKind.UTC, f"{spath}:imu_utc") if on_unix else (ClockKind.BOOT, boot_id)
@@ -241,6 +245,7 @@ def _choose_roles(
         if asked is None:
             present = [m for m in options if m in counts]
             if role is Role.INS:
+                # GLOBAL_POSITION_INT is the only timed position: without it there is no INS
                 out[role] = tuple(present) if "GLOBAL_POSITION_INT" in present else ()
             else:
                 out[role] = tuple(present[:1])

@@ -133,7 +133,7 @@ def details(dec: dict[str, Decoded], sc: Scan, sysid: int | None, gnss_time: str
                 out["firmware"] = text
                 break
     if gnss_time:
-        out["gnss_time"] = f"GPS time_usec on the {gnss_time} clock"
+        out["gnss_time"] = f"GPS time_usec {gnss_time}"
     for name, why in NOT_USED.items():
         if name in {message_name(int(i)) for i in np.unique(sc.msgid)}:
             out[f"not_used.{name}"] = why

@@ -274,6 +274,7 @@ def test_mavlink1_frames_and_pymavlink_values(tmp_path: Path) -> None:
     log = read_log(path, fmt="tlog")
     assert log.ins is not None and len(log.ins) == 10
     assert log.sources[0].details["mavlink"] == "1"
+    assert log.gnss is None and log.imu is None
     row = log.ins.data.iloc[3]
     assert row["t_ns"] == 1_300_000_000
     assert row["lat_deg"] == pytest.approx(-35.36, abs=1e-12)
@@ -555,3 +556,22 @@ def test_attitude_slerped_between_samples(tmp_path: Path) -> None:
     np.testing.assert_allclose(d["roll_rad"].iloc[:3], 0.1, atol=1e-6)
     np.testing.assert_allclose(d["rate_b_z_radps"].iloc[:3], 2.5, atol=1e-6)
     assert d.iloc[3:][["roll_rad", "q_nb_w"]].isna().all().all()  # after the last sample
+
+
+def test_all_records_of_a_role_bad(tmp_path: Path) -> None:
+    """Every GLOBAL_POSITION_INT fails its CRC: no INS, one CRC warning, the IMU still read."""
+    path = tmp_path / "allbad.tlog"
+    recs: list[tuple[int, Any]] = []
+    for i in range(5):
+        recs.append((REC0 + i * 100_000, _gpi(1000 + 100 * i)))
+        imu = mavlink.MAVLink_scaled_imu2_message(1000 + 100 * i, 1, 2, -1000, 3, 4, 5, 0, 0, 0, 0)
+        recs.append((REC0 + i * 100_000 + 10, imu))
+    offsets = crafted_tlog(path, recs)
+    data = bytearray(path.read_bytes())
+    for off in offsets[::2]:
+        data[off + 8 + 10 + 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    log = read_log(path)
+    assert log.ins is None and log.imu is not None and len(log.imu) == 5
+    (crc,) = [w for w in log.warnings if w.kind is WarningKind.CRC]
+    assert crc.count == 5 and crc.offset == offsets[0]

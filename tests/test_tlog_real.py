@@ -241,6 +241,10 @@ def test_fs_batt_gnss_never_fixed(real_logs: Path, tmp_path: Path) -> None:
     assert log.ins.data["roll_rad"].notna().all()
     assert log.imu is not None and len(log.imu) == 27
     assert log.sources[0].details["firmware"] == "APM:Copter V3.4-dev (a3c91424)"
+    assert (
+        log.sources[0].details["gnss_time"]
+        == "GPS time_usec absent (time_usec = 0 in every record)"
+    )
     # SYSTEM_TIME has time_unix_usec 0 throughout: no boot -> UTC link is invented
     assert not [lk for lk in log.clock_links if lk.to_clock is ClockKind.UTC]
 
