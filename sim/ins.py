@@ -107,74 +107,79 @@ def run(
     aid_k = aiding.k.tolist() if aiding is not None else []
     next_k = aid_k[0] if aid_k else -1
     outage_steps = 2 * (aid_k[1] - aid_k[0]) if len(aid_k) > 1 else 2
-    j = 0
-    for k in range(n + 1):
-        if k % output_every == 0:
-            out[j] = (lat, lon, h, vn, ve, vd, aw, ax, ay, az)
-            j += 1
-        if k == n:
+    progress_every = max(1, PROGRESS_EVERY // output_every)
+    last = n_out - 1
+    for j in range(n_out):
+        out[j] = (lat, lon, h, vn, ve, vd, aw, ax, ay, az)
+        if j == last:
             break
-        if progress is not None and k % PROGRESS_EVERY == 0 and k:
-            progress(PROGRESS_EVERY)
-        sl, cl = sin(lat), cos(lat)
-        s2 = sl * sl
-        den = 1.0 - e2 * s2
-        sq = sqrt(den)
-        rn = a_m / sq
-        rm = rn * (1.0 - e2) / den + d_r + h
-        rn += d_r + h
-        if k == next_k:
-            assert aiding is not None
-            q_k = rotation.multiply(np.array([aw, ax, ay, az]), rotation.multiply(q0_nb, b_cum[k]))
-            cvn, cve, cwn, cwe, cpn, cpe = _corrections(
-                aiding, next_i, q_k, dtheta[k] / dt_s, lat, lon, h, vn, ve, rm, rn, cl
+        if progress is not None and j and j % progress_every == 0:
+            progress(progress_every * output_every)
+        for k in range(j * output_every, (j + 1) * output_every):
+            sl, cl = sin(lat), cos(lat)
+            s2 = sl * sl
+            den = 1.0 - e2 * s2
+            sq = sqrt(den)
+            rn = a_m / sq
+            rm = rn * (1.0 - e2) / den + d_r + h
+            rn += d_r + h
+            if k == next_k:
+                assert aiding is not None
+                q_k = rotation.multiply(
+                    np.array([aw, ax, ay, az]), rotation.multiply(q0_nb, b_cum[k])
+                )
+                cvn, cve, cwn, cwe, cpn, cpe = _corrections(
+                    aiding, next_i, q_k, dtheta[k] / dt_s, lat, lon, h, vn, ve, rm, rn, cl
+                )
+                next_i += 1
+                next_k = aid_k[next_i] if next_i < len(aid_k) else -1
+            elif next_i > 0 and k - aid_k[next_i - 1] > outage_steps:
+                cvn = cve = cwn = cwe = cpn = cpe = 0.0  # outage: free inertial until the next fix
+            wie_n, wie_d = om * cl, -om * sl
+            wen_n, wen_e, wen_d = ve / rn, -vn / rm, -ve * sl / (cl * rn)
+            # navigation-frame rotation q(−ω_in dt), small-angle series (|ω_in dt| < 1e-4)
+            pn = -(wie_n + wen_n + cwn) * dt_s
+            pe = -(wen_e + cwe) * dt_s
+            pd = -(wie_d + wen_d) * dt_s
+            t2 = pn * pn + pe * pe + pd * pd
+            qw = 1.0 - t2 / 8.0
+            kk = 0.5 - t2 / 48.0
+            qx, qy, qz = kk * pn, kk * pe, kk * pd
+            # rotate u_k by A_k
+            x, y, z = ux[k], uy[k], uz[k]
+            tx = 2.0 * (ay * z - az * y)
+            ty = 2.0 * (az * x - ax * z)
+            tz = 2.0 * (ax * y - ay * x)
+            dvn = x + aw * tx + (ay * tz - az * ty)
+            dve = y + aw * ty + (az * tx - ax * tz)
+            dvd = z + aw * tz + (ax * ty - ay * tx)
+            # A_{k+1} = q_n ⊗ A_k
+            aw, ax, ay, az = (
+                qw * aw - qx * ax - qy * ay - qz * az,
+                qw * ax + qx * aw + qy * az - qz * ay,
+                qw * ay - qx * az + qy * aw + qz * ax,
+                qw * az + qx * ay - qy * ax + qz * aw,
             )
-            next_i += 1
-            next_k = aid_k[next_i] if next_i < len(aid_k) else -1
-        elif next_i > 0 and k - aid_k[next_i - 1] > outage_steps:
-            cvn = cve = cwn = cwe = cpn = cpe = 0.0  # outage: free inertial until the next fix
-        wie_n, wie_d = om * cl, -om * sl
-        wen_n, wen_e, wen_d = ve / rn, -vn / rm, -ve * sl / (cl * rn)
-        # navigation-frame rotation q(−ω_in dt), small-angle series (|ω_in dt| < 1e-4)
-        pn = -(wie_n + wen_n + cwn) * dt_s
-        pe = -(wen_e + cwe) * dt_s
-        pd = -(wie_d + wen_d) * dt_s
-        t2 = pn * pn + pe * pe + pd * pd
-        qw = 1.0 - t2 / 8.0
-        kk = 0.5 - t2 / 48.0
-        qx, qy, qz = kk * pn, kk * pe, kk * pd
-        # rotate u_k by A_k
-        x, y, z = ux[k], uy[k], uz[k]
-        tx = 2.0 * (ay * z - az * y)
-        ty = 2.0 * (az * x - ax * z)
-        tz = 2.0 * (ax * y - ay * x)
-        dvn = x + aw * tx + (ay * tz - az * ty)
-        dve = y + aw * ty + (az * tx - ax * tz)
-        dvd = z + aw * tz + (ax * ty - ay * tx)
-        # A_{k+1} = q_n ⊗ A_k
-        aw, ax, ay, az = (
-            qw * aw - qx * ax - qy * ay - qz * az,
-            qw * ax + qx * aw + qy * az - qz * ay,
-            qw * ay - qx * az + qy * aw + qz * ax,
-            qw * az + qx * ay - qy * ax + qz * aw,
-        )
-        # gravity and Coriolis
-        hh = h / a_m
-        g = ge * (1.0 + kso * s2) / sq * (1.0 - 2.0 * hh * (fmf - f2 * s2) + 3.0 * hh * hh) + d_g
-        wn, we, wd = 2.0 * wie_n + wen_n, wen_e, 2.0 * wie_d + wen_d
-        vn1 = vn + dvn - (we * vd - wd * ve) * dt_s + cvn * dt_s
-        ve1 = ve + dve - (wd * vn - wn * vd) * dt_s + cve * dt_s
-        vd1 = vd + dvd + (g - (wn * ve - we * vn)) * dt_s
-        dh = -0.5 * (vd + vd1) * dt_s
-        if baro is not None:
-            e = h - baro[k]
-            dh -= c1 * e * dt_s
-            vd1 += (c2 * e + acc_b) * dt_s
-            acc_b += c3 * e * dt_s
-        lat += (0.5 * (vn + vn1) + cpn) * dt_s / rm
-        lon += (0.5 * (ve + ve1) + cpe) * dt_s / (rn * cl)
-        h += dh
-        vn, ve, vd = vn1, ve1, vd1
+            # gravity and Coriolis
+            hh = h / a_m
+            g = (
+                ge * (1.0 + kso * s2) / sq * (1.0 - 2.0 * hh * (fmf - f2 * s2) + 3.0 * hh * hh)
+                + d_g
+            )
+            wn, we, wd = 2.0 * wie_n + wen_n, wen_e, 2.0 * wie_d + wen_d
+            vn1 = vn + dvn - (we * vd - wd * ve) * dt_s + cvn * dt_s
+            ve1 = ve + dve - (wd * vn - wn * vd) * dt_s + cve * dt_s
+            vd1 = vd + dvd + (g - (wn * ve - we * vn)) * dt_s
+            dh = -0.5 * (vd + vd1) * dt_s
+            if baro is not None:
+                e = h - baro[k]
+                dh -= c1 * e * dt_s
+                vd1 += (c2 * e + acc_b) * dt_s
+                acc_b += c3 * e * dt_s
+            lat += (0.5 * (vn + vn1) + cpn) * dt_s / rm
+            lon += (0.5 * (ve + ve1) + cpe) * dt_s / (rn * cl)
+            h += dh
+            vn, ve, vd = vn1, ve1, vd1
 
     a_out = out[:, 6:10]
     q_out = rotation.multiply(

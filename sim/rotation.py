@@ -107,19 +107,31 @@ def to_dcm(q: np.ndarray) -> np.ndarray:
     )
 
 
-def cumulative_product(q: np.ndarray) -> np.ndarray:
+def cumulative_product(q: np.ndarray, block: int = 512) -> np.ndarray:
     """Running products P_k = q_0 ⊗ q_1 ⊗ … ⊗ q_{k−1}, shape (n + 1, 4), P_0 = identity.
 
-    Computed by a parallel prefix scan (log₂ n vectorised passes), renormalised at the end.
+    Blocked scan: the products inside blocks of ``block`` elements are accumulated for all
+    blocks at once (``block`` vectorised steps), then each block is prefixed by the product
+    of the blocks before it. Renormalised at the end.
     """
     n = q.shape[0]
+    n_blocks = -(-n // block)
+    padded = np.zeros((n_blocks * block, 4))
+    padded[:, 0] = 1.0
+    padded[:n] = q
+    grid = padded.reshape(n_blocks, block, 4)
+    inner = np.empty_like(grid)
+    inner[:, 0] = grid[:, 0]
+    for i in range(1, block):
+        inner[:, i] = multiply(inner[:, i - 1], grid[:, i])
+    # product of all blocks before block b (sequential over blocks, in plain arrays)
+    before = np.empty((n_blocks, 4))
+    before[0] = (1.0, 0.0, 0.0, 0.0)
+    for b in range(1, n_blocks):
+        before[b] = multiply(before[b - 1], inner[b - 1, -1])
+    full = multiply(before[:, None, :], inner).reshape(-1, 4)[:n]
     out = np.empty((n + 1, 4))
     out[0] = (1.0, 0.0, 0.0, 0.0)
-    out[1:] = q
-    step = 1
-    while step <= n:
-        # out[i] ← out[i − step] ⊗ out[i] for i ≥ step (Hillis–Steele inclusive scan)
-        out[step:] = multiply(out[:-step].copy(), out[step:])
-        step *= 2
+    out[1:] = full
     out /= np.linalg.norm(out, axis=-1, keepdims=True)
     return out
