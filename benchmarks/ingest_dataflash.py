@@ -6,11 +6,14 @@ the same run:
 
 * navcert ``read_log``: wall time, messages/s, peak traced memory (tracemalloc; numpy
   allocations included), next to the file size and the size of the streams it returns;
+* navcert's record index alone (no streams kept): its peak memory is bounded by the scan
+  chunk, whatever the file size;
 * pymavlink ``DFReader_binary`` + ``recv_match()`` over every message (the baseline), with
   its messages/s and peak traced memory;
 
 and prints the ratio. Run: ``.venv/bin/python benchmarks/ingest_dataflash.py [--messages N]
-[--pymavlink-limit N]`` (a limit stops the baseline after N messages and reports its rate).
+[--pymavlink-limit N]`` (a limit stops the baseline after N messages; its rate then
+leaves out pymavlink's indexing time, which favours pymavlink).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import pandas as pd
 from pymavlink.DFReader import DFReader_binary
 
 from ingest import ClockKind, FlightLog, Role, Stream, read_log, write_log
+from ingest.dataflash_scan import open_buffer, scan
 
 IMU_HZ, INS_HZ, GNSS_HZ = 100, 10, 5
 MSGS_PER_S = IMU_HZ + 4 * INS_HZ + 2 * GNSS_HZ  # IMU; XKF1+XKQ+POS+NCF1; GPS+GPA
@@ -97,21 +101,35 @@ def bench_navcert(path: Path) -> tuple[float, int, int, int]:
     return dt, sum(log.sources[0].messages.values()), peak, kept
 
 
-def bench_pymavlink(path: Path, limit: int | None) -> tuple[float, int, int]:
-    """(seconds, messages read, peak traced bytes) of DFReader_binary + recv_match()."""
+def bench_index_only(path: Path) -> tuple[float, int]:
+    """(seconds, peak traced bytes) of indexing the file while keeping no message's offsets."""
     tracemalloc.start()
     t0 = time.perf_counter()
-    count = 0
+    buf, _ = open_buffer(path)
+    scan(path, buf, set())
+    dt = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return dt, peak
+
+
+def bench_pymavlink(path: Path, limit: int | None) -> tuple[float, float, int, int]:
+    """(index seconds, loop seconds, messages read, peak traced bytes) of pymavlink's
+    ``DFReader_binary`` (its constructor builds the index) + a ``recv_match()`` loop."""
+    tracemalloc.start()
     with contextlib.redirect_stderr(io.StringIO()):
+        t0 = time.perf_counter()
         reader = DFReader_binary(str(path), zero_time_base=True)
+        t1 = time.perf_counter()
+        count = 0
         while reader.recv_match() is not None:
             count += 1
             if limit is not None and count >= limit:
                 break
-    dt = time.perf_counter() - t0
+        t2 = time.perf_counter()
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    return dt, count, peak
+    return t1 - t0, t2 - t1, count, peak
 
 
 def main() -> None:
@@ -136,11 +154,21 @@ def main() -> None:
             f"file {size / 1e6:.1f} MB)"
         )
         assert n_msgs >= n_data
-        pdt, pcount, ppeak = bench_pymavlink(path, args.pymavlink_limit)
-        prate = pcount / pdt
+        idt, ipeak = bench_index_only(path)
         print(
-            f"pymavlink recv_match: {pcount:>9,} messages in {pdt:7.2f} s = {prate:12,.0f} msg/s; "
-            f"peak traced {ppeak / 1e6:7.1f} MB"
+            f"navcert  index only: {idt:7.2f} s, peak traced {ipeak / 1e6:7.1f} MB "
+            f"(chunk-bounded: the part of the cost that does not grow with the streams kept)"
+        )
+        p_index, p_loop, pcount, ppeak = bench_pymavlink(path, args.pymavlink_limit)
+        if args.pymavlink_limit is None:
+            prate = pcount / (p_index + p_loop)
+            basis = "index + loop over every message"
+        else:  # a partial loop: leave the index out, which favours pymavlink
+            prate = pcount / p_loop
+            basis = f"loop over the first {pcount:,} messages, index time left out"
+        print(
+            f"pymavlink recv_match: {pcount:>9,} messages; index {p_index:.2f} s, loop "
+            f"{p_loop:.2f} s = {prate:12,.0f} msg/s ({basis}); peak traced {ppeak / 1e6:.1f} MB"
         )
         print(f"ratio (navcert / pymavlink messages per second): {rate / prate:.1f}x")
 
