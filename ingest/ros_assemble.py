@@ -187,10 +187,13 @@ def quat_cols(q_nb: np.ndarray) -> Cols:
 def imu_cols(td: TopicData) -> Cols:
     """Imu / navcert.Imu → gyro_b_*_radps, accel_b_*_mps2 (FRD)."""
     if td.msgtype == IMU:
-        a = attitude_cols(td)
+        rate_ok = _provided(td.col("angular_velocity_covariance.0"))[:, None]
+        gyro = np.where(rate_ok, flu_to_frd(td.cols(*_xyz("angular_velocity"))), np.nan)
+        acc_ok = _provided(td.col("linear_acceleration_covariance.0"))[:, None]
+        acc = np.where(acc_ok, flu_to_frd(td.cols(*_xyz("linear_acceleration"))), np.nan)
         return {
-            **{f"gyro_b_{ax}_radps": a[f"rate_b_{ax}_radps"] for ax in "xyz"},
-            **{f"accel_b_{ax}_mps2": a[f"fsp_b_{ax}_mps2"] for ax in "xyz"},
+            **{f"gyro_b_{ax}_radps": gyro[:, i] for i, ax in enumerate("xyz")},
+            **{f"accel_b_{ax}_mps2": acc[:, i] for i, ax in enumerate("xyz")},
         }
     if td.msgtype == J_IMU:
         return {

@@ -129,8 +129,15 @@ def require(log: FlightLog, role: Role) -> Stream:
 
 def _decode(c: Container, topics: set[str], warnings: list[IngestWarning]) -> dict[str, TopicData]:
     types = {t.topic: t.msgtype for t in c.topics}
+    counts = {t.topic: t.count for t in c.topics}
     decoders = {
-        t: TopicDecoder(t, types[t], c.encodings.get(t, "cdr"), c.topic_stores.get(t, c.typestore))
+        t: TopicDecoder(
+            t,
+            types[t],
+            c.encodings.get(t, "cdr"),
+            c.topic_stores.get(t, c.typestore),
+            expected=counts.get(t, 0),
+        )
         for t in topics
     }
     bad: dict[str, list[DecodeError]] = {t: [] for t in topics}

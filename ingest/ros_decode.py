@@ -217,7 +217,15 @@ def _getter(path: str) -> Callable[[Any], Any]:
 class TopicDecoder:
     """Accumulates raw messages of one topic and decodes them in batches (see module doc)."""
 
-    def __init__(self, topic: str, msgtype: str, encoding: Encoding, typestore: Typestore | None):
+    def __init__(
+        self,
+        topic: str,
+        msgtype: str,
+        encoding: Encoding,
+        typestore: Typestore | None,
+        expected: int = 0,
+    ):
+        """``expected``: message count from the container's index, to preallocate."""
         if msgtype not in SUPPORTED_TYPES:
             raise ValueError(f"no decoder for {msgtype}")
         self.topic = topic
@@ -229,8 +237,9 @@ class TopicDecoder:
         self._recv: list[int] = []
         self._recv_done = array("q")
         self.errors: list[DecodeError] = []
-        self._out_vals: list[np.ndarray] = []
-        self._out_stamp: list[np.ndarray] = []
+        self._vals = np.empty((max(expected, 0), len(kept_names(msgtype))))
+        self._stamp = np.empty(max(expected, 0), dtype=np.int64)
+        self._rows = 0  # rows filled in _vals/_stamp
         self._count = 0
         self._frame_id = ""
         self._bulk = 0
@@ -249,8 +258,7 @@ class TopicDecoder:
     def finish(self) -> TopicData:
         """Decode what is queued and return the topic's columns."""
         self._flush()
-        vals = np.concatenate(self._out_vals) if self._out_vals else np.empty((0, len(self._keep)))
-        stamp = np.concatenate(self._out_stamp) if self._out_stamp else np.empty(0, dtype=np.int64)
+        vals, stamp = self._vals[: self._rows], self._stamp[: self._rows]
         recv = np.frombuffer(self._recv_done, dtype=np.int64).copy()
         return TopicData(
             self.topic, self.msgtype, vals, stamp, recv, self._frame_id, self._bulk, self._slow
@@ -275,10 +283,24 @@ class TopicDecoder:
             if not ok.all():
                 vals, stamp = vals[ok], stamp[ok]
                 recv = [r for r, k in zip(recv, ok, strict=True) if k]
-        self._out_vals.append(np.ascontiguousarray(vals[:, self._keep]))
-        self._out_stamp.append(stamp)
+        self._store(vals[:, self._keep], stamp)
         self._recv_done.extend(recv)
         self._count += len(raws)
+
+    def _store(self, vals: np.ndarray, stamp: np.ndarray) -> None:
+        """Append decoded rows, growing the preallocated arrays when the index undercounted."""
+        end = self._rows + len(stamp)
+        if end > len(self._stamp):
+            cap = max(end, 2 * len(self._stamp), BATCH)
+            grown = np.empty((cap, self._vals.shape[1]))
+            grown[: self._rows] = self._vals[: self._rows]
+            self._vals = grown
+            self._stamp = np.concatenate(
+                [self._stamp[: self._rows], np.empty(cap - self._rows, np.int64)]
+            )
+        self._vals[self._rows : end] = vals
+        self._stamp[self._rows : end] = stamp
+        self._rows = end
 
     def _deserialize(self, raw: bytes, index: int) -> Any:
         assert self.typestore is not None
