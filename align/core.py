@@ -55,6 +55,8 @@ class AlignOptions:
     - ``max_offset_search_s``: half-width of the offset search around the nominal conversion.
     - ``ros_time_is_gps``: ROS stamps are on GPS time (else UTC-like, the ROS convention).
     - ``highpass_s``: window of the moving average removed before the fine clock fit.
+    - ``fit_ins_errors``: fit the velocity-error shapes of a heading error and accelerometer
+      biases alongside the clock (in steady turns they mimic a clock offset).
     - ``verify_shared_clock``: also match the motion when the clocks are known, and warn
       when the data disagree with the clocks by more than 3σ + 20 ms (typically the GNSS
       latency of an autopilot log, whose GPS records are stamped on arrival).
@@ -70,8 +72,9 @@ class AlignOptions:
     max_sigma_h_m: float = 50.0
     max_offset_search_s: float = 10.0
     ros_time_is_gps: bool = False
-    highpass_s: float = 30.0
+    highpass_s: float = 120.0
     verify_shared_clock: bool = True
+    fit_ins_errors: bool = True
     estimate_shared_latency: bool = False
 
 
@@ -229,17 +232,20 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     q = quat_nb(ins.data)
     rate_cols = ins.data[list(RATE_COLS)].to_numpy(np.float64) if ins.has(*RATE_COLS) else None
     vel_match = vel_ins
+    C_all = None
+    if q is not None:
+        good = np.isfinite(q).all(axis=1)
+        C_all = np.full((len(ins), 3, 3), np.nan)
+        C_all[good] = Rotation.from_quat(q[good], scalar_first=True).as_matrix()
     if np.any(lever != 0):
-        if q is None:
+        if C_all is None:
             raise AlignmentError(
                 f"{_files(log)}: a lever arm {tuple(lever)} m is given but the INS stream "
                 f"({ins.source}) has no attitude to rotate it"
             )
         # the reference sees the antenna: match its velocity, v + C_nb (ω × l)
-        good = np.isfinite(q).all(axis=1)
-        C_all = np.full((len(ins), 3, 3), np.nan)
-        C_all[good] = Rotation.from_quat(q[good], scalar_first=True).as_matrix()
         vel_match = vel_ins + lever_arm_offsets(C_all, lever, rate_cols)[1]
+    timing = replace(timing, C_nb_ins=C_all)
     clock, w4 = relate(timing, llh_ins, vel_match, ref, opt, _files(log))
     warns += w4
     nom = timing.t_ins_nominal_ns

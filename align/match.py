@@ -186,8 +186,13 @@ def fine_fit(
     drift0_ppm: float = 0.0,
     fit_drift: bool = True,
     max_gap_s: float = 1.0,
+    nuisance: np.ndarray | None = None,
 ) -> tuple[float, float, float, float, int, float, bool]:
-    """Gauss–Newton on (δ, d); returns δ, σδ, d_ppm, σd_ppm, epochs used, rms, drift fitted."""
+    """Gauss–Newton on (δ, d); returns δ, σδ, d_ppm, σd_ppm, epochs used, rms, drift fitted.
+
+    ``nuisance`` (n, k, q): velocity-error signatures at the INS samples, fitted alongside
+    with free coefficients (see :func:`ins_error_signatures`).
+    """
     a_ins = np.gradient(v_ins, t_ins, axis=0)
     off, drift = offset0, drift0_ppm
     use = np.ones(t_ref.shape[0], bool)
@@ -207,6 +212,11 @@ def fine_fit(
         ai = np.stack([np.interp(tqs, t_ins, a_ins[:, i]) for i in range(v_ins.shape[1])], axis=1)
         r = v_ref[sel] - vi
         J = np.stack([ai / k, ai * ((tqs - t_mid) * 1e-6 / k)[:, None]], axis=2)[:, :, :npar]
+        if nuisance is not None:
+            q = nuisance.shape[2]
+            flat = nuisance.reshape(nuisance.shape[0], -1)
+            nz = np.stack([np.interp(tqs, t_ins, flat[:, i]) for i in range(flat.shape[1])], 1)
+            J = np.concatenate((J, nz.reshape(-1, nuisance.shape[1], q)), axis=2)
         # projecting out slow INS errors: high-pass residual and Jacobian alike
         seg = _segments(trs)
         rh = highpass(r, seg, trs, highpass_s)
@@ -214,7 +224,8 @@ def fine_fit(
         wv = w_ref[sel]
         N = np.einsum("m,mip,miq->pq", wv, Jh, Jh)
         g = np.einsum("m,mip,mi->p", wv, Jh, rh)
-        if np.linalg.cond(N) > 1e14:
+        scale = np.sqrt(np.diag(N))
+        if not np.all(scale > 0) or np.linalg.cond(N / np.outer(scale, scale)) > 1e12:
             raise NoMotionError("velocity differences do not depend on the offset (no motion)")
         dx = -np.linalg.solve(N, g)
         off += float(dx[0])
@@ -228,7 +239,7 @@ def fine_fit(
         res = rh + np.einsum("mip,p->mi", Jh, dx)
         s2 = float(np.einsum("m,mi,mi->", wv, res, res)) / max(res.size - npar, 1)
         cov = np.full((2, 2), np.inf)
-        cov[:npar, :npar] = np.linalg.inv(N) * s2
+        cov[:npar, :npar] = (np.linalg.inv(N) * s2)[:npar, :npar]
         if res.shape[0] > 3:
             num = float(np.sum(res[1:] * res[:-1]))
             den = float(np.sum(res * res))
@@ -257,9 +268,10 @@ def match_clocks(
     *,
     window_s: float,
     wide: bool,
-    highpass_s: float = 30.0,
+    highpass_s: float = 120.0,
     given_drift_ppm: float | None = None,
     max_gap_s: float = 1.0,
+    nuisance: np.ndarray | None = None,
 ) -> MatchResult:
     """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, k) m/s, σ (m,).
 
@@ -291,6 +303,7 @@ def match_clocks(
         t_mid,
         highpass_s=highpass_s,
         max_gap_s=max_gap_s,
+        nuisance=nuisance,
         drift0_ppm=drift0,
         fit_drift=fit_drift,
     )
@@ -305,6 +318,7 @@ def match_clocks(
             t_mid,
             highpass_s=highpass_s,
             max_gap_s=max_gap_s,
+            nuisance=nuisance,
             drift0_ppm=0.0,
             fit_drift=False,
         )
@@ -315,3 +329,26 @@ def match_clocks(
             f"{coarse:+.3f} s, fine {off:+.3f} s); the flight needs speed or heading changes"
         )
     return MatchResult(off, sig_off, drift, sig_d, fitted, amb, offsets, cost, n_used, rms, coarse)
+
+
+def ins_error_signatures(
+    t_ins: np.ndarray, v_ins: np.ndarray, C_nb: np.ndarray | None
+) -> np.ndarray:
+    """Velocity-error shapes of the INS errors that mimic a clock offset in turns, (n, 3, q).
+
+    A heading error ψ makes the INS velocity error ψ·(ẑ × v) and an accelerometer bias b
+    (body) the error ∫ C_nb b dt; in a steady turn both are proportional to the
+    acceleration, exactly like a timing error v(t − τ) − v(t) ≈ −a τ (a 35 µg bias in a
+    rate-one-half turn at 230 m/s equals 2 ms). Fitting them alongside the offset leaves the
+    offset to what only a timing error explains (turn entries and exits, speed changes).
+    Columns: ẑ × v, then ∫ C_nb e_j dt for j = x, y, z when the attitude is known.
+    """
+    z_cross_v = np.stack([-v_ins[:, 1], v_ins[:, 0], np.zeros(v_ins.shape[0])], axis=1)
+    cols = [z_cross_v]
+    if C_nb is not None and np.isfinite(C_nb).all():
+        dt = np.diff(t_ins)[:, None, None]
+        mid = 0.5 * (C_nb[1:] + C_nb[:-1]) * dt
+        integ = np.concatenate((np.zeros((1, 3, 3)), np.cumsum(mid, axis=0)))
+        cols += [integ[:, :, j] for j in range(3)]
+    out: np.ndarray = np.stack(cols, axis=2)
+    return out

@@ -14,7 +14,7 @@ import numpy as np
 from align.clock import fit_link
 from align.errors import AlignmentError
 from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
-from align.match import NoMotionError, match_clocks, wide_search
+from align.match import NoMotionError, ins_error_signatures, match_clocks, wide_search
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.timesys import gps_range_text
@@ -40,6 +40,7 @@ class Timing:
     ref_usable: np.ndarray  # (m,) bool
     t_gnss_nominal_ns: np.ndarray | None  # reference epochs by the GNSS stream's own clock
     shared: bool  # same recorder clock as the INS, or linked to it
+    C_nb_ins: np.ndarray | None = None  # INS attitude at its samples (n, 3, 3), if logged
 
 
 def _mid_ns(t: Timing, prior_ns: int) -> int:
@@ -93,6 +94,10 @@ def _match(
     tr, v_ref, s_ref = tr[good_r], v_ref[good_r][:, axes], s_ref[good_r]
     if ti.shape[0] < 3 or tr.shape[0] < 3:
         raise AlignmentError(f"{files}: too few INS or reference velocities to match the clocks")
+    nuisance = None
+    if opt.fit_ins_errors:
+        C = t.C_nb_ins[good_i] if t.C_nb_ins is not None else None
+        nuisance = np.nan_to_num(ins_error_signatures(ti, vel_ins[good_i], C))[:, axes, :]
     lo_i = int(t.t_ins_nominal_ns[0]) + prior_ns
     hi_i = int(t.t_ins_nominal_ns[-1]) + prior_ns
     w_ns = round(window_s * NS_PER_S)
@@ -118,6 +123,7 @@ def _match(
             highpass_s=opt.highpass_s,
             given_drift_ppm=given_drift_ppm,
             max_gap_s=opt.max_interp_gap_s,
+            nuisance=nuisance,
         )
     except NoMotionError as err:
         raise AlignmentError(
