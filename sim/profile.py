@@ -219,7 +219,7 @@ def _an148_plan(cfg: SimConfig) -> tuple[_Plan, float]:
     t_touch = d - STOP_S - ROLLOUT_S
     t_app = t_touch - APPROACH_S
     t_d = t_app - t_desc
-    t_slow = min(t_d, t_app - speed_change)
+    t_slow = max(t_d, t_app - speed_change)  # slow down late in the descent
     if t_d < t_cruise + 60.0:
         raise SimConfigError("duration_s", f"{d:.0f} s is too short for the an148 profile")
     plan.phases.append((t_cruise, t_d, 2))

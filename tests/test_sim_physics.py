@@ -150,3 +150,33 @@ def test_turns_are_coordinated_with_limited_roll_rate() -> None:
     # level flight in the turns: the body z specific force carries g / cos φ
     i = int(np.argmax(roll))
     assert -traj["fsp_b_z_mps2"].iloc[i] == pytest.approx(9.81 / np.cos(roll[i]), rel=0.01)
+
+
+def test_an148_profile_shape() -> None:
+    """Default An-148 flight: ground, climb to 10.6 km, test pattern with turns, landing."""
+    cfg = SimConfig(profile="an148", imu_rate_hz=10, ins_rate_hz=1, seed=2).without_errors()
+    traj = simulate(cfg).truth.trajectory
+    assert cfg.duration_s == 9000.0
+    phases = traj["phase"].to_numpy()
+    assert set(phases) == {"ground", "climb", "cruise", "turn", "descent"}
+    speed = np.hypot(traj["vel_n_mps"], traj["vel_e_mps"]).to_numpy()
+    alt = traj["alt_m"].to_numpy()
+    assert speed[0] == 0.0 and speed[-1] == pytest.approx(0.0, abs=1e-9)
+    assert alt[0] == cfg.ground_alt_m and alt[-1] == pytest.approx(cfg.ground_alt_m, abs=0.01)
+    assert alt.max() == pytest.approx(cfg.cruise_alt_m, abs=1.0)
+    assert speed.max() == pytest.approx(cfg.speed_mps, abs=1e-6)
+    pitch = np.degrees(traj["pitch_rad"].to_numpy())
+    assert pitch.max() < 12.0 and pitch.min() > -5.0
+    yaw = np.degrees(np.unwrap(traj["yaw_rad"].to_numpy()))
+    turns = np.abs(np.diff(yaw)).sum()
+    assert turns > 4 * 180 + 4 * 90 + 2 * 45  # racetrack, box and dog-leg at least once
+
+
+def test_corrected_mode_with_lever_arm_is_exact_without_errors() -> None:
+    cfg = SimConfig(
+        profile="racetrack", duration_s=1200, imu_rate_hz=20, ins_rate_hz=10, gnss_rate_hz=5,
+        mode="corrected", omega0_radps=2e-3, lever_arm_b_m=(5.0, -1.0, -2.0),
+    ).without_errors()  # fmt: skip
+    e = simulate(cfg).truth.errors
+    assert np.abs(e[["dpos_n_m", "dpos_e_m", "dpos_d_m"]].to_numpy()).max() < 1e-4
+    assert np.abs(e[["tilt_n_rad", "tilt_e_rad", "tilt_d_rad"]].to_numpy()).max() < 1e-10
