@@ -1,0 +1,118 @@
+"""Benchmark ``navcert process`` end to end (on demand; not part of the test suite).
+
+Cases, each in a fresh process (so peak RSS is its own):
+  1. the committed 20-minute sample (``sample_logs/an148_20min/flight.bin``), target < 10 s;
+  2. a 3-hour an148-style flight simulated here (INS 50 Hz, reference 5 Hz) written as
+     DataFlash, target < 60 s.
+For each, the full run (HTML + PDF + JSON + Parquet) is timed beside a baseline measured in
+the same run: the same pipeline writing ``report.json`` only (no figures, HTML or PDF), so
+the ratio shows what the rendered report costs. Prints stage timings, wall time, peak RSS.
+
+    .venv/bin/python benchmarks/process.py [--skip-long]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import resource
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLE = REPO / "sample_logs" / "an148_20min" / "flight.bin"
+
+
+def _json_only(ins: str, out: str) -> dict[str, Any]:
+    """Baseline: ingest → align → estimate → report.json only."""
+    from align import AlignOptions, align
+    from estimate.smoother import run
+    from ingest import load_flight
+    from report.atomic import atomic_write_dir
+    from report.build import build_report, inputs_from_sources
+    from report.criteria import load_criteria
+    from report.jsonout import report_json_bytes
+
+    t: dict[str, float] = {}
+    t0 = time.perf_counter()
+    crit = load_criteria()
+    log = load_flight(ins)
+    t["ingest"] = time.perf_counter() - t0
+    pair = align(log, AlignOptions())
+    t["align"] = time.perf_counter() - t0 - sum(t.values())
+    est = run(pair)
+    t["estimate"] = time.perf_counter() - t0 - sum(t.values())
+    r = build_report(
+        pair, est.headline, est.by_model, crit, inputs=inputs_from_sources(log.sources)
+    )
+    atomic_write_dir(out, {"report.json": report_json_bytes(r)})
+    t["report"] = time.perf_counter() - t0 - sum(t.values())
+    return t
+
+
+def _full(ins: str, out: str) -> dict[str, float]:
+    from navcert.pipeline import process_flight
+
+    return dict(process_flight(ins, None, out).timings_s)
+
+
+def _case(kind: str, ins: str, out: str, q: Any) -> None:
+    t0 = time.perf_counter()
+    timings = _full(ins, out) if kind == "full" else _json_only(ins, out)
+    wall = time.perf_counter() - t0
+    q.put((timings, wall, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0))
+
+
+def _run(kind: str, ins: Path, out: Path) -> tuple[dict[str, float], float, float]:
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_case, args=(kind, str(ins), str(out), q))
+    p.start()
+    res = q.get()
+    p.join()
+    return res  # type: ignore[no-any-return]
+
+
+def _simulate_long(dir_: Path) -> Path:
+    from sim import SimConfig, simulate, write_flight
+
+    t0 = time.perf_counter()
+    flight = simulate(SimConfig(profile="an148", duration_s=3 * 3600.0, seed=5))
+    write_flight(flight, dir_, formats=("dataflash",), imu=False, truth=False)
+    print(f"  (simulated and wrote the 3-hour flight in {time.perf_counter() - t0:.1f} s)")
+    return dir_ / "flight.bin"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--skip-long", action="store_true", help="only the 20-minute sample")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="navcert-bench-"))
+    cases = [("20-minute sample", SAMPLE, 10.0)]
+    try:
+        if not args.skip_long:
+            cases.append(("3-hour flight", _simulate_long(tmp / "long"), 60.0))
+        for name, ins, target in cases:
+            print(f"\n{name}: {ins}")
+            base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
+            full_t, full_wall, full_rss = _run("full", ins, tmp / f"{name}-full")
+            stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
+            print(f"  full run      {full_wall:7.2f} s  peak RSS {full_rss:7.0f} MiB  ({stages})")
+            b_stages = ", ".join(f"{k} {v:.2f} s" for k, v in base_t.items())
+            print(f"  baseline JSON {base_wall:7.2f} s  peak RSS {base_rss:7.0f} MiB  ({b_stages})")
+            print(
+                f"  full / baseline = {full_wall / base_wall:.2f}; "
+                f"target {target:.0f} s: {'met' if full_wall < target else 'MISSED'} "
+                f"({full_wall / target:.2f} of target)"
+            )
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
