@@ -159,7 +159,7 @@ def test_an148_profile_shape() -> None:
     assert cfg.duration_s == 9000.0
     phases = traj["phase"].to_numpy()
     assert set(phases) == {"ground", "climb", "cruise", "turn", "descent"}
-    speed = np.hypot(traj["vel_n_mps"], traj["vel_e_mps"]).to_numpy()
+    speed = np.hypot(traj["vel_n_mps"].to_numpy(), traj["vel_e_mps"].to_numpy())
     alt = traj["alt_m"].to_numpy()
     assert speed[0] == 0.0 and speed[-1] == pytest.approx(0.0, abs=1e-9)
     assert alt[0] == cfg.ground_alt_m and alt[-1] == pytest.approx(cfg.ground_alt_m, abs=0.01)
