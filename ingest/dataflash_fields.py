@@ -201,24 +201,29 @@ def to_columns(m: Mapping[str, np.ndarray], table: tuple[Field, ...]) -> dict[st
 
 
 def interp_at(t: np.ndarray, ts: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Linear interpolation of samples (ts, v) at times t; NaN outside or across gaps."""
-    out = np.full(len(t), np.nan)
-    ok_src = np.isfinite(v)
-    ts, v = ts[ok_src], v[ok_src]
-    if len(ts) == 0:
-        return out
-    if len(ts) == 1:
-        out[t == ts[0]] = v[0]
-        return out
+    """Samples (ts, v) at times t, (n,): exact where a sample is at t, else linear between the
+    two neighbours when they are at most MAX_INTERP_GAP_STEPS median steps apart, else NaN
+    (before the first / after the last sample, across gaps, next to NaN samples)."""
+    good = np.isfinite(v)
+    ts, v = ts[good], v[good]
+    order = np.argsort(ts, kind="stable")
+    ts, first = np.unique(ts[order], return_index=True)  # sorted, one sample per time
+    v = v[order][first]
+    n = len(ts)
+    if n == 0:
+        return np.full(len(t), np.nan)
+    k = np.searchsorted(ts, t, side="right") - 1  # ts[k] <= t < ts[k + 1]
+    kc = np.clip(k, 0, n - 1)
+    exact = (k >= 0) & (ts[kc] == t)
+    if n == 1:
+        return np.where(exact, v[0], np.nan)
     step = float(np.median(np.diff(ts)))
-    k = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2)
-    t0, t1 = ts[k], ts[k + 1]
-    w = (t - t0).astype(np.float64) / np.maximum(t1 - t0, 1).astype(np.float64)
-    inside = (t >= ts[0]) & (t <= ts[-1]) & ((t1 - t0) <= MAX_INTERP_GAP_STEPS * max(step, 1.0))
-    exact = t == t0
-    val = np.where(exact, v[k], v[k] + w * (v[k + 1] - v[k]))
-    out[inside | (t == ts[-1])] = np.where(t == ts[-1], v[-1], val)[inside | (t == ts[-1])]
-    return out
+    kk = np.clip(k, 0, n - 2)
+    t0, t1 = ts[kk], ts[kk + 1]
+    bracket = (k >= 0) & (k <= n - 2) & ((t1 - t0) <= MAX_INTERP_GAP_STEPS * step)
+    w = (t - t0).astype(np.float64) / (t1 - t0).astype(np.float64)
+    between = np.where(bracket, v[kk] + w * (v[kk + 1] - v[kk]), np.nan)
+    return np.where(exact, v[kc], between)
 
 
 def match_times(t: np.ndarray, ts: np.ndarray) -> np.ndarray:

@@ -44,6 +44,7 @@ from ingest.dataflash_layout import (
 from ingest.errors import (
     CorruptRecordError,
     EmptyLogError,
+    IngestError,
     IngestWarning,
     UnsupportedFormatError,
     WarningKind,
@@ -287,11 +288,15 @@ class _Scanner:
 
 def open_buffer(path: Path) -> tuple[np.ndarray, mmap.mmap | None]:
     """The file's bytes as a read-only uint8 array (memory-mapped; empty files raise)."""
-    size = path.stat().st_size
-    if size == 0:
+    if not path.is_file():
+        raise IngestError(path, "not a file (a DataFlash log is one .bin file)")
+    if path.stat().st_size == 0:
         raise EmptyLogError(path, "file is empty (0 bytes)")
-    with path.open("rb") as fh:
-        mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    try:
+        with path.open("rb") as fh:
+            mm = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    except OSError as err:
+        raise IngestError(path, f"cannot open: {err.strerror or err}") from err
     return np.frombuffer(mm, dtype=np.uint8), mm
 
 

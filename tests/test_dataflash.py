@@ -127,7 +127,7 @@ def test_log171_streams_canberra(log171) -> None:  # type: ignore[no-untyped-def
     assert len(ok) > 1800
     assert ok.lat_deg.between(-35.3630, -35.3610).all()
     alt = ins.alt_m.dropna()
-    assert alt.between(585.0, 606.0).all() and len(alt) == 1890  # AMSL only, after home
+    assert alt.between(585.0, 606.0).all() and len(alt) == 1891  # AMSL only, after home
     assert ins.yaw_rad.between(-math.pi, math.pi).all() and ins.yaw_rad.gt(-math.pi).all()
     assert len(log171.imu) == 11916
     (link,) = log171.clock_links

@@ -13,6 +13,7 @@ from ingest import (
     CorruptRecordError,
     EmptyLogError,
     FlightLog,
+    IngestError,
     Role,
     Stream,
     UnsupportedFormatError,
@@ -21,6 +22,7 @@ from ingest import (
     read_log,
     write_log,
 )
+from ingest.dataflash_fields import interp_at
 from ingest.dataflash_layout import FMT_LEN
 from ingest.dataflash_messages import GPS_DEF, POS_DEF, XKF1_DEF, MessageDef, encode, encode_fmt
 from ingest.dataflash_scan import open_buffer, scan
@@ -318,3 +320,23 @@ def test_primary_core_follows_xkf4_and_first_gps_instance(tmp_path: Path) -> Non
     assert log.ins.data.roll_rad.iloc[0] == pytest.approx(np.radians(1.0))
     assert len(log.gnss) == 20 and (log.gnss.data.fix_type == 3).all()  # instance 0 only
     assert log.ins.data.lat_deg.eq(45.0).all()
+
+
+def test_not_a_file(tmp_path: Path) -> None:
+    with pytest.raises(IngestError, match="not a file") as err:
+        dataflash.read(tmp_path, RoleOverrides())
+    assert str(tmp_path) in str(err.value)
+
+
+def test_position_interpolation_rules() -> None:
+    """POS onto EKF times: exact where a sample is at t (also beside a gap), linear inside,
+    NaN outside the span and across gaps of more than 3 median steps."""
+    ts = np.array([0, 10, 20, 100, 110], np.int64)
+    v = np.array([0.0, 1.0, 2.0, 10.0, 11.0])
+    t = np.array([-1, 0, 5, 10, 20, 50, 100, 105, 110, 111], np.int64)
+    got = interp_at(t, ts, v)
+    want = [np.nan, 0.0, 0.5, 1.0, 2.0, np.nan, 10.0, 10.5, 11.0, np.nan]
+    np.testing.assert_array_equal(got, want)
+    # unsorted and repeated source times: sorted, the first of each time kept
+    got = interp_at(np.array([10, 15]), np.array([20, 10, 10]), np.array([2.0, 1.0, 9.0]))
+    np.testing.assert_array_equal(got, [1.0, 1.5])
