@@ -6,7 +6,7 @@ The vertical loop's time constant is ``options.baro_time_constant_s`` when Smoot
 that field (None = free vertical channel), else :data:`DEFAULT_BARO_TAU_S`.
 Measurements: INS − reference position (with the lever-arm attitude term) and velocity at valid
 reference epochs, noise ``pair.sigma_*``, formed as the phi-angle model's errors
-(:func:`phi_angle_differences`: curvilinear position, velocity in the INS's own frame).
+(:func:`phi_angle_differences`: curvilinear position, NED components of each velocity).
 The run starts at the first valid epoch, whose position (and velocity) difference initialises
 the position (velocity) error state; invalid epochs and gaps are predicted through.
 Packing into the Estimate: ``estimate.ins3d_report``.
@@ -36,7 +36,6 @@ from estimate.ins3d_model import (
     skew,
     specific_force_from_velocity,
     system_matrix,
-    velocity_in_own_frame,
 )
 from estimate.ins3d_report import pack_estimate
 from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
@@ -68,24 +67,22 @@ class Inputs3d:
     warnings: tuple[EstimateWarning, ...]
 
 
-def phi_angle_differences(pair: AlignedPair) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The model's measurements: (δr curvilinear NED [m], δv [m/s], INS velocity [m/s]), (n, 3).
+def phi_angle_differences(pair: AlignedPair) -> tuple[np.ndarray, np.ndarray]:
+    """The model's measurements (n, 3) each: δr curvilinear NED [m] and δv [m/s].
 
-    Formed from the pair's positions and velocities (``ins_llh``, ``ref_llh`` and the INS
-    velocity in the reference's NED frame, ``dvel_ned_mps + ref_vel_ned_mps``) so that they
-    are the errors the phi-angle model propagates; where positions are missing the pair's own
-    ``dpos_ned_m`` is kept.
+    δr = ((R_M + h) δL, (R_N + h) cos L δλ, −δh) from ``ins_llh − ref_llh`` (what the phi-angle
+    model propagates and the simulator's truth uses; the tangent-plane chord differs by δr²/2R,
+    0.1 m at 1.2 km); δv = ``ins_vel_ned_mps − ref_vel_ned_mps``, each in its own local NED
+    frame (rotating the INS velocity into the reference's frame would add δθ × v, 0.03 m/s at
+    1 km). Where the positions or velocities are missing, the pair's own differences are kept.
     """
     dpos = llh_offset_m(pair.ins_llh, pair.ref_llh)
     no_llh = ~np.all(np.isfinite(dpos), axis=1)
     dpos[no_llh] = pair.dpos_ned_m[no_llh]
-    at_ref = pair.dvel_ned_mps + pair.ref_vel_ned_mps
-    has_v = np.all(np.isfinite(at_ref), axis=1) & ~no_llh
-    vel_own = np.array(pair.ins_vel_ned_mps, dtype=np.float64)
-    vel_own[has_v] = velocity_in_own_frame(at_ref[has_v], pair.ins_llh[has_v], pair.ref_llh[has_v])
-    dvel = np.array(pair.dvel_ned_mps, dtype=np.float64)
-    dvel[has_v] = vel_own[has_v] - pair.ref_vel_ned_mps[has_v]
-    return dpos, dvel, vel_own
+    dvel = np.asarray(pair.ins_vel_ned_mps - pair.ref_vel_ned_mps, dtype=np.float64)
+    no_v = ~np.all(np.isfinite(dvel), axis=1)
+    dvel[no_v] = pair.dvel_ned_mps[no_v]
+    return dpos, dvel
 
 
 def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
@@ -96,7 +93,7 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
             "use model='channel'"
         )
     warnings: list[EstimateWarning] = []
-    dpos, dvel, vel_own = phi_angle_differences(pair)
+    dpos, dvel = phi_angle_differences(pair)
     usable = pair.valid & np.all(np.isfinite(dpos), axis=1)
     if usable.sum() < 2:
         raise EstimationError(
@@ -111,7 +108,7 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
         raise EstimationError("reference epochs are not strictly increasing in time", epoch=bad)
     t_s = (t_ns - t_ns[0]).astype(np.float64) / 1e9
     lat, h = pair.ins_llh[sl, 0], pair.ins_llh[sl, 2]
-    vel = vel_own[sl]
+    vel = pair.ins_vel_ned_mps[sl]
     C = pair.C_nb[sl]
     for name, arr in (("INS position", pair.ins_llh[sl]), ("INS velocity", vel), ("C_nb", C)):
         if not np.all(np.isfinite(arr)):

@@ -107,15 +107,6 @@ def earth_rates(
     return w_ie, w_en
 
 
-def C_en(lat_rad: np.ndarray, lon_rad: np.ndarray) -> np.ndarray:
-    """NED → ECEF rotation (n, 3, 3) at geodetic latitude/longitude [rad] (columns N, E, D)."""
-    sl, cl, so, co = np.sin(lat_rad), np.cos(lat_rad), np.sin(lon_rad), np.cos(lon_rad)
-    n_ = np.stack([-sl * co, -sl * so, cl], -1)
-    e_ = np.stack([-so, co, np.zeros_like(co)], -1)
-    d_ = np.stack([-cl * co, -cl * so, -sl], -1)
-    return np.stack([n_, e_, d_], -1)
-
-
 def llh_offset_m(ins_llh: np.ndarray, ref_llh: np.ndarray) -> np.ndarray:
     """INS − reference position error in curvilinear NED metres at the reference, (n, 3).
 
@@ -127,20 +118,6 @@ def llh_offset_m(ins_llh: np.ndarray, ref_llh: np.ndarray) -> np.ndarray:
     d = ins_llh - ref_llh
     dlon = np.mod(d[:, 1] + np.pi, 2.0 * np.pi) - np.pi
     return np.stack([(R_M + h) * d[:, 0], (R_N + h) * np.cos(lat) * dlon, -d[:, 2]], -1)
-
-
-def velocity_in_own_frame(
-    vel_at_ref_ned_mps: np.ndarray, ins_llh: np.ndarray, ref_llh: np.ndarray
-) -> np.ndarray:
-    """INS velocity in its own NED frame (n, 3) from its components in the reference's NED.
-
-    The aligned pair resolves the INS velocity in the NED frame at the reference position;
-    the model's δv is the INS velocity as the INS computes it (its own frame) minus the
-    reference's. The two frames differ by δr/R (≈ 0.03 m/s at 200 m/s and 1 km).
-    """
-    C_i, C_r = C_en(ins_llh[:, 0], ins_llh[:, 1]), C_en(ref_llh[:, 0], ref_llh[:, 1])
-    out: np.ndarray = np.einsum("nji,njk,nk->ni", C_i, C_r, vel_at_ref_ned_mps)
-    return out
 
 
 def specific_force_from_velocity(

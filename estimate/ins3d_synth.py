@@ -30,7 +30,6 @@ from estimate.ins3d_model import (
     gravity_mps2,
     radii_m,
     skew,
-    velocity_in_own_frame,
 )
 from estimate.options import SmootherOptions
 from ingest.units import DEG_TO_RAD
@@ -151,13 +150,8 @@ def linear_pair(
     ins_llh = llh + np.stack(
         [dpos[:, 0] / (R_Mi + h), dpos[:, 1] / ((R_Ni + h) * np.cos(lat)), -dpos[:, 2]], -1
     )
-    vel_at_ref = velocity_in_own_frame(vel + dvel, llh, ins_llh)  # INS frame -> reference NED
     pair = replace(
-        pair,
-        ins_llh=ins_llh,
-        ins_vel_ned_mps=vel_at_ref,
-        dpos_ned_m=dpos,
-        dvel_ned_mps=vel_at_ref - vel,
+        pair, ins_llh=ins_llh, ins_vel_ned_mps=vel + dvel, dpos_ned_m=dpos, dvel_ned_mps=dvel
     )
     truth = pd.DataFrame({"t_gps_ns": t_ns, **{nm: x[:, j] for j, nm in enumerate(STATE_NAMES)}})
     nav_g = np.einsum("nij,nj->ni", C, x[:, BG])

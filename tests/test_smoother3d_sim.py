@@ -1,0 +1,172 @@
+"""The ``3d`` smoother on simulated flights: ``sim`` (nonlinear strapdown INS, navigation-grade
+IMU errors, GNSS reference 0.5 m / 0.05 m/s with noise) → ``align`` → ``estimate``, compared
+with the simulator's truth (``flight.truth.errors``). Fixed seeds; tolerances from the brief
+and MODEL.md §5, not tuned to the results.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import chi2
+
+from align import AlignOptions, align
+from estimate import Estimate, SmootherOptions, estimate_3d, run
+from estimate.ins3d import run_3d
+from estimate.ins3d_model import earth_rates
+from ingest.units import (
+    ARCSEC_TO_RAD,
+    DEG_PER_H_TO_RAD_PER_S,
+    DEG_TO_RAD,
+    RAD_TO_ARCSEC,
+    UG_TO_MPS2,
+)
+from sim import SimConfig, simulate
+
+FINAL = {"tilt_n_final": "tilt_n_rad", "tilt_e_final": "tilt_e_rad"}
+FINAL["heading_error_final"] = "tilt_d_rad"
+
+
+def truth_at(errors: pd.DataFrame, t_gps_ns: np.ndarray) -> pd.DataFrame:
+    """The truth rows at the estimate's epochs (the reference epochs are INS epochs too)."""
+    tt = errors["t_gps_ns"].to_numpy()
+    j = np.searchsorted(tt, t_gps_ns)
+    assert np.array_equal(tt[np.minimum(j, tt.size - 1)], t_gps_ns), "truth epochs differ"
+    return errors.iloc[j].reset_index(drop=True)
+
+
+def truths(est: Estimate, T: pd.DataFrame) -> dict[str, float]:
+    """Truth of every reported source and derived quantity (flight means over the epochs)."""
+    out = {name: float(T[col].iloc[-1]) for name, col in FINAL.items()}
+    for name in est.sources:
+        if name not in FINAL:
+            col = next(c for c in T.columns if c.startswith(name + "_"))
+            out[name] = float(T[col].mean())
+    return out
+
+
+def determined(pair_llh: np.ndarray, vel: np.ndarray, T: pd.DataFrame) -> dict[str, float]:
+    w_ie, w_en = earth_rates(pair_llh[:, 0], pair_llh[:, 2], vel)
+    w = w_ie + w_en
+    psi = T["tilt_d_rad"].to_numpy()
+    return {
+        "gyro_drift_n_minus_heading_rate": float(np.mean(T["gyro_drift_n_radps"] + w[:, 1] * psi)),
+        "gyro_drift_e_minus_heading_rate": float(np.mean(T["gyro_drift_e_radps"] - w[:, 0] * psi)),
+    }
+
+
+def _fly(cfg: SimConfig) -> tuple[Estimate, pd.DataFrame, dict[str, float]]:
+    flight = simulate(cfg)
+    pair = align(flight.combined_log, AlignOptions())
+    est = estimate_3d(pair)
+    T = truth_at(flight.truth.errors, est.t_gps_ns)
+    k = len(pair) - len(est.t_gps_ns)
+    return est, T, determined(pair.ins_llh[k:], pair.ins_vel_ned_mps[k:], T)
+
+
+@pytest.fixture(scope="module")
+def straight() -> tuple[Estimate, pd.DataFrame, dict[str, float]]:
+    """60-minute straight northbound cruise at 50° N, 5 Hz reference."""
+    return _fly(SimConfig(profile="straight", duration_s=3600.0, gnss_rate_hz=5.0, seed=7))
+
+
+@pytest.fixture(scope="module")
+def racetrack() -> tuple[Estimate, pd.DataFrame, dict[str, float]]:
+    """90-minute racetrack (1.5 °/s turns), 10 Hz reference."""
+    return _fly(SimConfig(profile="racetrack", duration_s=5400.0, gnss_rate_hz=10.0, seed=8))
+
+
+def test_straight_every_reported_error_within_3_sigma(
+    straight: tuple[Estimate, pd.DataFrame, dict[str, float]],
+) -> None:
+    est, T, det = straight
+    truth = truths(est, T) | det
+    z = {n: (s.value - truth[n]) / s.sigma for n, s in {**est.sources, **est.derived}.items()}
+    assert len(z) == 15
+    bad = {n: round(v, 2) for n, v in z.items() if abs(v) > 3.0}
+    assert not bad, bad
+    assert est.consistency.verdict == "consistent", est.consistency
+
+
+def test_straight_states_confounds_and_determines_the_combination(
+    straight: tuple[Estimate, pd.DataFrame, dict[str, float]],
+) -> None:
+    est, _, _ = straight
+    conf = {(c.a, c.b): c.correlation for c in est.confounds}
+    assert conf[("tilt_n", "accel_bias_e")] > 0.99
+    assert conf[("tilt_e", "accel_bias_n")] < -0.99
+    assert abs(conf[("gyro_drift_e", "heading")]) > 0.9
+    # MODEL.md §5: drifts ~0.012–0.015 °/h (heading prior 0.1°), the combination ~0.003 °/h
+    drift = est.sources["gyro_drift_e"].sigma / DEG_PER_H_TO_RAD_PER_S
+    comb = est.derived["gyro_drift_e_minus_heading_rate"].sigma / DEG_PER_H_TO_RAD_PER_S
+    assert 0.008 < drift < 0.016, drift
+    assert 0.0015 < comb < 0.004, comb
+
+
+def test_racetrack_accuracy(racetrack: tuple[Estimate, pd.DataFrame, dict[str, float]]) -> None:
+    est, T, _ = racetrack
+    st = est.states
+    for ax in "ne":
+        err = st[f"tilt_{ax}_rad"].to_numpy() - T[f"tilt_{ax}_rad"].to_numpy()
+        rms_arcsec = float(np.sqrt(np.mean(err**2))) * RAD_TO_ARCSEC
+        assert rms_arcsec < 2.0, (ax, rms_arcsec)
+        z = err / st[f"sigma_tilt_{ax}_rad"].to_numpy()
+        assert np.mean(np.abs(z) < 3.0) > 0.99, ax
+    truth = truths(est, T)
+    limits = {"gyro_bias_x": 0.0045 * DEG_PER_H_TO_RAD_PER_S}
+    limits["gyro_bias_y"] = limits["gyro_bias_x"]
+    limits["gyro_drift_n"] = limits["gyro_drift_e"] = limits["gyro_bias_x"]
+    for name in ("accel_bias_x", "accel_bias_y", "accel_bias_n", "accel_bias_e"):
+        limits[name] = 5.0 * UG_TO_MPS2
+    for name, limit in limits.items():
+        s = est.sources[name]
+        err = s.value - truth[name]
+        assert abs(err) < limit, (name, err / limit)
+        assert abs(err) < 3.0 * s.sigma, (name, err / s.sigma)
+    assert not est.confounds, est.confounds
+    assert est.consistency.outliers_rejected == 0
+
+
+def test_short_racetrack_through_the_facade() -> None:
+    flight = simulate(SimConfig(profile="racetrack", duration_s=300.0, gnss_rate_hz=2.0, seed=9))
+    pair = align(flight.combined_log, AlignOptions())
+    res = run(pair)
+    assert res.headline.model == "3d"
+    assert "attitude" in res.reason
+
+
+def test_nees_over_20_seeds_is_in_its_band() -> None:
+    """20 ten-minute racetracks (2 Hz reference); the priors match the simulator's draws
+    (initial tilt/heading drawn per seed, biases 0.01 °/h and 35 µg). NEES of tilt, gyro and
+    accelerometer biases at two epochs per flight."""
+    tilt0, head0 = 20.0, 0.05  # arcsec, deg
+    opts = SmootherOptions(
+        tilt_sigma0_rad=tilt0 * ARCSEC_TO_RAD,
+        heading_sigma0_rad=head0 * DEG_TO_RAD,
+        gyro_bias_sigma0_radps=0.01 * DEG_PER_H_TO_RAD_PER_S,
+        accel_bias_sigma0_mps2=35.0 * UG_TO_MPS2,
+    )
+    cols = [f"tilt_{a}_rad" for a in "ned"] + [f"gyro_bias_{a}_radps" for a in "xyz"]
+    cols += [f"accel_bias_{a}_mps2" for a in "xyz"]
+    nees = []
+    for seed in range(20):
+        rng = np.random.default_rng(1000 + seed)
+        n_e = rng.normal(0.0, tilt0, 2)
+        cfg = SimConfig(
+            profile="racetrack",
+            duration_s=600.0,
+            gnss_rate_hz=2.0,
+            seed=seed,
+            leg_s=240.0,
+            initial_tilt_arcsec=(float(n_e[0]), float(n_e[1])),
+            initial_heading_error_deg=float(rng.normal(0.0, head0)),
+        )
+        flight = simulate(cfg)
+        inp, _, kr = run_3d(align(flight.combined_log, AlignOptions()), opts)
+        T = truth_at(flight.truth.errors, inp.t_gps_ns)
+        for i in (len(T) // 3, len(T) - 1):
+            e = kr.x_smooth[i, 6:15] - T.loc[i, cols].to_numpy(np.float64)
+            nees.append(float(e @ np.linalg.solve(kr.P_smooth[i, 6:15, 6:15], e)))
+    lo, hi = chi2.ppf([0.025, 0.975], 9 * len(nees)) / len(nees)
+    assert lo <= np.mean(nees) <= hi, (np.mean(nees), lo, hi)
