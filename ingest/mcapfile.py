@@ -6,10 +6,11 @@ file's schemas over bundled definitions), ``json`` with navcert's JSON schemas
 (``docs/mcap_json_schema.md``; ``foxglove.LocationFix`` too). Channels of other types or
 encodings are listed as ignored.
 
-Reading is sequential (``mcap.stream_reader.StreamReader``), so a file without summary
-section reads fine. The inventory comes from the summary when present, else from a first
-pass. A file cut short or damaged part-way keeps every message before the damage and gets a
-``TRUNCATED`` warning with the byte offset; damage before the first message is an error.
+Messages are read sequentially (``mcap.stream_reader.StreamReader``), so a file without
+summary section reads fine. The inventory comes from the summary when present, else from a
+first pass over the data. A file cut short or damaged part-way keeps every message before
+the damage and gets a ``TRUNCATED`` warning with the byte offset; damage before the first
+message is an error.
 
 A folder of ``.mcap`` files is a ROS 2 bag (:mod:`ingest.ros2`), not this format.
 """
@@ -17,12 +18,14 @@ A folder of ``.mcap`` files is a ROS 2 bag (:mod:`ingest.ros2`), not this format
 from __future__ import annotations
 
 import io
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
 from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
@@ -95,7 +98,35 @@ def _records(
             yield rec
 
 
+def _scan_summary(path: Path) -> _Scan | None:
+    """Inventory from the summary section (no pass over the data), or None without one."""
+    try:
+        with path.open("rb") as fh:
+            reader = make_reader(fh)
+            header = reader.get_header()
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                return None
+            stats = summary.statistics
+            scan = _Scan(header=header, schemas=dict(summary.schemas))
+            scan.channels = dict(summary.channels)
+            scan.counts = dict(stats.channel_message_counts)
+            if stats.message_count:
+                scan.t_min, scan.t_max = stats.message_start_time, stats.message_end_time
+            for m in reader.iter_metadata():
+                if m.name == META_KEY:
+                    scan.meta = dict(m.metadata)
+            return scan
+    except (McapError, ValueError, OSError, EOFError, KeyError, struct.error):
+        return None
+
+
 def _scan(path: Path) -> _Scan:
+    """Inventory from the summary when the file has one, else from a pass over the data."""
+    return _scan_summary(path) or _scan_records(path)
+
+
+def _scan_records(path: Path) -> _Scan:
     scan = _Scan()
     with path.open("rb") as fh:
         for rec in _records(fh, scan, path):  # type: ignore[arg-type]
@@ -117,7 +148,7 @@ def _scan(path: Path) -> _Scan:
 
 def damage_offset(path: Path) -> int | None:
     """Byte offset after the last good record when ``path`` is damaged/truncated, else None."""
-    scan = _scan(path)
+    scan = _scan_records(path)
     return scan.damage_offset if scan.damage is not None else None
 
 
@@ -184,6 +215,15 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
                     topic = chan_topic.get(rec.channel_id)
                     if topic is not None and topic in wanted:
                         yield topic, rec.log_time, rec.data
+        if sub.damage is not None and scan.damage is None:  # seen only now (summary path)
+            warnings.append(
+                IngestWarning(
+                    WarningKind.TRUNCATED,
+                    f"MCAP data section is damaged ({sub.damage}); the messages before it are kept",
+                    str(path),
+                    offset=sub.damage_offset,
+                )
+            )
 
     header = scan.header
     profile = header.profile or "(none)"

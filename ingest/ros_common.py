@@ -185,7 +185,7 @@ def _stream_meta(
 def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
     """Roles → decode → streams → FlightLog (see module doc)."""
     path = str(c.path)
-    warnings = list(c.warnings)
+    warnings = c.warnings  # the container may add to it while its messages are read
     plan = select_roles(c.path, c.topics, roles)
     data = _decode(c, plan.topics(), warnings)
     times = {t: topic_times(td, path, warnings) for t, td in data.items()}
