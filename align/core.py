@@ -270,34 +270,50 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     t0 = int(t_ep[0])
     tq = (t_ep - t0).astype(np.float64) / NS_PER_S
     ti = (t_ins_gps - t0).astype(np.float64) / NS_PER_S
-    br = bracket(ti, tq, opt.max_interp_gap_s)
+    # each quantity from the INS rows that have it (merged streams interleave their messages)
+    rows_p = np.isfinite(llh_ins).all(axis=1) & np.isfinite(vel_ins).all(axis=1)
+    if rows_p.sum() < 2:
+        raise AlignmentError(f"{_files(log)}: fewer than 2 INS records with position and velocity")
+    br = bracket(ti[rows_p], tq, opt.max_interp_gap_s)
     # position: Hermite in ECEF with the INS velocity; velocity: linear in NED
-    x_e = ecef_from_llh(llh_ins)
-    C_en_ins = C_en_from_latlon(llh_ins[:, 0], llh_ins[:, 1])
-    v_e = ecef_from_ned_vec(C_en_ins, vel_ins)
+    x_e = ecef_from_llh(llh_ins[rows_p])
+    C_en_ins = C_en_from_latlon(llh_ins[rows_p, 0], llh_ins[rows_p, 1])
+    v_e = ecef_from_ned_vec(C_en_ins, vel_ins[rows_p])
     pos_e = hermite(x_e, v_e, br)
-    vel_n = lerp(vel_ins, br)
-    C_nb, att_ok = slerp_C_nb(q, br) if q is not None else (None, np.ones(idx.shape[0], bool))
+    vel_n = lerp(vel_ins[rows_p], br)
+    C_nb: np.ndarray | None = None
+    att_ok = np.ones(idx.shape[0], bool)
+    if q is not None:
+        rows_a = np.isfinite(q).all(axis=1)
+        if rows_a.sum() >= 2:
+            br_a = bracket(ti[rows_a], tq, opt.max_interp_gap_s)
+            C_nb, good = slerp_C_nb(q[rows_a], br_a)
+            att_ok = good & br_a.ok
     fsp = (
         interval_mean(ti, ins.data[list(FSP_COLS)].to_numpy(np.float64), tq)
         if ins.has(*FSP_COLS)
         else None
     )
-    rate = (
-        interval_mean(ti, ins.data[list(RATE_COLS)].to_numpy(np.float64), tq)
-        if ins.has(*RATE_COLS)
-        else None
-    )
+    rate = interval_mean(ti, rate_cols, tq) if rate_cols is not None else None
     llh_i = llh_from_ecef(pos_e)
     C_en_i = C_en_from_latlon(llh_i[:, 0], llh_i[:, 1])
     if np.any(lever != 0):
-        assert C_nb is not None  # checked above
+        if C_nb is None:
+            raise AlignmentError(
+                f"{_files(log)}: a lever arm is given but the INS attitude is missing"
+            )
         # the rate at the epoch itself (interpolated), not the interval mean reported
-        rate_at = lerp(rate_cols, br) if rate_cols is not None else None
+        rate_at = None
+        if rate_cols is not None:
+            rows_r = np.isfinite(rate_cols).all(axis=1)
+            if rows_r.sum() >= 2:
+                rate_at = lerp(rate_cols[rows_r], bracket(ti[rows_r], tq, np.inf))
         dp_n, dv_n = lever_arm_offsets(np.nan_to_num(C_nb), lever, rate_at)
         pos_e = pos_e + ecef_from_ned_vec(C_en_i, dp_n)
         vel_n = vel_n + dv_n
         llh_i = llh_from_ecef(pos_e)
+    else:
+        att_ok = np.ones(idx.shape[0], bool)  # the attitude is only reported, not needed
     ref_llh = ref.llh[idx]
     C_en_r = C_en_from_latlon(ref_llh[:, 0], ref_llh[:, 1])
     dpos = ned_from_ecef_vec(C_en_r, pos_e - ecef_from_llh(ref_llh))
