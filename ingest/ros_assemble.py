@@ -81,7 +81,7 @@ def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
 def topic_times(td: TopicData, path: str, warnings: list[IngestWarning]) -> np.ndarray:
     """Header stamps, with the receive time where a stamp is zero (warned), int64 ns (n,)."""
     t = td.t_stamp_ns.copy()
-    zero = t == 0
+    zero = (t == 0) & (td.t_recv_ns != 0)  # a stamp of 0 logged at time 0 is just time 0
     if zero.any():
         t[zero] = td.t_recv_ns[zero]
         warnings.append(

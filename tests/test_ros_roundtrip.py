@@ -184,3 +184,26 @@ def test_role_overrides_and_errors(log: FlightLog, tmp_path: Path) -> None:
         read_log(path, RoleOverrides(gnss=("/imu/data",)))
     with pytest.raises(RoleSelectionError, match="both give the ins pos"):
         read_log(path, RoleOverrides(ins=("/ins/fix", "/gnss/fix")))
+
+
+def test_boot_clock_from_zero_round_trips_without_warnings(log: FlightLog, tmp_path: Path) -> None:
+    """A simulator on a boot clock starting at t = 0 (stamp 0 is a time, not 'missing')."""
+    from dataclasses import replace
+
+    from ingest.flightlog import ClockKind
+
+    t0 = min(s.t_ns[0] for s in (log.ins, log.gnss, log.imu) if s is not None)
+
+    def shift(s):  # type: ignore[no-untyped-def]
+        d = s.data.copy()
+        d["t_ns"] = d["t_ns"] - t0
+        return replace(s, data=d, clock=ClockKind.BOOT, clock_id="sim:boot")
+
+    boot = replace(log, ins=shift(log.ins), gnss=shift(log.gnss), imu=shift(log.imu))
+    for kind, (name, _, write) in WRITERS.items():
+        path = tmp_path / f"{kind}_{name}"
+        write(boot, path)
+        back = read_log(path)
+        assert back.warnings == (), kind
+        assert back.imu is not None and back.imu.t_ns[0] == 0
+        assert back.imu.clock == ClockKind.BOOT
