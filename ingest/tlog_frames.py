@@ -185,25 +185,58 @@ def _resync(buf: bytes, p: int, n: int) -> int:
     return n
 
 
+#: bytes examined at once when looking for record starts (bounds the temporary masks)
+CANDIDATE_BLOCK = 1 << 23
+
+
+def _candidates(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets where a record header could start (timestamp bytes plausible, frame magic at
+    +8, header inside the buffer) and the offset right after that record, int64 (k,)."""
+    n = len(arr)
+    found: list[np.ndarray] = []
+    for lo in range(0, max(n - 10, 0), CANDIDATE_BLOCK):
+        hi = min(lo + CANDIDATE_BLOCK, n - 10)
+        magic = arr[lo + 8 : hi + 8]
+        ok = (arr[lo:hi] == 0) & ((magic == MAGIC_V2) | (magic == MAGIC_V1))
+        second = arr[lo + 1 : hi + 1]
+        ok &= (second >= 3) & (second <= 14)
+        found.append(np.flatnonzero(ok) + lo)
+    c = np.concatenate(found) if found else np.zeros(0, np.int64)
+    v2 = arr[c + 8] == MAGIC_V2
+    signed = (arr[c + 10] & INCOMPAT_SIGNED).astype(bool) & v2
+    size = np.where(v2, 20, 16) + arr[c + 9].astype(np.int64) + np.where(signed, SIG_BYTES, 0)
+    return c.astype(np.int64), c + size
+
+
 def scan(buf: bytes) -> Scan:
-    """Find every record in ``buf`` (a whole tlog), resynchronising over garbage."""
+    """Find every record in ``buf`` (a whole tlog), resynchronising over garbage.
+
+    Candidate record starts are found in bulk; the records are then the chain of candidates
+    reached by stepping over each record's length from the start of the file. Where the chain
+    breaks (garbage, a bad length byte) the scan resynchronises on the next record that checks
+    out (:func:`valid_start`)."""
     n = len(buf)
-    starts: list[int] = []
-    append = starts.append
+    arr = np.frombuffer(buf, dtype=np.uint8)
+    cand, after = _candidates(arr)
+    k = np.searchsorted(cand, after)
+    linked = (k < len(cand)) & (cand[np.minimum(k, max(len(cand) - 1, 0))] == after)
+    nxt = np.where(linked, k, -1).tolist()
+    after_l = after.tolist()
+    chain: list[int] = []
+    append = chain.append
     garbage: list[tuple[int, int]] = []
     truncated_at: int | None = None
     p = 0
     while p < n:
-        # fast path: inline header arithmetic, checked fully only when it looks wrong
-        if p + 10 <= n and buf[p] == 0 and buf[p + 8] == MAGIC_V2:
-            size = 20 + buf[p + 9] + (SIG_BYTES if buf[p + 10] & 1 else 0)
-        elif p + 10 <= n and buf[p] == 0 and buf[p + 8] == MAGIC_V1:
-            size = 16 + buf[p + 9]
-        else:
-            size = 0
-        if size and 3 <= buf[p + 1] <= 14 and p + size <= n:
-            append(p)
-            p += size
+        i = int(np.searchsorted(cand, p))
+        if i < len(cand) and cand[i] == p and after_l[i] <= n:
+            while True:  # follow the chain of records
+                append(i)
+                j = nxt[i]
+                if j < 0 or after_l[j] > n:
+                    break
+                i = j
+            p = after_l[i]
             continue
         size = _record_len(buf, p, n)
         if size < 0:
@@ -213,8 +246,8 @@ def scan(buf: bytes) -> Scan:
         q = _resync(buf, p, n)
         garbage.append((p, q - p))
         p = q
-    off = np.asarray(starts, dtype=np.int64)
-    arr = np.frombuffer(buf, dtype=np.uint8)
+    starts = cand[np.asarray(chain, dtype=np.int64)] if chain else np.zeros(0, np.int64)
+    off = starts
     v2 = arr[off + 8] == MAGIC_V2 if len(off) else np.zeros(0, bool)
     ts_bytes = arr[off[:, None] + np.arange(TS_BYTES)] if len(off) else np.zeros((0, 8), np.uint8)
     ts_us = ts_bytes.copy().view(">u8").ravel().astype(np.int64)
@@ -309,10 +342,16 @@ def decode(buf: bytes, sc: Scan, msgid: int, sysid: int | None = None) -> Decode
 
 def _take(arr: np.ndarray, start: np.ndarray, length: np.ndarray, width: int) -> np.ndarray:
     """Rows ``arr[start[i] : start[i] + length[i]]`` zero-padded to ``width``: uint8 (n, width)."""
+    out = np.zeros((len(start), width), np.uint8)
+    if width == 0 or not len(start):
+        return out
+    fits = start + width <= len(arr)
+    if fits.any():  # one row copy per record from a strided view of the buffer
+        out[fits] = np.lib.stride_tricks.sliding_window_view(arr, width)[start[fits]]
+    for r in np.flatnonzero(~fits):  # the last records of the file only
+        row = arr[start[r] : start[r] + width]
+        out[r, : len(row)] = row
     cols = np.arange(width, dtype=np.int64)
-    pos = start[:, None] + cols[None, :]
-    np.minimum(pos, len(arr) - 1, out=pos)
-    out = arr[pos]
     out[cols[None, :] >= length[:, None]] = 0
     return out
 
