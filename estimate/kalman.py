@@ -136,6 +136,8 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
     Phi, Qd, z, H, R = setup.Phi, setup.Qd, setup.z, setup.H, setup.R
     gate = float(setup.gate_sigma)
     avail_all = np.isfinite(z)
+    n_avail = avail_all.sum(axis=1).tolist()
+    all_idx = np.arange(m)
 
     x_pred = np.empty((n, k))
     P_pred = np.empty((n, k, k))
@@ -160,15 +162,18 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
             P = 0.5 * (P + P.T)
         x_pred[i] = x
         P_pred[i] = P
-        avail = avail_all[i]
-        if avail.any():
-            idx = np.flatnonzero(avail)
-            Hi = H[i, idx]
-            nu = z[i, idx] - Hi @ x
+        n_av = n_avail[i]
+        if n_av:
+            if n_av == m:  # the common case: no fancy indexing
+                idx, Hi, zi, Ri = all_idx, H[i], z[i], R[i]
+            else:
+                idx = np.flatnonzero(avail_all[i])
+                Hi, zi, Ri = H[i, idx], z[i, idx], R[i, idx]
+            nu = zi - Hi @ x
             PHt = P @ Hi.T
             S = Hi @ PHt
-            S[np.diag_indices_from(S)] += R[i, idx]
-            s_diag = np.diag(S).copy()
+            S.flat[:: idx.size + 1] += Ri
+            s_diag = S.diagonal().copy()
             if not np.all(s_diag > 0.0):
                 raise EstimationError("innovation variance is not positive", epoch=i)
             innov[i, idx] = nu
@@ -176,12 +181,9 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
             ok = np.abs(nu) <= gate * np.sqrt(s_diag)
             if not ok.all():
                 rejected[i, idx[~ok]] = True
-                if ok.any():
-                    Hi, nu, PHt = Hi[ok], nu[ok], PHt[:, ok]
-                    S = S[np.ix_(ok, ok)]
-                    idx = idx[ok]
-                else:
-                    idx = idx[:0]
+                Hi, nu, PHt, Ri = Hi[ok], nu[ok], PHt[:, ok], Ri[ok]
+                S = S[np.ix_(ok, ok)]
+                idx = idx[ok]
             if idx.size:
                 c = _chol_or_raise(S, "innovation covariance", i)
                 Sinv_HP, _ = _potrs(c, PHt.T, lower=1)  # S⁻¹ H P, (a, k)
@@ -191,7 +193,7 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
                 dof[i] = idx.size
                 x = x + K @ nu
                 IKH = eye - K @ Hi
-                P = IKH @ P @ IKH.T + (K * R[i, idx]) @ K.T
+                P = IKH @ P @ IKH.T + (K * Ri) @ K.T
                 P = 0.5 * (P + P.T)
         _chol_or_raise(P, "filtered covariance", i)
         x_filt[i] = x
