@@ -215,3 +215,16 @@ def test_facade_headline_is_3d_when_attitude() -> None:
     res = run(fl.pair, model="3d")
     assert res.headline.model == "3d" and set(res.by_model) == {"3d"}
     assert "3d" in res.reason and "attitude" in res.reason
+
+
+def test_facade_falls_back_to_channel_and_runs_both() -> None:
+    fl = linear_pair("straight", duration_s=300.0, rate_hz=1.0, seed=3)
+    res = run(fl.pair, model="both")
+    assert set(res.by_model) == {"3d", "channel"}
+    assert res.headline is res.by_model["3d"]
+    assert "channel model" in res.reason
+    no_att = run(dataclasses.replace(fl.pair, C_nb=None))
+    assert no_att.headline.model == "channel" and set(no_att.by_model) == {"channel"}
+    assert "no INS attitude" in no_att.reason
+    asked = run(fl.pair, model="channel")
+    assert asked.headline.model == "channel" and "asked for" in asked.reason
