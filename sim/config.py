@@ -126,9 +126,24 @@ def check(cfg: SimConfig) -> None:
         raise SimConfigError("mode", f"{cfg.mode!r} is not one of {', '.join(MODES)}")
     if not cfg.duration_s > 0:
         raise SimConfigError("duration_s", f"must be positive, got {cfg.duration_s}")
-    for name in ("imu_rate_hz", "ins_rate_hz", "gnss_rate_hz", "speed_mps", "turn_rate_deg_s"):
+    positive = (
+        "imu_rate_hz", "ins_rate_hz", "gnss_rate_hz", "speed_mps", "turn_rate_deg_s",
+        "roll_rate_max_deg_s", "leg_s", "baro_time_constant_s",
+    )  # fmt: skip
+    for name in positive:
         if not getattr(cfg, name) > 0:
             raise SimConfigError(name, f"must be positive, got {getattr(cfg, name)}")
+    non_negative = (
+        "gnss_sigma_h_m", "gnss_sigma_v_m", "gnss_sigma_vel_mps", "gyro_bias_sigma_deg_per_h",
+        "gyro_bias_rw_deg_per_h_per_sqrt_h", "angle_random_walk_deg_per_sqrt_h",
+        "accel_bias_sigma_ug", "accel_bias_rw_ug_per_sqrt_h",
+        "velocity_random_walk_ug_per_sqrt_hz", "baro_noise_m", "ground_align_s",
+    )  # fmt: skip
+    for name in non_negative:
+        if not getattr(cfg, name) >= 0:
+            raise SimConfigError(name, f"must not be negative, got {getattr(cfg, name)}")
+    if cfg.omega0_radps is not None and not cfg.omega0_radps > 0:
+        raise SimConfigError("omega0_radps", f"must be positive, got {cfg.omega0_radps}")
     for name in ("ins_rate_hz", "gnss_rate_hz"):
         if not _ratio_ok(cfg.imu_rate_hz, getattr(cfg, name)):
             raise SimConfigError(

@@ -76,6 +76,8 @@ def test_accel_bias_schuler_period_amplitude_and_tilt() -> None:
     i = int(np.argmin(np.abs(t - 1800.0)))
     assert alpha[i] == pytest.approx(b * (1 - np.cos(w_s * t[i])) / g, rel=0.03)
     assert alpha.max() == pytest.approx(2 * b / g, rel=0.03)
+    one_period = t <= 2 * np.pi / w_s
+    assert np.mean(alpha[one_period]) == pytest.approx(b / g, rel=0.03)  # tilt ≈ b/g
 
 
 def test_gyro_drift_position_error_growth() -> None:

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from ingest import FORMATS, ClockKind, read_log
-from navcert.cli import cli
+from navcert.cli import cli, main
 from navcert.cli.simulate_cmd import parse_duration
 from sim import SimConfig, SimError, SimFlight, simulate, write_flight
 from sim.verify import compare_logs, mismatches
@@ -119,3 +119,13 @@ def test_cli_rejects_bad_options_with_one_line(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "duration" in res.output
     res = runner.invoke(cli, ["simulate", "--formats", "csv", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "unknown format" in res.output
+
+
+def test_cli_inconsistent_settings_exit_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--ins-rate", "30", "--duration", "1m", "--out", str(tmp_path)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ins_rate_hz" in err[0] and "Traceback" not in err[0]
