@@ -143,6 +143,7 @@ def report_dict(r: Report) -> dict[str, Any]:
             "speed_mps": r.ranking.speed_mps,
             "duration_s": r.ranking.duration_s,
             "observed_order_agrees": dict(r.ranking.agrees),
+            "observed_first_two_separation_sigma": dict(r.ranking.resolved_sigma),
             "paper_conclusion_holds": {
                 "predicted": r.ranking.paper_holds_predicted,
                 "observed": r.ranking.paper_holds_observed,

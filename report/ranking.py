@@ -75,6 +75,8 @@ class Ranking:
     position: tuple[Contribution, ...]
     tilt: tuple[Contribution, ...]
     agrees: Mapping[str, bool | None]  # output -> observed order agrees with predicted
+    #: output -> (first − second observed contribution) / σ of that difference; None if < 2
+    resolved_sigma: Mapping[str, float | None]
     paper_holds_predicted: bool
     paper_holds_observed: bool | None
     statement: str
@@ -165,10 +167,13 @@ def rank_contributions(
             )
         lists[output] = tuple(sorted(items, key=lambda c: c.rank_predicted))
     agrees = {o: _agrees(lists[o]) for o in OUTPUTS}
+    resolved = {o: _resolved(lists[o]) for o in OUTPUTS}
     holds_pred = all(_top(lists[o], observed=False) == "gyro_drift" for o in OUTPUTS)
     tops_obs = [_top(lists[o], observed=True) for o in OUTPUTS]
     holds_obs = None if None in tops_obs else all(x == "gyro_drift" for x in tops_obs)
-    statement = _statement(lists, agrees, holds_pred, holds_obs, loop_name, params.V_mps, T)
+    statement = _statement(
+        lists, agrees, resolved, holds_pred, holds_obs, loop_name, params.V_mps, T
+    )
     return Ranking(
         speed_mps=params.V_mps,
         duration_s=T,
@@ -177,6 +182,7 @@ def rank_contributions(
         position=lists["position"],
         tilt=lists["tilt"],
         agrees=agrees,
+        resolved_sigma=resolved,
         paper_holds_predicted=holds_pred,
         paper_holds_observed=holds_obs,
         statement=statement,
@@ -192,6 +198,20 @@ def _top(items: Sequence[Contribution], *, observed: bool) -> str | None:
     else:
         cand = [c for c in items if c.rank_predicted == 1]
     return cand[0].source if cand else None
+
+
+def _resolved(items: Sequence[Contribution]) -> float | None:
+    """How many σ separate the two largest observed contributions (None: fewer than two)."""
+    est = sorted(
+        (c for c in items if c.observed is not None and c.observed_sigma is not None),
+        key=lambda c: c.rank_observed or 0,
+    )
+    if len(est) < 2:
+        return None
+    a, b = est[0], est[1]
+    s = math.hypot(a.observed_sigma or 0.0, b.observed_sigma or 0.0)
+    diff = (a.observed or 0.0) - (b.observed or 0.0)
+    return diff / s if s > 0 else math.inf
 
 
 def _agrees(items: Sequence[Contribution]) -> bool | None:
@@ -216,6 +236,7 @@ def _fmt(c: Contribution, value: float | None, sigma: float | None = None) -> st
 def _statement(
     lists: Mapping[str, Sequence[Contribution]],
     agrees: Mapping[str, bool | None],
+    resolved: Mapping[str, float | None],
     holds_pred: bool,
     holds_obs: bool | None,
     loop_name: str,
@@ -241,6 +262,13 @@ def _statement(
             if a is False
             else "cannot be compared (fewer than two estimated sources)"
         )
+        sep = resolved[output]
+        if sep is not None:
+            verdict += (
+                f" (the first two observed are {sep:.1f}σ apart)"
+                if sep >= 2.0
+                else f" (but the data do not separate the first two: only {sep:.1f}σ apart)"
+            )
         parts.append(
             f"{output.capitalize()}: predicted {pred}; observed {obs or '—'}; "
             f"the observed order {verdict}."

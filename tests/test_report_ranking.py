@@ -96,3 +96,20 @@ def test_designed_loop_and_missing_estimates() -> None:
     assert r.agrees == {"position": None, "tilt": None}
     assert r.paper_holds_observed is None
     assert "cannot be checked in observation" in r.statement
+
+
+def test_statement_says_when_the_data_do_not_separate_the_sources() -> None:
+    w, a = 0.01 * DEG_PER_H_TO_RAD_PER_S, 50 * UG_TO_MPS2
+    sig = {"gyro_drift": w, "accel_bias": a}
+    clear = rank_contributions(
+        _est(0.0, 0.02, 1.0, 0.0), sig, LoopSpec(), speed_mps=200, duration_s=3600
+    )
+    assert clear.resolved_sigma["position"] is not None and clear.resolved_sigma["position"] > 2
+    assert "σ apart)" in clear.statement and "do not separate" not in clear.statement
+    # 1 mdeg/h ± 1 mdeg/h against 1 µg ± 2 µg: both observed contributions are within noise
+    vague = rank_contributions(
+        _est(0.001, 0.0, 1.0, 0.0), sig, LoopSpec(), speed_mps=200, duration_s=3600
+    )
+    sep = vague.resolved_sigma["position"]
+    assert sep is not None and sep < 2
+    assert "the data do not separate the first two" in vague.statement
