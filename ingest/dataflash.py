@@ -70,6 +70,7 @@ from ingest.dataflash_messages import MARKER_PREFIX
 from ingest.dataflash_scan import ScanResult, open_buffer, scan
 from ingest.dataflash_streams import gnss_stream, imu_stream, ins_stream, resolve_names
 from ingest.dataflash_write import write
+from ingest.errors import IngestWarning, WarningKind
 from ingest.flightlog import (
     FlightLog,
     Role,
@@ -149,6 +150,15 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         gnss_names = resolve_names(log, Role.GNSS, roles.gnss)
         imu_names = resolve_names(log, Role.IMU, roles.imu)
         warns = list(result.warnings)
+        if log.marker_problems:
+            warns.append(
+                IngestWarning(
+                    WarningKind.UNDECODABLE,
+                    f"damaged navcert MSG markers ignored: {log.marker_problems[:5]}",
+                    str(path),
+                    count=len(log.marker_problems),
+                )
+            )
         ins = ins_stream(log, ins_names, warns)
         gnss, link = gnss_stream(log, gnss_names, warns)
         imu = imu_stream(log, imu_names, warns)

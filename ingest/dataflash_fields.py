@@ -15,6 +15,7 @@ import numpy as np
 from ingest.dataflash_layout import decode
 from ingest.dataflash_messages import MARKER_PREFIX
 from ingest.dataflash_scan import ScanResult
+from ingest.flightlog import AltitudeDatum, ClockKind
 from ingest.units import DEG_TO_RAD, NS_PER_MS, NS_PER_US
 
 
@@ -119,12 +120,13 @@ class DecodedLog:
         }
         self._cache: dict[str, dict[str, np.ndarray]] = {}
         self.messages = self._texts()
-        self.marker = parse_markers(self.messages)
+        self.marker, self.marker_problems = parse_markers(self.messages)
 
     def _texts(self) -> list[str]:
         if not self.has("MSG") or "Message" not in self.fields("MSG"):
             return []
-        return [b.decode("utf-8", "replace") for b in self.get("MSG", ["Message"])["Message"]]
+        texts = self.get("MSG", ["Message"])["Message"]
+        return [b.split(b"\0", 1)[0].decode("utf-8", "replace") for b in texts]
 
     def has(self, name: str) -> bool:
         return self.available.get(name, 0) > 0 and self.result.type_id(name) in self.result.offsets
@@ -241,14 +243,35 @@ def wrap_pi(a: np.ndarray) -> np.ndarray:
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
-def parse_markers(messages: list[str]) -> dict[str, str]:
-    """``key=value`` pairs of the navcert writer's MSG records (clock, t0_ns, alt_datum)."""
+def parse_markers(messages: list[str]) -> tuple[dict[str, str], list[str]]:
+    """``key=value`` pairs of the navcert writer's MSG records, and the ones rejected.
+
+    Keys: ``clock`` (a ClockKind value), ``t0_ns`` (int), ``clock_id``, ``alt_<role>`` (an
+    AltitudeDatum value), ``absent_<role>`` (comma-separated columns, accumulated).
+    A damaged marker is rejected (and reported), never half-applied.
+    """
     out: dict[str, str] = {}
+    bad: list[str] = []
+    clocks = {c.value for c in ClockKind}
+    datums = {d.value for d in AltitudeDatum}
     for text in messages:
-        if text.startswith(MARKER_PREFIX):
-            for item in text[len(MARKER_PREFIX) :].split():
-                key, _, value = item.partition("=")
-                if key.startswith("absent_") and key in out:
-                    value = f"{out[key]},{value}"
-                out[key] = value
-    return out
+        if not text.startswith(MARKER_PREFIX):
+            continue
+        for item in text[len(MARKER_PREFIX) :].split():
+            key, _, value = item.partition("=")
+            ok = bool(value) and value.isprintable()
+            if key == "clock":
+                ok = value in clocks
+            elif key == "t0_ns":
+                ok = value.isdigit()
+            elif key.startswith("alt_"):
+                ok = value in datums
+            elif not (key == "clock_id" or key.startswith("absent_")):
+                ok = False
+            if not ok:
+                bad.append(item)
+                continue
+            if key.startswith("absent_") and key in out:
+                value = f"{out[key]},{value}"
+            out[key] = value
+    return out, bad

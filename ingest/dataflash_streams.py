@@ -127,7 +127,8 @@ def ins_stream(
         k = np.arange(len(t)) if q_src == primary else match_times(t, boot_time(qm, BOOT_TIME))
         for f in QUATERNION:
             v = qm[f.src].astype(np.float64)
-            cols[f.dst] = np.where(k >= 0, v[np.maximum(k, 0)], np.nan) if len(v) else v
+            at_k = v[np.maximum(k, 0)] if len(v) else np.nan  # no records: k is all -1
+            cols[f.dst] = np.where(k >= 0, at_k, np.nan)
         q_nan = (k >= 0) & np.isnan(cols["q_nb_w"])  # an invalid attitude: Euler invalid too
         for c in ("roll_rad", "pitch_rad", "yaw_rad"):
             if c in cols:
@@ -138,7 +139,8 @@ def ins_stream(
         fm = first_instance(log, INS_INERTIAL_MSG, sources_of(INS_INERTIAL))
         k = match_times(t, boot_time(fm, BOOT_TIME))
         for dst, v in to_columns(fm, INS_INERTIAL).items():
-            cols[dst] = np.where(k >= 0, v.astype(np.float64)[np.maximum(k, 0)], np.nan)
+            at_k = v.astype(np.float64)[np.maximum(k, 0)] if len(v) else np.nan
+            cols[dst] = np.where(k >= 0, at_k, np.nan)
         used.append(INS_INERTIAL_MSG)
     if "yaw_rad" in cols:
         cols["yaw_rad"] = wrap_pi(cols["yaw_rad"])

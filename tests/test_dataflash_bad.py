@@ -14,6 +14,7 @@ from ingest import (
     EmptyLogError,
     FlightLog,
     IngestError,
+    NavcertError,
     Role,
     Stream,
     UnsupportedFormatError,
@@ -340,3 +341,38 @@ def test_position_interpolation_rules() -> None:
     # unsorted and repeated source times: sorted, the first of each time kept
     got = interp_at(np.array([10, 15]), np.array([20, 10, 10]), np.array([2.0, 1.0, 9.0]))
     np.testing.assert_array_equal(got, [1.0, 1.5])
+
+
+def test_damage_anywhere_never_a_traceback(tmp_path: Path) -> None:
+    """Cuts and byte flips at many places: a FlightLog with warnings, or a NavcertError."""
+    t = np.arange(1, 41) * 10_000_000
+    log = FlightLog(
+        None,
+        Stream(Role.GNSS, _gnss(t[::4]), ClockKind.BOOT, "b", "t"),
+        Stream(Role.IMU, _imu(t), ClockKind.BOOT, "b", "t"),
+        (),
+    )
+    path = tmp_path / "small.bin"
+    write_log(log, path, "dataflash")
+    raw = path.read_bytes()
+    rng = np.random.default_rng(5)
+    p = tmp_path / "damaged.bin"
+    outcomes = {"ok": 0, "error": 0}
+    for i in range(150):
+        b = bytearray(raw)
+        if i % 2:
+            b = b[: int(rng.integers(1, len(b)))]
+        else:
+            for at in rng.integers(0, len(b), 3):
+                b[int(at)] = int(rng.integers(0, 256))
+        p.write_bytes(bytes(b))
+        try:
+            got = read_log(p)
+        except NavcertError:
+            outcomes["error"] += 1
+            continue
+        outcomes["ok"] += 1
+        for s in (got.ins, got.gnss, got.imu):
+            if s is not None:
+                assert np.all(np.diff(s.t_ns) > 0)
+    assert outcomes["ok"] > 100
