@@ -353,8 +353,14 @@ def _serialise(batches: list[_Batch], path: Path) -> np.ndarray:
 def _payload_len(values: np.ndarray) -> np.ndarray:
     """Payload length of each message after MAVLink 2 zero truncation (at least 1 byte)."""
     size = values.dtype.itemsize
-    nz = np.ascontiguousarray(values).view(np.uint8).reshape(len(values), size) != 0
-    return np.where(nz.any(axis=1), size - np.argmax(nz[:, ::-1], axis=1), 1).astype(np.int64)
+    out = np.empty(len(values), np.int64)
+    for lo in range(0, len(values), WRITE_CHUNK):
+        part = np.ascontiguousarray(values[lo : lo + WRITE_CHUNK])
+        nz = part.view(np.uint8).reshape(len(part), size) != 0
+        out[lo : lo + len(part)] = np.where(
+            nz.any(axis=1), size - np.argmax(nz[:, ::-1], axis=1), 1
+        )
+    return out
 
 
 def _frames(b: _Batch, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
