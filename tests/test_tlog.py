@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from ingest import (
@@ -575,3 +577,40 @@ def test_all_records_of_a_role_bad(tmp_path: Path) -> None:
     assert log.ins is None and log.imu is not None and len(log.imu) == 5
     (crc,) = [w for w in log.warnings if w.kind is WarningKind.CRC]
     assert crc.count == 5 and crc.offset == offsets[0]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    junk=st.lists(st.tuples(st.integers(0, 59), st.binary(min_size=1, max_size=300)), max_size=6),
+    v1=st.booleans(),
+)
+def test_scan_recovers_every_record_around_garbage(junk: list[tuple[int, bytes]], v1: bool) -> None:
+    """Records packed by pymavlink with random garbage between them: all are found again,
+    and each garbage region is reported where it starts."""
+    from ingest.tlog_frames import message_name, scan
+
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    msgs = []
+    for i in range(60):
+        if i % 3 == 0:
+            msgs.append(_gpi(1000 + 10 * i))
+        elif i % 3 == 1:
+            msgs.append(mavlink.MAVLink_attitude_message(1000 + 10 * i, 0.1, 0.2, 0.3, 0, 0, 0))
+        else:
+            msgs.append(mavlink.MAVLink_system_time_message(REC0 + i, 1000 + 10 * i))
+    records = [
+        struct.pack(">Q", REC0 + 1000 * i) + m.pack(mav, force_mavlink1=v1)
+        for i, m in enumerate(msgs)
+    ]
+    before = dict(junk)  # garbage before record k (at most one blob per place)
+    data, starts = b"", []
+    for k, rec in enumerate(records):
+        if k in before and k > 0:
+            starts.append(len(data))
+            data += before[k]
+        data += rec
+    sc = scan(data)
+    names = collections.Counter(message_name(int(m)) for m in sc.msgid)
+    assert names == {"GLOBAL_POSITION_INT": 20, "ATTITUDE": 20, "SYSTEM_TIME": 20}
+    assert [g[0] for g in sc.garbage] == starts
+    assert sc.truncated_at is None
