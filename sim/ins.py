@@ -5,7 +5,9 @@ B_k = q_b,0 ⊗ … ⊗ q_b,k−1 depends only on the gyro increments (computed 
 prefix scan) and A_k = q_n,k−1 ⊗ … ⊗ q_n,0 collects the navigation-frame rotations, which
 depend on the INS's own position and velocity. Likewise the body-frame velocity increment
 rotated by q_0 ⊗ B_k ⊗ q(Δθ_k / 2) is vectorised, so the one sequential loop below carries only
-A_k, velocity and position in plain scalar arithmetic (about 4 µs per IMU step).
+A_k, velocity and position in plain scalar arithmetic (about 4 µs per IMU step). The nav-frame
+rotation is applied in two halves, so that the velocity increment is rotated with the
+mid-step attitude q(−ω_in dt/2) ⊗ q_k ⊗ q(Δθ_k/2) (:mod:`sim.strapdown`).
 
 Vertical channel: a third-order barometric loop (poles at −1/τ) on the given baro altitude.
 Horizontal channels: free-inertial, or ("corrected") the paper's loop on the GNSS reference:
@@ -137,15 +139,22 @@ def run(
                 cvn = cve = cwn = cwe = cpn = cpe = 0.0  # outage: free inertial until the next fix
             wie_n, wie_d = om * cl, -om * sl
             wen_n, wen_e, wen_d = ve / rn, -vn / rm, -ve * sl / (cl * rn)
-            # navigation-frame rotation q(−ω_in dt), small-angle series (|ω_in dt| < 1e-4)
-            pn = -(wie_n + wen_n + cwn) * dt_s
-            pe = -(wen_e + cwe) * dt_s
-            pd = -(wie_d + wen_d) * dt_s
+            # half the navigation-frame rotation, q(−ω_in dt / 2), small-angle series
+            pn = -0.5 * (wie_n + wen_n + cwn) * dt_s
+            pe = -0.5 * (wen_e + cwe) * dt_s
+            pd = -0.5 * (wie_d + wen_d) * dt_s
             t2 = pn * pn + pe * pe + pd * pd
             qw = 1.0 - t2 / 8.0
             kk = 0.5 - t2 / 48.0
             qx, qy, qz = kk * pn, kk * pe, kk * pd
-            # rotate u_k by A_k
+            # A_mid = q(−ω_in dt / 2) ⊗ A_k: the attitude at mid-step is A_mid ⊗ q_0 ⊗ B_k ⊗ q(Δθ/2)
+            aw, ax, ay, az = (
+                qw * aw - qx * ax - qy * ay - qz * az,
+                qw * ax + qx * aw + qy * az - qz * ay,
+                qw * ay - qx * az + qy * aw + qz * ax,
+                qw * az + qx * ay - qy * ax + qz * aw,
+            )
+            # rotate u_k by A_mid
             x, y, z = ux[k], uy[k], uz[k]
             tx = 2.0 * (ay * z - az * y)
             ty = 2.0 * (az * x - ax * z)
@@ -153,7 +162,7 @@ def run(
             dvn = x + aw * tx + (ay * tz - az * ty)
             dve = y + aw * ty + (az * tx - ax * tz)
             dvd = z + aw * tz + (ax * ty - ay * tx)
-            # A_{k+1} = q_n ⊗ A_k
+            # A_{k+1} = q(−ω_in dt / 2) ⊗ A_mid = q(−ω_in dt) ⊗ A_k
             aw, ax, ay, az = (
                 qw * aw - qx * ax - qy * ay - qz * az,
                 qw * ax + qx * aw + qy * az - qz * ay,

@@ -3,12 +3,15 @@
 Mechanization, IMU step k → k+1 (interval ``dt`` [s]; increments Δθ_k, Δv_k in body FRD)::
 
     ω_in = ω_ie(L_k) + ω_en(L_k, h_k, v_k) [+ ω_c]            (radii + ΔR in ω_en)
-    q_{k+1} = q(−ω_in dt) ⊗ q_k ⊗ q(Δθ_k)
-    v_{k+1} = v_k + C(q_k ⊗ q(Δθ_k / 2)) Δv_k
+    q_{k+1} = q(−ω_in dt / 2) ⊗ q(−ω_in dt / 2) ⊗ q_k ⊗ q(Δθ_k)
+    v_{k+1} = v_k + C(q(−ω_in dt / 2) ⊗ q_k ⊗ q(Δθ_k / 2)) Δv_k
               + ([0, 0, g(L_k, h_k) + Δg] − (2 ω_ie + ω_en) × v_k) dt [+ corrections]
     L_{k+1} = L_k + ½ (v_N,k + v_N,k+1) dt / (R_M + ΔR + h_k)
     λ_{k+1} = λ_k + ½ (v_E,k + v_E,k+1) dt / ((R_N + ΔR + h_k) cos L_k)
     h_{k+1} = h_k − ½ (v_D,k + v_D,k+1) dt [+ baro loop]
+
+The navigation-frame rotation is applied in two halves so that Δv is rotated with the
+mid-step attitude; a stationary IMU then reads exactly C_bn ω_ie and C_bn (0, 0, −g).
 
 :func:`invert` computes, from a truth trajectory sampled at the IMU steps, the increments for
 which this mechanization (with ΔR = Δg = 0, no corrections) reproduces the trajectory exactly,
@@ -72,7 +75,8 @@ def invert(
     """
     w_ie, w_en = nav_rates(lat_rad, alt_m, vel_ned_mps)
     w_in = (w_ie + w_en)[:-1]
-    q_nav = rotation.from_rotvec(-w_in * dt_s)
+    q_half_nav = rotation.from_rotvec(-0.5 * w_in * dt_s)
+    q_nav = rotation.multiply(q_half_nav, q_half_nav)
     q_k = q_nb[:-1]
     q_b = rotation.multiply(
         rotation.multiply(rotation.conjugate(q_k), rotation.conjugate(q_nav)), q_nb[1:]
@@ -82,6 +86,8 @@ def invert(
     v = vel_ned_mps
     cor = np.cross(2.0 * w_ie[:-1] + w_en[:-1], v[:-1])
     dv_n = v[1:] - v[:-1] - (g[:, None] * DOWN - cor) * dt_s
-    q_mid = rotation.multiply(q_k, rotation.from_rotvec(0.5 * dtheta))
+    q_mid = rotation.multiply(
+        rotation.multiply(q_half_nav, q_k), rotation.from_rotvec(0.5 * dtheta)
+    )
     dv_b = rotation.rotate(rotation.conjugate(q_mid), dv_n)
     return dtheta, dv_b

@@ -182,3 +182,32 @@ def test_corrected_mode_with_lever_arm_is_exact_without_errors() -> None:
     e = simulate(cfg).truth.errors
     assert np.abs(e[["dpos_n_m", "dpos_e_m", "dpos_d_m"]].to_numpy()).max() < 1e-4
     assert np.abs(e[["tilt_n_rad", "tilt_e_rad", "tilt_d_rad"]].to_numpy()).max() < 1e-10
+
+
+def test_truth_imu_holds_earth_rate_gravity_and_transport_rate() -> None:
+    """Stationary: rate_b = C_bn ω_ie, f_b = C_bn (0, 0, −g). Level cruise north: + transport."""
+    from sim import rotation
+
+    cfg = SimConfig(profile="an148", duration_s=900, imu_rate_hz=20, ins_rate_hz=20)
+    traj = simulate(cfg.without_errors()).truth.trajectory
+    still = traj.iloc[5:1000]  # ground alignment: the first 60 s … (stationary, level, north)
+    lat = np.radians(still["lat_deg"].to_numpy())
+    alt = still["alt_m"].to_numpy()
+    q = still[["q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z"]].to_numpy()
+    w_b = rotation.rotate(rotation.conjugate(q), earth.earth_rate_n(lat))
+    rate = still[["rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps"]].to_numpy()
+    assert np.abs(rate - w_b).max() < 1e-12
+    g_n = np.zeros((len(lat), 3))
+    g_n[:, 2] = -earth.gravity_mps2(lat, alt)
+    fsp = still[["fsp_b_x_mps2", "fsp_b_y_mps2", "fsp_b_z_mps2"]].to_numpy()
+    assert np.abs(fsp - rotation.rotate(rotation.conjugate(q), g_n)).max() < 1e-9
+
+    cruise = simulate(_quiet(duration_s=120, imu_rate_hz=20, ins_rate_hz=20)).truth.trajectory
+    prev, row = cruise.iloc[999], cruise.iloc[1000]  # row's rate: the step from prev to row
+    lat1, alt1 = np.radians(prev["lat_deg"]), prev["alt_m"]
+    r_m, _ = earth.radii_m(np.array(lat1))
+    w_n = earth.earth_rate_n(np.array(lat1)) + np.array([0.0, -230.0 / (r_m + alt1), 0.0])
+    q1 = prev[["q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z"]].to_numpy(np.float64)
+    expect = rotation.rotate(rotation.conjugate(q1), w_n)
+    got = row[["rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps"]].to_numpy(np.float64)
+    assert np.abs(got - expect).max() < 1e-11
