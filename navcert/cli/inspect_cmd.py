@@ -22,8 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ingest import FlightLog, NavcertError, Role, RoleOverrides, Stream, read_log
-
-EXIT_ERROR = 2  # same as navcert.cli.EXIT_ERROR (not imported: that would be a cycle)
+from navcert.cli import EXIT_ERROR
 
 
 def _roles(ins: Sequence[str], gnss: Sequence[str], imu: Sequence[str]) -> RoleOverrides:
