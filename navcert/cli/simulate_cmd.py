@@ -31,10 +31,10 @@ _UNIT_S = {"": 1.0, "s": 1.0, "m": 60.0, "h": 3600.0}
 PROGRESS_MIN_STEPS = 200_000
 
 
-def parse_duration(text: str) -> float:
+def parse_duration(text: str, *, allow_zero: bool = False) -> float:
     """Seconds from ``90s``, ``20m``, ``1.5h`` or ``5400``; raises ``click.BadParameter``."""
     m = _DURATION.match(text)
-    if not m or float(m.group(1)) <= 0:
+    if not m or float(m.group(1)) < 0 or (float(m.group(1)) == 0 and not allow_zero):
         raise click.BadParameter(f"{text!r} is not a duration like 90s, 20m, 1.5h or 5400")
     return float(m.group(1)) * _UNIT_S[m.group(2)]
 
@@ -68,7 +68,7 @@ def _outage(text: str) -> tuple[float, float]:
     parts = text.split(":")
     if len(parts) != 2:
         raise click.BadParameter(f"{text!r} is not START:END", param_hint="--gnss-outage")
-    return parse_duration(parts[0]) if parts[0] != "0" else 0.0, parse_duration(parts[1])
+    return parse_duration(parts[0], allow_zero=True), parse_duration(parts[1])
 
 
 def _size(path: Path) -> int:
