@@ -46,8 +46,14 @@ def test_sample_files_decode_to_the_generator_output(sample: Sample) -> None:
     assert set(doc["files"]) == {name for _, name, _ in jobs}
     errors = pd.read_parquet(folder / "truth_errors.parquet")
     assert list(errors.columns) == list(f.truth.errors.columns)
-    np.testing.assert_allclose(errors.to_numpy(np.float64), f.truth.errors.to_numpy(np.float64),
-                               rtol=1e-9, atol=1e-9)  # fmt: skip
+    assert np.array_equal(errors["t_gps_ns"].to_numpy(), f.truth.errors["t_gps_ns"].to_numpy())
+    for col in errors.columns.drop(
+        "t_gps_ns"
+    ):  # relative to each column's scale: libm may differ by an ulp
+        want = f.truth.errors[col].to_numpy(np.float64)
+        scale = float(np.max(np.abs(want))) or 1.0
+        got = errors[col].to_numpy(np.float64)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale, err_msg=col)
 
 
 def test_sample_folder_is_small() -> None:
