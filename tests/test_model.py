@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from estimate.errors import ModelError
@@ -23,6 +25,8 @@ from estimate.model import (
     check_gains,
     design_gains,
     paper_conclusion,
+    paper_design_gains,
+    paper_dimensionless,
     schuler_rate,
     steady_state,
     step_response,
@@ -227,3 +231,18 @@ def test_bad_inputs_raise_model_error() -> None:
         LoopParams(R_m=0.0)
     with pytest.raises(ModelError, match="K1_per_s"):
         Gains(math.nan, 0.0, 0.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(fraction=st.floats(min_value=1e-3, max_value=3.0))
+def test_designs_hold_for_any_omega0(fraction: float) -> None:
+    """Any ω0: the correct design has its triple pole at −ω0 (np.poly of F), and the paper's
+    design satisfies the paper's own (misprinted) polynomial with a1 = a2 = 3, a3 = 1."""
+    w0 = fraction * WS
+    F, _ = system_matrices(design_gains(w0, P), P)
+    np.testing.assert_allclose(
+        np.real(np.poly(F)), [1, 3 * w0, 3 * w0**2, w0**3], rtol=1e-6, atol=1e-9 * w0**3
+    )
+    np.testing.assert_allclose(
+        paper_dimensionless(paper_design_gains(w0, P), w0, P), (3.0, 3.0, 1.0), rtol=1e-6
+    )
