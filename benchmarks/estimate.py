@@ -13,19 +13,27 @@ from __future__ import annotations
 
 import argparse
 import resource
+import sys
 import time
 import tracemalloc
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
-import numpy as np
-from filterpy.kalman import KalmanFilter
+# this script is itself named estimate.py: keep its folder off the path so that ``estimate`` is
+# the package (and ``align`` too: benchmarks/align.py), and put the repository on it
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+sys.path.insert(0, str(_HERE.parent))
 
-from align.pair import AlignedPair
-from estimate import SmootherOptions, estimate_3d
-from estimate.ins3d import build_setup, prepare_inputs
-from estimate.ins3d_synth import linear_pair
-from estimate.kalman import KalmanSetup, filter_smooth
+import numpy as np  # noqa: E402
+from filterpy.kalman import KalmanFilter  # noqa: E402
+
+from align.pair import AlignedPair  # noqa: E402
+from estimate import SmootherOptions, estimate_3d  # noqa: E402
+from estimate.ins3d import build_setup, prepare_inputs  # noqa: E402
+from estimate.ins3d_synth import linear_pair  # noqa: E402
+from estimate.kalman import KalmanSetup, filter_smooth  # noqa: E402
 
 
 def _pair(hours: float, rate_hz: float, use_sim: bool) -> AlignedPair:
@@ -38,12 +46,16 @@ def _pair(hours: float, rate_hz: float, use_sim: bool) -> AlignedPair:
     return linear_pair("racetrack", duration_s=hours * 3600, rate_hz=rate_hz, seed=1).pair
 
 
+_CPU: list[float] = []  # CPU seconds of each timed call (wall time suffers on a loaded machine)
+
+
 def _measure(fn: Callable[[], Any], memory: bool = True) -> tuple[Any, float, float]:
     """(result, seconds, peak traced MB): timed untraced, then (if ``memory``) run again
     under tracemalloc, whose per-allocation overhead would distort the time."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = fn()
     dt = time.perf_counter() - t0
+    _CPU.append(time.process_time() - c0)
     if not memory:
         return out, dt, float("nan")
     del out
@@ -86,12 +98,16 @@ def main() -> None:
     print(f"flight: {args.hours:g} h, {args.rate_hz:g} Hz reference, {n} epochs")
 
     est, t_est, mb_est = _measure(lambda: estimate_3d(pair, opts))
-    print(f"navcert estimate_3d (16 states, whole Estimate): {t_est:7.2f} s, peak {mb_est:.0f} MB")
+    print(
+        f"navcert estimate_3d (16 states, whole Estimate): {t_est:7.2f} s "
+        f"(CPU {_CPU[-1]:.2f} s), peak {mb_est:.0f} MB"
+    )
 
     setup, t_setup, _ = _measure(lambda: build_setup(prepare_inputs(pair, opts), opts), False)
-    _run, t_eng, _ = _measure(lambda: filter_smooth(setup), False)
-    print(f"  of which model build (Φ, Q_d, H):                {t_setup:7.2f} s")
-    print(f"  of which engine filter_smooth:                   {t_eng:7.2f} s")
+    print(f"  of which model build (Φ, Q_d, H):           {t_setup:7.2f} s (CPU {_CPU[-1]:.2f} s)")
+    _, t_eng, _ = _measure(lambda: filter_smooth(setup), False)
+    cpu_eng = _CPU[-1]
+    print(f"  of which engine filter_smooth:              {t_eng:7.2f} s (CPU {cpu_eng:.2f} s)")
 
     m = args.filterpy_epochs or n
     sub = KalmanSetup(
@@ -106,16 +122,21 @@ def main() -> None:
         gate_sigma=np.inf,
     )
     (x_fp, _), t_fp, _ = _measure(lambda: filterpy_plain(sub), False)
+    cpu_fp = _CPU[-1]
     scale = n / m
     print(
-        f"plain filterpy predict/update + rts_smoother on {m} epochs: {t_fp:7.2f} s"
+        f"plain filterpy predict/update + rts_smoother on {m} epochs: {t_fp:7.2f} s "
+        f"(CPU {_CPU[-1]:.2f} s)"
         + (f" (x{scale:.1f} -> {t_fp * scale:.1f} s for all)" if m < n else "")
     )
     ours_sub = filter_smooth(sub)
     sig = np.sqrt(np.diagonal(ours_sub.P_smooth, axis1=1, axis2=2))
     diff = float(np.max(np.abs(ours_sub.x_smooth - x_fp) / sig))
     print(f"engine vs filterpy: max |Δx̂| / σ = {diff:.2e}")
-    print(f"speed-up of the engine over plain filterpy: {t_fp * scale / t_eng:5.1f}x")
+    print(
+        f"speed-up of the engine over plain filterpy: {t_fp * scale / t_eng:5.1f}x wall, "
+        f"{cpu_fp * scale / cpu_eng:5.1f}x CPU"
+    )
     print(f"process peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:7.0f} MB")
     ok_t, ok_m = ("met" if t_est < 20 else "MISSED"), ("met" if mb_est < 2048 else "MISSED")
     print(f"targets: < 20 s ({ok_t}), < 2 GB ({ok_m})")
