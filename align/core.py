@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from align.clock import link_path, nominal_gps_ns
 from align.errors import AlignmentError
@@ -27,7 +26,7 @@ from align.geodesy import (
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind
 from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
-from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
+from align.resample import C_from_quat, bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
 from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
 from ingest import FlightLog, Stream, WarningKind
 from ingest.flightlog import T_GPS_NS
@@ -236,7 +235,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     if q is not None:
         good = np.isfinite(q).all(axis=1)
         C_all = np.full((len(ins), 3, 3), np.nan)
-        C_all[good] = Rotation.from_quat(q[good], scalar_first=True).as_matrix()
+        C_all[good] = C_from_quat(q[good])
     if np.any(lever != 0):
         if C_all is None:
             raise AlignmentError(

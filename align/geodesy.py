@@ -81,13 +81,13 @@ def C_en_from_latlon(lat_rad: np.ndarray, lon_rad: np.ndarray) -> np.ndarray:
 
 def ned_from_ecef_vec(C_en: np.ndarray, v_e: np.ndarray) -> np.ndarray:
     """Rotate ECEF vectors (n, 3) into the NED frames given by ``C_en`` (n, 3, 3)."""
-    out: np.ndarray = np.einsum("nji,nj->ni", C_en, v_e)
+    out: np.ndarray = np.matmul(np.swapaxes(C_en, 1, 2), v_e[:, :, None])[:, :, 0]
     return out
 
 
 def ecef_from_ned_vec(C_en: np.ndarray, v_n: np.ndarray) -> np.ndarray:
     """Rotate NED vectors (n, 3) into ECEF with ``C_en`` (n, 3, 3)."""
-    out: np.ndarray = np.einsum("nij,nj->ni", C_en, v_n)
+    out: np.ndarray = np.matmul(C_en, v_n[:, :, None])[:, :, 0]
     return out
 
 

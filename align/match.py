@@ -26,7 +26,11 @@ from scipy.signal import find_peaks
 #: trial offsets in the coarse grid are this far apart (s)
 COARSE_STEP_S = 0.05
 #: at most this many reference epochs are used in the coarse grid (evenly picked)
-COARSE_MAX_EPOCHS = 3000
+COARSE_MAX_EPOCHS = 2000
+#: at most this many reference epochs enter the fine fit (evenly picked; long flights)
+FINE_MAX_EPOCHS = 30_000
+#: the INS error signatures are integrated on samples at least this far apart (s)
+SIGNATURE_STEP_S = 0.1
 #: the match is refused when the offset's 1σ exceeds this (s): no usable motion
 MAX_SIGMA_OFFSET_S = 0.2
 #: drift is estimated only when its 1σ would be below this (ppm); else it is held at 0
@@ -116,13 +120,20 @@ def cost_curve(
     if t_ref.shape[0] > COARSE_MAX_EPOCHS:
         pick = np.linspace(0, t_ref.shape[0] - 1, COARSE_MAX_EPOCHS).astype(np.int64)
         t_ref, v_ref = t_ref[pick], v_ref[pick]
+    # the INS on a uniform grid once (sorted queries: fast), then gathers, not searches
+    step = max(float(np.median(np.diff(t_ins))), 1e-3)
+    g = np.arange(t_ins[0], t_ins[-1] + 0.5 * step, step)
+    vg = np.stack([np.interp(g, t_ins, v_ins[:, ax]) for ax in range(v_ins.shape[1])], axis=1)
     tq = t_ref[None, :] - offsets[:, None]
     inside = (tq >= t_ins[0]) & (tq <= t_ins[-1])
+    x = np.clip((tq - g[0]) / step, 0.0, g.shape[0] - 1.000001)
+    i0 = x.astype(np.int64)
+    fr = x - i0
     total = np.zeros(offsets.shape[0])
     cnt = inside.sum(axis=1)
     for ax in range(v_ins.shape[1]):
-        d = v_ref[None, :, ax] - np.interp(tq.ravel(), t_ins, v_ins[:, ax]).reshape(tq.shape)
-        d = np.where(inside, d, 0.0)
+        vi = vg[i0, ax] * (1.0 - fr) + vg[i0 + 1, ax] * fr
+        d = np.where(inside, v_ref[None, :, ax] - vi, 0.0)
         mean = d.sum(axis=1) / np.maximum(cnt, 1)
         total += (np.where(inside, (d - mean[:, None]) ** 2, 0.0)).sum(axis=1)
     out: np.ndarray = np.where(
@@ -186,12 +197,12 @@ def fine_fit(
     drift0_ppm: float = 0.0,
     fit_drift: bool = True,
     max_gap_s: float = 1.0,
-    nuisance: np.ndarray | None = None,
+    nuisance: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, float, float, float, int, float, bool]:
     """Gauss–Newton on (δ, d); returns δ, σδ, d_ppm, σd_ppm, epochs used, rms, drift fitted.
 
-    ``nuisance`` (n, k, q): velocity-error signatures at the INS samples, fitted alongside
-    with free coefficients (see :func:`ins_error_signatures`).
+    ``nuisance`` (times (p,), values (p, k, q)): velocity-error signatures on the INS time
+    base, fitted alongside with free coefficients (see :func:`ins_error_signatures`).
     """
     a_ins = np.gradient(v_ins, t_ins, axis=0)
     off, drift = offset0, drift0_ppm
@@ -213,10 +224,10 @@ def fine_fit(
         r = v_ref[sel] - vi
         J = np.stack([ai / k, ai * ((tqs - t_mid) * 1e-6 / k)[:, None]], axis=2)[:, :, :npar]
         if nuisance is not None:
-            q = nuisance.shape[2]
-            flat = nuisance.reshape(nuisance.shape[0], -1)
-            nz = np.stack([np.interp(tqs, t_ins, flat[:, i]) for i in range(flat.shape[1])], 1)
-            J = np.concatenate((J, nz.reshape(-1, nuisance.shape[1], q)), axis=2)
+            t_nz, val = nuisance
+            flat = val.reshape(val.shape[0], -1)
+            nz = np.stack([np.interp(tqs, t_nz, flat[:, i]) for i in range(flat.shape[1])], 1)
+            J = np.concatenate((J, nz.reshape(-1, val.shape[1], val.shape[2])), axis=2)
         # projecting out slow INS errors: high-pass residual and Jacobian alike
         seg = _segments(trs)
         rh = highpass(r, seg, trs, highpass_s)
@@ -271,7 +282,7 @@ def match_clocks(
     highpass_s: float = 120.0,
     given_drift_ppm: float | None = None,
     max_gap_s: float = 1.0,
-    nuisance: np.ndarray | None = None,
+    nuisance: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> MatchResult:
     """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, k) m/s, σ (m,).
 
@@ -291,6 +302,9 @@ def match_clocks(
             "no usable motion (the flight needs speed or heading changes)"
         )
     w = 1.0 / np.maximum(sigma_vel_ref, 1e-3) ** 2
+    if t_ref.shape[0] > FINE_MAX_EPOCHS:
+        every = int(np.ceil(t_ref.shape[0] / FINE_MAX_EPOCHS))
+        t_ref, v_ref, w = t_ref[::every], v_ref[::every], w[::every]
     fit_drift = given_drift_ppm is None
     drift0 = given_drift_ppm if given_drift_ppm is not None else 0.0
     res = fine_fit(
@@ -333,7 +347,7 @@ def match_clocks(
 
 def ins_error_signatures(
     t_ins: np.ndarray, v_ins: np.ndarray, C_nb: np.ndarray | None
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Velocity-error shapes of the INS errors that mimic a clock offset in turns, (n, 3, q).
 
     A heading error ψ makes the INS velocity error ψ·(ẑ × v) and an accelerometer bias b
@@ -341,8 +355,14 @@ def ins_error_signatures(
     acceleration, exactly like a timing error v(t − τ) − v(t) ≈ −a τ (a 35 µg bias in a
     rate-one-half turn at 230 m/s equals 2 ms). Fitting them alongside the offset leaves the
     offset to what only a timing error explains (turn entries and exits, speed changes).
-    Columns: ẑ × v, then ∫ C_nb e_j dt for j = x, y, z when the attitude is known.
+    Columns: ẑ × v, then ∫ C_nb e_j dt for j = x, y, z when the attitude is known. They are
+    smooth, so they are formed on INS samples at least :data:`SIGNATURE_STEP_S` apart;
+    returns (their times (p,), values (p, 3, q)).
     """
+    step = float(np.median(np.diff(t_ins))) if t_ins.shape[0] > 1 else 1.0
+    every = max(1, int(SIGNATURE_STEP_S / step)) if step > 0 else 1
+    t_ins, v_ins = t_ins[::every], v_ins[::every]
+    C_nb = C_nb[::every] if C_nb is not None else None
     z_cross_v = np.stack([-v_ins[:, 1], v_ins[:, 0], np.zeros(v_ins.shape[0])], axis=1)
     cols = [z_cross_v]
     if C_nb is not None and np.isfinite(C_nb).all():
@@ -351,4 +371,4 @@ def ins_error_signatures(
         integ = np.concatenate((np.zeros((1, 3, 3)), np.cumsum(mid, axis=0)))
         cols += [integ[:, :, j] for j in range(3)]
     out: np.ndarray = np.stack(cols, axis=2)
-    return out
+    return t_ins, out

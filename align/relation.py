@@ -97,7 +97,8 @@ def _match(
     nuisance = None
     if opt.fit_ins_errors:
         C = t.C_nb_ins[good_i] if t.C_nb_ins is not None else None
-        nuisance = np.nan_to_num(ins_error_signatures(ti, vel_ins[good_i], C))[:, axes, :]
+        t_nz, val = ins_error_signatures(ti, vel_ins[good_i], C)
+        nuisance = (t_nz, np.nan_to_num(val)[:, axes, :])
     lo_i = int(t.t_ins_nominal_ns[0]) + prior_ns
     hi_i = int(t.t_ins_nominal_ns[-1]) + prior_ns
     w_ns = round(window_s * NS_PER_S)

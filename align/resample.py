@@ -84,22 +84,46 @@ def quat_nb(df: pd.DataFrame) -> np.ndarray | None:
     return None
 
 
+def C_from_quat(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4), scalar first (NaN stays NaN)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    C = np.empty((q.shape[0], 3, 3))
+    C[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    C[:, 0, 1] = 2 * (x * y - w * z)
+    C[:, 0, 2] = 2 * (x * z + w * y)
+    C[:, 1, 0] = 2 * (x * y + w * z)
+    C[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    C[:, 1, 2] = 2 * (y * z - w * x)
+    C[:, 2, 0] = 2 * (x * z - w * y)
+    C[:, 2, 1] = 2 * (y * z + w * x)
+    C[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return C
+
+
 def slerp_C_nb(q_nb: np.ndarray, b: Bracket) -> tuple[np.ndarray, np.ndarray]:
     """C_nb (m, 3, 3) by SLERP between the bracketing quaternions; also a finiteness mask (m,).
 
-    The relative rotation ``q_k⁻¹ q_{k+1}`` is taken along its shortest arc (angle ≤ π),
-    so q and −q give the same result and headings across ±180° interpolate correctly.
+    Along the shortest arc: the second quaternion's sign is flipped when the two are more than
+    180° apart as 4-vectors, so q and −q give the same result and headings across ±180°
+    interpolate correctly.
     """
-    qa, qb = q_nb[b.k], q_nb[b.k + 1]
+    qa, qb = q_nb[b.k], q_nb[b.k + 1].copy()
     good = np.isfinite(qa).all(axis=1) & np.isfinite(qb).all(axis=1)
-    out = np.full((b.k.shape[0], 3, 3), np.nan)
-    if good.any():
-        ra = Rotation.from_quat(qa[good], scalar_first=True)
-        rb = Rotation.from_quat(qb[good], scalar_first=True)
-        rel = (ra.inv() * rb).as_rotvec()
-        r = ra * Rotation.from_rotvec(rel * b.frac[good][:, None])
-        out[good] = r.as_matrix()
-    return out, good
+    dot = np.sum(qa * qb, axis=1)
+    qb[dot < 0] *= -1.0
+    dot = np.clip(np.abs(dot), 0.0, 1.0)
+    theta = np.arccos(dot)
+    sin_t = np.sin(theta)
+    f = b.frac
+    small = sin_t < 1e-9
+    safe = np.where(small, 1.0, sin_t)
+    wa = np.where(small, 1.0 - f, np.sin((1.0 - f) * theta) / safe)
+    wb = np.where(small, f, np.sin(f * theta) / safe)
+    q = wa[:, None] * qa + wb[:, None] * qb
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    C = C_from_quat(q)
+    C[~good] = np.nan
+    return C, good
 
 
 def interval_mean(t_ins: np.ndarray, y: np.ndarray, tq: np.ndarray) -> np.ndarray:
