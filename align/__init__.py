@@ -8,6 +8,7 @@ Public face: :func:`align` (FlightLog → :class:`AlignedPair`) with :class:`Ali
 
 from align.core import AlignOptions, align
 from align.errors import AlignmentError
+from align.export import export_parquet, write_alignment
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation, Gap
 from align.timesys import gps_ns_from_utc_ns, utc_ns_from_gps_ns
 
@@ -20,6 +21,8 @@ __all__ = [
     "ClockRelation",
     "Gap",
     "align",
+    "export_parquet",
     "gps_ns_from_utc_ns",
     "utc_ns_from_gps_ns",
+    "write_alignment",
 ]
