@@ -46,26 +46,28 @@ def make_fixes(
 ) -> GnssFixes:
     """Fixes from the truth at the IMU steps (arrays (n,), (n, 3), (n, 4))."""
     k = np.arange(0, t_s.shape[0], cfg.imu_per_gnss)
+    # noise drawn for every epoch first, so that an outage leaves the other epochs unchanged
+    rng = rng_for(cfg.seed, STREAM_GNSS)
+    sig_p = np.array([cfg.gnss_sigma_h_m, cfg.gnss_sigma_h_m, cfg.gnss_sigma_v_m])
+    noise_p = rng.normal(0.0, 1.0, (k.shape[0], 3)) * sig_p
+    noise_v = rng.normal(0.0, cfg.gnss_sigma_vel_mps, (k.shape[0], 3))
+    sats = 11 + np.cumsum(
+        rng_for(cfg.seed, STREAM_SATS).integers(-1, 2, k.shape[0])
+        * (np.arange(k.shape[0]) % 50 == 0)
+    )
     keep = np.ones(k.shape, dtype=bool)
     for start, end in cfg.gnss_outages_s:
         keep &= ~((t_s[k] >= start) & (t_s[k] < end))
-    k = k[keep]
+    k, noise_p, noise_v, sats = k[keep], noise_p[keep], noise_v[keep], sats[keep]
     m = k.shape[0]
     lever = np.asarray(cfg.lever_arm_b_m, dtype=np.float64)
     lever_n = rotation.rotate(q_nb[k], np.broadcast_to(lever, (m, 3)))
     lever_v = rotation.rotate(
         q_nb[k], np.cross(rate_b_radps[np.minimum(k, len(rate_b_radps) - 1)], lever)
     )
-    rng = rng_for(cfg.seed, STREAM_GNSS)
-    sig_p = np.array([cfg.gnss_sigma_h_m, cfg.gnss_sigma_h_m, cfg.gnss_sigma_v_m])
-    noise_p = rng.normal(0.0, 1.0, (m, 3)) * sig_p
-    noise_v = rng.normal(0.0, cfg.gnss_sigma_vel_mps, (m, 3))
     if not cfg.gnss_noise:
         noise_p[:] = 0.0
         noise_v[:] = 0.0
     lat, lon, alt = earth.offset_llh(lat_rad[k], lon_rad[k], alt_m[k], lever_n + noise_p)
     vel = vel_ned_mps[k] + lever_v + noise_v
-    sats = 11 + np.cumsum(
-        rng_for(cfg.seed, STREAM_SATS).integers(-1, 2, m) * (np.arange(m) % 50 == 0)
-    )
     return GnssFixes(k, lat, lon, alt, vel, noise_p, noise_v, np.clip(sats, 7, 16))

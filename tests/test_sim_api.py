@@ -104,6 +104,10 @@ def test_outages_remove_reference_epochs() -> None:
     t = (gnss.t_ns - gnss.t_ns[0]) / 1e9
     assert not np.any((t >= 100.0) & (t < 160.0))
     assert len(gnss) == 900 * 5 + 1 - 60 * 5
+    full = simulate(SHORT).gnss_log.gnss
+    assert full is not None
+    kept = full.data[full.data["t_gps_ns"].isin(gnss.data["t_gps_ns"])].reset_index(drop=True)
+    assert kept.equals(gnss.data.reset_index(drop=True))  # the other epochs are unchanged
 
 
 def test_determinism_per_seed(flight: SimFlight) -> None:
