@@ -256,3 +256,57 @@ def test_error_message_is_one_line(tmp_path: Path) -> None:
     assert len(lines) == 1 and lines[0].startswith("navcert: error:") and "nope.tlog" in lines[0]
     assert "Traceback" not in proc.stderr
     assert np.isfinite(1.0)
+
+
+def test_cli_given_offset_lever_arm_and_topics(
+    flight: tuple[Path, dict[str, float]], tmp_path: Path
+) -> None:
+    d, _ = flight
+    ins, gnss = str(d / "split/flight_ins.bin"), str(d / "split/flight_gnss.mcap")
+    runner = CliRunner()
+    out = tmp_path / "given"
+    res = runner.invoke(
+        process,
+        [
+            "--ins",
+            ins,
+            "--gnss",
+            gnss,
+            "--out",
+            str(out),
+            "--offset",
+            "3.25",
+            "--lever-arm",
+            "0,0,0",
+            "--model",
+            "3d",
+            "--no-pdf",
+            "-q",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["alignment"]["method"] == "given"
+    assert rep["alignment"]["ins_to_reference_offset_s"] == pytest.approx(3.25)
+    # a malformed lever arm and an unknown topic are refused before anything is written
+    res = runner.invoke(process, ["--ins", ins, "--out", str(tmp_path / "x"), "--lever-arm", "1,2"])
+    assert res.exit_code == 2 and "X,Y,Z" in res.output
+    from navcert.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(
+            [
+                "process",
+                "--ins",
+                ins,
+                "--gnss",
+                gnss,
+                "--ins-topic",
+                "NOPE1",
+                "--out",
+                str(tmp_path / "y"),
+                "-q",
+            ]
+        )
+    assert info.value.code == 2
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()

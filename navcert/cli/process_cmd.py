@@ -23,6 +23,12 @@ def _lever_arm(ctx: click.Context, param: click.Parameter, value: str | None) ->
     return xyz
 
 
+def _names(values: tuple[str, ...]) -> tuple[str, ...] | None:
+    """Repeated and/or comma-separated names → one tuple (None: keep the format default)."""
+    names = tuple(n.strip() for v in values for n in v.split(",") if n.strip())
+    return names or None
+
+
 class _StageBar:
     """Progress per stage on stderr (tqdm); none with --quiet."""
 
@@ -92,9 +98,15 @@ class _StageBar:
     default=None,
     help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD.",
 )
-@click.option("--ins-topic", multiple=True, help="Message type / topic of the INS (repeatable).")
 @click.option(
-    "--gnss-topic", multiple=True, help="Message type / topic of the reference (repeatable)."
+    "--ins-topic",
+    multiple=True,
+    help="Message type / topic of the INS (repeatable or comma-separated).",
+)
+@click.option(
+    "--gnss-topic",
+    multiple=True,
+    help="Message type / topic of the reference (repeatable or comma-separated).",
 )
 @click.option("--no-pdf", is_flag=True, help="Do not write report.pdf.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
@@ -127,8 +139,8 @@ def process(
         model=model,
         offset_s=offset,
         lever_arm_b_m=lever_arm,
-        ins_topics=ins_topic or None,
-        gnss_topics=gnss_topic or None,
+        ins_topics=_names(ins_topic),
+        gnss_topics=_names(gnss_topic),
         pdf=not no_pdf,
     )
     bar = _StageBar(enabled=not quiet)
