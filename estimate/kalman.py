@@ -15,7 +15,9 @@ Shapes: ``n`` epochs, ``k`` states, ``m`` measurement components per epoch.
   kept symmetric and checked positive definite; a loss of definiteness raises
   :class:`~estimate.errors.EstimationError` naming the epoch, never returns NaN.
 - Gate: a component whose innovation exceeds ``gate_sigma`` times its predicted innovation σ
-  (``sqrt(H P⁻ Hᵀ + R)`` diagonal) is rejected and counted; the others update together.
+  (``sqrt(H P⁻ Hᵀ + R)`` diagonal) is rejected and counted; the others update together. After
+  :data:`REACQUIRE_AFTER` consecutive rejections a component is used again (not counted) until
+  it passes the gate: a step in the data is followed, isolated outliers are not.
 
 The engine is plain numpy/LAPACK. filterpy's ``KalmanFilter`` gives the same numbers (checked in
 ``tests/test_kalman.py``) but its per-step overhead is several times higher; see
@@ -30,6 +32,11 @@ import numpy as np
 from scipy.linalg import lapack
 
 from estimate.errors import EstimationError
+
+#: a component refused by the gate on this many consecutive epochs is taken again (and until its
+#: innovation passes the gate): data that disagree persistently are not outliers, and a filter
+#: that ignored them would diverge silently
+REACQUIRE_AFTER = 10
 
 _potrf = lapack.dpotrf
 _potrs = lapack.dpotrs
@@ -137,6 +144,7 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
     gate = float(setup.gate_sigma)
     avail_all = np.isfinite(z)
     n_avail = avail_all.sum(axis=1).tolist()
+    streak = np.zeros(m, dtype=np.int64)  # consecutive rejections per component
     all_idx = np.arange(m)
 
     x_pred = np.empty((n, k))
@@ -179,6 +187,10 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
             innov[i, idx] = nu
             innov_var[i, idx] = s_diag
             ok = np.abs(nu) <= gate * np.sqrt(s_diag)
+            streak[idx[ok]] = 0
+            bad = idx[~ok]
+            streak[bad] += 1
+            ok |= streak[idx] > REACQUIRE_AFTER  # persistently refused: re-acquire the data
             if not ok.all():
                 rejected[i, idx[~ok]] = True
                 Hi, nu, PHt, Ri = Hi[ok], nu[ok], PHt[:, ok], Ri[ok]

@@ -15,7 +15,7 @@ from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
 from estimate.errors import EstimationError
-from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
+from estimate.kalman import REACQUIRE_AFTER, KalmanSetup, filter_smooth, smoothed_mean
 
 
 def _system(
@@ -236,3 +236,16 @@ def test_smoother_and_flight_means_match_batch_least_squares() -> None:
     # the cross-epoch terms matter: ignoring them gives a different answer
     naive = np.einsum("nqk,nkl,nrl->qr", A, run.P_smooth, A) / n**2
     assert not np.allclose(naive, c, rtol=0.05)
+
+
+def test_a_persistent_step_is_reacquired_after_the_gate_refused_it() -> None:
+    rng = np.random.default_rng(9)
+    clean, _ = _system(rng, n=400)
+    z = clean.z.copy()
+    z[200:, 0] += 10.0  # the data jump by 15σ and stay there: not outliers
+    run = filter_smooth(KalmanSetup(**{**clean.__dict__, "z": z, "gate_sigma": 5.0}))
+    assert np.array_equal(np.flatnonzero(run.rejected[:, 0]), np.arange(200, 200 + REACQUIRE_AFTER))
+    assert not run.rejected[:, 1].any()
+    nu = run.innov[-50:] / np.sqrt(run.innov_var[-50:])
+    assert np.all(np.abs(nu) < 5.0)  # the filter follows the data again
+    assert not run.rejected[-50:].any()
