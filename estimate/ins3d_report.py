@@ -46,6 +46,8 @@ if TYPE_CHECKING:
 
 #: |ρ| at or above which two quantities are reported as confounded
 CONFOUND_RHO = 0.8
+#: mean NIS above this multiple of its expectation is a model mismatch, not mere inconsistency
+MISMATCH_NIS_RATIO = 3.0
 #: observability ratio (posterior/prior σ) above which a source is reported as weakly observed
 WEAK_OBSERVABILITY = 0.8
 
@@ -213,6 +215,17 @@ def pack_estimate(
                 EstimateWarningKind.INCONSISTENT,
                 f"mean NIS {cons.nis_mean:.3f} outside its 95 % band "
                 f"[{cons.lower:.3f}, {cons.upper:.3f}]: the stated accuracies look {cons.verdict}",
+            )
+        )
+    expected = float(np.mean(run.dof[run.dof > 0])) if cons.n_updates else math.nan
+    if cons.n_updates and cons.nis_mean > MISMATCH_NIS_RATIO * expected:
+        warnings.append(
+            EstimateWarning(
+                EstimateWarningKind.MODEL_MISMATCH,
+                f"mean NIS {cons.nis_mean:.1f} is over {MISMATCH_NIS_RATIO:g}× its expected "
+                f"{expected:.1f}: the INS errors do not follow the free-inertial error model "
+                "(e.g. the log's navigation solution is itself GNSS-aided, or the reference "
+                "accuracies are far too small); the estimates are not trustworthy",
             )
         )
     observability = {name: src.observability for name, src in sources.items()}

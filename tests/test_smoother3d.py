@@ -228,3 +228,19 @@ def test_facade_falls_back_to_channel_and_runs_both() -> None:
     assert "no INS attitude" in no_att.reason
     asked = run(fl.pair, model="channel")
     assert asked.headline.model == "channel" and "asked for" in asked.reason
+
+
+def test_far_too_small_reference_sigma_is_reported_as_model_mismatch() -> None:
+    fl = linear_pair("straight", duration_s=300.0, rate_hz=1.0, seed=4)
+    good = estimate_3d(fl.pair)
+    assert not any(w.kind is EstimateWarningKind.MODEL_MISMATCH for w in good.warnings)
+    pair = dataclasses.replace(
+        fl.pair,
+        sigma_pos_ned_m=fl.pair.sigma_pos_ned_m * 0.1,
+        sigma_vel_ned_mps=fl.pair.sigma_vel_ned_mps * 0.1,
+    )
+    est = estimate_3d(pair)
+    assert est.consistency.verdict == "optimistic"
+    kinds = [w.kind for w in est.warnings]
+    assert EstimateWarningKind.MODEL_MISMATCH in kinds
+    assert EstimateWarningKind.INCONSISTENT in kinds
