@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from align.clock import link_path, nominal_gps_ns
+from align.consistency import Disagreement, check_pieces
 from align.errors import AlignmentError
 from align.geodesy import (
     C_en_from_latlon,
@@ -23,7 +24,7 @@ from align.geodesy import (
     llh_from_ecef,
     ned_from_ecef_vec,
 )
-from align.pair import AlignedPair, AlignWarning, AlignWarningKind
+from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
 from align.resample import C_from_quat, bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
@@ -59,6 +60,8 @@ class AlignOptions:
     - ``verify_shared_clock``: also match the motion when the clocks are known, and warn
       when the data disagree with the clocks by more than 3σ + 20 ms (typically the GNSS
       latency of an autopilot log, whose GPS records are stamped on arrival).
+    - ``check_clock_pieces``: with an estimated relation, match each piece of the flight
+      again and invalidate pieces whose clock disagrees (an INS clock step).
     - ``estimate_shared_latency``: with known clocks, use the motion-matched offset (±1 s
       around the clocks' value) instead, method ``"estimated"``.
     """
@@ -73,6 +76,7 @@ class AlignOptions:
     ros_time_is_gps: bool = False
     highpass_s: float = 120.0
     verify_shared_clock: bool = True
+    check_clock_pieces: bool = True
     fit_ins_errors: bool = True
     estimate_shared_latency: bool = False
 
@@ -247,6 +251,19 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     timing = replace(timing, C_nb_ins=C_all)
     clock, w4 = relate(timing, llh_ins, vel_match, ref, opt, _files(log))
     warns += w4
+    jumps: list[Disagreement] = []
+    if clock.method == "estimated" and opt.check_clock_pieces:
+
+        def refit(mask: np.ndarray) -> tuple[ClockRelation, list[AlignWarning]]:
+            sub = replace(timing, ref_usable=timing.ref_usable & mask)
+            return relate(sub, llh_ins, vel_match, ref, opt, _files(log))
+
+        clock, jumps, w_j, w_refit = check_pieces(
+            timing, vel_match, ref, clock, opt, _files(log), refit
+        )
+        if w_refit is not None:  # the first fit's remarks are about a compromise: replace them
+            warns = [w for w in warns if w not in w4] + w_refit
+        warns += w_j
     nom = timing.t_ins_nominal_ns
     x = (nom - clock.t_mid_gps_ns).astype(np.float64) / NS_PER_S
     t_ins_gps = nom + np.round((clock.offset_s + clock.drift_ppm * 1e-6 * x) * NS_PER_S).astype(
@@ -323,11 +340,16 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     dvel = vel_n - ref_vel
     ins_gap = ~br.ok
     valid = ref.usable[idx] & br.ok & att_ok & np.isfinite(dpos).all(axis=1)
+    jumped = np.zeros(idx.shape[0], bool)
+    for d in jumps:
+        jumped |= (t_ep >= d.t_start_gps_ns) & (t_ep <= d.t_end_gps_ns)
+    valid &= ~jumped
 
     # --- gaps and warnings --------------------------------------------------------------------
     warns += outages(t_ep, gnss.source)
     why = np.where(ref.reason[idx] != "", "rejected: " + ref.reason[idx].astype(str), "")
     why = np.where((why == "") & ins_gap, "INS gap", why)
+    why = np.where((why == "") & jumped, "INS clock jump", why)
     why = np.where((why == "") & ~valid, "no INS attitude or position", why)
     gaps = stretch_gaps(t_ep, valid, why)
     if ins_gap.any():

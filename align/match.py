@@ -115,10 +115,11 @@ def cost_curve(
     v_ref: np.ndarray,
     offsets: np.ndarray,
     min_inside: float = 0.5,
+    max_epochs: int = COARSE_MAX_EPOCHS,
 ) -> np.ndarray:
     """Mean squared velocity difference (m²/s², per-axis mean removed) at each trial offset."""
-    if t_ref.shape[0] > COARSE_MAX_EPOCHS:
-        pick = np.linspace(0, t_ref.shape[0] - 1, COARSE_MAX_EPOCHS).astype(np.int64)
+    if t_ref.shape[0] > max_epochs:
+        pick = np.linspace(0, t_ref.shape[0] - 1, max_epochs).astype(np.int64)
         t_ref, v_ref = t_ref[pick], v_ref[pick]
     # the INS on a uniform grid once (sorted queries: fast), then gathers, not searches
     step = max(float(np.median(np.diff(t_ins))), 1e-3)
@@ -283,6 +284,7 @@ def match_clocks(
     given_drift_ppm: float | None = None,
     max_gap_s: float = 1.0,
     nuisance: tuple[np.ndarray, np.ndarray] | None = None,
+    coarse_epochs: int = COARSE_MAX_EPOCHS,
 ) -> MatchResult:
     """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, k) m/s, σ (m,).
 
@@ -292,7 +294,7 @@ def match_clocks(
     if wide:
         center, _ = wide_search(t_ins, v_ins, t_ref, v_ref)
     offsets = center + np.arange(-window_s, window_s + 1e-9, COARSE_STEP_S)
-    cost = cost_curve(t_ins, v_ins, t_ref, v_ref, offsets)
+    cost = cost_curve(t_ins, v_ins, t_ref, v_ref, offsets, max_epochs=coarse_epochs)
     best, amb = ambiguity_of(cost)
     coarse = float(offsets[best])
     lo, mid = float(np.nanmin(cost)), float(np.nanmedian(cost))

@@ -14,7 +14,13 @@ import numpy as np
 from align.clock import fit_link
 from align.errors import AlignmentError
 from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
-from align.match import NoMotionError, ins_error_signatures, match_clocks, wide_search
+from align.match import (
+    COARSE_MAX_EPOCHS,
+    NoMotionError,
+    ins_error_signatures,
+    match_clocks,
+    wide_search,
+)
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.timesys import gps_range_text
@@ -72,7 +78,7 @@ def _ref_velocity(
     return vd, sd
 
 
-def _match(
+def match_relation(
     t: Timing,
     vel_ins: np.ndarray,
     ref: RefEpochs,
@@ -81,6 +87,7 @@ def _match(
     prior_ns: int,
     window_s: float,
     given_drift_ppm: float | None,
+    coarse_epochs: int = COARSE_MAX_EPOCHS,
 ) -> tuple[ClockRelation, list[AlignWarning]]:
     use = t.ref_usable & np.isfinite(ref.llh).all(axis=1)
     t0 = int(t.t_ref_ns[use][0])
@@ -125,6 +132,7 @@ def _match(
             given_drift_ppm=given_drift_ppm,
             max_gap_s=opt.max_interp_gap_s,
             nuisance=nuisance,
+            coarse_epochs=coarse_epochs,
         )
     except NoMotionError as err:
         raise AlignmentError(
@@ -202,7 +210,7 @@ def relate(
                 f"cross-correlation (peak {ncc:.2f}), lag {prior_ns / NS_PER_S:.3f} s",
             )
         )
-    rel, w = _match(
+    rel, w = match_relation(
         t, vel_ins, ref, opt, files, prior_ns, opt.max_offset_search_s, opt.given_drift_ppm
     )
     return rel, warns + w
@@ -248,7 +256,7 @@ def _known(
         )
     if opt.verify_shared_clock or opt.estimate_shared_latency:
         try:
-            chk, _ = _match(
+            chk, _ = match_relation(
                 t, vel_ins, ref, opt, files, round(rel.offset_s * NS_PER_S), 1.0, rel.drift_ppm
             )
         except AlignmentError:
