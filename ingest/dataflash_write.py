@@ -316,7 +316,14 @@ def write(log: FlightLog, path: Path) -> None:
     for s in streams:
         build = {Role.INS: _ins_parts, Role.GNSS: _gnss_parts, Role.IMU: _imu_parts}[s.role]
         parts.extend(build(s, t0_ns, path))
-    _assemble(parts).tofile(path)
+    data = _assemble(parts)
+    part = path.with_name(path.name + ".part")  # complete file or none: write, then rename
+    try:
+        data.tofile(part)
+        part.replace(path)
+    except OSError as err:
+        part.unlink(missing_ok=True)
+        raise IngestError(path, f"cannot write: {err.strerror or err}") from err
 
 
 def _assemble(parts: list[_Part]) -> np.ndarray:

@@ -300,3 +300,12 @@ def test_sim_like_clock_link_survives(tmp_path: Path) -> None:
     )  # fmt: skip
     assert np.abs(got.t_from_ns - link.t_from_ns).max() <= T_NS_TOL
     np.testing.assert_array_equal(got.t_to_ns, link.t_to_ns)
+
+
+def test_unwritable_path(tmp_path: Path) -> None:
+    log = _log(ClockKind.BOOT, seed=1)
+    target = tmp_path / "no_such_dir" / "x.bin"
+    with pytest.raises(IngestError, match="cannot write") as err:
+        write_log(log, target, "dataflash")
+    assert str(target) in str(err.value)
+    assert not target.parent.exists()
