@@ -262,7 +262,7 @@ def smoothed_mean(
     A3 = np.broadcast_to(A, (n, *A.shape[-2:])) if A.ndim == 2 else A
     q = A3.shape[1]
     y_mean = np.einsum("nqk,nk->q", A3, run.x_smooth) / n
-    cov = np.einsum("nqk,nkl,nrl->qr", A3, run.P_smooth, A3)
+    cov = np.einsum("nqk,nrk->qr", A3 @ run.P_smooth, A3)  # Σ A P Aᵀ (batched matmul first)
     U = np.zeros((q, k))
     cross = np.zeros((q, q))
     for c0 in range(0, n - 1, chunk):
