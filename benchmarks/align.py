@@ -189,9 +189,12 @@ def main() -> None:
         f"{len(log.gnss)} epochs (10 Hz); synthesised in {time.perf_counter() - t:.1f} s"
     )
 
-    t = time.perf_counter()
-    pair = align(log, AlignOptions())
-    t_align = time.perf_counter() - t
+    runs = []
+    for _ in range(3):  # best of 3: the machine may be shared
+        t = time.perf_counter()
+        pair = align(log, AlignOptions())
+        runs.append(time.perf_counter() - t)
+    t_align = min(runs)
     tracemalloc.start()
     align(log, AlignOptions())
     peak_align = tracemalloc.get_traced_memory()[1]
@@ -205,9 +208,12 @@ def main() -> None:
     dpos = float(np.max(np.abs(pair.dpos_ned_m[v])))
     dvel = float(np.max(np.abs(pair.dvel_ned_mps[v])))
 
-    t = time.perf_counter()
-    base = naive(log, OFFSET_S)
-    t_naive = time.perf_counter() - t
+    runs_b = []
+    for _ in range(3):
+        t = time.perf_counter()
+        base = naive(log, OFFSET_S)
+        runs_b.append(time.perf_counter() - t)
+    t_naive = min(runs_b)
     tracemalloc.start()
     naive(log, OFFSET_S)
     peak_naive = tracemalloc.get_traced_memory()[1]
@@ -216,22 +222,27 @@ def main() -> None:
     dpos_naive = float(np.max(np.abs(base[inside])))
 
     print(
-        f"align():  {t_align:6.2f} s  (target < 2 s), peak {peak_align / 2**20:7.1f} MiB; "
-        f"clock {c.method}, offset {c.offset_s:+.4f} s ± {c.sigma_offset_s * 1e3:.3f} ms, "
-        f"drift {c.drift_ppm:+.2f} ± {c.sigma_drift_ppm:.2f} ppm; "
-        f"worst INS-sample clock error {clock_err_ms:.3f} ms"
+        f"align():  {t_align:6.2f} s best of 3, median {sorted(runs)[1]:.2f} s (target < 2 s); "
+        f"peak {peak_align / 2**20:.1f} MiB"
     )
     print(
-        f"          largest |dpos| {dpos * 1e3:.3f} mm, |dvel| {dvel * 1e3:.3f} mm/s over "
-        f"{int(v.sum())} valid epochs (exact data: all should be 0); {len(pair.gaps)} gap(s)"
+        f"          clock {c.method}: offset {c.offset_s:+.4f} s ± {c.sigma_offset_s * 1e3:.3f} "
+        f"ms, drift {c.drift_ppm:+.2f} ± {c.sigma_drift_ppm:.2f} ppm (true {OFFSET_S:+.4f} s, "
+        f"{DRIFT_PPM:+.2f} ppm); worst INS-sample clock error {clock_err_ms:.3f} ms"
     )
     print(
-        f"baseline: {t_naive:6.2f} s, peak {peak_naive / 2**20:7.1f} MiB (clock given, no "
-        f"estimation); largest |dpos| {dpos_naive * 1e3:.1f} mm (linear lat/lon in turns)"
+        f"          largest |dpos| {dpos * 1e3:.3f} mm, |dvel| {dvel * 1e3:.1f} mm/s over "
+        f"{int(v.sum())} valid epochs, {len(pair.gaps)} gap(s); exact data, so 0 but for the "
+        "linear velocity interpolation at the synthetic turn-rate steps (≤ Δt·Δa/4 = 34 mm/s)"
     )
     print(
-        f"ratios:   time baseline/align {t_naive / t_align:.1f}x, memory align/baseline "
-        f"{peak_align / peak_naive:.1f}x, position error baseline/align "
+        f"baseline: {t_naive:6.2f} s best of 3; peak {peak_naive / 2**20:.1f} MiB (clock given, "
+        f"no estimation, no attitude); largest |dpos| {dpos_naive * 1e3:.1f} mm (linear "
+        "lat/lon/alt in the turns)"
+    )
+    print(
+        f"ratios:   time align/baseline {t_align / t_naive:.2f}x, memory align/baseline "
+        f"{peak_align / peak_naive:.1f}x, largest position error baseline/align "
         f"{dpos_naive / max(dpos, 1e-9):.0f}x"
     )
 
