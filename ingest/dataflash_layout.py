@@ -137,9 +137,13 @@ def find_headers(buf: np.ndarray, lo: int, hi: int, third: int | None = None) ->
     return np.flatnonzero(m).astype(np.int64) + lo
 
 
-def read_formats(path: Path, buf: np.ndarray) -> tuple[dict[int, MessageFormat], list[str]]:
-    """All plausible FMT records (offset order; first definition of a type wins) + problems."""
-    formats: dict[int, MessageFormat] = {}
+def read_formats(path: Path, buf: np.ndarray) -> tuple[list[MessageFormat], list[str]]:
+    """Every plausible FMT record, in offset order, and the ``"offset:reason"`` of the others.
+
+    Candidates are all ``A3 95 80`` positions; a chance one inside a payload may pass the
+    checks, which is why :func:`ingest.dataflash_scan.scan` keeps only those on the chain.
+    """
+    found: list[MessageFormat] = []
     problems: list[str] = []
     n = len(buf)
     lo = 0
@@ -152,10 +156,19 @@ def read_formats(path: Path, buf: np.ndarray) -> tuple[dict[int, MessageFormat],
             got = parse_fmt(buf, off)
             if isinstance(got, str):
                 problems.append(f"{off}:{got}")
-                continue
-            formats.setdefault(got.type_id, got)
+            else:
+                found.append(got)
         lo = hi
-    return formats, problems
+    return found, problems
+
+
+def first_definitions(found: list[MessageFormat], excluded: set[int]) -> dict[int, MessageFormat]:
+    """type id → its first FMT definition not at an excluded offset."""
+    out: dict[int, MessageFormat] = {}
+    for f in found:
+        if f.offset not in excluded:
+            out.setdefault(f.type_id, f)
+    return out
 
 
 def gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:

@@ -37,6 +37,7 @@ from ingest.dataflash_layout import (
     HEADER,
     MessageFormat,
     find_headers,
+    first_definitions,
     gather,
     read_formats,
     record_dtype,
@@ -307,25 +308,31 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
         raise UnsupportedFormatError(
             path, f"not a DataFlash log: no record header A3 95 at byte 0 (first bytes {head})"
         )
-    all_formats, problems = read_formats(path, buf)
-    if not any(t != FMT_TYPE for t in all_formats):
+    found, problems = read_formats(path, buf)
+    if not any(f.type_id != FMT_TYPE for f in found):
         reason = f" ({problems[0].split(':', 1)[1]})" if problems else ""
         raise CorruptRecordError(
             path, f"no valid FMT record defining a message type{reason}", offset=0
         )
-    if FMT_TYPE not in all_formats:  # FMT's own layout is fixed: tolerate a damaged self-FMT
-        all_formats[FMT_TYPE] = MessageFormat(
+    # FMT's own layout is fixed: a damaged self-definition is tolerated
+    found.append(
+        MessageFormat(
             FMT_TYPE, "FMT", FMT_LEN, FMT_FORMAT, FMT_COLUMNS, -1,
             record_dtype(FMT_FORMAT, FMT_COLUMNS),
-        )  # fmt: skip
-    formats = dict(all_formats)
-    for _ in range(3):
+        )
+    )  # fmt: skip
+    excluded: set[int] = set()
+    for _ in range(4):
+        formats = first_definitions(found, excluded)
         result = _Scanner(path, buf, keep).run(formats)
         fmt_offsets = _fmt_chain_offsets(path, buf, result, formats)
-        stray = {t for t, f in formats.items() if t != FMT_TYPE and f.offset not in fmt_offsets}
+        stray = {
+            f.offset for t, f in formats.items() if t != FMT_TYPE and f.offset not in fmt_offsets
+        }
         if not stray:
             break
-        formats = {t: f for t, f in formats.items() if t not in stray}
+        excluded |= stray  # a chance "A3 95 80" inside a payload: rebuild without it
+    _redefinitions(path, found, fmt_offsets, formats, result)
     on_chain_problems = [p for p in problems if int(p.split(":", 1)[0]) in fmt_offsets]
     for p in on_chain_problems:
         off_s, reason = p.split(":", 1)
@@ -350,6 +357,33 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
                 )
             )
     return result
+
+
+def _redefinitions(
+    path: Path,
+    found: list[MessageFormat],
+    on_chain: set[int],
+    used: dict[int, MessageFormat],
+    result: ScanResult,
+) -> None:
+    """Warn when a type is defined again on the chain with another layout (first one used)."""
+    for f in found:
+        first = used.get(f.type_id)
+        if (
+            f.offset in on_chain
+            and first is not None
+            and (f.name, f.format, f.columns) != (first.name, first.format, first.columns)
+        ):
+            result.warnings.append(
+                IngestWarning(
+                    WarningKind.OTHER,
+                    f"type {f.type_id} redefined as {f.name} {f.format!r} (first defined as "
+                    f"{first.name} {first.format!r} at byte {first.offset}); the first "
+                    f"definition is used",
+                    str(path),
+                    offset=f.offset,
+                )
+            )
 
 
 def _fmt_chain_offsets(

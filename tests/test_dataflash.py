@@ -264,7 +264,7 @@ def test_pymavlink_golden_dump(real_logs: Path) -> None:
     path = real_logs / PYMAV
     buf, _ = open_buffer(path)
     formats, _ = read_formats(path, buf)
-    res = scan(path, buf, {f.name for f in formats.values()})
+    res = scan(path, buf, {f.name for f in formats})
     assert res.end_offset == 65512
     (w,) = res.warnings
     assert w.kind == WarningKind.TRUNCATED and w.offset == 65512

@@ -376,3 +376,24 @@ def test_damage_anywhere_never_a_traceback(tmp_path: Path) -> None:
             if s is not None:
                 assert np.all(np.diff(s.t_ns) > 0)
     assert outcomes["ok"] > 100
+
+
+BLOB = MessageDef(90, "BLOB", "ZZ", "A,B", "", "")
+
+
+def test_fmt_lookalike_inside_a_payload_is_ignored(tmp_path: Path) -> None:
+    """A valid-looking FMT for IMU inside another record's payload, before the real FMT."""
+    fake = encode_fmt([MessageDef(163, "IMU", "Qf", "TimeUS,GyrX", "", "")])  # 89 bytes
+    blob = encode(BLOB, {"A": fake[:64], "B": fake[64:]})
+    recs = [encode(IMU_DEF, {"TimeUS": 1000 * (k + 1), "GyrX": 0.5}) for k in range(30)]
+    path = tmp_path / "lookalike.bin"
+    path.write_bytes(encode_fmt([BLOB]) + blob + encode_fmt([IMU_DEF]) + b"".join(recs))
+    log = read_log(path)
+    assert [w.kind for w in log.warnings] == [WarningKind.NO_FIX]  # no GPS; no garbage
+    assert log.sources[0].messages == {"FMT": 2, "BLOB": 1, "IMU": 30}
+    assert log.imu is not None and len(log.imu) == 30
+    assert (log.imu.data.gyro_b_x_radps == 0.5).all()
+    buf, _ = open_buffer(path)
+    res = scan(path, buf, {"IMU"})
+    t = res.type_id("IMU")
+    assert t is not None and res.formats[t].format == IMU_DEF.format
