@@ -145,6 +145,7 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
     avail_all = np.isfinite(z)
     n_avail = avail_all.sum(axis=1).tolist()
     streak = np.zeros(m, dtype=np.int64)  # consecutive rejections per component
+    in_streak = False
     all_idx = np.arange(m)
 
     x_pred = np.empty((n, k))
@@ -187,10 +188,15 @@ def filter_smooth(setup: KalmanSetup) -> KalmanRun:
             innov[i, idx] = nu
             innov_var[i, idx] = s_diag
             ok = np.abs(nu) <= gate * np.sqrt(s_diag)
-            streak[idx[ok]] = 0
-            bad = idx[~ok]
-            streak[bad] += 1
-            ok |= streak[idx] > REACQUIRE_AFTER  # persistently refused: re-acquire the data
+            if ok.all():
+                if in_streak:
+                    streak[idx] = 0
+                    in_streak = bool(streak.any())
+            else:
+                streak[idx[ok]] = 0
+                streak[idx[~ok]] += 1
+                in_streak = True
+                ok |= streak[idx] > REACQUIRE_AFTER  # persistently refused: re-acquire the data
             if not ok.all():
                 rejected[i, idx[~ok]] = True
                 Hi, nu, PHt, Ri = Hi[ok], nu[ok], PHt[:, ok], Ri[ok]
