@@ -12,12 +12,13 @@ import io
 import math
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from pymavlink.DFReader import DFReader_binary
 
-from ingest import ClockKind, RoleOverrides, WarningKind, read_log
+from ingest import ClockKind, FlightLog, RoleOverrides, Stream, WarningKind, read_log
 from ingest.dataflash_layout import decode, read_formats
 from ingest.dataflash_scan import open_buffer, scan
 from ingest.errors import RoleSelectionError
@@ -55,18 +56,23 @@ def _reader(path: Path) -> DFReader_binary:
         return DFReader_binary(str(path), zero_time_base=True)
 
 
-def _pymavlink(path: Path, mtype: str, limit: int = 10**9) -> list[dict[str, object]]:
+def _pymavlink(path: Path, mtype: str, limit: int = 10**9) -> list[dict[str, Any]]:
     """pymavlink's decoding of the records of one type (its stderr chatter silenced)."""
     with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
         r = _reader(path)
         r.rewind()
-        out = []
+        out: list[dict[str, Any]] = []
         while len(out) < limit:
             m = r.recv_match(type=mtype)
             if m is None:
                 break
             out.append(m.to_dict())
     return out
+
+
+def _s(stream: Stream | None) -> Stream:
+    assert stream is not None
+    return stream
 
 
 def _ours(path: Path, mtype: str) -> dict[str, np.ndarray]:
@@ -91,11 +97,11 @@ def _assert_same(path: Path, mtype: str, fields: tuple[str, ...], limit: int = 4
 
 
 @pytest.fixture(scope="module")
-def log171(real_logs: Path):  # type: ignore[no-untyped-def]
+def log171(real_logs: Path) -> FlightLog:
     return read_log(real_logs / LOG171)
 
 
-def test_log171_inventory(log171) -> None:  # type: ignore[no-untyped-def]
+def test_log171_inventory(log171: FlightLog) -> None:
     src = log171.sources[0]
     assert dict(src.messages) == LOG171_COUNTS
     assert src.size_bytes == 2_981_888
@@ -109,9 +115,9 @@ def test_log171_inventory(log171) -> None:  # type: ignore[no-untyped-def]
     assert w.kind == WarningKind.OTHER and "home-relative" in w.message and w.count == 160
 
 
-def test_log171_streams_canberra(log171) -> None:  # type: ignore[no-untyped-def]
-    g = log171.gnss.data
-    assert log171.gnss.clock == ClockKind.BOOT
+def test_log171_streams_canberra(log171: FlightLog) -> None:
+    g = _s(log171.gnss).data
+    assert _s(log171.gnss).clock == ClockKind.BOOT
     assert len(g) == 1199
     fixed = g[g.fix_type == 3]
     assert len(fixed) == 1038  # PROVENANCE: 1038 records with a 3D fix
@@ -121,7 +127,7 @@ def test_log171_streams_canberra(log171) -> None:  # type: ignore[no-untyped-def
     assert fixed.alt_m.between(589.0, 602.0).all()  # 589–602 m AMSL
     assert g[g.fix_type < 2].lat_deg.isna().all()  # no-fix positions are not measurements
     assert g.t_gps_ns.isna().sum() == 1199 - 1038  # GPS week 0 before the fix
-    ins = log171.ins.data
+    ins = _s(log171.ins).data
     assert len(ins) == 2383
     ok = ins.dropna(subset=["lat_deg"])
     assert len(ok) > 1800
@@ -129,7 +135,7 @@ def test_log171_streams_canberra(log171) -> None:  # type: ignore[no-untyped-def
     alt = ins.alt_m.dropna()
     assert alt.between(585.0, 606.0).all() and len(alt) == 1891  # AMSL only, after home
     assert ins.yaw_rad.between(-math.pi, math.pi).all() and ins.yaw_rad.gt(-math.pi).all()
-    assert len(log171.imu) == 11916
+    assert len(_s(log171.imu)) == 11916
     (link,) = log171.clock_links
     assert link.from_id.endswith("dronekit_la_log171.bin:boot") and link.to_clock == ClockKind.GPS
     assert len(link.t_from_ns) == 1038
@@ -147,10 +153,10 @@ def test_log171_values_equal_pymavlink(real_logs: Path) -> None:
     _assert_same(path, "AHR2", ("TimeMS", "Lat", "Lng", "Alt"), limit=300)
 
 
-def test_log171_canonical_equals_pymavlink(log171, real_logs: Path) -> None:  # type: ignore[no-untyped-def]
+def test_log171_canonical_equals_pymavlink(log171: FlightLog, real_logs: Path) -> None:
     gps = _pymavlink(real_logs / LOG171, "GPS")
     fixed = [m for m in gps if m["Status"] >= 3]
-    g = log171.gnss.data[log171.gnss.data.fix_type >= 3]
+    g = _s(log171.gnss).data[_s(log171.gnss).data.fix_type >= 3]
     np.testing.assert_array_equal(g.lat_deg.to_numpy(), [m["Lat"] for m in fixed])
     np.testing.assert_array_equal(g.t_ns.to_numpy(), [m["T"] * 1_000_000 for m in fixed])
     want_gps = [(m["Week"] * 604800 * 1000 + m["TimeMS"]) * 1_000_000 for m in fixed]
@@ -158,7 +164,7 @@ def test_log171_canonical_equals_pymavlink(log171, real_logs: Path) -> None:  # 
     spd = np.array([m["Spd"] for m in fixed])
     np.testing.assert_allclose(np.hypot(g.vel_n_mps, g.vel_e_mps), spd, atol=1e-9)
     ekf = _pymavlink(real_logs / LOG171, "EKF1", 50)
-    ins = log171.ins.data.iloc[:50]
+    ins = _s(log171.ins).data.iloc[:50]
     np.testing.assert_allclose(ins.roll_rad, [m["Roll"] * DEG_TO_RAD for m in ekf], rtol=1e-12)
     np.testing.assert_array_equal(ins.t_ns, [m["TimeMS"] * 1_000_000 for m in ekf])
 
@@ -172,11 +178,11 @@ def test_spark404_inventory_and_streams(real_logs: Path) -> None:
     assert dict(src.messages) == SPARK_COUNTS
     assert src.duration_s == pytest.approx(50.9, abs=0.05)  # not the 437 s of PARM/FMT
     assert src.roles == {"ins": "NKF1+POS+NKQ1", "gnss": "GPS+GPA", "imu": "IMU"}
-    g = log.gnss.data
+    g = _s(log.gnss).data
     assert len(g) == 254 and (g.fix_type == 4).all() and g.num_sats.between(17, 18).all()
     assert g.lat_deg.between(52.03, 52.045).all() and g.lon_deg.between(5.14, 5.15).all()
     assert g.sigma_h_m.between(0.2, 2).all() and g.sigma_v_m.notna().all()
-    ins = log.ins.data
+    ins = _s(log.ins).data
     assert len(ins) == 504
     assert ins.lat_deg.dropna().between(52.03, 52.045).all()
     assert ins.lat_deg.notna().sum() >= 502  # POS interpolated on NKF1 times
@@ -201,9 +207,9 @@ def test_spark404_values_equal_pymavlink(real_logs: Path) -> None:
 def test_role_overrides(real_logs: Path) -> None:
     path = real_logs / SPARK
     log = read_log(path, RoleOverrides(ins=("AHR2",), imu=("IMU2",)))
-    assert log.ins.source == "AHR2" and len(log.ins) == 504
-    assert log.ins.has("q_nb_w", "lat_deg") and not log.ins.has("vel_n_mps")
-    assert log.imu.source == "IMU2"
+    assert _s(log.ins).source == "AHR2" and len(_s(log.ins)) == 504
+    assert _s(log.ins).has("q_nb_w", "lat_deg") and not _s(log.ins).has("vel_n_mps")
+    assert _s(log.imu).source == "IMU2"
     with pytest.raises(RoleSelectionError) as err:
         read_log(path, RoleOverrides(gnss=("GPS9",)))
     msg = str(err.value)
@@ -228,12 +234,12 @@ def test_amc_modern_layout_truncated(real_logs: Path) -> None:
     # XKF1 holds cores 0 and 1 (field C); XKF4.PI says core 0 is primary
     xkf1 = _pymavlink(path, "XKF1")
     core0 = [m for m in xkf1 if m["C"] == 0]
-    assert len(log.ins) == len(core0) == 5
-    np.testing.assert_array_equal(log.ins.t_ns, [m["TimeUS"] * 1000 for m in core0])
-    np.testing.assert_allclose(log.ins.data.vel_n_mps, [m["VN"] for m in core0], rtol=1e-15)
-    assert log.ins.data.lat_deg.dropna().between(52.45, 52.46).all()
-    assert len(log.gnss) == 2 and (log.gnss.data.fix_type == 3).all()
-    assert len(log.imu) == 10  # instance 0 of 20 IMU records
+    assert len(_s(log.ins)) == len(core0) == 5
+    np.testing.assert_array_equal(_s(log.ins).t_ns, [m["TimeUS"] * 1000 for m in core0])
+    np.testing.assert_allclose(_s(log.ins).data.vel_n_mps, [m["VN"] for m in core0], rtol=1e-15)
+    assert _s(log.ins).data.lat_deg.dropna().between(52.45, 52.46).all()
+    assert len(_s(log.gnss)) == 2 and (_s(log.gnss).data.fix_type == 3).all()
+    assert len(_s(log.imu)) == 10  # instance 0 of 20 IMU records
     _assert_same(path, "XKF1", ("TimeUS", "C", "Roll", "Pitch", "Yaw", "VN", "OH"))
     _assert_same(path, "GPA", ("TimeUS", "I", "HAcc", "VAcc", "SAcc", "YAcc"))
 
@@ -298,4 +304,4 @@ def test_pymavlink_golden_dump(real_logs: Path) -> None:
     log = read_log(path)
     assert [w.kind for w in log.warnings] == [WarningKind.TRUNCATED]
     assert log.sources[0].details["vehicle"] == "ArduPlane"
-    assert log.gnss.data.lat_deg.between(-35.3630, -35.3620).all()
+    assert _s(log.gnss).data.lat_deg.between(-35.3630, -35.3620).all()

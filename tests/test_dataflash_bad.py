@@ -316,8 +316,8 @@ def test_primary_core_follows_xkf4_and_first_gps_instance(tmp_path: Path) -> Non
     log = read_log(path)
     assert log.ins is not None and log.gnss is not None
     assert len(log.ins) == 20 and log.ins.source == "XKF1+POS"
-    vn = log.ins.data.vel_n_mps.to_numpy()
-    np.testing.assert_array_equal(vn, [10.0] * 9 + [20.0] * 11)
+    vel_n = log.ins.data.vel_n_mps.to_numpy()
+    np.testing.assert_array_equal(vel_n, [10.0] * 9 + [20.0] * 11)
     assert log.ins.data.roll_rad.iloc[0] == pytest.approx(np.radians(1.0))
     assert len(log.gnss) == 20 and (log.gnss.data.fix_type == 3).all()  # instance 0 only
     assert log.ins.data.lat_deg.eq(45.0).all()

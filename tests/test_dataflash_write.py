@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -192,6 +193,7 @@ def test_round_trip(tmp_path: Path, clock: ClockKind) -> None:
         assert back.clock_links == ()  # the log clock is GPS time itself
     else:
         (link,) = back.clock_links
+        assert back.gnss is not None and log.gnss is not None
         assert link.from_id == back.gnss.clock_id and link.to_clock == ClockKind.GPS
         np.testing.assert_array_equal(link.t_from_ns, back.gnss.t_ns)
         np.testing.assert_array_equal(link.t_to_ns, log.gnss.data.t_gps_ns)
@@ -244,7 +246,7 @@ def test_pymavlink_reads_the_written_file(tmp_path: Path) -> None:
     ours = read_log(path).sources[0].messages
     with contextlib.redirect_stderr(io.StringIO()) as err:
         r = DFReader_binary(str(path), zero_time_base=True)
-        msgs: dict[str, list[dict[str, object]]] = {}
+        msgs: dict[str, list[dict[str, Any]]] = {}
         while (m := r.recv_match()) is not None:
             msgs.setdefault(m.get_type(), []).append(m.to_dict())
     assert err.getvalue() == ""  # no skipped bytes or unknown types
