@@ -24,6 +24,9 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
+# this folder holds align.py etc. (other benchmarks): never let them shadow the packages
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+sys.path.insert(0, str(REPO))
 SAMPLE = REPO / "sample_logs" / "an148_20min" / "flight.bin"
 
 
@@ -72,7 +75,11 @@ def _run(kind: str, ins: Path, out: Path) -> tuple[dict[str, float], float, floa
     q = ctx.Queue()
     p = ctx.Process(target=_case, args=(kind, str(ins), str(out), q))
     p.start()
-    res = q.get()
+    try:
+        res = q.get(timeout=1800)
+    except Exception as err:
+        p.kill()
+        raise SystemExit(f"benchmark case {kind} on {ins} failed (exit code {p.exitcode})") from err
     p.join()
     return res  # type: ignore[no-any-return]
 
@@ -97,13 +104,14 @@ def main() -> int:
         if not args.skip_long:
             cases.append(("3-hour flight", _simulate_long(tmp / "long"), 60.0))
         for name, ins, target in cases:
-            print(f"\n{name}: {ins}")
+            print(f"\n{name}: {ins}", flush=True)
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
             full_t, full_wall, full_rss = _run("full", ins, tmp / f"{name}-full")
             stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
             print(f"  full run      {full_wall:7.2f} s  peak RSS {full_rss:7.0f} MiB  ({stages})")
             b_stages = ", ".join(f"{k} {v:.2f} s" for k, v in base_t.items())
             print(f"  baseline JSON {base_wall:7.2f} s  peak RSS {base_rss:7.0f} MiB  ({b_stages})")
+            sys.stdout.flush()
             print(
                 f"  full / baseline = {full_wall / base_wall:.2f}; "
                 f"target {target:.0f} s: {'met' if full_wall < target else 'MISSED'} "

@@ -1,4 +1,4 @@
-"""``report.html``: one self-contained page (inline CSS, figures as base64 data URIs, no script,
+"""``report.html``: one self-contained page (inline CSS, PNG figures as base64 data URIs, no script,
 no external resource), rendered by jinja2 with autoescaping so that every string that came
 from a log (file names, topic names, warning texts) is HTML-escaped.
 """
@@ -25,7 +25,7 @@ class _ShownPlot:
     id: str
     title: str
     caption: str
-    svg_b64: str
+    png_b64: str
 
 
 def num(x: float | None, digits: int = 4) -> str:
@@ -49,7 +49,7 @@ def render_html(r: Report, plots: Sequence[Plot]) -> str:
     text = Path(__file__).with_name(TEMPLATE).read_text(encoding="utf-8")
     template = _environment().from_string(text)
     shown = [
-        _ShownPlot(p.id, p.title, p.caption, base64.b64encode(p.svg).decode("ascii")) for p in plots
+        _ShownPlot(p.id, p.title, p.caption, base64.b64encode(p.png).decode("ascii")) for p in plots
     ]
     title_input = Path(r.inputs[0].path).name if r.inputs else "flight"
     return template.render(

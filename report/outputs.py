@@ -37,7 +37,7 @@ def estimate_parquet_bytes(r: Report) -> bytes:
 
 def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
     """Every output file's name and content, rendered in memory."""
-    plots = render_plots(r, png=pdf)
+    plots = render_plots(r)
     files = {
         "report.json": report_json_bytes(r),
         "estimate.parquet": estimate_parquet_bytes(r),

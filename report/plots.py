@@ -1,8 +1,8 @@
 """The report's figures, drawn once with matplotlib (Agg, no pyplot state) as SVG and PNG.
 
 :func:`render_plots` returns one :class:`Plot` per figure in :data:`PLOT_IDS` order, each with
-``svg`` (for the HTML, embedded as a data URI so nothing in it can run) and ``png`` (for the
-PDF). Text is drawn as paths in the SVG. Long series are decimated to ≤ :data:`MAX_POINTS`
+``png`` (embedded in the HTML as a data URI, and in the PDF) and, on request, ``svg`` (text
+drawn as paths). Long series are decimated to ≤ :data:`MAX_POINTS`
 points per line; a figure whose data the flight lacks says so instead of disappearing.
 """
 
@@ -22,7 +22,7 @@ from ingest.units import MPS2_TO_UG, RAD_PER_S_TO_DEG_PER_H, RAD_TO_ARCSEC, RAD_
 from report.build import Report
 
 MAX_POINTS = 1000
-PNG_DPI = 110
+PNG_DPI = 120
 PLOT_IDS = (
     "ground_track",
     "position_differences",
@@ -299,9 +299,13 @@ def _render(fig: Figure, svg: bool, png: bool) -> tuple[bytes, bytes]:
 
 
 def render_plots(
-    r: Report, ids: Sequence[str] = PLOT_IDS, *, svg: bool = True, png: bool = True
+    r: Report, ids: Sequence[str] = PLOT_IDS, *, svg: bool = False, png: bool = True
 ) -> list[Plot]:
-    """Draw the report's figures (see :data:`PLOT_IDS`); each as SVG and/or PNG bytes."""
+    """Draw the report's figures (see :data:`PLOT_IDS`); each as PNG and/or SVG bytes.
+
+    The reports embed the PNG (one rendering serves the HTML and the PDF: SVG as well would
+    cost ~70 % more time for the same figures).
+    """
     out = []
     for pid in ids:
         title, caption, draw = _DRAW[pid]

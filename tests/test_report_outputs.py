@@ -99,14 +99,12 @@ def test_html_escapes_log_strings_and_is_self_contained(outputs: dict[str, bytes
     assert "@import" not in html and "url(" not in html
     for pid in PLOT_IDS:
         m = re.search(
-            rf'id="plot-{pid}".*?src="data:image/svg\+xml;base64,([A-Za-z0-9+/=]+)"', html, re.S
+            rf'id="plot-{pid}".*?src="data:image/png;base64,([A-Za-z0-9+/=]+)"', html, re.S
         )
         assert m, pid
-        svg = base64.b64decode(m.group(1))
-        assert svg.lstrip().startswith(b"<?xml") and b"<svg" in svg
-        assert b"<script" not in svg
-    for sha in ("ab" * 32,):
-        assert sha in html
+        png = base64.b64decode(m.group(1))
+        assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 5000
+    assert "ab" * 32 in html
     assert "9.9.9" in html
 
 
