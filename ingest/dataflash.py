@@ -12,7 +12,9 @@ Reading (:func:`read`)
       than 3 median steps, and where Lat = Lng = 0, i.e. not initialised), quaternion
       ``q_nb`` from ``XKQ``/``NKQ1`` (same TimeUS as the EKF record; ``AHR2`` carries its
       own). Where ``XKF1``/``XKQ`` carry a core index ``C``, the primary core is taken, from
-      ``XKF4.PI`` at each record's time (core 0 when there is no ``XKF4``). ``AHR2``
+      ``XKF4.PI`` at each record's time (core 0 when there is no ``XKF4``); in EKF2 logs,
+      where core 1 is ``NKF6``/``NKQ2``, those replace ``NKF1``/``NKQ1`` while ``NKF4.PI``
+      is 1 (source then reads ``"NKF1/NKF6+…"``). ``AHR2``
       altitude before home is set (first ``CMD`` with ``CNum`` 0) is home-relative and
       becomes NaN, with a warning. navcert's own ``NCF1`` adds ``fsp_b_*``/``rate_b_*``.
     * GNSS: ``GPS`` (instance 0) with ``GPA`` accuracies at the same TimeUS. Position and
@@ -55,6 +57,8 @@ import re
 from pathlib import Path
 
 from ingest.dataflash_fields import (
+    EKF2_PRIMARY,
+    EKF2_SECOND_CORE,
     GNSS_ACCURACY,
     GNSS_DEFAULT,
     IMU_DEFAULT,
@@ -134,6 +138,7 @@ def _duration_s(result: ScanResult, used: set[str]) -> float:
 def _wanted(roles: RoleOverrides) -> set[str]:
     names = {*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *GNSS_DEFAULT}
     names |= {*GNSS_ACCURACY.values(), *IMU_DEFAULT, "XKF4", "MSG", "VER", "CMD", INS_INERTIAL_MSG}
+    names |= {*EKF2_SECOND_CORE.values(), EKF2_PRIMARY[0]}
     for r in (roles.ins, roles.gnss, roles.imu):
         names |= set(r or ())
     return names

@@ -84,6 +84,9 @@ GNSS_FIELDS = (*sources_of(GPS_FIELDS), "Spd", "GCrs", "VZ", "GWk", "GMS", "Week
 #: default message choices per role, best first
 INS_PRIMARY = ("XKF1", "NKF1", "EKF1", "AHR2", "ATT")
 INS_POSITION = ("POS", "AHR2")
+#: EKF2 (NKF era) writes core 1 as other messages; NKF4.PI names the primary core
+EKF2_SECOND_CORE = {"NKF1": "NKF6", "NKQ1": "NKQ2"}
+EKF2_PRIMARY = ("NKF4", "PI")
 DCM_POSITION = "AHR2"  # the DCM fallback: its altitude is home-relative until home is set
 INS_QUATERNION = {"XKF1": "XKQ", "NKF1": "NKQ1", "AHR2": "AHR2"}
 GNSS_DEFAULT = ("GPS",)

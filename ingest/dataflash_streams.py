@@ -13,6 +13,8 @@ from ingest.cleanup import finalize_stream
 from ingest.dataflash_fields import (
     BOOT_TIME,
     DCM_POSITION,
+    EKF2_PRIMARY,
+    EKF2_SECOND_CORE,
     EULER,
     GNSS_ACCURACY,
     GNSS_BOOT_TIME,
@@ -34,6 +36,7 @@ from ingest.dataflash_fields import (
     UNKNOWN_HDOP,
     VEL_NED,
     DecodedLog,
+    Field,
     boot_time,
     first_instance,
     has_boot_time,
@@ -102,7 +105,7 @@ def ins_stream(
     cols: dict[str, np.ndarray] = {T_NS: t}
     cols.update(to_columns(m, EULER))
     cols.update(to_columns(m, VEL_NED))
-    used = [primary]
+    used = [primary + _second_core(log, primary, t, cols, (*EULER, *VEL_NED))]
     if pos_src is None:
         warns.append(
             IngestWarning(
@@ -133,8 +136,9 @@ def ins_stream(
         for c in ("roll_rad", "pitch_rad", "yaw_rad"):
             if c in cols:
                 cols[c] = np.where(q_nan, np.nan, cols[c])
+        q_used = q_src + _second_core(log, q_src, t, cols, QUATERNION)
         if q_src != primary:
-            used.append(q_src)
+            used.append(q_used)
     if log.has(INS_INERTIAL_MSG) and has_boot_time(log, INS_INERTIAL_MSG, BOOT_TIME):
         fm = first_instance(log, INS_INERTIAL_MSG, sources_of(INS_INERTIAL))
         k = match_times(t, boot_time(fm, BOOT_TIME))
@@ -149,6 +153,33 @@ def ins_stream(
     del cols, m, pm  # only the frame is needed now: keep peak memory near the stream's size
     log.release()
     return finish_stream(log, Role.INS, df, source, warns)
+
+
+def _second_core(
+    log: DecodedLog, name: str, t: np.ndarray, cols: dict[str, np.ndarray], table: tuple[Field, ...]
+) -> str:
+    """EKF2 logs core 0 as NKF1/NKQ1 and core 1 as NKF6/NKQ2, the primary in NKF4.PI: where
+    core 1 is primary, its record at the same TimeUS replaces core 0's in ``cols`` (NaN when
+    it has none). Returns ``"/<second message>"`` when it was used, else ``""``."""
+    second = EKF2_SECOND_CORE.get(name)
+    if second is None or not log.has(second) or not log.has(EKF2_PRIMARY[0]):
+        return ""
+    if not {EKF2_PRIMARY[1], "TimeUS"} <= set(log.fields(EKF2_PRIMARY[0])):
+        return ""
+    x4 = log.get(EKF2_PRIMARY[0], [EKF2_PRIMARY[1]])
+    t4 = boot_time(x4, BOOT_TIME)
+    order = np.argsort(t4, kind="stable")
+    t4, pi = t4[order], x4[EKF2_PRIMARY[1]][order]
+    on_second = pi[np.clip(np.searchsorted(t4, t, side="right") - 1, 0, len(t4) - 1)] == 1
+    if not on_second.any():
+        return ""
+    m2 = log.get(second, sources_of(table))
+    k = match_times(t, boot_time(m2, BOOT_TIME))
+    for dst, v in to_columns(m2, table).items():
+        if dst in cols:
+            at_k = np.where(k >= 0, v.astype(np.float64)[np.maximum(k, 0)], np.nan)
+            cols[dst] = np.where(on_second, at_k, cols[dst])
+    return f"/{second}"
 
 
 def _dcm_alt_before_home(

@@ -397,3 +397,31 @@ def test_fmt_lookalike_inside_a_payload_is_ignored(tmp_path: Path) -> None:
     res = scan(path, buf, {"IMU"})
     t = res.type_id("IMU")
     assert t is not None and res.formats[t].format == IMU_DEF.format
+
+
+NKF1_MIN = MessageDef(198, "NKF1", "QccCfff", "TimeUS,Roll,Pitch,Yaw,VN,VE,VD", "", "")
+NKF6_MIN = MessageDef(203, "NKF6", "QccCfff", "TimeUS,Roll,Pitch,Yaw,VN,VE,VD", "", "")
+NKF4_MIN = MessageDef(201, "NKF4", "Qb", "TimeUS,PI", "", "")
+NKQ1_MIN = MessageDef(208, "NKQ1", "Qffff", "TimeUS,Q1,Q2,Q3,Q4", "", "")
+NKQ2_MIN = MessageDef(209, "NKQ2", "Qffff", "TimeUS,Q1,Q2,Q3,Q4", "", "")
+
+
+def test_ekf2_second_core_when_primary(tmp_path: Path) -> None:
+    """EKF2: core 1 is NKF6/NKQ2; NKF4.PI = 1 from 1.0 s on, so NKF6/NKQ2 are used there."""
+    recs = []
+    for k in range(20):
+        t_us = 100_000 * (k + 1)
+        recs.append(encode(NKF4_MIN, {"TimeUS": t_us, "PI": 0 if t_us < 1_000_000 else 1}))
+        for d, q, vn in ((NKF1_MIN, NKQ1_MIN, 10.0), (NKF6_MIN, NKQ2_MIN, 20.0)):
+            recs.append(encode(d, {"TimeUS": t_us, "VN": vn, "Yaw": 9000 if vn > 15 else 0}))
+            recs.append(encode(q, {"TimeUS": t_us, "Q1": 1.0 if vn < 15 else 0.5}))
+        recs.append(encode(POS_DEF, {"TimeUS": t_us, "Lat": 450_000_000, "Lng": 70_000_000}))
+    defs = [NKF4_MIN, NKF1_MIN, NKF6_MIN, NKQ1_MIN, NKQ2_MIN, POS_DEF]
+    path = tmp_path / "ekf2.bin"
+    path.write_bytes(encode_fmt(defs) + b"".join(recs))
+    log = read_log(path)
+    assert log.ins is not None and log.ins.source == "NKF1/NKF6+POS+NKQ1/NKQ2"
+    d = log.ins.data
+    np.testing.assert_array_equal(d.vel_n_mps, [10.0] * 9 + [20.0] * 11)
+    np.testing.assert_allclose(d.yaw_rad, [0.0] * 9 + [np.pi / 2] * 11)
+    np.testing.assert_array_equal(d.q_nb_w, [1.0] * 9 + [0.5] * 11)
