@@ -421,7 +421,7 @@ def test_ekf2_second_core_when_primary(tmp_path: Path) -> None:
     path.write_bytes(encode_fmt(defs) + b"".join(recs))
     log = read_log(path)
     assert log.ins is not None and log.ins.source == "NKF1/NKF6+POS+NKQ1/NKQ2"
-    d = log.ins.data
-    np.testing.assert_array_equal(d.vel_n_mps, [10.0] * 9 + [20.0] * 11)
-    np.testing.assert_allclose(d.yaw_rad, [0.0] * 9 + [np.pi / 2] * 11)
-    np.testing.assert_array_equal(d.q_nb_w, [1.0] * 9 + [0.5] * 11)
+    ins = log.ins.data
+    np.testing.assert_array_equal(ins.vel_n_mps, [10.0] * 9 + [20.0] * 11)
+    np.testing.assert_allclose(ins.yaw_rad, np.array([0.0] * 9 + [np.pi / 2] * 11))
+    np.testing.assert_array_equal(ins.q_nb_w, [1.0] * 9 + [0.5] * 11)
