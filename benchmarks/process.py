@@ -63,11 +63,23 @@ def _full(ins: str, out: str) -> dict[str, float]:
     return dict(process_flight(ins, None, out).timings_s)
 
 
+def _peak_rss_mib() -> float:
+    """This process's peak RSS (VmHWM: reset by exec, unlike ru_maxrss which a spawned child
+    inherits from the parent it was forked from)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def _case(kind: str, ins: str, out: str, q: Any) -> None:
     t0 = time.perf_counter()
     timings = _full(ins, out) if kind == "full" else _json_only(ins, out)
     wall = time.perf_counter() - t0
-    q.put((timings, wall, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0))
+    q.put((timings, wall, _peak_rss_mib()))
 
 
 def _run(kind: str, ins: Path, out: Path) -> tuple[dict[str, float], float, float]:
