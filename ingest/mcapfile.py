@@ -26,10 +26,9 @@ from typing import Literal
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
-from rosbags.typesys import Stores, get_typestore
 
 from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
 from ingest.flightlog import FlightLog
@@ -39,6 +38,7 @@ from ingest.ros_common import (
     META_KEY,
     Container,
     meta_json,
+    navcert_typestore,
     parse_meta,
     read_container,
     typestore_for,
@@ -75,16 +75,24 @@ class _Scan:
     meta: dict[str, str] | None = None
     damage: str | None = None
     damage_offset: int | None = None
+    #: chunks skipped because their CRC or compression failed: (byte offset, reason)
+    bad_chunks: list[tuple[int, str]] = field(default_factory=list)
 
 
 def _records(
     fh: io.BufferedReader, scan: _Scan, path: Path
 ) -> Iterator[Header | Schema | Channel | Message | Metadata]:
-    """Yield the records of interest; on damage record where and stop."""
-    reader = StreamReader(fh, record_size_limit=1 << 30)
+    """Yield the records of interest.
+
+    A chunk whose CRC or decompression fails is skipped and noted in ``scan.bad_chunks``;
+    a broken record framing (truncation, garbage between records) ends the file there and
+    is noted in ``scan.damage``.
+    """
+    reader = StreamReader(fh, emit_chunks=True, record_size_limit=1 << 30)
     it = reader.records
-    good = 0
+    good = fh.tell()
     while True:
+        start = good
         try:
             rec = next(it)
         except StopIteration:
@@ -94,7 +102,16 @@ def _records(
             scan.damage_offset = good
             return
         good = fh.tell()
-        if isinstance(rec, Header | Schema | Channel | Message | Metadata):
+        if isinstance(rec, Chunk):
+            try:
+                inner = breakup_chunk(rec, validate_crc=True)
+            except (McapError, ValueError, EOFError, MemoryError, KeyError) as err:
+                scan.bad_chunks.append((start, f"{type(err).__name__}: {err}"))
+                continue
+            for r in inner:
+                if isinstance(r, Schema | Channel | Message):
+                    yield r
+        elif isinstance(rec, Header | Schema | Channel | Message | Metadata):
             yield rec
 
 
@@ -215,6 +232,15 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
                     topic = chan_topic.get(rec.channel_id)
                     if topic is not None and topic in wanted:
                         yield topic, rec.log_time, rec.data
+        for off, why in sub.bad_chunks:
+            warnings.append(
+                IngestWarning(
+                    WarningKind.CRC,
+                    f"MCAP chunk is damaged ({why}); its messages are skipped, the rest kept",
+                    str(path),
+                    offset=off,
+                )
+            )
         if sub.damage is not None and scan.damage is None:  # seen only now (summary path)
             warnings.append(
                 IngestWarning(
@@ -268,7 +294,7 @@ def write(
     check_target(log, path)
     if encoding not in ("ros2", "json"):
         raise IngestError(path, f"unknown MCAP encoding {encoding!r}; use 'ros2' or 'json'")
-    store = get_typestore(Stores.ROS2_HUMBLE) if encoding == "ros2" else None
+    store = navcert_typestore(2) if encoding == "ros2" else None
     topics = ros_topics(log) if encoding == "ros2" else json_topics(log)
     with path.open("wb") as fh:
         w = Writer(fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)

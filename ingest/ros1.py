@@ -19,7 +19,6 @@ from pathlib import Path
 
 from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Reader, ReaderError, Writer
-from rosbags.typesys import Stores, get_typestore
 
 from ingest.errors import CorruptRecordError, IngestError
 from ingest.flightlog import FlightLog
@@ -28,6 +27,7 @@ from ingest.ros_common import (
     META_TOPIC,
     Container,
     meta_json,
+    navcert_typestore,
     parse_meta,
     read_container,
     typestore_for,
@@ -147,7 +147,7 @@ def write(log: FlightLog, path: Path) -> None:
     """Write ``log`` as a ROS 1 bag at ``path`` (which must not exist)."""
     path = Path(path)
     check_target(log, path)
-    store = get_typestore(Stores.ROS1_NOETIC)
+    store = navcert_typestore(1)
     topics = ros_topics(log)
     writer = Writer(path)
     writer.open()

@@ -21,7 +21,6 @@ from typing import Literal
 
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
 from ingest.errors import CorruptRecordError, IngestError, UnsupportedFormatError
 from ingest.flightlog import FlightLog
@@ -30,6 +29,7 @@ from ingest.ros_common import (
     META_KEY,
     Container,
     meta_json,
+    navcert_typestore,
     parse_meta,
     read_container,
     typestore_for,
@@ -197,7 +197,7 @@ def write(log: FlightLog, path: Path, storage: Storage | None = None) -> None:
     if storage is None:
         storage = "mcap" if path.suffix == ".mcap" or path.name.endswith("_mcap") else "sqlite3"
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
-    store = get_typestore(Stores.ROS2_HUMBLE)
+    store = navcert_typestore(2)
     topics = ros_topics(log)
     writer = Writer(path, version=9, storage_plugin=plugin)
     writer.set_custom_data(META_KEY, meta_json(navcert_metadata(log)))

@@ -125,7 +125,7 @@ def position_cols(td: TopicData) -> Cols:
     with np.errstate(invalid="ignore"):
         sh = np.where(known, np.sqrt((cov[:, 0] + cov[:, 1]) / 2.0), np.nan)
         sv = np.where(known, np.sqrt(cov[:, 2]), np.nan)
-    return {
+    out: Cols = {
         "lat_deg": lat,
         "lon_deg": lon,
         "alt_m": alt,
@@ -133,6 +133,14 @@ def position_cols(td: TopicData) -> Cols:
         "sigma_h_m": sh,
         "sigma_v_m": sv,
     }
+    if td.msgtype == J_LOCATION_FIX:  # navcert extensions, where present
+        for k in ("num_sats", "hdop"):
+            if np.isfinite(td.col(k)).any():
+                out[k] = int_if_whole(td.col(k)) if k == "num_sats" else td.col(k)
+        t_gps = _gps_ns(td.col("gps_time.sec"), td.col("gps_time.nsec"))
+        if t_gps is not None:
+            out["t_gps_ns"] = t_gps
+    return out
 
 
 def velocity_cols(td: TopicData) -> Cols:
@@ -226,6 +234,9 @@ def solution_cols(td: TopicData) -> Cols:
     for i, ax in enumerate("xyz"):
         out[f"fsp_b_{ax}_mps2"] = td.col(f"fsp_b_mps2.{i}")
         out[f"rate_b_{ax}_radps"] = td.col(f"rate_b_radps.{i}")
+    t_gps = _gps_ns(td.col("gps_time.sec"), td.col("gps_time.nsec"))
+    if t_gps is not None:
+        out["t_gps_ns"] = t_gps
     return out
 
 
@@ -268,6 +279,53 @@ def interp_onto(t_to: np.ndarray, t_from: np.ndarray, cols: Cols, quat: bool) ->
         qi = np.where(exact[:, None], q[j], np.where(inside[:, None], qi, np.nan))
         out.update(quat_cols(qi))
     return out
+
+
+def _gps_ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray | None:
+    """int64 ns from float sec/nsec columns (exact below 2**53 s), None if any is missing."""
+    if len(sec) == 0 or not (np.isfinite(sec).all() and np.isfinite(nsec).all()):
+        return None
+    return np.asarray(sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64))
+
+
+def gps_time_onto(t_to: np.ndarray, td: TopicData, t_from: np.ndarray) -> np.ndarray | None:
+    """``t_gps_ns`` (int64) at ``t_to`` from a TimeReference topic stamped ``t_from``.
+
+    The offset t_gps − t is taken at exact stamp matches and interpolated linearly (as
+    :func:`interp_onto`) elsewhere; None unless every epoch gets a value.
+    """
+    t_gps = _gps_ns(td.col("time_ref.sec"), td.col("time_ref.nanosec"))
+    if t_gps is None:
+        return None
+    off = t_gps - t_from
+    base = int(off[0])
+    rel = interp_onto(t_to, t_from, {"rel": (off - base).astype(np.float64)}, quat=False)["rel"]
+    if not np.isfinite(rel).all():
+        return None
+    return np.asarray(t_to + base + np.round(rel).astype(np.int64))
+
+
+def status_onto(t_to: np.ndarray, td: TopicData, t_from: np.ndarray) -> Cols:
+    """fix_type, num_sats, hdop from a GnssStatus topic: the nearest message at most half a
+    median step away (exact matches for navcert's own files), else absent (NaN)."""
+    n = len(t_to)
+    out = {k: np.full(n, np.nan) for k in ("fix_type", "num_sats", "hdop")}
+    if len(t_from) == 0:
+        return out
+    step = float(np.median(np.diff(t_from))) if len(t_from) > 1 else 0.0
+    j = np.clip(np.searchsorted(t_from, t_to), 0, len(t_from) - 1)
+    jl = np.maximum(j - 1, 0)
+    j = np.where(np.abs(t_from[jl] - t_to) < np.abs(t_from[j] - t_to), jl, j)
+    ok = np.abs(t_from[j] - t_to) <= 0.5 * step
+    for k in out:
+        out[k] = np.where(ok, td.col(k)[j], np.nan)
+    out["num_sats"] = np.where(out["num_sats"] < 0, np.nan, out["num_sats"])
+    return out
+
+
+def int_if_whole(col: np.ndarray) -> np.ndarray:
+    """int64 when every value is finite, else the float column (NaN = absent)."""
+    return col.astype(np.int64) if np.isfinite(col).all() else col
 
 
 def make_stream(

@@ -30,15 +30,19 @@ from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role, SourceIn
 from ingest.registry import RoleOverrides
 from ingest.ros_assemble import (
     assemble_ins,
+    gps_time_onto,
     imu_cols,
+    int_if_whole,
     interp_onto,
     make_stream,
     position_cols,
+    status_onto,
     topic_times,
     velocity_cols,
 )
 from ingest.ros_decode import (
     J_INS,
+    NAVCERT_MSGS,
     NAVSATFIX,
     SUPPORTED_TYPES,
     DecodeError,
@@ -99,7 +103,7 @@ def typestore_for(defs: Sequence[tuple[str, str]], ros_version: int) -> tuple[Ty
     definitions or MCAP ``ros1msg``/``ros2msg`` schemas). A definition that does not parse
     is skipped (the bundled one is used) and named in the returned list.
     """
-    base = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
+    base = navcert_typestore(ros_version)
     typs = dict(base.fielddefs)
     skipped = []
     for msgtype, text in defs:
@@ -113,6 +117,14 @@ def typestore_for(defs: Sequence[tuple[str, str]], ros_version: int) -> tuple[Ty
     except Exception:
         return base, [m for m, _ in defs]
     return store, skipped
+
+
+def navcert_typestore(ros_version: int) -> Typestore:
+    """Bundled Noetic (1) or Humble (2) definitions plus navcert's own message types."""
+    store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
+    for name, text in NAVCERT_MSGS.items():
+        store.register(get_types_from_msg(text, name))
+    return store
 
 
 def require(log: FlightLog, role: Role) -> Stream:
@@ -216,6 +228,11 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
                     path,
                 )
             )
+        if plan.ins_time:
+            t_gps = gps_time_onto(t0, data[plan.ins_time], times[plan.ins_time])
+            if t_gps is not None:
+                cols["t_gps_ns"] = t_gps
+                source += "+" + plan.ins_time
         ins = make_stream(Role.INS, cols, path, source, clock, cid, datum, warnings)
     if plan.gnss_pos and len(times[plan.gnss_pos]):
         t0 = times[plan.gnss_pos]
@@ -225,6 +242,19 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
             vel = velocity_cols(data[plan.gnss_vel])
             cols.update(interp_onto(t0, times[plan.gnss_vel], vel, quat=False))
             source += "+" + plan.gnss_vel
+        if plan.gnss_status:
+            st = status_onto(t0, data[plan.gnss_status], times[plan.gnss_status])
+            got_fix = np.isfinite(st["fix_type"])
+            cols["fix_type"] = np.where(got_fix, st["fix_type"], cols["fix_type"]).astype(np.int64)
+            for k in ("num_sats", "hdop"):
+                if np.isfinite(st[k]).any():
+                    cols[k] = int_if_whole(st[k]) if k == "num_sats" else st[k]
+            source += "+" + plan.gnss_status
+        if plan.gnss_time:
+            t_gps = gps_time_onto(t0, data[plan.gnss_time], times[plan.gnss_time])
+            if t_gps is not None:
+                cols["t_gps_ns"] = t_gps
+                source += "+" + plan.gnss_time
         clock, cid, datum = _stream_meta(c, Role.GNSS, datum_of[plan.gnss_pos])
         gnss = make_stream(Role.GNSS, cols, path, source, clock, cid, datum, warnings)
     if plan.imu and len(times[plan.imu]):

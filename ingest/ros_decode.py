@@ -39,6 +39,9 @@ TWIST = "geometry_msgs/msg/TwistStamped"
 TWIST_COV = "geometry_msgs/msg/TwistWithCovarianceStamped"
 ODOMETRY = "nav_msgs/msg/Odometry"
 STRING = "std_msgs/msg/String"
+TIME_REF = "sensor_msgs/msg/TimeReference"
+#: navcert's own message for what NavSatFix cannot carry (definition: NAVCERT_MSGS)
+GNSS_STATUS = "navcert_msgs/msg/GnssStatus"
 J_LOCATION_FIX = "foxglove.LocationFix"
 J_INS = "navcert.InsSolution"
 J_IMU = "navcert.Imu"
@@ -83,8 +86,23 @@ FIELDS: dict[str, list[tuple[str, str, int]]] = {
         ("twist.covariance", "f8", 36),
     ],
 }
+FIELDS[TIME_REF] = [("time_ref.sec", "i4", 1), ("time_ref.nanosec", "u4", 1)]
+FIELDS[GNSS_STATUS] = [("fix_type", "u1", 1), ("num_sats", "i2", 1), ("hdop", "f8", 1)]
+
+#: .msg definitions of navcert's own types, registered in every typestore navcert uses
+NAVCERT_MSGS = {
+    GNSS_STATUS: (
+        "# GNSS receiver status that sensor_msgs/NavSatFix cannot carry (navcert)\n"
+        "std_msgs/Header header\n"
+        "uint8 fix_type  # MAVLink GPS_FIX_TYPE: 0 none, 1 no fix, 2 2-D, 3 3-D, 4 DGPS, "
+        "5 RTK float, 6 RTK fixed\n"
+        "int16 num_sats  # satellites used, -1 unknown\n"
+        "float64 hdop  # horizontal dilution of precision, NaN unknown\n"
+    ),
+}
+
 #: types whose bytes are a fixed layout once header.frame_id's length is known.
-BULK_TYPES = frozenset({IMU, NAVSATFIX, TWIST, TWIST_COV})
+BULK_TYPES = frozenset({IMU, NAVSATFIX, TWIST, TWIST_COV, GNSS_STATUS})
 
 #: JSON schema name → flat column names (missing keys decode as NaN).
 JSON_FIELDS: dict[str, list[str]] = {
@@ -109,6 +127,8 @@ JSON_FIELDS: dict[str, list[str]] = {
     J_IMU: [*[f"gyro_b_radps.{i}" for i in range(3)], *[f"accel_b_mps2.{i}" for i in range(3)]],
     J_GNSS_VEL: [*[f"vel_ned_mps.{i}" for i in range(3)], "sigma_vel_mps"],
 }
+JSON_FIELDS[J_LOCATION_FIX] += ["num_sats", "hdop", "gps_time.sec", "gps_time.nsec"]
+JSON_FIELDS[J_INS] += ["gps_time.sec", "gps_time.nsec"]
 
 SUPPORTED_TYPES = frozenset(FIELDS) | frozenset(JSON_FIELDS)
 

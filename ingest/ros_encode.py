@@ -8,7 +8,11 @@ Topics written (ROS encodings, ROS 1 and ROS 2 alike):
   covariance[0] = −1 where the INS has none);
 * GNSS: ``/gnss/fix`` NavSatFix (status from ``fix_type``, diagonal ENU covariance
   ``diag(σh², σh², σv²)`` when σ are known), ``/gnss/velocity``
-  TwistWithCovarianceStamped (ENU, linear variances σ_vel²);
+  TwistWithCovarianceStamped (ENU, linear variances σ_vel²), ``/gnss/status``
+  ``navcert_msgs/GnssStatus`` (exact fix_type, num_sats, hdop; definition stored in the
+  file) and, where the stream has ``t_gps_ns``, ``/gnss/time_reference``
+  ``sensor_msgs/TimeReference`` (``time_ref`` = GPS time); likewise
+  ``/ins/time_reference`` for the INS;
 * raw IMU: ``/imu/data`` Imu (orientation covariance[0] = −1, body FLU).
 
 JSON encoding (single MCAP files, see ``docs/mcap_json_schema.md``): ``/ins/solution``
@@ -33,12 +37,14 @@ from rosbags.typesys.store import Typestore
 from ingest.flightlog import FlightLog, Stream
 from ingest.ros_convert import euler_to_quat_nb, frd_to_flu, ned_to_enu, quat_nb_to_ros
 from ingest.ros_decode import (
+    GNSS_STATUS,
     IMU,
     J_GNSS_VEL,
     J_IMU,
     J_INS,
     J_LOCATION_FIX,
     NAVSATFIX,
+    TIME_REF,
     TWIST,
     TWIST_COV,
     width,
@@ -110,6 +116,8 @@ class _Ros:
         self.NavSatStatus = t["sensor_msgs/msg/NavSatStatus"]
         self.NavSatFix = t[NAVSATFIX]
         self.Imu = t[IMU]
+        self.TimeReference = t[TIME_REF]
+        self.GnssStatus = t.get(GNSS_STATUS)
         self.has_seq = "seq" in getattr(self.Header, "__dataclass_fields__", {})
 
     def header(self, t_ns: int, frame_id: str, seq: int) -> Any:
@@ -231,6 +239,54 @@ def _imu_topic(
     return OutTopic(topic, IMU, t, make, vals, FRAME_BODY)
 
 
+def _time_ref_topic(s: Stream, topic: str) -> OutTopic:
+    """sensor_msgs/TimeReference: header stamp = t_ns, time_ref = t_gps_ns, source "gps"."""
+    t = s.t_ns
+    t_gps = s.data["t_gps_ns"].to_numpy(dtype=np.int64)
+
+    def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
+        assert store is not None
+        r = _Ros(store)
+        for i in range(len(t)) if rows is None else rows:
+            sec, nsec = divmod(int(t_gps[i]), 1_000_000_000)
+            yield r.TimeReference(
+                header=r.header(t[i], FRAME_GNSS, i),
+                time_ref=r.Time(sec=sec, nanosec=nsec),
+                source="gps",
+            )
+
+    return OutTopic(topic, TIME_REF, t, make)
+
+
+def _status_topic(s: Stream, topic: str) -> OutTopic:
+    """navcert_msgs/GnssStatus: the exact fix_type, num_sats (−1 unknown), hdop (NaN)."""
+    t = s.t_ns
+    vals = np.zeros((len(t), width(GNSS_STATUS)))
+    vals[:, 0] = s.data["fix_type"].to_numpy()
+    sats = _col(s, "num_sats")
+    vals[:, 1] = np.where(np.isfinite(sats), sats, -1)
+    vals[:, 2] = _col(s, "hdop")
+
+    def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
+        assert store is not None
+        r = _Ros(store)
+        assert r.GnssStatus is not None, "typestore lacks navcert_msgs/msg/GnssStatus"
+        for i in range(len(t)) if rows is None else rows:
+            v = vals[i]
+            yield r.GnssStatus(
+                header=r.header(t[i], FRAME_GNSS, i),
+                fix_type=int(v[0]),
+                num_sats=int(v[1]),
+                hdop=float(v[2]),
+            )
+
+    return OutTopic(topic, GNSS_STATUS, t, make, vals, FRAME_GNSS)
+
+
+def _has_times(s: Stream) -> bool:
+    return "t_gps_ns" in s.data.columns and bool(s.data["t_gps_ns"].notna().all())
+
+
 def _opt_vec(s: Stream, names: list[str]) -> np.ndarray | None:
     return _vec(s, names) if _has(s, names) else None
 
@@ -253,10 +309,15 @@ def ros_topics(log: FlightLog) -> list[OutTopic]:
         q, rate, fsp = attitude_q_nb(s), _opt_vec(s, RATE), _opt_vec(s, FSP)
         if q is not None or rate is not None or fsp is not None:
             out.append(_imu_topic(s.t_ns, "/ins/imu", q, rate, fsp))
+        if _has_times(s):
+            out.append(_time_ref_topic(s, "/ins/time_reference"))
     if (s := log.gnss) is not None:
         out.append(_fix_topic(s, "/gnss/fix", gnss=True))
         if _has(s, VEL):
             out.append(_velocity_topic(s, "/gnss/velocity", with_cov=True))
+        out.append(_status_topic(s, "/gnss/status"))
+        if _has_times(s):
+            out.append(_time_ref_topic(s, "/gnss/time_reference"))
     if (s := log.imu) is not None:
         out.append(_imu_topic(s.t_ns, "/imu/data", None, _vec(s, GYRO), _vec(s, ACCEL)))
     return out
@@ -297,9 +358,11 @@ def json_topics(log: FlightLog) -> list[OutTopic]:
         q = _vec(s, qcols) if _has(s, qcols) else None
         rpy = _opt_vec(s, ["roll_rad", "pitch_rad", "yaw_rad"])
         fsp, rate = _vec(s, FSP), _vec(s, RATE)
+        ins_gps = s.data["t_gps_ns"].to_numpy(np.int64) if _has_times(s) else None
 
         def ins_row(i: int) -> dict[str, Any]:
             return {
+                "gps_time": _ts(ins_gps[i]) if ins_gps is not None else None,
                 "lat_deg": _num(ipos[i, 0]),
                 "lon_deg": _num(ipos[i, 1]),
                 "alt_m": _num(ipos[i, 2]),
@@ -316,6 +379,8 @@ def json_topics(log: FlightLog) -> list[OutTopic]:
         pos = _vec(g, ["lat_deg", "lon_deg", "alt_m"])
         fix = g.data["fix_type"].to_numpy()
         sh, sv = _col(g, "sigma_h_m"), _col(g, "sigma_v_m")
+        sats, hdop = _col(g, "num_sats"), _col(g, "hdop")
+        g_gps = g.data["t_gps_ns"].to_numpy(np.int64) if _has_times(g) else None
 
         def fix_row(i: int) -> dict[str, Any]:
             known = math.isfinite(sh[i]) and math.isfinite(sv[i])
@@ -331,6 +396,9 @@ def json_topics(log: FlightLog) -> list[OutTopic]:
                 "position_covariance": cov,
                 "position_covariance_type": 2 if known else 0,
                 "fix_type": int(fix[i]),
+                "num_sats": int(sats[i]) if math.isfinite(sats[i]) else None,
+                "hdop": _num(hdop[i]),
+                "gps_time": _ts(g_gps[i]) if g_gps is not None else None,
             }
 
         out.append(_json_topic("/gnss/fix", J_LOCATION_FIX, g.t_ns, fix_row))

@@ -21,6 +21,9 @@ and then by **name**: the topic is split at ``/ _ - .`` and its tokens compared 
    (``/vel`` of nmea_navsat_driver), else a ``navcert.GnssVelocity`` topic.
 4. IMU: an inertial topic without an INS token (``imu`` in the name first). INS attitude
    (and rates/specific force): an Imu topic with an INS token, else the IMU topic itself.
+   GPS time (``t_gps_ns``): a ``sensor_msgs/TimeReference`` topic with an INS token for the
+   INS; for the GNSS one without (a GNSS token first). GNSS fix type, satellites and HDOP:
+   a ``navcert_msgs/GnssStatus`` topic without an INS token.
 5. When several topics fit a rule, the one with the most messages is taken. Anything not
    chosen is listed as ignored in the inventory.
 
@@ -40,6 +43,7 @@ from pathlib import Path
 from ingest.errors import RoleSelectionError
 from ingest.registry import RoleOverrides
 from ingest.ros_decode import (
+    GNSS_STATUS,
     IMU,
     J_GNSS_VEL,
     J_IMU,
@@ -47,6 +51,7 @@ from ingest.ros_decode import (
     J_LOCATION_FIX,
     NAVSATFIX,
     ODOMETRY,
+    TIME_REF,
     TWIST,
     TWIST_COV,
 )
@@ -61,6 +66,8 @@ SOLUTION_TYPES = frozenset({J_INS})
 VELOCITY_TYPES = frozenset({TWIST, TWIST_COV, ODOMETRY, J_GNSS_VEL})
 ATTITUDE_TYPES = frozenset({IMU})
 INERTIAL_TYPES = frozenset({IMU, J_IMU})
+TIME_TYPES = frozenset({TIME_REF})
+STATUS_TYPES = frozenset({GNSS_STATUS})
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,17 +89,30 @@ class RolePlan:
     gnss_pos: str | None = None
     gnss_vel: str | None = None
     imu: str | None = None
+    ins_time: str | None = None
+    gnss_time: str | None = None
+    gnss_status: str | None = None
 
     def topics(self) -> set[str]:
         """Every topic that must be decoded."""
-        names = (self.ins_pos, self.ins_vel, self.ins_att, self.gnss_pos, self.gnss_vel, self.imu)
+        names = (
+            self.ins_pos,
+            self.ins_vel,
+            self.ins_att,
+            self.gnss_pos,
+            self.gnss_vel,
+            self.imu,
+            self.ins_time,
+            self.gnss_time,
+            self.gnss_status,
+        )
         return {t for t in names if t is not None}
 
     def role_topics(self) -> dict[str, str]:
         """role → comma-separated topics, for :class:`SourceInfo.roles`."""
         out = {}
-        ins = [t for t in (self.ins_pos, self.ins_vel, self.ins_att) if t]
-        gnss = [t for t in (self.gnss_pos, self.gnss_vel) if t]
+        ins = [t for t in (self.ins_pos, self.ins_vel, self.ins_att, self.ins_time) if t]
+        gnss = [t for t in (self.gnss_pos, self.gnss_vel, self.gnss_time, self.gnss_status) if t]
         if ins:
             out["ins"] = ",".join(dict.fromkeys(ins))
         if gnss:
@@ -151,8 +171,14 @@ def _override(
             "pos": POSITION_TYPES | SOLUTION_TYPES,
             "vel": VELOCITY_TYPES,
             "att": ATTITUDE_TYPES,
+            "time": TIME_TYPES,
         },
-        "gnss": {"pos": POSITION_TYPES, "vel": VELOCITY_TYPES},
+        "gnss": {
+            "pos": POSITION_TYPES,
+            "vel": VELOCITY_TYPES,
+            "time": TIME_TYPES,
+            "status": STATUS_TYPES,
+        },
         "imu": {"imu": INERTIAL_TYPES},
     }[role]
     parts: dict[str, str] = {}
@@ -205,6 +231,9 @@ def select_roles(path: Path, topics: Sequence[TopicInfo], overrides: RoleOverrid
             att = _best([t for t in of(ATTITUDE_TYPES) if is_ins_named(t.topic)])
             if att:
                 ins["att"] = att
+        tref = _best([t for t in of(TIME_TYPES) if is_ins_named(t.topic)])
+        if tref and ins:
+            ins["time"] = tref
     used = set(ins.values())
     gnss = chosen.get("gnss")
     if gnss is None:
@@ -227,6 +256,11 @@ def select_roles(path: Path, topics: Sequence[TopicInfo], overrides: RoleOverrid
             )
             if vel:
                 gnss["vel"] = vel
+            for part, types in (("time", TIME_TYPES), ("status", STATUS_TYPES)):
+                cands = [t for t in of(types) if t.topic not in used and not is_ins_named(t.topic)]
+                best = _best([t for t in cands if is_gnss_named(t.topic)]) or _best(cands)
+                if best:
+                    gnss[part] = best
     used |= set(gnss.values())
     imu_parts = chosen.get("imu")
     if imu_parts is None:
@@ -254,6 +288,9 @@ def select_roles(path: Path, topics: Sequence[TopicInfo], overrides: RoleOverrid
         gnss_pos=gnss.get("pos"),
         gnss_vel=gnss.get("vel"),
         imu=imu,
+        ins_time=ins.get("time"),
+        gnss_time=gnss.get("time"),
+        gnss_status=gnss.get("status"),
     )
 
 

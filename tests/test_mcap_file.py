@@ -47,16 +47,29 @@ def test_mcap_damaged_before_any_message_is_an_error(tmp_path: Path) -> None:
 
 
 def test_mcap_garbage_in_the_middle(tmp_path: Path) -> None:
+    """A damaged chunk is skipped (CRC), never decoded into wrong numbers; the rest is kept."""
+    log = synth_log(300)
     full = tmp_path / "full.mcap"
-    mcapfile.write(synth_log(300), full, chunk_size=8192)
+    mcapfile.write(log, full, chunk_size=8192)
     data = bytearray(full.read_bytes())
     mid = len(data) // 2
     data[mid : mid + 64] = b"\xff" * 64
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(bytes(data))
     back = read_log(bad)
-    assert any(w.kind == WarningKind.TRUNCATED for w in back.warnings)
-    assert back.imu is not None and len(back.imu) > 0
+    crc = [w for w in back.warnings if w.kind == WarningKind.CRC]
+    assert len(crc) == 1 and crc[0].offset is not None and crc[0].offset <= mid
+    assert [w.kind for w in back.warnings] == [WarningKind.CRC]
+    assert back.imu is not None and log.imu is not None
+    assert 0 < len(back.imu) <= len(log.imu)
+    kept = np.isin(log.imu.t_ns, back.imu.t_ns)
+    assert np.array_equal(
+        log.imu.data["gyro_b_x_radps"].to_numpy()[kept], back.imu.data["gyro_b_x_radps"]
+    )
+    lost = sum(len(s) for s in (log.ins, log.gnss, log.imu) if s is not None) - sum(
+        len(s) for s in (back.ins, back.gnss, back.imu) if s is not None
+    )
+    assert lost > 0
 
 
 def _foreign_json_mcap(path: Path) -> None:
@@ -101,13 +114,12 @@ def test_foreign_json_location_fix(tmp_path: Path) -> None:
 
 def test_ros1_encoded_mcap(tmp_path: Path) -> None:
     """ROS 1 messages in MCAP (profile ros1, schema ros1msg) decode like a ROS 1 bag."""
-    from rosbags.typesys import Stores, get_typestore
-
+    from ingest.ros_common import navcert_typestore
     from ingest.ros_encode import ros_topics
     from ingest.ros_write import merged
 
     log = synth_log(40)
-    store = get_typestore(Stores.ROS1_NOETIC)
+    store = navcert_typestore(1)
     topics = ros_topics(log)
     path = tmp_path / "r1.mcap"
     with path.open("wb") as fh:

@@ -13,8 +13,10 @@ from test_ros_synth import synth_log
 from ingest import ros2
 from ingest.errors import WarningKind
 from ingest.registry import read_log
+from ingest.ros_common import navcert_typestore
 from ingest.ros_decode import (
     BULK_TYPES,
+    GNSS_STATUS,
     IMU,
     NAVSATFIX,
     TWIST,
@@ -28,6 +30,7 @@ from ingest.ros_encode import ros_topics
 from ingest.ros_layout import encode_bulk
 
 TOPIC_OF = {
+    GNSS_STATUS: "/gnss/status",
     NAVSATFIX: "/gnss/fix",
     TWIST: "/ins/velocity",
     TWIST_COV: "/gnss/velocity",
@@ -36,7 +39,7 @@ TOPIC_OF = {
 
 
 def _raws(msgtype: str, encoding: Encoding) -> tuple[list[bytes], Any]:
-    store = get_typestore(Stores.ROS1_NOETIC if encoding == "ros1" else Stores.ROS2_HUMBLE)
+    store = navcert_typestore(1 if encoding == "ros1" else 2)
     ser = store.serialize_ros1 if encoding == "ros1" else store.serialize_cdr
     ot = next(t for t in ros_topics(synth_log(60)) if t.topic == TOPIC_OF[msgtype])
     return [bytes(ser(m, msgtype)) for m in ot.make(store, None)], store

@@ -45,9 +45,9 @@ def _compare(a: pd.DataFrame, b: pd.DataFrame, json_fix: bool) -> None:
         x, y = a[c].to_numpy(), b[c].to_numpy()
         if c == "t_ns":
             assert np.array_equal(x, y)
-        elif c == "fix_type":
-            want = x if json_fix else np.array([FIX_READ_BACK[int(v)] for v in x])
-            assert np.array_equal(want, y.astype(np.int64))
+        elif c in ("fix_type", "num_sats", "t_gps_ns"):
+            want = x if c != "fix_type" or json_fix else [FIX_READ_BACK[int(v)] for v in x]
+            assert np.array_equal(np.asarray(want), y.astype(np.int64)), c
         elif c.startswith("q_nb_"):
             assert np.abs(x - y).max() <= QUAT_TOL, c
         else:
@@ -73,7 +73,7 @@ def test_round_trip_every_field(kind: str, log: FlightLog, tmp_path: Path) -> No
     for role in ("ins", "gnss", "imu"):
         a, b = getattr(log, role), getattr(back, role)
         assert b is not None, role
-        _compare(a.data, b.data, json_fix=kind == "mcap_json")
+        _compare(a.data, b.data, json_fix=True)  # exact via GnssStatus / JSON fix_type
         assert (b.clock, b.clock_id, b.alt_datum) == (a.clock, a.clock_id, a.alt_datum)
     src = back.sources[0]
     assert src.format == fmt
@@ -94,6 +94,15 @@ def test_round_trip_with_a_stream_absent(missing: str, log: FlightLog, tmp_path:
         assert getattr(back, missing) is None, kind
         for role in {"ins", "gnss", "imu"} - {missing}:
             assert len(getattr(back, role)) == len(getattr(log, role)), (kind, role)
+
+
+def test_navsatfix_alone_quantises_fix_type(log: FlightLog, tmp_path: Path) -> None:
+    """Without /gnss/status, NavSatStatus carries only 4 fix classes (ingest.ros_assemble)."""
+    ros2.write(log, tmp_path / "bag")
+    back = read_log(tmp_path / "bag", RoleOverrides(gnss=("/gnss/fix", "/gnss/velocity")))
+    assert back.gnss is not None and log.gnss is not None
+    _compare(log.gnss.data.drop(columns=["num_sats", "hdop", "t_gps_ns"]), back.gnss.data, False)
+    assert "num_sats" not in back.gnss.data.columns
 
 
 def test_registry_two_argument_write_chooses_storage(log: FlightLog, tmp_path: Path) -> None:

@@ -34,6 +34,7 @@ def synth_log(n: int = 120, seed: int = 1, imu_per_ins: int = 5) -> FlightLog:
             **{f"q_nb_{c}": q[:, i] for i, c in enumerate("wxyz")},
             **{f"fsp_b_{a}_mps2": rng.normal(0, 1, n) for a in "xyz"},
             **{f"rate_b_{a}_radps": rng.normal(0, 0.1, n) for a in "xyz"},
+            "t_gps_ns": t + 18 * 10**9 - 315_964_800 * 10**9 + 1234,
         }
     )
     tg = t[::2] + 3_000_000
@@ -44,13 +45,16 @@ def synth_log(n: int = 120, seed: int = 1, imu_per_ins: int = 5) -> FlightLog:
             "lat_deg": 45 + rng.normal(0, 1e-3, m),
             "lon_deg": 7 + rng.normal(0, 1e-3, m),
             "alt_m": 300 + rng.normal(0, 5, m),
-            "fix_type": rng.choice([3, 4, 6], m).astype(np.int64),
+            "fix_type": rng.choice([2, 3, 4, 5, 6], m).astype(np.int64),
             "vel_n_mps": rng.normal(0, 50, m),
             "vel_e_mps": rng.normal(0, 50, m),
             "vel_d_mps": rng.normal(0, 2, m),
             "sigma_h_m": rng.uniform(0.5, 3, m),
             "sigma_v_m": rng.uniform(1, 5, m),
             "sigma_vel_mps": rng.uniform(0.05, 0.3, m),
+            "num_sats": rng.integers(4, 20, m).astype(np.int64),
+            "hdop": rng.uniform(0.6, 2.5, m),
+            "t_gps_ns": tg + 18 * 10**9 - 315_964_800 * 10**9,
         }
     )
     k = n * imu_per_ins
