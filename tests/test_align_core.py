@@ -11,7 +11,7 @@ from test_align_synth import Scenario, Track, make_flight
 
 from align import AlignmentError, AlignOptions, AlignWarningKind, align
 from align.timesys import gps_ns_from_utc_ns
-from ingest import ClockKind, FlightLog, IngestWarning, Stream, WarningKind
+from ingest import ClockKind, ClockLink, FlightLog, IngestWarning, Stream, WarningKind
 
 
 def _time_error_ms(flight, pair) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -239,3 +239,71 @@ def test_lever_arm_without_attitude() -> None:
     bare: Stream = replace(ins, data=ins.data.drop(columns=cols))
     with pytest.raises(AlignmentError, match="lever arm"):
         align(replace(log, ins=bare), AlignOptions(lever_arm_b_m=(1.0, 0.0, 0.0)))
+
+
+def test_ins_clock_step_is_found_and_its_epochs_invalidated() -> None:
+    flight = make_flight(Scenario(outage=None, offset_s=2.0, drift_ppm=0.0))
+    ins = flight.log.ins
+    assert ins is not None
+    t = ins.t_ns.copy()
+    k = int(np.searchsorted(t, t[0] + 600 * 10**9))
+    t[k:] += 1_500_000_000  # the INS recorder's wall clock steps forward 1.5 s at 600 s
+    pair = align(replace(flight.log, ins=replace(ins, data=ins.data.assign(t_ns=t))))
+    assert abs(pair.clock.offset_s - 2.0) < 2e-3  # fitted on the pieces that agree
+    jumps = [w for w in pair.warnings if w.kind == AlignWarningKind.CLOCK_JUMP]
+    assert len(jumps) == 1 and "-1.500" in jumps[0].message
+    t_rel = (pair.t_gps_ns - flight.gnss_t_gps_ns[0]) / 1e9
+    assert not pair.valid[t_rel > 602].any() and pair.valid[t_rel < 598].all()
+    assert any(g.reason == "INS clock jump" for g in pair.gaps)
+
+
+def test_boot_clock_linked_to_utc_on_another_recorder_than_the_reference() -> None:
+    """INS on a boot clock with a boot → UTC link (MAVLink SYSTEM_TIME), reference on GPS."""
+    flight = make_flight(Scenario(offset_s=-1.25, drift_ppm=10.0, outage=None))
+    ins = flight.log.ins
+    assert ins is not None
+    boot = ins.t_ns - ins.t_ns[0] + 5 * 10**9
+    link = ClockLink(
+        "ins:boot",
+        ClockKind.BOOT,
+        "ins:utc",
+        ClockKind.UTC,
+        boot[::50],
+        ins.t_ns[::50],
+        "SYSTEM_TIME",
+    )
+    log = replace(
+        flight.log,
+        ins=replace(
+            ins, data=ins.data.assign(t_ns=boot), clock=ClockKind.BOOT, clock_id="ins:boot"
+        ),
+        clock_links=(link,),
+    )
+    pair = align(log)
+    assert pair.clock.method == "estimated"
+    assert abs(pair.clock.offset_s + 1.25) < 2e-3 and abs(pair.clock.drift_ppm - 10.0) < 5.0
+
+
+def test_linked_clocks_need_no_estimation() -> None:
+    """INS and GNSS on two clocks of one recorder with a link between them."""
+    flight = make_flight(Scenario(ins_clock=ClockKind.GPS, offset_s=0.0, drift_ppm=0.0))
+    g = flight.log.gnss
+    assert g is not None and flight.log.ins is not None
+    rec = g.t_ns + 77 * 10**9  # the GNSS stamped on a second clock of the same box
+    link = ClockLink(
+        "box:rec",
+        ClockKind.BOOT,
+        flight.log.ins.clock_id,
+        ClockKind.GPS,
+        rec[::10],
+        g.t_ns[::10],
+        "box clock ↔ GPS",
+    )
+    log = replace(
+        flight.log,
+        gnss=replace(g, data=g.data.assign(t_ns=rec), clock=ClockKind.BOOT, clock_id="box:rec"),
+        clock_links=(link,),
+    )
+    pair = align(log)
+    assert pair.clock.method in ("link", "shared_clock") and abs(pair.clock.offset_s) < 1e-6
+    assert np.max(np.abs(_time_error_ms(flight, pair))) < 1e-3
