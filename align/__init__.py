@@ -6,9 +6,10 @@ Public face: :func:`align` (FlightLog → :class:`AlignedPair`) with :class:`Ali
 :func:`utc_ns_from_gps_ns`. Imports only ``ingest``.
 """
 
-from align.core import AlignOptions, align
+from align.core import align
 from align.errors import AlignmentError
 from align.export import export_parquet, write_alignment
+from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation, Gap
 from align.timesys import gps_ns_from_utc_ns, utc_ns_from_gps_ns
 

@@ -24,7 +24,7 @@ from align.relation import AMBIGUOUS_RATIO, Timing, match_relation
 from ingest.units import NS_PER_S
 
 if TYPE_CHECKING:
-    from align.core import AlignOptions
+    from align.options import AlignOptions
 
 #: nominal piece length (s); long flights get at most :data:`MAX_PIECES` pieces
 PIECE_S = 300.0

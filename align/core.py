@@ -4,12 +4,22 @@ Steps: each stream's clock to GPS time (:mod:`align.clock`); the clock relation 
 reference, known (shared clock or a link between the clocks), given, or estimated from the
 motion (:mod:`align.match`); reference epochs classified (:mod:`align.reference`); the INS
 resampled at them (:mod:`align.resample`), the lever arm applied and INS − reference
-differences formed in the NED frame at the reference position (:mod:`align.geodesy`).
+differences formed (:mod:`align.geodesy`).
+
+Conventions of the differences (INS minus reference, at each reference epoch):
+
+- ``dpos_ned_m``: the ECEF vector from the reference antenna to the INS-predicted antenna,
+  rotated into the NED frame at the reference position (exact at any separation).
+- ``dvel_ned_mps``: INS antenna velocity in its own NED components minus the reference's,
+  as in the phi-angle error model and the simulator's truth; rotating the INS velocity into
+  the reference's frame would add δθ × v (0.04 m/s at 1 km and 230 m/s).
+- ``sigma_*``: the reference's stated 1σ (horizontal → N and E, vertical → D, speed → each
+  velocity axis), or documented defaults by fix type with an ASSUMED warning.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -24,122 +34,29 @@ from align.geodesy import (
     llh_from_ecef,
     ned_from_ecef_vec,
 )
+from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
 from align.resample import C_from_quat, bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
+from align.streams import (
+    FSP_COLS,
+    RATE_COLS,
+    check_increasing,
+    datum_warnings,
+    ins_arrays,
+    reference_times,
+    velocity_from_position,
+)
 from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
-from ingest import FlightLog, Stream, WarningKind
+from ingest import FlightLog, WarningKind
 from ingest.flightlog import T_GPS_NS
-from ingest.units import DEG_TO_RAD, NS_PER_S
+from ingest.units import NS_PER_S
 
-VEL_COLS = ("vel_n_mps", "vel_e_mps", "vel_d_mps")
-FSP_COLS = ("fsp_b_x_mps2", "fsp_b_y_mps2", "fsp_b_z_mps2")
-RATE_COLS = ("rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps")
 #: fewer usable reference epochs than this in the overlap is an error
 MIN_EPOCHS = 10
 #: an overlap shorter than this (s) is warned about
 SHORT_OVERLAP_S = 120.0
-
-
-@dataclass(frozen=True, slots=True)
-class AlignOptions:
-    """How to align. Times in s, lengths in m, drift in ppm.
-
-    - ``given_offset_s`` / ``given_drift_ppm``: user's clock relation (method ``"given"``);
-      a drift alone fixes the drift while the offset is still estimated.
-    - ``lever_arm_b_m``: INS reference point → GNSS antenna, body FRD.
-    - ``max_interp_gap_s``: no INS interpolation across a longer INS step.
-    - ``min_fix_type`` (MAVLink numbering), ``max_sigma_h_m``: reference epochs rejected below /
-      above these.
-    - ``max_offset_search_s``: half-width of the offset search around the nominal conversion.
-    - ``ros_time_is_gps``: ROS stamps are on GPS time (else UTC-like, the ROS convention).
-    - ``highpass_s``: window of the moving average removed before the fine clock fit.
-    - ``fit_ins_errors``: fit the velocity-error shapes of a heading error and accelerometer
-      biases alongside the clock (in steady turns they mimic a clock offset).
-    - ``verify_shared_clock``: also match the motion when the clocks are known, and warn
-      when the data disagree with the clocks by more than 3σ + 20 ms (typically the GNSS
-      latency of an autopilot log, whose GPS records are stamped on arrival).
-    - ``check_clock_pieces``: with an estimated relation, match each piece of the flight
-      again and invalidate pieces whose clock disagrees (an INS clock step).
-    - ``estimate_shared_latency``: with known clocks, use the motion-matched offset (±1 s
-      around the clocks' value) instead, method ``"estimated"``.
-    """
-
-    given_offset_s: float | None = None
-    given_drift_ppm: float | None = None
-    lever_arm_b_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    max_interp_gap_s: float = 1.0
-    min_fix_type: int = 3
-    max_sigma_h_m: float = 50.0
-    max_offset_search_s: float = 10.0
-    ros_time_is_gps: bool = False
-    highpass_s: float = 120.0
-    verify_shared_clock: bool = True
-    check_clock_pieces: bool = True
-    fit_ins_errors: bool = True
-    estimate_shared_latency: bool = False
-
-
-def _check_increasing(stream: Stream, name: str) -> tuple[Stream, list[AlignWarning]]:
-    """Drop records that do not advance time (ingest should have), with a warning."""
-    t = stream.t_ns
-    if t.shape[0] == 0:
-        return stream, []
-    prev = np.concatenate(([np.iinfo(np.int64).min], np.maximum.accumulate(t)[:-1]))
-    keep = t > prev
-    if keep.all():
-        return stream, []
-    bad = int((~keep).sum())
-    first = int(np.flatnonzero(~keep)[0])
-    w = AlignWarning(
-        AlignWarningKind.OTHER,
-        f"{name} ({stream.source}): {bad} records repeat or step back in time (first at "
-        f"record {first}); dropped",
-        count=bad,
-    )
-    return replace(stream, data=stream.data.loc[keep].reset_index(drop=True)), [w]
-
-
-def _reference_times(gnss: Stream, nominal: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """GPS time of each epoch (int64 ns) and whether it is known: the record's own GPS time
-    (``t_gps_ns``) where present, else the stream clock's conversion."""
-    m = len(gnss)
-    t = np.zeros(m, np.int64) if nominal is None else nominal.copy()
-    have = np.zeros(m, bool) if nominal is None else np.ones(m, bool)
-    if T_GPS_NS in gnss.data.columns:
-        col = gnss.data[T_GPS_NS]
-        ok = col.notna().to_numpy()
-        if col.dtype.kind == "f":  # NaN where absent (precision of float64: 256 ns)
-            own: np.ndarray = np.where(ok, col.fillna(0).to_numpy(np.float64), 0).astype(np.int64)
-        else:  # int64 or pandas' nullable Int64
-            own = col.fillna(0).astype(np.int64).to_numpy()
-        t = np.where(ok, own, t)
-        have |= ok
-    return t, have
-
-
-def _velocity_from_position(t_s: np.ndarray, llh: np.ndarray) -> np.ndarray:
-    """NED velocity (n, 3) from positions by central differences in ECEF."""
-    x = ecef_from_llh(llh)
-    v_e = np.gradient(x, t_s, axis=0)
-    return ned_from_ecef_vec(C_en_from_latlon(llh[:, 0], llh[:, 1]), v_e)
-
-
-def _ins_arrays(ins: Stream) -> tuple[np.ndarray, np.ndarray, bool]:
-    """INS llh (n, 3) [rad, rad, m] and NED velocity (n, 3) or NaN; True if velocity logged."""
-    df = ins.data
-    llh = np.stack(
-        [
-            df["lat_deg"].to_numpy(np.float64) * DEG_TO_RAD,
-            df["lon_deg"].to_numpy(np.float64) * DEG_TO_RAD,
-            df["alt_m"].to_numpy(np.float64),
-        ],
-        axis=1,
-    )
-    if ins.has(*VEL_COLS):
-        return llh, df[list(VEL_COLS)].to_numpy(np.float64), True
-    return llh, np.full_like(llh, np.nan), False
 
 
 def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
@@ -156,8 +73,8 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         more = f" (ingest: {'; '.join(said)})" if said else ""
         raise AlignmentError(f"{_files(log)}: no GNSS reference stream{more}")
     warns: list[AlignWarning] = []
-    ins, w1 = _check_increasing(log.ins, "INS")
-    gnss, w2 = _check_increasing(log.gnss, "GNSS")
+    ins, w1 = check_increasing(log.ins, "INS")
+    gnss, w2 = check_increasing(log.gnss, "GNSS")
     warns += w1 + w2
     if len(ins) < 2:
         raise AlignmentError(f"{_files(log)}: fewer than 2 INS records with increasing time")
@@ -165,7 +82,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     # --- the reference on GPS time ---------------------------------------------------------
     gconv = nominal_gps_ns(gnss, log.clock_links, ros_is_gps=opt.ros_time_is_gps)
     warns += gconv.warnings
-    t_ref, have = _reference_times(gnss, gconv.t_gps_ns)
+    t_ref, have = reference_times(gnss, gconv.t_gps_ns)
     if not have.any():
         raise AlignmentError(
             f"{_files(log)}: the GNSS stream ({gnss.source}) is on a {gnss.clock} clock with no "
@@ -204,7 +121,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     # --- the INS on GPS time ------------------------------------------------------------------
     iconv = nominal_gps_ns(ins, log.clock_links, ros_is_gps=opt.ros_time_is_gps)
     warns += iconv.warnings
-    llh_ins, vel_ins, has_vel = _ins_arrays(ins)
+    llh_ins, vel_ins, has_vel = ins_arrays(ins)
     if not np.isfinite(llh_ins).all(axis=1).any():
         raise AlignmentError(
             f"{_files(log)}: the INS stream ({ins.source}) has no position (latitude, longitude "
@@ -224,7 +141,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     )
     if not has_vel:
         t_s = (timing.t_ins_nominal_ns - timing.t_ins_nominal_ns[0]) / NS_PER_S
-        vel_ins = _velocity_from_position(t_s, llh_ins)
+        vel_ins = velocity_from_position(t_s, llh_ins)
         warns.append(
             AlignWarning(
                 AlignWarningKind.ASSUMED,
@@ -395,7 +312,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
                 t_ep[-1] / NS_PER_S,
             )
         )
-    warns += _datum_warnings(ins, gnss, dpos[valid])
+    warns += datum_warnings(ins, gnss, dpos[valid])
     gaps.sort(key=lambda g: g.t_start_gps_ns)
     return AlignedPair(
         t_gps_ns=t_ep,
@@ -420,27 +337,6 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         ingest_warnings=log.warnings,
         warnings=tuple(dict.fromkeys(warns)),  # each warning once, in order
     )
-
-
-#: a mean vertical INS − reference difference above this (m) points at different datums
-DATUM_SUSPECT_M = 15.0
-
-
-def _datum_warnings(ins: Stream, gnss: Stream, dpos_valid: np.ndarray) -> list[AlignWarning]:
-    """Warn when the two altitudes are on different (or unknown) datums and differ a lot."""
-    if dpos_valid.shape[0] == 0:
-        return []
-    mean_d = float(np.nanmean(dpos_valid[:, 2]))
-    if abs(mean_d) <= DATUM_SUSPECT_M:
-        return []
-    return [
-        AlignWarning(
-            AlignWarningKind.OTHER,
-            f"INS − reference height is {-mean_d:+.1f} m on average: the altitudes may be on "
-            f"different datums (INS {ins.alt_datum}, reference {gnss.alt_datum}); vertical "
-            "differences include it",
-        )
-    ]
 
 
 def _files(log: FlightLog) -> str:

@@ -28,7 +28,7 @@ from ingest import ClockKind, ClockLink
 from ingest.units import NS_PER_S
 
 if TYPE_CHECKING:
-    from align.core import AlignOptions
+    from align.options import AlignOptions
 
 #: the match is called ambiguous above this ratio (best / second-best local minimum)
 AMBIGUOUS_RATIO = 0.5

@@ -1,0 +1,44 @@
+"""How to align: :class:`AlignOptions` (user choices and tuning, with units in the names)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class AlignOptions:
+    """How to align. Times in s, lengths in m, drift in ppm.
+
+    - ``given_offset_s`` / ``given_drift_ppm``: user's clock relation (method ``"given"``);
+      a drift alone fixes the drift while the offset is still estimated.
+    - ``lever_arm_b_m``: INS reference point → GNSS antenna, body FRD.
+    - ``max_interp_gap_s``: no INS interpolation across a longer INS step.
+    - ``min_fix_type`` (MAVLink numbering), ``max_sigma_h_m``: reference epochs rejected below /
+      above these.
+    - ``max_offset_search_s``: half-width of the offset search around the nominal conversion.
+    - ``ros_time_is_gps``: ROS stamps are on GPS time (else UTC-like, the ROS convention).
+    - ``highpass_s``: window of the moving average removed before the fine clock fit.
+    - ``fit_ins_errors``: fit the velocity-error shapes of a heading error and accelerometer
+      biases alongside the clock (in steady turns they mimic a clock offset).
+    - ``verify_shared_clock``: also match the motion when the clocks are known, and warn
+      when the data disagree with the clocks by more than 3σ + 20 ms (typically the GNSS
+      latency of an autopilot log, whose GPS records are stamped on arrival).
+    - ``check_clock_pieces``: with an estimated relation, match each piece of the flight
+      again and invalidate pieces whose clock disagrees (an INS clock step).
+    - ``estimate_shared_latency``: with known clocks, use the motion-matched offset (±1 s
+      around the clocks' value) instead, method ``"estimated"``.
+    """
+
+    given_offset_s: float | None = None
+    given_drift_ppm: float | None = None
+    lever_arm_b_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    max_interp_gap_s: float = 1.0
+    min_fix_type: int = 3
+    max_sigma_h_m: float = 50.0
+    max_offset_search_s: float = 10.0
+    ros_time_is_gps: bool = False
+    highpass_s: float = 120.0
+    verify_shared_clock: bool = True
+    check_clock_pieces: bool = True
+    fit_ins_errors: bool = True
+    estimate_shared_latency: bool = False
