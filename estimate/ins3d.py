@@ -85,6 +85,19 @@ def phi_angle_differences(pair: AlignedPair) -> tuple[np.ndarray, np.ndarray]:
     return dpos, dvel
 
 
+def _fill_from_neighbours(a: np.ndarray, bad: np.ndarray) -> np.ndarray:
+    """Rows of ``a`` (n, ...) flagged ``bad`` replaced by the nearest good row (earlier first)."""
+    good = np.flatnonzero(~bad)
+    j = np.clip(np.searchsorted(good, np.arange(a.shape[0])), 0, good.size - 1)
+    prev = good[np.clip(j - 1, 0, good.size - 1)]
+    nxt = good[j]
+    idx = np.where(
+        np.abs(np.arange(a.shape[0]) - prev) <= np.abs(nxt - np.arange(a.shape[0])), prev, nxt
+    )
+    out: np.ndarray = a[idx]
+    return out
+
+
 def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
     """Check the pair and cut it to the first valid epoch; derive specific force if needed."""
     if pair.C_nb is None:
@@ -94,7 +107,12 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
         )
     warnings: list[EstimateWarning] = []
     dpos, dvel = phi_angle_differences(pair)
-    usable = pair.valid & np.all(np.isfinite(dpos), axis=1)
+    ins_ok = (
+        np.all(np.isfinite(pair.ins_llh), axis=1)
+        & np.all(np.isfinite(pair.ins_vel_ned_mps), axis=1)
+        & np.all(np.isfinite(pair.C_nb.reshape(-1, 9)), axis=1)
+    )
+    usable = pair.valid & np.all(np.isfinite(dpos), axis=1) & ins_ok
     if usable.sum() < 2:
         raise EstimationError(
             f"the aligned pair has {int(usable.sum())} valid position epochs; at least 2 needed"
@@ -107,14 +125,19 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
         bad = int(np.argmax(dt_ns <= 0)) + 1 + i0
         raise EstimationError("reference epochs are not strictly increasing in time", epoch=bad)
     t_s = (t_ns - t_ns[0]).astype(np.float64) / 1e9
-    lat, h = pair.ins_llh[sl, 0], pair.ins_llh[sl, 2]
-    vel = pair.ins_vel_ned_mps[sl]
-    C = pair.C_nb[sl]
-    for name, arr in (("INS position", pair.ins_llh[sl]), ("INS velocity", vel), ("C_nb", C)):
-        if not np.all(np.isfinite(arr)):
-            j = int(np.argmax(~np.all(np.isfinite(arr.reshape(arr.shape[0], -1)), axis=1)))
-            raise EstimationError(f"{name} is not finite in the aligned pair", epoch=j + i0)
-
+    llh, vel, C = pair.ins_llh[sl], pair.ins_vel_ned_mps[sl], pair.C_nb[sl]
+    no_ins = ~ins_ok[sl]
+    if no_ins.any():
+        # the model needs an INS state at every epoch: hold the nearest one, measure nothing
+        llh, vel, C = (_fill_from_neighbours(a, no_ins) for a in (llh, vel, C))
+        warnings.append(
+            EstimateWarning(
+                EstimateWarningKind.OTHER,
+                f"{int(no_ins.sum())} epochs have no INS position, velocity or attitude; "
+                "they were predicted through with the neighbouring INS state, unmeasured",
+            )
+        )
+    lat, h = llh[:, 0], llh[:, 2]
     f_from_vel: np.ndarray | None = None
     if pair.fsp_b_mps2 is None:
         f_n = specific_force_from_velocity(t_s, lat, h, vel)
@@ -142,7 +165,7 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
                 )
             )
 
-    valid = pair.valid[sl]
+    valid = pair.valid[sl] & ~no_ins
     z = np.full((t_s.size, 6), np.nan)
     sigma = np.full((t_s.size, 6), np.nan)
     z[valid, 0:3] = dpos[sl][valid]

@@ -244,3 +244,17 @@ def test_far_too_small_reference_sigma_is_reported_as_model_mismatch() -> None:
     kinds = [w.kind for w in est.warnings]
     assert EstimateWarningKind.MODEL_MISMATCH in kinds
     assert EstimateWarningKind.INCONSISTENT in kinds
+
+
+def test_epochs_without_ins_state_are_predicted_through() -> None:
+    fl = linear_pair("straight", duration_s=300.0, rate_hz=1.0, seed=6)
+    assert fl.pair.C_nb is not None
+    C, llh = fl.pair.C_nb.copy(), fl.pair.ins_llh.copy()
+    C[100:120] = np.nan
+    llh[200, 2] = np.nan
+    est = estimate_3d(dataclasses.replace(fl.pair, C_nb=C, ins_llh=llh))
+    assert np.all(np.isfinite(est.states.to_numpy()))
+    assert np.all(np.isnan(est.innovations["innov_dpos_n_m"].to_numpy()[[*range(100, 120), 200]]))
+    assert any("no INS position, velocity or attitude" in w.message for w in est.warnings)
+    z = z_scores(est, fl)
+    assert max(abs(v) for v in z.values()) < 3.5, z
