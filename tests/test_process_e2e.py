@@ -310,3 +310,28 @@ def test_cli_given_offset_lever_arm_and_topics(
         )
     assert info.value.code == 2
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_channel_model_leaves_body_axis_criteria_inconclusive(
+    flight: tuple[Path, dict[str, float]], tmp_path: Path
+) -> None:
+    d, _ = flight
+    crit = tmp_path / "crit.toml"
+    crit.write_text(
+        '[ins_class]\ngyro_drift = "0.01 deg/h"\n[criteria]\ngyro_drift = "0.05 deg/h"\n'
+        'gyro_bias_body = "0.05 deg/h"\n'
+    )
+    outcome = process_flight(
+        d / "flight.bin",
+        None,
+        tmp_path / "out",
+        config_path=crit,
+        options=ProcessOptions(model="channel", pdf=False),
+    )
+    rep = outcome.report
+    assert rep["model"] == "channel" and "gyro_bias_x" not in rep["estimates"]
+    res = {v["criterion"]: v for v in rep["verdicts"]}
+    assert res["gyro_bias_x"]["result"] == "inconclusive"
+    assert "not estimated by the channel model" in res["gyro_bias_x"]["reason"]
+    assert res["gyro_drift_n"]["result"] in ("pass", "inconclusive", "fail")
+    assert outcome.overall != "pass" and outcome.exit_code in (1, 2)

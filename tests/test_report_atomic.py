@@ -94,7 +94,8 @@ def test_killed_process_leaves_no_output_dir(tmp_path: Path) -> None:
                 os._exit(9)
             real(path, data)
         atomic._write_synced = dying
-        atomic.atomic_write_dir({str(out)!r}, {{"report.json": b"{{}}", "report.html": b"x" * 100000}})
+        files = {{"report.json": b"{{}}", "report.html": b"x" * 100000}}
+        atomic.atomic_write_dir({str(out)!r}, files)
         """
     )
     env = dict(os.environ, PYTHONPATH=str(REPO))

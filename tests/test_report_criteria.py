@@ -1,4 +1,4 @@
-"""Criteria files: units parsed explicitly into SI, every mistake a ConfigError naming file and key."""
+"""Criteria files: units parsed into SI; every mistake a ConfigError naming file and key."""
 
 from __future__ import annotations
 

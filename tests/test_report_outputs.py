@@ -125,6 +125,16 @@ def test_pdf_pages_and_text(outputs: dict[str, bytes]) -> None:
     assert EVIL in text.replace("\n", "")  # shown literally, not interpreted as markup
     n_images = sum(len(p.images) for p in reader.pages)
     assert n_images == len(PLOT_IDS)
+    pages = [p.extract_text() for p in reader.pages]
+
+    def page_of(needle: str) -> int:
+        return next(i for i, t in enumerate(pages) if needle in t)
+
+    # page order: verdicts and estimates, then contributions and evidence, figures, traceability
+    assert page_of("Verdicts") == 0 and page_of("Estimates (3d model)") == 0
+    assert 0 < page_of("Error-source contributions") < page_of("Figures")
+    assert page_of("Figures") < page_of("Traceability") == len(pages) - 1
+    assert "Warnings (" in pages[-1]
 
 
 def test_estimate_parquet_columns(outputs: dict[str, bytes], tmp_path: Path) -> None:
