@@ -62,10 +62,11 @@ def summary(pair: AlignedPair) -> dict[str, Any]:
 
     def rms(a: np.ndarray) -> list[float | None]:
         sel = a[v]
-        return [
-            _finite(float(np.sqrt(np.nanmean(sel[:, j] ** 2)))) if sel.size else None
-            for j in range(3)
-        ]
+        out: list[float | None] = []
+        for j in range(3):
+            col = sel[:, j][np.isfinite(sel[:, j])]
+            out.append(float(np.sqrt(np.mean(col**2))) if col.size else None)
+        return out
 
     return {
         "clock": {
@@ -78,7 +79,7 @@ def summary(pair: AlignedPair) -> dict[str, Any]:
             "t_mid_gps_ns": int(c.t_mid_gps_ns),
             "method": c.method,
             "ambiguity": _finite(c.ambiguity),
-            "trial_offsets_s": [float(x) for x in c.trial_offsets_s],
+            "trial_offsets_s": [round(float(x), 6) for x in c.trial_offsets_s],
             "trial_cost": [_finite(float(x)) for x in c.trial_cost],
         },
         "epochs": {"total": len(pair), "valid": int(v.sum())},

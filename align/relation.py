@@ -277,8 +277,9 @@ def _known(
                 AlignWarning(
                     AlignWarningKind.OTHER,
                     f"the recorder's clocks say offset {rel.offset_s:+.3f} s but the motion says "
-                    f"{chk.offset_s:+.3f} ± {chk.sigma_offset_s:.3f} s: INS output latency "
-                    f"{diff:+.3f} s? (use --offset to override)",
+                    f"{chk.offset_s:+.3f} ± {chk.sigma_offset_s:.3f} s: a latency of {diff:+.3f} s "
+                    "between the streams (e.g. GPS records stamped on arrival)? The clocks' "
+                    "value is used; --offset overrides it",
                 )
             )
         rel = ClockRelation(
