@@ -32,6 +32,7 @@ from mcap.writer import CompressionType, Writer
 
 from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
 from ingest.flightlog import FlightLog
+from ingest.mcap_json import json_topics
 from ingest.mcap_schema import schema_bytes
 from ingest.registry import RoleOverrides
 from ingest.ros_common import (
@@ -43,8 +44,8 @@ from ingest.ros_common import (
     read_container,
     typestore_for,
 )
-from ingest.ros_decode import SUPPORTED_TYPES, Encoding
-from ingest.ros_encode import json_topics, navcert_metadata, ros_topics
+from ingest.ros_encode import navcert_metadata, ros_topics
+from ingest.ros_fields import SUPPORTED_TYPES, Encoding
 from ingest.ros_roles import TopicInfo
 from ingest.ros_write import check_target, merged
 

@@ -34,8 +34,8 @@ from ingest.ros_common import (
     read_container,
     typestore_for,
 )
-from ingest.ros_decode import Encoding
 from ingest.ros_encode import navcert_metadata, ros_topics
+from ingest.ros_fields import Encoding
 from ingest.ros_roles import TopicInfo
 from ingest.ros_write import check_target, merged
 

@@ -52,7 +52,8 @@ from ingest.ros_convert import (
     quat_slerp,
     rotate,
 )
-from ingest.ros_decode import (
+from ingest.ros_decode import TopicData
+from ingest.ros_fields import (
     IMU,
     J_GNSS_VEL,
     J_IMU,
@@ -62,7 +63,6 @@ from ingest.ros_decode import (
     ODOMETRY,
     TWIST,
     TWIST_COV,
-    TopicData,
 )
 from ingest.ros_roles import RolePlan
 

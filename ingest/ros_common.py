@@ -40,16 +40,8 @@ from ingest.ros_assemble import (
     topic_times,
     velocity_cols,
 )
-from ingest.ros_decode import (
-    J_INS,
-    NAVCERT_MSGS,
-    NAVSATFIX,
-    SUPPORTED_TYPES,
-    DecodeError,
-    Encoding,
-    TopicData,
-    TopicDecoder,
-)
+from ingest.ros_decode import DecodeError, TopicData, TopicDecoder
+from ingest.ros_fields import J_INS, NAVCERT_MSGS, NAVSATFIX, SUPPORTED_TYPES, Encoding
 from ingest.ros_roles import TopicInfo, describe_topics, select_roles
 
 #: topic of the navcert metadata message in ROS 1 bags (std_msgs/String, JSON text)

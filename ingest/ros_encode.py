@@ -1,4 +1,4 @@
-"""FlightLog → ROS messages (rosbags typed classes) and navcert JSON messages, per topic.
+"""FlightLog → ROS messages (rosbags typed classes), per topic, and the navcert metadata.
 
 Topics written (ROS encodings, ROS 1 and ROS 2 alike):
 
@@ -15,9 +15,7 @@ Topics written (ROS encodings, ROS 1 and ROS 2 alike):
   ``/ins/time_reference`` for the INS;
 * raw IMU: ``/imu/data`` Imu (orientation covariance[0] = −1, body FLU).
 
-JSON encoding (single MCAP files, see ``docs/mcap_json_schema.md``): ``/ins/solution``
-``navcert.InsSolution``, ``/gnss/fix`` ``foxglove.LocationFix`` (+ ``fix_type``),
-``/gnss/velocity`` ``navcert.GnssVelocity``, ``/imu/data`` ``navcert.Imu``.
+The JSON encoding for single MCAP files is :mod:`ingest.mcap_json`.
 
 Each topic is an :class:`OutTopic`: its times (int64 ns, also the header stamps) and a
 function producing the messages for a given typestore (ROS 1 headers have ``seq``).
@@ -25,8 +23,6 @@ function producing the messages for a given typestore (ROS 1 headers have ``seq`
 
 from __future__ import annotations
 
-import json
-import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -36,13 +32,9 @@ from rosbags.typesys.store import Typestore
 
 from ingest.flightlog import FlightLog, Stream
 from ingest.ros_convert import euler_to_quat_nb, frd_to_flu, ned_to_enu, quat_nb_to_ros
-from ingest.ros_decode import (
+from ingest.ros_fields import (
     GNSS_STATUS,
     IMU,
-    J_GNSS_VEL,
-    J_IMU,
-    J_INS,
-    J_LOCATION_FIX,
     NAVSATFIX,
     TIME_REF,
     TWIST,
@@ -75,28 +67,28 @@ class OutTopic:
     frame_id: str = ""
 
 
-def _col(s: Stream, name: str) -> np.ndarray:
+def column(s: Stream, name: str) -> np.ndarray:
     if name in s.data.columns:
         return s.data[name].to_numpy(dtype=np.float64)
     return np.full(len(s), np.nan)
 
 
-def _vec(s: Stream, names: list[str]) -> np.ndarray:
-    return np.stack([_col(s, n) for n in names], axis=1)
+def columns(s: Stream, names: list[str]) -> np.ndarray:
+    return np.stack([column(s, n) for n in names], axis=1)
 
 
-def _has(s: Stream, names: list[str]) -> bool:
-    return all(n in s.data.columns for n in names) and bool(np.isfinite(_vec(s, names)).any())
+def has_columns(s: Stream, names: list[str]) -> bool:
+    return all(n in s.data.columns for n in names) and bool(np.isfinite(columns(s, names)).any())
 
 
 def attitude_q_nb(s: Stream) -> np.ndarray | None:
     """(n, 4) q_nb from the q_nb_* columns, else from roll/pitch/yaw; None when absent."""
     q_names = [f"q_nb_{c}" for c in "wxyz"]
-    if _has(s, q_names):
-        return _vec(s, q_names)
+    if has_columns(s, q_names):
+        return columns(s, q_names)
     rpy_names = ["roll_rad", "pitch_rad", "yaw_rad"]
-    if _has(s, rpy_names):
-        return euler_to_quat_nb(_vec(s, rpy_names))
+    if has_columns(s, rpy_names):
+        return euler_to_quat_nb(columns(s, rpy_names))
     return None
 
 
@@ -138,13 +130,17 @@ def _fix_topic(s: Stream, topic: str, gnss: bool) -> OutTopic:
     if gnss:
         fix = s.data["fix_type"].to_numpy()
         vals[:, 0] = [FIX_TO_STATUS.get(int(f), -1) for f in fix]
-        sh, sv = _col(s, "sigma_h_m"), _col(s, "sigma_v_m")
+        sh, sv = column(s, "sigma_h_m"), column(s, "sigma_v_m")
         known = np.isfinite(sh) & np.isfinite(sv)
         vals[:, 5] = vals[:, 9] = np.where(known, sh**2, 0.0)
         vals[:, 13] = np.where(known, sv**2, 0.0)
         vals[:, 14] = np.where(known, 2, 0)  # COVARIANCE_TYPE_DIAGONAL_KNOWN / UNKNOWN
     vals[:, 1] = SERVICE_GPS
-    vals[:, 2], vals[:, 3], vals[:, 4] = _col(s, "lat_deg"), _col(s, "lon_deg"), _col(s, "alt_m")
+    vals[:, 2], vals[:, 3], vals[:, 4] = (
+        column(s, "lat_deg"),
+        column(s, "lon_deg"),
+        column(s, "alt_m"),
+    )
     frame = FRAME_GNSS if gnss else FRAME_BODY
 
     def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
@@ -170,9 +166,9 @@ def _velocity_topic(s: Stream, topic: str, with_cov: bool) -> OutTopic:
     n = len(t)
     msgtype = TWIST_COV if with_cov else TWIST
     vals = np.zeros((n, width(msgtype)))
-    vals[:, 0:3] = ned_to_enu(_vec(s, ["vel_n_mps", "vel_e_mps", "vel_d_mps"]))
+    vals[:, 0:3] = ned_to_enu(columns(s, ["vel_n_mps", "vel_e_mps", "vel_d_mps"]))
     if with_cov:
-        sig = _col(s, "sigma_vel_mps")
+        sig = column(s, "sigma_vel_mps")
         vals[:, 6] = vals[:, 13] = vals[:, 20] = np.where(np.isfinite(sig), sig**2, 0.0)
 
     def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
@@ -263,9 +259,9 @@ def _status_topic(s: Stream, topic: str) -> OutTopic:
     t = s.t_ns
     vals = np.zeros((len(t), width(GNSS_STATUS)))
     vals[:, 0] = s.data["fix_type"].to_numpy()
-    sats = _col(s, "num_sats")
+    sats = column(s, "num_sats")
     vals[:, 1] = np.where(np.isfinite(sats), sats, -1)
-    vals[:, 2] = _col(s, "hdop")
+    vals[:, 2] = column(s, "hdop")
 
     def make(store: Typestore | None, rows: range | None = None) -> Iterator[Any]:
         assert store is not None
@@ -283,12 +279,12 @@ def _status_topic(s: Stream, topic: str) -> OutTopic:
     return OutTopic(topic, GNSS_STATUS, t, make, vals, FRAME_GNSS)
 
 
-def _has_times(s: Stream) -> bool:
+def has_gps_times(s: Stream) -> bool:
     return "t_gps_ns" in s.data.columns and bool(s.data["t_gps_ns"].notna().all())
 
 
-def _opt_vec(s: Stream, names: list[str]) -> np.ndarray | None:
-    return _vec(s, names) if _has(s, names) else None
+def optional_columns(s: Stream, names: list[str]) -> np.ndarray | None:
+    return columns(s, names) if has_columns(s, names) else None
 
 
 RATE = [f"rate_b_{a}_radps" for a in "xyz"]
@@ -302,120 +298,24 @@ def ros_topics(log: FlightLog) -> list[OutTopic]:
     """The ROS topics (see module doc) for ``log``'s streams."""
     out: list[OutTopic] = []
     if (s := log.ins) is not None:
-        if _has(s, ["lat_deg", "lon_deg"]):
+        if has_columns(s, ["lat_deg", "lon_deg"]):
             out.append(_fix_topic(s, "/ins/fix", gnss=False))
-        if _has(s, VEL):
+        if has_columns(s, VEL):
             out.append(_velocity_topic(s, "/ins/velocity", with_cov=False))
-        q, rate, fsp = attitude_q_nb(s), _opt_vec(s, RATE), _opt_vec(s, FSP)
+        q, rate, fsp = attitude_q_nb(s), optional_columns(s, RATE), optional_columns(s, FSP)
         if q is not None or rate is not None or fsp is not None:
             out.append(_imu_topic(s.t_ns, "/ins/imu", q, rate, fsp))
-        if _has_times(s):
+        if has_gps_times(s):
             out.append(_time_ref_topic(s, "/ins/time_reference"))
     if (s := log.gnss) is not None:
         out.append(_fix_topic(s, "/gnss/fix", gnss=True))
-        if _has(s, VEL):
+        if has_columns(s, VEL):
             out.append(_velocity_topic(s, "/gnss/velocity", with_cov=True))
         out.append(_status_topic(s, "/gnss/status"))
-        if _has_times(s):
+        if has_gps_times(s):
             out.append(_time_ref_topic(s, "/gnss/time_reference"))
     if (s := log.imu) is not None:
-        out.append(_imu_topic(s.t_ns, "/imu/data", None, _vec(s, GYRO), _vec(s, ACCEL)))
-    return out
-
-
-# ---- JSON -----------------------------------------------------------------------------------
-def _ts(t_ns: int) -> dict[str, int]:
-    sec, nsec = divmod(int(t_ns), 1_000_000_000)
-    return {"sec": sec, "nsec": nsec}
-
-
-def _num(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def _arr(v: np.ndarray) -> list[float | None] | None:
-    return [_num(x) for x in v] if np.isfinite(v).any() else None
-
-
-def _json_topic(
-    topic: str, schema: str, t: np.ndarray, row_of: Callable[[int], dict[str, Any]]
-) -> OutTopic:
-    def make(_: Typestore | None, rows: range | None = None) -> Iterator[Any]:
-        for i in range(len(t)) if rows is None else rows:
-            obj = {"timestamp": _ts(t[i]), **{k: v for k, v in row_of(i).items() if v is not None}}
-            yield json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
-
-    return OutTopic(topic, schema, t, make)
-
-
-def json_topics(log: FlightLog) -> list[OutTopic]:
-    """The JSON-encoded topics (see module doc and docs/mcap_json_schema.md) for ``log``."""
-    out: list[OutTopic] = []
-    if (s := log.ins) is not None:
-        ipos = _vec(s, ["lat_deg", "lon_deg", "alt_m"])
-        vel = _vec(s, VEL)
-        qcols = [f"q_nb_{c}" for c in "wxyz"]
-        q = _vec(s, qcols) if _has(s, qcols) else None
-        rpy = _opt_vec(s, ["roll_rad", "pitch_rad", "yaw_rad"])
-        fsp, rate = _vec(s, FSP), _vec(s, RATE)
-        ins_gps = s.data["t_gps_ns"].to_numpy(np.int64) if _has_times(s) else None
-
-        def ins_row(i: int) -> dict[str, Any]:
-            return {
-                "gps_time": _ts(ins_gps[i]) if ins_gps is not None else None,
-                "lat_deg": _num(ipos[i, 0]),
-                "lon_deg": _num(ipos[i, 1]),
-                "alt_m": _num(ipos[i, 2]),
-                "vel_ned_mps": _arr(vel[i]),
-                "q_nb_wxyz": _arr(q[i]) if q is not None else None,
-                "rpy_rad": _arr(rpy[i]) if rpy is not None else None,
-                "fsp_b_mps2": _arr(fsp[i]),
-                "rate_b_radps": _arr(rate[i]),
-            }
-
-        out.append(_json_topic("/ins/solution", J_INS, s.t_ns, ins_row))
-    if (s := log.gnss) is not None:
-        g = s
-        pos = _vec(g, ["lat_deg", "lon_deg", "alt_m"])
-        fix = g.data["fix_type"].to_numpy()
-        sh, sv = _col(g, "sigma_h_m"), _col(g, "sigma_v_m")
-        sats, hdop = _col(g, "num_sats"), _col(g, "hdop")
-        g_gps = g.data["t_gps_ns"].to_numpy(np.int64) if _has_times(g) else None
-
-        def fix_row(i: int) -> dict[str, Any]:
-            known = math.isfinite(sh[i]) and math.isfinite(sv[i])
-            cov = [0.0] * 9
-            if known:
-                cov[0] = cov[4] = float(sh[i]) ** 2
-                cov[8] = float(sv[i]) ** 2
-            return {
-                "frame_id": FRAME_GNSS,
-                "latitude": _num(pos[i, 0]),
-                "longitude": _num(pos[i, 1]),
-                "altitude": _num(pos[i, 2]),
-                "position_covariance": cov,
-                "position_covariance_type": 2 if known else 0,
-                "fix_type": int(fix[i]),
-                "num_sats": int(sats[i]) if math.isfinite(sats[i]) else None,
-                "hdop": _num(hdop[i]),
-                "gps_time": _ts(g_gps[i]) if g_gps is not None else None,
-            }
-
-        out.append(_json_topic("/gnss/fix", J_LOCATION_FIX, g.t_ns, fix_row))
-        if _has(g, VEL):
-            gv, gs = _vec(g, VEL), _col(g, "sigma_vel_mps")
-
-            def vel_row(i: int) -> dict[str, Any]:
-                return {"vel_ned_mps": _arr(gv[i]), "sigma_vel_mps": _num(gs[i])}
-
-            out.append(_json_topic("/gnss/velocity", J_GNSS_VEL, g.t_ns, vel_row))
-    if (s := log.imu) is not None:
-        gyro, acc = _vec(s, GYRO), _vec(s, ACCEL)
-
-        def imu_row(i: int) -> dict[str, Any]:
-            return {"gyro_b_radps": _arr(gyro[i]), "accel_b_mps2": _arr(acc[i])}
-
-        out.append(_json_topic("/imu/data", J_IMU, s.t_ns, imu_row))
+        out.append(_imu_topic(s.t_ns, "/imu/data", None, columns(s, GYRO), columns(s, ACCEL)))
     return out
 
 

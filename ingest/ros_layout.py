@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ingest.ros_decode import FIELDS, Encoding
+from ingest.ros_fields import FIELDS, Encoding
 
 
 def field_offsets(

@@ -42,7 +42,7 @@ from pathlib import Path
 
 from ingest.errors import RoleSelectionError
 from ingest.registry import RoleOverrides
-from ingest.ros_decode import (
+from ingest.ros_fields import (
     GNSS_STATUS,
     IMU,
     J_GNSS_VEL,

@@ -10,8 +10,8 @@ from rosbags.typesys.store import Typestore
 
 from ingest.errors import IngestError
 from ingest.flightlog import FlightLog
-from ingest.ros_decode import BULK_TYPES, Encoding
 from ingest.ros_encode import OutTopic
+from ingest.ros_fields import BULK_TYPES, Encoding
 from ingest.ros_layout import encode_bulk
 
 #: messages serialised per bulk block (bounds the writer's extra memory)

@@ -14,7 +14,9 @@ from ingest import ros2
 from ingest.errors import WarningKind
 from ingest.registry import read_log
 from ingest.ros_common import navcert_typestore
-from ingest.ros_decode import (
+from ingest.ros_decode import TopicDecoder
+from ingest.ros_encode import ros_topics
+from ingest.ros_fields import (
     BULK_TYPES,
     GNSS_STATUS,
     IMU,
@@ -22,11 +24,9 @@ from ingest.ros_decode import (
     TWIST,
     TWIST_COV,
     Encoding,
-    TopicDecoder,
     flat_names,
     kept_names,
 )
-from ingest.ros_encode import ros_topics
 from ingest.ros_layout import encode_bulk
 
 TOPIC_OF = {
