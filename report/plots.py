@@ -1,4 +1,4 @@
-"""The report's figures, drawn once with matplotlib (Agg, no pyplot state) as SVG and PNG.
+"""The report's figures, drawn once each with matplotlib (Agg, no pyplot state) as PNG.
 
 :func:`render_plots` returns one :class:`Plot` per figure in :data:`PLOT_IDS` order, each with
 ``png`` (embedded in the HTML as a data URI, and in the PDF) and, on request, ``svg`` (text
