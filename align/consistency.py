@@ -117,6 +117,7 @@ def piece_offsets(
             ref_usable=t.ref_usable[sr],
             t_gnss_nominal_ns=None,
             C_nb_ins=t.C_nb_ins[si] if t.C_nb_ins is not None else None,
+            pos_ins_e_m=t.pos_ins_e_m[si] if t.pos_ins_e_m is not None else None,
         )
         mid_ins = int(nom[si][0] + (nom[si][-1] - nom[si][0]) // 2)
         guess = rel.offset_s + rel.drift_ppm * 1e-6 * (mid_ins - rel.t_mid_gps_ns) / NS_PER_S

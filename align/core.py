@@ -165,7 +165,15 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
             )
         # the reference sees the antenna: match its velocity, v + C_nb (ω × l)
         vel_match = vel_ins + lever_arm_offsets(C_all, lever, rate_cols)[1]
-    timing = replace(timing, C_nb_ins=C_all)
+    # the INS antenna in ECEF, for the clock match on positions when the reference logs no
+    # velocity
+    pos_ins_e = ecef_from_llh(llh_ins)
+    if np.any(lever != 0) and C_all is not None:
+        dp = lever_arm_offsets(C_all, lever, None)[0]
+        pos_ins_e = pos_ins_e + ecef_from_ned_vec(
+            C_en_from_latlon(llh_ins[:, 0], llh_ins[:, 1]), dp
+        )
+    timing = replace(timing, C_nb_ins=C_all, pos_ins_e_m=pos_ins_e)
     clock, w4 = relate(timing, llh_ins, vel_match, ref, opt, _files(log))
     warns += w4
     jumps: list[Disagreement] = []

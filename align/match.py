@@ -10,10 +10,10 @@ prior (their nominal conversion to GPS time). The relation fitted is
 2. Coarse grid: mean squared velocity difference (per-trial mean removed) on a grid of trial
    offsets around the prior; its prominent local minima give the ambiguity ratio.
 3. Fine: Gauss–Newton least squares over (δ, d) on every epoch, on high-passed velocity
-   differences (a moving average over ``highpass_s`` is removed from residuals and Jacobian,
-   which projects out slowly varying INS velocity errors such as Schuler oscillations), with
-   outlier rejection. The 1σ is the least-squares covariance scaled by the residual scatter
-   and inflated for the residuals' lag-1 autocorrelation.
+   differences (a local straight-line fit over ``highpass_s`` is removed from residuals and
+   Jacobian, which projects out slowly varying INS velocity errors such as Schuler
+   oscillations), with outlier rejection. The 1σ is the least-squares covariance scaled by
+   the residual scatter and inflated for the residuals' lag-1 autocorrelation.
 """
 
 from __future__ import annotations
@@ -168,20 +168,39 @@ def _segments(t: np.ndarray) -> np.ndarray:
 
 
 def highpass(x: np.ndarray, seg: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
-    """``x`` minus its centred moving average over ``window_s`` within each segment.
+    """``x`` minus its local straight-line fit over ``window_s`` within each segment, (m, k).
 
-    ``x`` is (m, k); the average is by epoch count (epochs are close to evenly spaced).
+    The line is fitted (least squares in time) to the epochs within ±``window_s``/2 (by epoch
+    count) of each epoch and evaluated there: in the middle of a segment that is the centred
+    moving average, and near a segment's ends, where the window is one-sided, linear trends
+    (an INS velocity error's ramp, a position error's drift) are still removed exactly.
     """
     step = float(np.median(np.diff(t))) if t.shape[0] > 1 else 1.0
     half = max(1, round(window_s / step / 2))
     out = np.empty_like(x)
     for s in np.unique(seg):
         idx = np.flatnonzero(seg == s)
+        n = idx.shape[0]
         xs = x[idx]
-        cs = np.concatenate((np.zeros((1, x.shape[1])), np.cumsum(xs, axis=0)))
-        i = np.arange(idx.shape[0])
-        lo, hi = np.clip(i - half, 0, idx.shape[0]), np.clip(i + half + 1, 0, idx.shape[0])
-        out[idx] = xs - (cs[hi] - cs[lo]) / (hi - lo)[:, None]
+        ts = t[idx] - t[idx][0]
+
+        def csum(a: np.ndarray) -> np.ndarray:
+            return np.concatenate((np.zeros((1, *a.shape[1:])), np.cumsum(a, axis=0)))
+
+        c1, ct, ctt = csum(np.ones(n)), csum(ts), csum(ts * ts)
+        cx, ctx = csum(xs), csum(ts[:, None] * xs)
+        i = np.arange(n)
+        lo, hi = np.clip(i - half, 0, n), np.clip(i + half + 1, 0, n)
+        s0, s1, s2 = c1[hi] - c1[lo], ct[hi] - ct[lo], ctt[hi] - ctt[lo]
+        sx, stx = cx[hi] - cx[lo], ctx[hi] - ctx[lo]
+        den = s0 * s2 - s1 * s1
+        ok = den > 1e-12 * np.maximum(s0 * s2, 1e-300)
+        slope = (
+            np.where(ok[:, None], (s0[:, None] * stx - s1[:, None] * sx), 0.0)
+            / np.where(ok, den, 1.0)[:, None]
+        )
+        fit = (sx - slope * s1[:, None]) / s0[:, None] + slope * ts[:, None]
+        out[idx] = xs - fit
     return out
 
 
@@ -285,10 +304,14 @@ def match_clocks(
     max_gap_s: float = 1.0,
     nuisance: tuple[np.ndarray, np.ndarray] | None = None,
     coarse_epochs: int = COARSE_MAX_EPOCHS,
+    fine: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> MatchResult:
     """Estimate δ and d (see module docstring). Arrays: t (m,), v (m, k) m/s, σ (m,).
 
     ``v`` holds the k velocity components both records have (N, E, D or fewer).
+    ``fine`` = (t_ins, y_ins, t_ref, y_ref, σ_ref): other series for the fine fit (the
+    reference's positions when it logs no velocity: differentiated positions are too noisy
+    for a millisecond fit, while the positions themselves carry the timing as v·τ in turns).
     """
     center = 0.0
     if wide:
@@ -304,6 +327,9 @@ def match_clocks(
             "no usable motion (the flight needs speed or heading changes)"
         )
     w = 1.0 / np.maximum(sigma_vel_ref, 1e-3) ** 2
+    if fine is not None:  # the fine fit on other quantities (positions) than the coarse one
+        t_ins, v_ins, t_ref, v_ref, sig = fine
+        w = 1.0 / np.maximum(sig, 1e-3) ** 2
     if t_ref.shape[0] > FINE_MAX_EPOCHS:
         every = int(np.ceil(t_ref.shape[0] / FINE_MAX_EPOCHS))
         t_ref, v_ref, w = t_ref[::every], v_ref[::every], w[::every]
@@ -374,3 +400,11 @@ def ins_error_signatures(
         cols += [integ[:, :, j] for j in range(3)]
     out: np.ndarray = np.stack(cols, axis=2)
     return t_ins, out
+
+
+def integrate_signatures(t: np.ndarray, sig: np.ndarray) -> np.ndarray:
+    """Time integrals (trapezoid, from 0) of velocity signatures (p, k, q): position ones."""
+    dt = np.diff(t)[:, None, None]
+    steps = 0.5 * (sig[1:] + sig[:-1]) * dt
+    out: np.ndarray = np.concatenate((np.zeros((1, *sig.shape[1:])), np.cumsum(steps, axis=0)))
+    return out

@@ -18,6 +18,7 @@ from align.match import (
     COARSE_MAX_EPOCHS,
     NoMotionError,
     ins_error_signatures,
+    integrate_signatures,
     match_clocks,
     wide_search,
 )
@@ -47,6 +48,7 @@ class Timing:
     t_gnss_nominal_ns: np.ndarray | None  # reference epochs by the GNSS stream's own clock
     shared: bool  # same recorder clock as the INS, or linked to it
     C_nb_ins: np.ndarray | None = None  # INS attitude at its samples (n, 3, 3), if logged
+    pos_ins_e_m: np.ndarray | None = None  # INS antenna position, ECEF (n, 3) [m]
 
 
 def _mid_ns(t: Timing, prior_ns: int) -> int:
@@ -106,6 +108,22 @@ def match_relation(
         C = t.C_nb_ins[good_i] if t.C_nb_ins is not None else None
         t_nz, val = ins_error_signatures(ti, vel_ins[good_i], C)
         nuisance = (t_nz, np.nan_to_num(val)[:, axes, :])
+    fine = None
+    if not np.isfinite(ref.vel_ned_mps[use]).any() and t.pos_ins_e_m is not None:
+        # no reference velocity: fine fit on horizontal positions (antenna), local frame
+        llh_r = ref.llh[use]
+        x0 = ecef_from_llh(llh_r[:1])
+        C0 = np.repeat(C_en_from_latlon(llh_r[:1, 0], llh_r[:1, 1]), llh_r.shape[0], 0)
+        p_ref = ned_from_ecef_vec(C0, ecef_from_llh(llh_r) - x0)[:, :2]
+        gp = np.isfinite(t.pos_ins_e_m).all(axis=1)
+        Ci = np.repeat(C0[:1], int(gp.sum()), 0)
+        p_ins = ned_from_ecef_vec(Ci, t.pos_ins_e_m[gp] - x0)[:, :2]
+        tp = (t.t_ins_nominal_ns[gp] + prior_ns - t0).astype(np.float64) / NS_PER_S
+        tr_all = (t.t_ref_ns[use] - t0).astype(np.float64) / NS_PER_S
+        fine = (tp, p_ins, tr_all, p_ref, ref.sigma_pos_ned_m[use, 0])
+        if nuisance is not None:
+            pos_sig = integrate_signatures(nuisance[0], nuisance[1])
+            nuisance = (nuisance[0], pos_sig[:, :2, :] if pos_sig.shape[1] >= 2 else pos_sig)
     lo_i = int(t.t_ins_nominal_ns[0]) + prior_ns
     hi_i = int(t.t_ins_nominal_ns[-1]) + prior_ns
     w_ns = round(window_s * NS_PER_S)
@@ -133,6 +151,7 @@ def match_relation(
             max_gap_s=opt.max_interp_gap_s,
             nuisance=nuisance,
             coarse_epochs=coarse_epochs,
+            fine=fine,
         )
     except NoMotionError as err:
         raise AlignmentError(

@@ -307,3 +307,16 @@ def test_linked_clocks_need_no_estimation() -> None:
     pair = align(log)
     assert pair.clock.method in ("link", "shared_clock") and abs(pair.clock.offset_s) < 1e-6
     assert np.max(np.abs(_time_error_ms(flight, pair))) < 1e-3
+
+
+def test_reference_without_velocity_is_matched_on_positions() -> None:
+    """NavSatFix-like reference (positions only, 2.5 m at 5 Hz): the clock from the positions."""
+    flight = make_flight(Scenario(gnss_rate_hz=5.0, sigma_h_m=2.5, seed=3, drift_ppm=12.0))
+    g = flight.log.gnss
+    assert g is not None
+    cols = ["vel_n_mps", "vel_e_mps", "vel_d_mps", "sigma_vel_mps"]
+    pair = align(replace(flight.log, gnss=replace(g, data=g.data.drop(columns=cols))))
+    assert pair.clock.method == "estimated" and pair.clock.sigma_offset_s < 2e-3
+    assert np.max(np.abs(_time_error_ms(flight, pair))) < 2.0
+    assert abs(pair.clock.drift_ppm - 12.0) < 5.0
+    assert np.isnan(pair.dvel_ned_mps).all() and pair.valid.all()
