@@ -2,9 +2,11 @@
 
 Message definitions stored in the bag's connection records are used to decode (bundled
 Noetic definitions as fallback); decoding, roles and conversions are shared with ROS 2 and
-MCAP (:mod:`ingest.ros_common`). A bag whose index is missing (recording interrupted) or
-damaged is refused with the reason rosbags gives and the file name; ``rosbag reindex``
-repairs such bags.
+MCAP (:mod:`ingest.ros_common`). A bag whose index is missing (recording interrupted) is
+read by scanning its chunks (:mod:`ingest.ros1_recover`): every complete chunk is kept and
+a ``TRUNCATED`` warning gives the byte offset where the data stops; when nothing can be
+recovered, the error names the file and the offset (``rosbag reindex`` repairs such bags).
+The navcert metadata message sits in the first chunk and is recovered with it.
 
 The writer produces an uncompressed bag with the topics of :mod:`ingest.ros_encode` and
 one ``/navcert/metadata`` ``std_msgs/String`` message (JSON: clocks, altitude datum) that
@@ -16,13 +18,15 @@ from __future__ import annotations
 import struct
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Literal
 
 from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Reader, ReaderError, Writer
 
-from ingest.errors import CorruptRecordError, IngestError
+from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
 from ingest.flightlog import FlightLog
 from ingest.registry import RoleOverrides
+from ingest.ros1_recover import Recovered, scan
 from ingest.ros_common import (
     META_TOPIC,
     Container,
@@ -81,6 +85,10 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         reader.open()
     except ReaderError as err:
         where = _index_problem(path)
+        if where is not None:
+            log = _read_unindexed(path, roles, where)
+            if log is not None:
+                return log
         hint = "; the recording was probably interrupted, `rosbag reindex` can repair it"
         if where is not None:
             raise CorruptRecordError(
@@ -143,13 +151,84 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
     return read_container(container, roles)
 
 
-def write(log: FlightLog, path: Path) -> None:
-    """Write ``log`` as a ROS 1 bag at ``path`` (which must not exist)."""
+def _read_unindexed(path: Path, roles: RoleOverrides, where: tuple[int, str]) -> FlightLog | None:
+    """The messages of the complete chunks of a bag without index, with a TRUNCATED
+    warning; None when no message could be recovered."""
+    rec = Recovered()
+    for _ in scan(path, rec, wanted=set()):
+        pass
+    if not rec.counts:
+        return None
+    topics: dict[str, TopicInfo] = {}
+    conns_of: dict[str, set[int]] = {}
+    for cid, c in rec.connections.items():
+        prev = topics.get(c.topic)
+        n = rec.counts.get(cid, 0) + (prev.count if prev else 0)
+        topics[c.topic] = TopicInfo(c.topic, c.msgtype, n)
+        conns_of.setdefault(c.topic, set()).add(cid)
+    defs = [(c.msgtype, c.msgdef) for c in rec.connections.values() if c.msgdef]
+    store, skipped = typestore_for(defs, ros_version=1)
+
+    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
+        ids = {cid for t in wanted for cid in conns_of.get(t, set())}
+        for cid, t, raw in scan(path, Recovered(), wanted=ids):
+            yield rec.connections[cid].topic, t, raw
+
+    meta = None
+    info = topics.get(META_TOPIC)
+    if info is not None and info.msgtype == STRING:
+        for _, _, raw in messages({META_TOPIC}):
+            meta = parse_meta(getattr(store.deserialize_ros1(raw, STRING), "data", ""))
+            break
+    warning = IngestWarning(
+        WarningKind.TRUNCATED,
+        f"ROS 1 bag without index ({where[1]}): {sum(rec.counts.values())} messages "
+        f"recovered from its complete chunks; the data after the last one is lost "
+        f"({rec.stop_reason})",
+        str(path),
+        offset=rec.stop_offset,
+    )
+    details = {"storage": "rosbag1 (unindexed, recovered)", "serialization": "ros1"}
+    if skipped:
+        details["definitions_not_parsed"] = ", ".join(skipped)
+    dur = (rec.t_max - rec.t_min) / 1e9 if rec.t_min is not None and rec.t_max is not None else 0.0
+    encodings: dict[str, Encoding] = dict.fromkeys(topics, "ros1")
+    container = Container(
+        path,
+        FORMAT,
+        [path],
+        list(topics.values()),
+        encodings,
+        store,
+        messages,
+        details,
+        [warning],
+        meta,
+        dur,
+    )
+    return read_container(container, roles)
+
+
+def write(
+    log: FlightLog,
+    path: Path,
+    *,
+    compression: Literal["none", "bz2", "lz4"] = "none",
+    chunk_bytes: int = 1 << 20,
+) -> None:
+    """Write ``log`` as a ROS 1 bag at ``path`` (which must not exist).
+
+    ``chunk_bytes`` (uncompressed) bounds what an interrupted recording loses.
+    """
     path = Path(path)
     check_target(log, path)
     store = navcert_typestore(1)
     topics = ros_topics(log)
     writer = Writer(path)
+    writer.chunk_threshold = chunk_bytes
+    if compression != "none":
+        fmt = {"bz2": Writer.CompressionFormat.BZ2, "lz4": Writer.CompressionFormat.LZ4}
+        writer.set_compression(fmt[compression])
     writer.open()
     try:
         conns = [writer.add_connection(t.topic, t.msgtype, typestore=store) for t in topics]

@@ -7,8 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_ros_synth import synth_log
 
-from ingest.errors import MissingStreamError, UnsupportedFormatError, WarningKind
+from ingest import ros1
+from ingest.errors import (
+    CorruptRecordError,
+    MissingStreamError,
+    UnsupportedFormatError,
+    WarningKind,
+)
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role
 from ingest.registry import detect_format, read_log
 from ingest.ros_common import require
@@ -195,3 +202,34 @@ def test_missing_metadata_points_to_the_mcap_files(real_logs: Path) -> None:
         "multiple_files_1.mcap": 1324,
         "multiple_files_2.mcap": 529,
     }
+
+
+@pytest.mark.parametrize("compression", ["none", "bz2", "lz4"])
+def test_unindexed_ros1_bag_is_recovered(tmp_path: Path, compression: str) -> None:
+    """An interrupted recording (no index): complete chunks kept, TRUNCATED with offset."""
+    log = synth_log(300)
+    full = tmp_path / "full.bag"
+    ros1.write(log, full, compression=compression, chunk_bytes=16384)  # type: ignore[arg-type]
+    data = full.read_bytes()
+    cut = tmp_path / "cut.bag"
+    cut.write_bytes(data[: len(data) * 6 // 10])
+    back = read_log(cut)
+    (w,) = back.warnings
+    assert w.kind == WarningKind.TRUNCATED and "without index" in w.message
+    assert w.offset is not None and 0 < w.offset <= len(data) * 6 // 10
+    assert back.imu is not None and log.imu is not None
+    n = len(back.imu)
+    assert 0 < n < len(log.imu)
+    want = log.imu.data.iloc[:n].reset_index(drop=True)
+    assert np.array_equal(want["t_ns"].to_numpy(), back.imu.t_ns)
+    assert np.array_equal(want["accel_b_z_mps2"].to_numpy(), back.imu.data["accel_b_z_mps2"])
+    assert back.imu.clock == log.imu.clock  # navcert metadata recovered from the first chunk
+
+
+def test_bag_cut_inside_its_first_chunk_is_an_error(tmp_path: Path) -> None:
+    full = tmp_path / "full.bag"
+    ros1.write(synth_log(50), full)
+    cut = tmp_path / "cut.bag"
+    cut.write_bytes(full.read_bytes()[:6000])
+    with pytest.raises(CorruptRecordError, match=r"cut\.bag.*index expected.*byte offset 6000"):
+        read_log(cut)

@@ -1,0 +1,131 @@
+"""Recover the messages of a ROS 1 bag whose index is missing (recording cut short).
+
+A bag 2.0 file is a sequence of records ``uint32 header_len, header, uint32 data_len,
+data``; header fields are ``uint32 len, name=value``; the ``op`` field says what the record
+is (0x03 bag header, 0x05 chunk, 0x07 connection, 0x02 message, 0x04/0x06 index). The
+index sits at the end, so an interrupted recording has chunks but no index and rosbags
+refuses it. :func:`scan` walks the records from the start, opens every complete chunk
+(``none``, ``bz2`` or ``lz4`` compression) and yields its connection and message records,
+stopping at the first record that is cut short or malformed; :class:`Recovered` says where.
+"""
+
+from __future__ import annotations
+
+import bz2
+import struct
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+OP_MSG, OP_BAG_HEADER, OP_CHUNK, OP_CONNECTION = 0x02, 0x03, 0x05, 0x07
+MAGIC_LEN = 13  # b"#ROSBAG V2.0\n"
+
+
+@dataclass
+class Connection1:
+    """A connection record: id, topic, message type (``pkg/msg/Type``) and definition."""
+
+    conn: int
+    topic: str
+    msgtype: str
+    msgdef: str
+
+
+@dataclass
+class Recovered:
+    """What :func:`scan` found: connections, counts per connection, where it stopped."""
+
+    connections: dict[int, Connection1] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=dict)
+    t_min: int | None = None
+    t_max: int | None = None
+    stop_offset: int = 0
+    stop_reason: str = ""
+
+
+def _fields(buf: bytes) -> dict[str, bytes]:
+    out = {}
+    pos = 0
+    while pos + 4 <= len(buf):
+        (n,) = struct.unpack_from("<I", buf, pos)
+        name, _, value = buf[pos + 4 : pos + 4 + n].partition(b"=")
+        out[name.decode("ascii", "replace")] = value
+        pos += 4 + n
+    if pos != len(buf):
+        raise ValueError("record header fields overrun")
+    return out
+
+
+def _records(data: bytes, start: int) -> Iterator[tuple[int, dict[str, bytes], bytes]]:
+    """``(end offset, header fields, data)`` of complete records in ``data`` from ``start``."""
+    pos = start
+    while pos + 4 <= len(data):
+        (hlen,) = struct.unpack_from("<I", data, pos)
+        if pos + 8 + hlen > len(data):
+            return
+        header = _fields(data[pos + 4 : pos + 4 + hlen])
+        (dlen,) = struct.unpack_from("<I", data, pos + 4 + hlen)
+        end = pos + 8 + hlen + dlen
+        if end > len(data):
+            return
+        yield end, header, data[pos + 8 + hlen : end]
+        pos = end
+
+
+def _decompress(kind: bytes, payload: bytes, size: int) -> bytes:
+    if kind == b"none":
+        return payload
+    if kind == b"bz2":
+        return bz2.decompress(payload)
+    if kind == b"lz4":
+        import lz4.frame  # type: ignore[import-untyped]  # roslz4 writes LZ4 frames
+
+        return bytes(lz4.frame.decompress(payload))
+    raise ValueError(f"unknown chunk compression {kind!r}")
+
+
+def _normalize(msgtype: str) -> str:
+    parts = msgtype.split("/")
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else msgtype
+
+
+def scan(path: Path, rec: Recovered, wanted: set[int] | None) -> Iterator[tuple[int, int, bytes]]:
+    """Yield ``(conn id, time ns, raw)`` of messages (of ``wanted`` connections, all if
+    None) from the complete chunks; fill ``rec`` with connections, counts and the stop."""
+    data = path.read_bytes()
+    pos = MAGIC_LEN
+    rec.stop_offset, rec.stop_reason = len(data), "end of file"
+    last_end = pos
+    try:
+        for end, header, payload in _records(data, pos):
+            op = header.get("op", b"\xff")[0]
+            if op != OP_CHUNK:
+                last_end = end
+                continue
+            size = struct.unpack("<I", header.get("size", b"\0\0\0\0"))[0]
+            inner = _decompress(header.get("compression", b"none"), payload, size)
+            for _, h, d in _records(inner, 0):
+                iop = h.get("op", b"\xff")[0]
+                if iop == OP_CONNECTION:
+                    (cid,) = struct.unpack("<I", h["conn"])
+                    f = _fields(d)
+                    rec.connections[cid] = Connection1(
+                        cid,
+                        h["topic"].decode(),
+                        _normalize(f["type"].decode()),
+                        f.get("message_definition", b"").decode("utf-8", "replace"),
+                    )
+                elif iop == OP_MSG:
+                    (cid,) = struct.unpack("<I", h["conn"])
+                    sec, nsec = struct.unpack("<II", h["time"])
+                    t = sec * 1_000_000_000 + nsec
+                    rec.counts[cid] = rec.counts.get(cid, 0) + 1
+                    rec.t_min = t if rec.t_min is None else min(rec.t_min, t)
+                    rec.t_max = t if rec.t_max is None else max(rec.t_max, t)
+                    if wanted is None or cid in wanted:
+                        yield cid, t, d
+            last_end = end
+        if last_end < len(data):
+            rec.stop_offset, rec.stop_reason = last_end, "record cut short"
+    except (ValueError, KeyError, struct.error, OSError, EOFError) as err:
+        rec.stop_offset, rec.stop_reason = last_end, f"malformed record ({err})"
