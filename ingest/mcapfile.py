@@ -164,10 +164,13 @@ def _scan_records(path: Path) -> _Scan:
     return scan
 
 
-def damage_offset(path: Path) -> int | None:
-    """Byte offset after the last good record when ``path`` is damaged/truncated, else None."""
+def damage_info(path: Path) -> tuple[int, int] | None:
+    """(byte offset after the last good record, messages before it) when ``path`` is
+    damaged or truncated, else None."""
     scan = _scan_records(path)
-    return scan.damage_offset if scan.damage is not None else None
+    if scan.damage is None or scan.damage_offset is None:
+        return None
+    return scan.damage_offset, sum(scan.counts.values())
 
 
 def _encoding(ch: Channel, sc: Schema | None) -> Encoding | None:

@@ -92,15 +92,20 @@ def _open_error(path: Path, err: Exception) -> IngestError:
     files = sorted(path.iterdir()) if path.is_dir() else [path]
     for f in files:
         if f.suffix == ".mcap":
-            from ingest.mcapfile import damage_offset
+            from ingest.mcapfile import damage_info
 
-            off = damage_offset(f)
-            if off is not None:
+            info = damage_info(f)
+            if info is not None:
+                off, kept = info
+                hint = (
+                    f"; open the .mcap file directly (format mcap) to keep the {kept} "
+                    "messages before the damage"
+                    if kept
+                    else "; no complete message precedes the damage"
+                )
                 return CorruptRecordError(
                     f,
-                    f"MCAP storage file of bag {path.name} is damaged or truncated ({err}); "
-                    "open the .mcap file directly (format mcap) to keep the messages before "
-                    "the damage",
+                    f"MCAP storage file of bag {path.name} is damaged or truncated ({err}){hint}",
                     offset=off,
                 )
         if f.suffix == ".db3" and "malformed" in str(err):

@@ -233,3 +233,18 @@ def test_bag_cut_inside_its_first_chunk_is_an_error(tmp_path: Path) -> None:
     cut.write_bytes(full.read_bytes()[:6000])
     with pytest.raises(CorruptRecordError, match=r"cut\.bag.*index expected.*byte offset 6000"):
         read_log(cut)
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_damaged_ros2_storage_names_the_file(tmp_path: Path, storage: str) -> None:
+    from ingest import ros2
+
+    bag = tmp_path / "bag"
+    ros2.write(synth_log(100), bag, storage=storage)  # type: ignore[arg-type]
+    (f,) = [p for p in bag.iterdir() if p.suffix in (".db3", ".mcap")]
+    f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+    with pytest.raises(CorruptRecordError) as err:
+        read_log(bag)
+    assert str(f) in str(err.value)
+    if storage == "mcap":  # rosbags writes one large chunk: nothing precedes the damage
+        assert err.value.offset is not None and "no complete message" in str(err.value)
