@@ -5,7 +5,9 @@ Field rules (frame conversions are :mod:`ingest.ros_convert`'s):
 * ``NavSatFix``: latitude/longitude (deg), altitude (m above the WGS-84 ellipsoid, per the
   message definition). ``status`` → ``fix_type``: NO_FIX(−1) → 1, FIX(0) → 3 (3-D),
   SBAS_FIX(1) → 4 (DGPS), GBAS_FIX(2) → 5 (RTK float: ROS does not tell float from fixed,
-  so the weaker is assumed). When ``position_covariance_type`` > 0 (covariance in ENU, m²):
+  so the weaker is assumed; a ``navcert_msgs/GnssStatus`` topic, as navcert writes, gives
+  the exact fix_type, num_sats and hdop, and a ``sensor_msgs/TimeReference`` topic the
+  ``t_gps_ns``). When ``position_covariance_type`` > 0 (covariance in ENU, m²):
   ``sigma_h_m = sqrt((C_ee + C_nn) / 2)`` (per-axis RMS) and ``sigma_v_m = sqrt(C_uu)``;
   NaN otherwise.
 * ``Imu``: orientation (FLU → ENU) → ``q_nb`` and 3-2-1 roll/pitch/yaw; angular velocity

@@ -56,7 +56,7 @@ MessageIter = Callable[[set[str]], Iterator[tuple[str, int, bytes | memoryview]]
 
 @dataclass
 class Container:
-    """A opened ROS/MCAP container, described for :func:`read_container`.
+    """An opened ROS/MCAP container, described for :func:`read_container`.
 
     ``messages(topics)`` yields ``(topic, t_recv_ns, raw)`` for the given topics in file
     order; ``warnings`` collects what the container reader found (e.g. truncation);
