@@ -28,7 +28,7 @@ if TYPE_CHECKING:
 
 #: nominal piece length (s); long flights get at most :data:`MAX_PIECES` pieces
 PIECE_S = 300.0
-MAX_PIECES = 12
+MAX_PIECES = 8
 #: pieces shorter than this (s) are not checked on their own
 MIN_PIECE_S = 120.0
 #: at most this many reference epochs per piece (evenly picked)
