@@ -2,8 +2,8 @@
 
 Model: ``estimate.ins3d_model`` (16 states: δr NED [m], δv NED [m/s], φ NED [rad], gyro bias
 body [rad/s], accelerometer bias body [m/s²], the baro-inertial vertical loop's integrator).
-The vertical loop's time constant is ``options.baro_time_constant_s`` when SmootherOptions has
-that field (None = free vertical channel), else :data:`DEFAULT_BARO_TAU_S`.
+The vertical loop's time constant is ``options.baro_time_constant_s`` (None = free vertical
+channel).
 Measurements: INS − reference position (with the lever-arm attitude term) and velocity at valid
 reference epochs, noise ``pair.sigma_*``, formed as the phi-angle model's errors
 (:func:`phi_angle_differences`: curvilinear position, NED components of each velocity).
@@ -44,7 +44,6 @@ from estimate.result import Estimate, EstimateWarning, EstimateWarningKind
 
 #: time constant of the INS's third-order baro-inertial vertical loop assumed when the options
 #: do not say [s] (a typical aircraft INS; the simulator's default)
-DEFAULT_BARO_TAU_S = 100.0
 #: prior σ of the velocity error when neither the options nor the first epoch give one [m/s]
 DEFAULT_VEL_SIGMA0_MPS = 1.0
 _CHUNK = 8192
@@ -202,8 +201,7 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
 
 def baro_tau_s(options: SmootherOptions) -> float | None:
     """The vertical loop's time constant [s] (None: free vertical channel)."""
-    tau: float | None = getattr(options, "baro_time_constant_s", DEFAULT_BARO_TAU_S)
-    return tau
+    return options.baro_time_constant_s
 
 
 def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:

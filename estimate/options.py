@@ -45,3 +45,7 @@ class SmootherOptions:
     # measurement handling
     gate_sigma: float = 5.0  # innovation gate, in σ of the innovation, per component
     use_velocity: bool = True
+    # the INS under test
+    #: time constant of the INS's barometric vertical-channel loop (third order, poles at −1/τ);
+    #: None: the vertical channel is modelled as free inertial
+    baro_time_constant_s: float | None = 100.0

@@ -27,6 +27,7 @@ class EstimateWarningKind(StrEnum):
     CONFOUNDED = "confounded"
     MODEL_MISMATCH = "model_mismatch"
     DERIVED_INPUT = "derived_input"
+    ASSUMED = "assumed"
     OTHER = "other"
 
 
