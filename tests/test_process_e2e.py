@@ -1,7 +1,7 @@
 """End to end: simulated flights in every input format (one file; and INS + reference in two
 files of different formats) through ``process_flight`` and ``navcert process``.
 
-One 20-minute racetrack flight (seeded; IMU 50 Hz, INS 10 Hz, reference 2 Hz) is simulated
+One 20-minute racetrack flight (seeded; IMU 50 Hz, INS 10 Hz, reference 5 Hz) is simulated
 in the test; the per-format runs use the 3-D model only, the DataFlash run ``auto`` (both
 models) with the PDF. The JSON estimates must agree with the simulator's truth within 3σ
 (the estimate stage's tolerance), the verdicts must follow from the criteria, and the exit
@@ -99,7 +99,12 @@ def _check_against_truth(report: dict[str, Any], truth: dict[str, float]) -> Non
             assert e["unit"] == ("deg/h" if name.startswith("gyro") else "ug")
             if abs(e["value"] - truth[name]) > 3.0 * e["sigma"]:
                 bad[name] = (e["value"], e["sigma"], truth[name])
-    assert not bad, f"estimate (value, sigma) vs truth beyond 3σ: {bad}"
+    a = report["alignment"]
+    clock = (
+        f"clock {a['method']}: offset {a['ins_to_reference_offset_s']:.5f} ± {a['sigma_s']:.5f} s, "
+        f"drift {a['drift_ppm']:.2f} ± {a['sigma_drift_ppm']:.2f} ppm (truth 3.25 s, 5 ppm)"
+    )
+    assert not bad, f"estimate (value, sigma, truth) beyond 3σ: {bad}; {clock}"
 
 
 @pytest.mark.parametrize("ins", SINGLE)
