@@ -148,6 +148,35 @@ def collect_warnings(
     return unique
 
 
+def clock_warning(pair: AlignedPair) -> ReportWarning | None:
+    """A warning when the clock relation's own uncertainty, times the speed, exceeds the
+    reference's stated horizontal accuracy somewhere in the flight: the smoother takes the
+    time base as exact, so its σ would then be too small (the estimates may be biased)."""
+    ck = pair.clock
+    if ck.method != "estimated" or len(pair) < 2:
+        return None
+    t_s = np.asarray(pair.t_gps_ns - ck.t_mid_gps_ns, dtype=np.float64) / 1e9
+    sd = ck.sigma_drift_ppm if math.isfinite(ck.sigma_drift_ppm) else 0.0
+    sigma_t = np.hypot(ck.sigma_offset_s, sd * 1e-6 * t_s)  # (n,) s
+    v = np.asarray(pair.ref_vel_ned_mps, dtype=np.float64)
+    speed = np.hypot(v[:, 0], v[:, 1]) if v.ndim == 2 else np.zeros(len(pair))
+    if not np.isfinite(speed).any():
+        speed = np.full(len(pair), mean_ground_speed_mps(pair))
+    along_m = np.nan_to_num(speed, nan=0.0) * sigma_t
+    ref_m = np.nanmedian(pair.sigma_pos_ned_m[:, 0]) if len(pair) else math.nan
+    worst = float(np.max(along_m))
+    if not math.isfinite(ref_m) or worst <= ref_m:
+        return None
+    return ReportWarning(
+        "report",
+        "clock_uncertainty",
+        f"the estimated clock relation (offset σ {ck.sigma_offset_s * 1e3:.2g} ms, drift σ "
+        f"{sd:.2g} ppm) leaves up to {worst:.2g} m of along-track timing uncertainty, more "
+        f"than the reference's {ref_m:.2g} m: the estimates' σ do not include it and may be "
+        "too small (a given --offset or a longer flight helps)",
+    )
+
+
 def inputs_from_sources(
     sources: Sequence[SourceInfo], roles: Mapping[str, str] | None = None
 ) -> tuple[InputFile, ...]:
@@ -199,6 +228,9 @@ def build_report(
             )
         else:
             measured["radial_error_rate"] = m
+    w_clock = clock_warning(pair)
+    if w_clock is not None:
+        warnings.append(w_clock)
     consistent = headline.consistency.verdict == "consistent"
     if not consistent:
         warnings.append(

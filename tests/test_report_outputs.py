@@ -161,3 +161,19 @@ def test_verdicts_follow_the_estimates() -> None:
     assert res["radial_error_rate"] == "inconclusive"  # 10-min flight < 15-min min_time
     assert d["overall"] == "fail"
     assert any(w["kind"] == "short_flight" for w in d["warnings"])
+
+
+def test_clock_uncertainty_beyond_reference_accuracy_is_warned() -> None:
+    from dataclasses import replace
+
+    from report.build import clock_warning
+
+    pair = make_pair(duration_s=1800.0)  # 200 m/s, reference σ 0.5 m, offset σ 1 ms
+    assert clock_warning(pair) is None  # drift σ 0.2 ppm: 0.2 m at the ends
+    loose = replace(pair, clock=replace(pair.clock, sigma_drift_ppm=20.0))
+    w = clock_warning(loose)  # 20 ppm × 900 s = 18 ms → 3.6 m along track
+    assert w is not None and w.kind == "clock_uncertainty" and "3.6 m" in w.message
+    given = replace(loose, clock=replace(loose.clock, method="given"))
+    assert clock_warning(given) is None
+    d = report_dict(build_report(loose, make_estimate(loose), {}, load_criteria()))
+    assert any(x["kind"] == "clock_uncertainty" for x in d["warnings"])
