@@ -190,6 +190,16 @@ def summary_text(report: Mapping[str, Any]) -> str:
             f"{v['criterion']:<24}{f(v['value']):>12} ± {f(v['sigma'], 3):>10}  "
             f"{f(v['limit'], 3):>8}  {v['unit']:<7} {v['result'].upper()}"
         )
+    paper = report.get("ranking", {}).get("paper_conclusion_holds", {})
+
+    def yes_no(x: Any) -> str:
+        return "n/a" if x is None else ("yes" if x else "no")
+
+    lines += [
+        "",
+        "gyro drift dominates both position and tilt error (the paper's conclusion): "
+        f"predicted {yes_no(paper.get('predicted'))}, observed {yes_no(paper.get('observed'))}",
+    ]
     n_warn = len(report.get("warnings", []))
     lines += ["", f"warnings: {n_warn}", f"overall: {str(report.get('overall', '?')).upper()}"]
     return "\n".join(lines)
