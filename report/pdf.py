@@ -126,6 +126,21 @@ def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
             small,
         ),
     ]
+    if r.derived:
+        story += [
+            _p("Combinations the data determine:", small),
+            _table(
+                [["quantity", "value", "σ", "unit", "description"]]
+                + [
+                    [n, num(e.value), num(e.sigma), e.unit, e.description]
+                    for n, e in r.derived.items()
+                ],
+                small,
+            ),
+        ]
+    if r.residual_rms:
+        rms = ", ".join(f"{k} = {num(v)}" for k, v in r.residual_rms.items())
+        story.append(_p(f"Residual RMS after the fit: {rms}", small))
     for model, ests in r.other_models.items():
         story += [
             Paragraph(f"{model} model (beside the headline)", ss["Heading3"]),
@@ -186,6 +201,20 @@ def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
                 ["clock method", r.clock.method],
             ],
             small,
+        ),
+        *(
+            [
+                _table(
+                    [["gap start (GPS s)", "end (GPS s)", "reason"]]
+                    + [
+                        [num(g.t_start_gps_ns / 1e9, 12), num(g.t_end_gps_ns / 1e9, 12), g.reason]
+                        for g in r.gaps
+                    ],
+                    small,
+                )
+            ]
+            if r.gaps
+            else []
         ),
         Paragraph("Traceability", h2),
         _table(
