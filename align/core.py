@@ -344,7 +344,16 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         sources=log.sources,
         ingest_warnings=log.warnings,
         warnings=tuple(dict.fromkeys(warns)),  # each warning once, in order
+        sigma_time_s=_sigma_time(clock, t_ep),
     )
+
+
+def _sigma_time(clock: ClockRelation, t_gps_ns: np.ndarray) -> np.ndarray:
+    """1σ of the clock relation at each epoch [s], offset and drift taken as independent."""
+    dt = (t_gps_ns - clock.t_mid_gps_ns).astype(np.float64) / NS_PER_S
+    s_d = clock.sigma_drift_ppm if np.isfinite(clock.sigma_drift_ppm) else 0.0
+    out: np.ndarray = np.sqrt(clock.sigma_offset_s**2 + (s_d * 1e-6 * dt) ** 2)
+    return out
 
 
 def _files(log: FlightLog) -> str:

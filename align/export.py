@@ -3,7 +3,8 @@
 Parquet columns (one row per reference epoch, units in the names): ``t_gps_ns`` (int64, GPS
 time), ``t_gps_s`` (float, s since the GPS epoch), ``t_s`` (s since the first epoch),
 ``valid``, ``dpos_n_m``/``_e_``/``_d_``, ``dvel_n_mps``…, ``sigma_pos_n_m``…,
-``sigma_vel_n_mps``…, ``ins_lat_deg``/``ins_lon_deg``/``ins_alt_m`` (antenna as predicted by
+``sigma_vel_n_mps``…, ``sigma_time_s`` (1σ of the clock relation at the epoch),
+``ins_lat_deg``/``ins_lon_deg``/``ins_alt_m`` (antenna as predicted by
 the INS), ``ref_lat_deg``…, ``ins_vel_n_mps``…, ``ref_vel_n_mps``…. The JSON holds the clock
 relation (offset, σ, drift, method, match curve), gaps, rejected counts and warnings. Files
 are written under a temporary name and renamed into place.
@@ -44,6 +45,8 @@ def to_frame(pair: AlignedPair) -> pd.DataFrame:
     ):
         for j, ax in enumerate(AXES):
             cols[f"{name}_{ax}_{unit}"] = arr[:, j]
+    if pair.sigma_time_s is not None:
+        cols["sigma_time_s"] = pair.sigma_time_s
     for who, llh in (("ins", pair.ins_llh), ("ref", pair.ref_llh)):
         cols[f"{who}_lat_deg"] = llh[:, 0] * RAD_TO_DEG
         cols[f"{who}_lon_deg"] = llh[:, 1] * RAD_TO_DEG
@@ -79,6 +82,9 @@ def summary(pair: AlignedPair) -> dict[str, Any]:
             "t_mid_gps_ns": int(c.t_mid_gps_ns),
             "method": c.method,
             "ambiguity": _finite(c.ambiguity),
+            "max_sigma_time_s": (
+                float(np.max(pair.sigma_time_s)) if pair.sigma_time_s is not None else None
+            ),
             "trial_offsets_s": [round(float(x), 6) for x in c.trial_offsets_s],
             "trial_cost": [_finite(float(x)) for x in c.trial_cost],
         },

@@ -349,7 +349,9 @@ def match_clocks(
         drift0_ppm=drift0,
         fit_drift=fit_drift,
     )
+    sig_unobservable = float("nan")
     if fit_drift and not res[3] < MAX_SIGMA_DRIFT_PPM:
+        sig_unobservable = res[3]  # the drift stays this uncertain: reported as its 1σ
         res = fine_fit(
             t_ins,
             v_ins,
@@ -365,6 +367,8 @@ def match_clocks(
             fit_drift=False,
         )
     off, sig_off, drift, sig_d, n_used, rms, fitted = res
+    if not fitted and np.isfinite(sig_unobservable):
+        sig_d = sig_unobservable
     if not sig_off < MAX_SIGMA_OFFSET_S or abs(off - coarse) > 5 * COARSE_STEP_S + 3 * sig_off:
         raise NoMotionError(
             f"the motion does not determine the clock offset (1σ {sig_off:.3f} s, coarse "

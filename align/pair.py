@@ -122,6 +122,10 @@ class AlignedPair:
     sources: tuple[SourceInfo, ...] = ()
     ingest_warnings: tuple[IngestWarning, ...] = ()
     warnings: tuple[AlignWarning, ...] = ()
+    #: (n,) 1σ [s] of the INS time mapped onto each epoch by :attr:`clock`:
+    #: sqrt(σ_offset² + (σ_drift·(t − t_mid))²); 0 for a shared clock, None if not computed.
+    #: A timing error τ shows as v·τ in the position and a·τ in the velocity differences.
+    sigma_time_s: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.t_gps_ns.shape[0])

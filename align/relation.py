@@ -178,7 +178,10 @@ def match_relation(
         offset_s=prior_ns / NS_PER_S + m.offset_s,
         sigma_offset_s=m.sigma_offset_s,
         drift_ppm=m.drift_ppm,
-        sigma_drift_ppm=m.sigma_drift_ppm if m.drift_estimated else 0.0,
+        # held drift: 0 when given, else the 1σ the data left it with (not observable)
+        sigma_drift_ppm=(
+            m.sigma_drift_ppm if np.isfinite(m.sigma_drift_ppm) and given_drift_ppm is None else 0.0
+        ),
         t_mid_gps_ns=mid_ns,
         method="estimated",
         ambiguity=m.ambiguity,

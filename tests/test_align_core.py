@@ -40,6 +40,10 @@ def test_clock_offset_and_drift_recovered(offset_s: float, drift_ppm: float) -> 
     assert 0 < c.sigma_offset_s < 2e-3 and 0 < c.sigma_drift_ppm < 5.0
     assert c.ambiguity < 0.5
     assert c.trial_offsets_s.min() <= offset_s <= c.trial_offsets_s.max()
+    # the per-epoch timing 1σ: smallest mid-flight, growing with the drift's σ to the ends
+    st = pair.sigma_time_s
+    assert st is not None and st.shape == (len(pair),)
+    assert st.min() >= c.sigma_offset_s - 1e-12 and st[0] > st.min() and st[-1] > st.min()
 
 
 def test_differences_equal_injected_errors_within_reference_noise() -> None:
@@ -152,6 +156,7 @@ def test_shared_clock_needs_no_estimation() -> None:
     log = replace(flight.log, gnss=replace(g, clock_id=flight.log.ins.clock_id))
     pair = align(log)
     assert pair.clock.method == "shared_clock" and pair.clock.offset_s == 0.0
+    assert pair.sigma_time_s is not None and not pair.sigma_time_s.any()
     assert pair.clock.trial_cost.shape[0] > 0  # the motion check ran and agreed (no warning)
     assert not any("motion says" in w.message for w in pair.warnings)
 

@@ -37,6 +37,7 @@ def test_parquet_columns_units_and_values(tmp_path: Path) -> None:
         "ref_alt_m",
         "t_gps_s",
         "t_s",
+        "sigma_time_s",
     ):
         assert c in df.columns, c
     assert np.array_equal(df["dpos_e_m"].to_numpy(), pair.dpos_ned_m[:, 1])
