@@ -149,15 +149,19 @@ def collect_warnings(
 
 
 def clock_warning(pair: AlignedPair) -> ReportWarning | None:
-    """A warning when the clock relation's own uncertainty, times the speed, exceeds the
+    """A warning when the clock relation's own uncertainty (``pair.sigma_time_s``, else from
+    the offset and drift σ), times the speed, exceeds the
     reference's stated horizontal accuracy somewhere in the flight: the smoother takes the
     time base as exact, so its σ would then be too small (the estimates may be biased)."""
     ck = pair.clock
     if ck.method != "estimated" or len(pair) < 2:
         return None
-    t_s = np.asarray(pair.t_gps_ns - ck.t_mid_gps_ns, dtype=np.float64) / 1e9
     sd = ck.sigma_drift_ppm if math.isfinite(ck.sigma_drift_ppm) else 0.0
-    sigma_t = np.hypot(ck.sigma_offset_s, sd * 1e-6 * t_s)  # (n,) s
+    if pair.sigma_time_s is not None and len(pair.sigma_time_s) == len(pair):
+        sigma_t = np.nan_to_num(np.asarray(pair.sigma_time_s, dtype=np.float64), nan=0.0)
+    else:
+        t_s = np.asarray(pair.t_gps_ns - ck.t_mid_gps_ns, dtype=np.float64) / 1e9
+        sigma_t = np.hypot(ck.sigma_offset_s, sd * 1e-6 * t_s)  # (n,) s
     v = np.asarray(pair.ref_vel_ned_mps, dtype=np.float64)
     speed = np.hypot(v[:, 0], v[:, 1]) if v.ndim == 2 else np.zeros(len(pair))
     if not np.isfinite(speed).any():

@@ -9,6 +9,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pypdf
 import pytest
@@ -173,6 +174,10 @@ def test_clock_uncertainty_beyond_reference_accuracy_is_warned() -> None:
     loose = replace(pair, clock=replace(pair.clock, sigma_drift_ppm=20.0))
     w = clock_warning(loose)  # 20 ppm × 900 s = 18 ms → 3.6 m along track
     assert w is not None and w.kind == "clock_uncertainty" and "3.6 m" in w.message
+    # align's per-epoch clock σ is used when present
+    per_epoch = replace(pair, sigma_time_s=np.full(len(pair), 0.01))  # 10 ms × 200 m/s = 2 m
+    w2 = clock_warning(per_epoch)
+    assert w2 is not None and "2 m" in w2.message
     given = replace(loose, clock=replace(loose.clock, method="given"))
     assert clock_warning(given) is None
     d = report_dict(build_report(loose, make_estimate(loose), {}, load_criteria()))
