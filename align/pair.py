@@ -88,9 +88,12 @@ class AlignedPair:
       lever arm applied (i.e. the INS-predicted antenna position).
     - ``ref_llh`` (n, 3): reference latitude [rad], longitude [rad], height [m].
     - ``ins_vel_ned_mps`` (n, 3), ``ref_vel_ned_mps`` (n, 3) (NaN where the reference has none).
-    - ``dpos_ned_m`` (n, 3): INS − reference position in the local NED frame at the reference
-      position [m]; ``dvel_ned_mps`` (n, 3) likewise [m/s], NaN where the reference has no
-      velocity.
+    - ``dpos_ned_m`` (n, 3): INS − reference position, the exact ECEF difference vector
+      rotated into the local NED frame at the reference position [m] (error models that want
+      curvilinear differences form them from ``ins_llh − ref_llh``).
+    - ``dvel_ned_mps`` (n, 3): the INS's NED velocity components minus the reference's, each
+      in its own local frame [m/s] (the phi-angle convention of the simulator's truth), NaN
+      where the reference has no velocity.
     - ``sigma_pos_ned_m`` (n, 3), ``sigma_vel_ned_mps`` (n, 3): reference 1σ accuracies used
       as measurement noise.
     - ``C_nb`` (n, 3, 3) INS attitude at the epoch, or ``None`` when the log has none.

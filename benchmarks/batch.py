@@ -9,20 +9,25 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from ingest import write_log
-from navcert.batch.runner import BatchOptions, run_batch
-from sim import SimConfig, simulate
+# benchmarks/ingest.py, align.py and estimate.py would shadow the packages of the same name
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+sys.path.insert(0, str(_HERE.parent))
 
-FORMATS = [("dataflash", ".bin"), ("tlog", ".tlog"), ("mcap", ".mcap"), ("ros1", ".bag")]
+from navcert.batch.runner import BatchOptions, run_batch  # noqa: E402
+from sim import SimConfig, simulate, write_flight  # noqa: E402
+
+FORMATS = ["dataflash", "tlog", "mcap", "ros1"]
 
 
 def make_archive(root: Path, minutes: float) -> None:
     for i in range(8):
-        fmt, suffix = FORMATS[i % len(FORMATS)]
+        fmt = FORMATS[i % len(FORMATS)]
         flight = simulate(
             SimConfig(
                 profile="racetrack",
@@ -33,7 +38,7 @@ def make_archive(root: Path, minutes: float) -> None:
                 gnss_rate_hz=5.0,
             )
         )
-        write_log(flight.combined_log, root / f"F{i}{suffix}", fmt)
+        write_flight(flight, root, [fmt], stem=f"F{i}", imu=False, truth=False)
 
 
 def main() -> None:

@@ -23,6 +23,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from multiprocessing import get_context
+from multiprocessing.context import BaseContext
 from pathlib import Path
 from typing import Any
 
@@ -187,6 +188,25 @@ def load_outcome(results: Path, flight_id: str) -> dict[str, Any] | None:
     return data
 
 
+#: modules every worker needs, imported once in the fork server instead of once per worker
+WORKER_PRELOAD = ["navcert.pipeline", "navcert.batch.runner", "report.build", "estimate.smoother"]
+#: one BLAS thread per worker: the workers are the parallelism
+SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _pool_context() -> BaseContext:
+    """A fork-server context: workers start from a clean, pre-imported server process.
+
+    Never a plain fork of this process (it holds a DuckDB connection and threads); spawn
+    would re-import the whole pipeline in every worker.
+    """
+    for var in SINGLE_THREAD_ENV:
+        os.environ.setdefault(var, "1")  # inherited by the fork server when it starts
+    ctx = get_context("forkserver")
+    ctx.set_forkserver_preload(WORKER_PRELOAD)
+    return ctx
+
+
 def _iter_local(
     todo: list[tuple[FlightJob, str]], results: Path, options: BatchOptions
 ) -> Iterator[dict[str, Any]]:
@@ -194,8 +214,7 @@ def _iter_local(
         for job, key in todo:
             yield process_job(job, key, str(results), options)
         return
-    ctx = get_context("spawn")  # the parent holds a DuckDB connection: never fork it
-    with ProcessPoolExecutor(max_workers=options.workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=options.workers, mp_context=_pool_context()) as pool:
         pending: set[Future[dict[str, Any]]] = {
             pool.submit(process_job, job, key, str(results), options) for job, key in todo
         }
