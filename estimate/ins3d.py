@@ -9,6 +9,9 @@ reference epochs, noise ``pair.sigma_*``, formed as the phi-angle model's errors
 (:func:`phi_angle_differences`: curvilinear position, NED components of each velocity).
 The run starts at the first valid epoch, whose position (and velocity) difference initialises
 the position (velocity) error state; invalid epochs and gaps are predicted through.
+Two recorders: when align estimated the clock relation, the residual clock offset and drift
+are two more states (``estimate.ins3d_clock``: priors align's σ, rows v·[1, t − t_mid] and
+a·[1, t − t_mid]); ``clock_states=False`` leaves them out.
 Packing into the Estimate: ``estimate.ins3d_report``.
 """
 
@@ -20,6 +23,13 @@ import numpy as np
 
 from align.pair import AlignedPair
 from estimate.errors import EstimationError
+from estimate.ins3d_clock import (
+    ClockStates,
+    clock_rows,
+    clock_states,
+    initial_covariance,
+    velocity_rate_mps2,
+)
 from estimate.ins3d_model import (
     ATT,
     BA,
@@ -64,6 +74,16 @@ class Inputs3d:
     sigma: np.ndarray  # (n, 6) measurement 1σ
     lever_arm_b_m: np.ndarray  # (3,)
     warnings: tuple[EstimateWarning, ...]
+    clock: ClockStates | None = None  # residual clock states (two-recorder flights)
+
+    @property
+    def n_states(self) -> int:
+        """16 plus the residual clock states."""
+        return N_STATES + (len(self.clock.terms) if self.clock is not None else 0)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return STATE_NAMES + (self.clock.names if self.clock is not None else ())
 
 
 def phi_angle_differences(pair: AlignedPair) -> tuple[np.ndarray, np.ndarray]:
@@ -97,8 +117,13 @@ def _fill_from_neighbours(a: np.ndarray, bad: np.ndarray) -> np.ndarray:
     return out
 
 
-def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
-    """Check the pair and cut it to the first valid epoch; derive specific force if needed."""
+def prepare_inputs(
+    pair: AlignedPair, options: SmootherOptions, *, with_clock: bool = True
+) -> Inputs3d:
+    """Check the pair and cut it to the first valid epoch; derive specific force if needed.
+
+    ``with_clock``: add the residual clock states when align estimated the clock relation.
+    """
     if pair.C_nb is None:
         raise EstimationError(
             "the 3d model needs the INS attitude (C_nb) and the aligned pair has none; "
@@ -184,6 +209,8 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
         )
     if not np.all(np.isfinite(z[0, 0:3])):
         raise EstimationError("the first valid epoch has no usable position accuracy", epoch=i0)
+    clock, w_clock = clock_states(pair, int(t_ns[0]), with_clock)
+    warnings += w_clock
     return Inputs3d(
         t_gps_ns=t_ns,
         t_s=t_s,
@@ -196,6 +223,7 @@ def prepare_inputs(pair: AlignedPair, options: SmootherOptions) -> Inputs3d:
         sigma=sigma,
         lever_arm_b_m=np.asarray(pair.lever_arm_b_m, dtype=np.float64).reshape(3),
         warnings=tuple(warnings),
+        clock=clock,
     )
 
 
@@ -205,18 +233,19 @@ def baro_tau_s(options: SmootherOptions) -> float | None:
 
 
 def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
-    """Φ, Q_d, H, R and the prior for the 16-state model; see the module docstring."""
-    n, k = inp.t_s.size, N_STATES
+    """Φ, Q_d, H, R and the prior for the 16-state model (plus the residual clock states,
+    random constants: Φ = I, Q_d = 0 on their block); see the module docstring."""
+    n, k = inp.t_s.size, inp.n_states
+    k0 = N_STATES
     Q = noise_density(
         options.angle_random_walk_rad_per_sqrt_s,
         options.velocity_random_walk_mps_per_sqrt_s,
         options.gyro_bias_rw_radps_per_sqrt_s,
         options.accel_bias_rw_mps2_per_sqrt_s,
     )
-    Phi = np.empty((n, k, k))
-    Qd = np.empty((n, k, k))
-    Phi[0] = np.eye(k)
-    Qd[0] = 0.0
+    Phi = np.zeros((n, k, k))
+    Qd = np.zeros((n, k, k))
+    Phi[:] = np.eye(k)
     dt = np.diff(inp.t_s)
     for c0 in range(1, n, _CHUNK):
         c1 = min(c0 + _CHUNK, n)
@@ -226,13 +255,16 @@ def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
         v = 0.5 * (inp.vel_ned_mps[a] + inp.vel_ned_mps[b])
         C = 0.5 * (inp.C_nb[a] + inp.C_nb[b])
         F = system_matrix(lat, h, v, C, inp.fsp_ned_mps2[b], baro_tau_s(options))
-        Phi[b], Qd[b] = discretise(F, Q, dt[c0 - 1 : c1 - 1])
+        Phi[b, :k0, :k0], Qd[b, :k0, :k0] = discretise(F, Q, dt[c0 - 1 : c1 - 1])
 
     m = len(COMPONENTS)
     H = np.zeros((n, m, k))
     H[:, 0:3, POS] = np.eye(3)
     H[:, 0:3, ATT] = skew(inp.C_nb @ inp.lever_arm_b_m)
     H[:, 3:6, VEL] = np.eye(3)
+    if inp.clock is not None:
+        acc = velocity_rate_mps2(inp.t_s, inp.vel_ned_mps)
+        H[:, :, k0:] = clock_rows(inp.clock, inp.t_s, inp.vel_ned_mps, acc)
     R = inp.sigma**2
 
     z = inp.z.copy()
@@ -241,7 +273,9 @@ def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
     x0[POS] = z[0, 0:3]
     p0[POS] = options.pos_sigma0_m**2 if options.pos_sigma0_m is not None else R[0, 0:3]
     z[0, 0:3] = np.nan  # used for the initial state
+    init_rows = [0, 1, 2]  # measurement rows that set the initial state
     if np.all(np.isfinite(z[0, 3:6])):
+        init_rows += [3, 4, 5]
         x0[VEL] = z[0, 3:6]
         p0[VEL] = options.vel_sigma0_mps**2 if options.vel_sigma0_mps is not None else R[0, 3:6]
         z[0, 3:6] = np.nan
@@ -256,10 +290,13 @@ def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
     p0[BG] = options.gyro_bias_sigma0_radps**2
     p0[BA] = options.accel_bias_sigma0_mps2**2
     p0[BARO] = options.accel_bias_sigma0_mps2**2
+    P0 = np.diag(p0)
+    if inp.clock is not None:
+        P0 = initial_covariance(P0, inp.clock, H[0, init_rows, k0:], init_rows)
     return KalmanSetup(
-        state_names=STATE_NAMES,
+        state_names=inp.state_names,
         x0=x0,
-        P0=np.diag(p0),
+        P0=P0,
         Phi=Phi,
         Qd=Qd,
         z=z,
@@ -269,15 +306,25 @@ def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
     )
 
 
-def run_3d(pair: AlignedPair, options: SmootherOptions) -> tuple[Inputs3d, KalmanSetup, KalmanRun]:
+def run_3d(
+    pair: AlignedPair, options: SmootherOptions, *, clock_states: bool = True
+) -> tuple[Inputs3d, KalmanSetup, KalmanRun]:
     """Prepare, build and run the smoother; the pieces :func:`estimate_3d` packs."""
-    inp = prepare_inputs(pair, options)
+    inp = prepare_inputs(pair, options, with_clock=clock_states)
     setup = build_setup(inp, options)
     return inp, setup, filter_smooth(setup)
 
 
-def estimate_3d(pair: AlignedPair, options: SmootherOptions | None = None) -> Estimate:
-    """Run the 16-state error-state smoother over ``pair`` and fill the whole Estimate."""
+def estimate_3d(
+    pair: AlignedPair, options: SmootherOptions | None = None, *, clock_states: bool = True
+) -> Estimate:
+    """Run the 16-state error-state smoother over ``pair`` and fill the whole Estimate.
+
+    ``clock_states``: when align estimated the clock relation, also estimate the residual clock
+    offset and drift (``sources["clock_offset_residual"]`` [s], ``["clock_drift_residual"]``
+    [s/s]; ``derived["clock_offset_refined"]``, ``["clock_drift_refined"]``); False takes
+    align's clock as exact (the σ then omit its uncertainty).
+    """
     opts = options if options is not None else SmootherOptions()
-    inp, setup, run = run_3d(pair, opts)
+    inp, setup, run = run_3d(pair, opts, clock_states=clock_states)
     return pack_estimate(inp, setup, run, opts)

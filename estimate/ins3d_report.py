@@ -3,7 +3,8 @@
 Flight-mean sources (body biases, nav-frame drifts and accelerometer biases, the determined
 drift-minus-heading-rate combinations) are means over the epochs of the smoothed states, and
 their σ is the exact smoothed covariance of that mean (``estimate.kalman.smoothed_mean``), which
-counts the correlation of the smoothed states across epochs.
+counts the correlation of the smoothed states across epochs. Two-recorder runs also report the
+residual clock states and the refined clock relation (``estimate.ins3d_clock``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from estimate.evidence import (
     separation,
     smoothed_residual_rms,
 )
+from estimate.ins3d_clock import clock_sources
 from estimate.ins3d_model import (
     ATT,
     BA,
@@ -28,7 +30,6 @@ from estimate.ins3d_model import (
     COMPONENTS,
     HEADING,
     N_STATES,
-    STATE_NAMES,
     earth_rates,
 )
 from estimate.kalman import KalmanRun, KalmanSetup, smoothed_mean
@@ -86,7 +87,7 @@ _CONFOUNDS: tuple[tuple[str, str, str], ...] = (
 def _states_frame(inp: Inputs3d, run: KalmanRun) -> pd.DataFrame:
     x, P = run.x_smooth, run.P_smooth
     data: dict[str, np.ndarray] = {"t_gps_s": inp.t_gps_ns.astype(np.float64) / 1e9}
-    for j, name in enumerate(STATE_NAMES):
+    for j, name in enumerate(run.state_names):
         data[name] = x[:, j]
         data[f"sigma_{name}"] = np.sqrt(P[:, j, j])
     C = inp.C_nb
@@ -100,10 +101,10 @@ def _states_frame(inp: Inputs3d, run: KalmanRun) -> pd.DataFrame:
 
 
 def _mean_rows(inp: Inputs3d) -> tuple[list[str], np.ndarray]:
-    """Names and A (n, q, 16) of the flight-mean quantities (body, nav, determined)."""
+    """Names and A (n, q, k) of the flight-mean quantities (body, nav, determined)."""
     n = inp.t_s.size
     names: list[str] = []
-    A = np.zeros((n, 12, N_STATES))
+    A = np.zeros((n, 12, inp.n_states))
     for a, ax in enumerate("xyz"):
         A[:, a, BG.start + a] = 1.0
         A[:, 3 + a, BA.start + a] = 1.0
@@ -177,10 +178,15 @@ def pack_estimate(
         s = math.sqrt(P_end[j, j])
         desc = f"attitude error φ at the last epoch ({name.split('_')[0]} axis)"
         sources[name] = SourceEstimate(name, float(x_end[j]), s, "rad", s / s0, desc)
+    if inp.clock is not None:
+        c_src, c_der, c_warn = clock_sources(inp.clock, x_end, P_end, N_STATES)
+        sources |= c_src
+        derived |= c_der
+        warnings += c_warn
 
     # correlations at the end, in the navigation frame
     Cend = inp.C_nb[-1]
-    Tm = np.zeros((7, N_STATES))
+    Tm = np.zeros((7, P_end.shape[0]))
     Tm[0:3, ATT] = np.eye(3)
     Tm[3:5, BG] = Cend[0:2]
     Tm[5:7, BA] = Cend[0:2]
@@ -250,7 +256,7 @@ def pack_estimate(
         sources=sources,
         innovations=innovations_frame(t_s, run, COMPONENTS),
         consistency=cons,
-        separation=separation(run, {n: j for j, n in enumerate(STATE_NAMES)}),
+        separation=separation(run, {n: j for j, n in enumerate(run.state_names)}),
         observability=observability,
         correlations=correlations,
         confounds=tuple(confounds),

@@ -5,6 +5,11 @@ the 16-state error model of ``estimate.ins3d_model`` with known initial errors a
 and returns the :class:`~align.pair.AlignedPair` a perfect aligner would produce plus the truth.
 The same linear model generates and estimates, so this checks the estimator's statistics and
 plumbing, not the model's physics (the simulator flights do that).
+
+Two recorders: with ``clock_sigma_offset_s``/``clock_sigma_drift_ppm`` > 0 the pair says align
+ESTIMATED the clock (offset 0, drift 0, those σ) while the truth differs by a residual
+τ = δt0 + δd·(t − t_mid) drawn from those σ (or given as ``clock_residual``), which adds v·τ to
+the position and a·τ (a: the trajectory's exact NED acceleration) to the velocity differences.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import pandas as pd
 
 from align.pair import AlignedPair, ClockRelation
 from estimate.ins3d import build_setup, prepare_inputs
+from estimate.ins3d_clock import CLOCK_STATE_NAMES, PPM
 from estimate.ins3d_model import (
     ATT,
     BA,
@@ -37,8 +43,9 @@ from ingest.units import DEG_TO_RAD
 
 @dataclass(frozen=True, slots=True)
 class LinearFlight:
-    """Synthetic flight: ``pair`` and ``truth`` (t_gps_ns, the 16 state columns, and
-    ``gyro_drift_n/e_radps``, ``accel_bias_n/e_mps2`` = C_nb · body)."""
+    """Synthetic flight: ``pair`` and ``truth`` (t_gps_ns, the 16 state columns,
+    ``gyro_drift_n/e_radps``, ``accel_bias_n/e_mps2`` = C_nb · body and, with a clock error,
+    the residual clock columns ``clock_offset_residual_s``, ``clock_drift_residual_s_per_s``)."""
 
     pair: AlignedPair
     truth: pd.DataFrame
@@ -76,9 +83,15 @@ def linear_pair(
     sigma_pos_m: float = 0.5,
     sigma_vel_mps: float = 0.05,
     lever_arm_b_m: tuple[float, float, float] = (2.0, 0.0, -1.0),
+    clock_sigma_offset_s: float = 0.0,
+    clock_sigma_drift_ppm: float = 0.0,
+    clock_residual: tuple[float, float] | None = None,
 ) -> LinearFlight:
     """Fly ``profile`` and propagate the linear error model; initial errors drawn from the
-    ``options`` priors (position/velocity from the measurement σ), noise from its densities."""
+    ``options`` priors (position/velocity from the measurement σ), noise from its densities.
+
+    ``clock_sigma_*`` > 0: a two-recorder pair (see the module docstring); ``clock_residual``
+    (δt0 [s], δd [s/s]) the injected residual, else drawn from those σ."""
     opts = options if options is not None else SmootherOptions()
     rng = np.random.default_rng(seed)
     n = round(duration_s * rate_hz) + 1
@@ -145,6 +158,16 @@ def linear_pair(
     dpos = x[:, POS] + np.einsum("nij,nj->ni", skew(C @ lever), x[:, ATT])
     dpos += sig_p * rng.standard_normal((n, 3))
     dvel = x[:, VEL] + sig_v * rng.standard_normal((n, 3))
+    two_boxes = clock_sigma_offset_s > 0.0 or clock_sigma_drift_ppm > 0.0
+    if two_boxes:
+        if clock_residual is None:
+            clock_residual = (
+                clock_sigma_offset_s * float(rng.standard_normal()),
+                clock_sigma_drift_ppm * PPM * float(rng.standard_normal()),
+            )
+        tau = clock_residual[0] + clock_residual[1] * (t_s - t_s[n // 2])
+        dpos += vel * tau[:, None]
+        dvel += acc * tau[:, None]
     # the INS-predicted antenna position and the INS velocity, as the aligner reports them
     R_Mi, R_Ni = radii_m(lat)
     ins_llh = llh + np.stack(
@@ -154,6 +177,13 @@ def linear_pair(
         pair, ins_llh=ins_llh, ins_vel_ned_mps=vel + dvel, dpos_ned_m=dpos, dvel_ned_mps=dvel
     )
     truth = pd.DataFrame({"t_gps_ns": t_ns, **{nm: x[:, j] for j, nm in enumerate(STATE_NAMES)}})
+    if two_boxes and clock_residual is not None:
+        clock = ClockRelation(
+            0.0, clock_sigma_offset_s, 0.0, clock_sigma_drift_ppm, int(t_ns[n // 2]), "estimated"
+        )
+        pair = replace(pair, clock=clock)
+        for nm, val in zip(CLOCK_STATE_NAMES, clock_residual, strict=True):
+            truth[nm] = val
     nav_g = np.einsum("nij,nj->ni", C, x[:, BG])
     nav_a = np.einsum("nij,nj->ni", C, x[:, BA])
     truth["gyro_drift_n_radps"], truth["gyro_drift_e_radps"] = nav_g[:, 0], nav_g[:, 1]
