@@ -27,6 +27,8 @@ from report.verdicts import Measured, Verdict, evaluate, overall, radial_error_r
 
 #: SI unit of an estimate -> the unit reports show it in
 DISPLAY_UNIT: dict[str, str] = {"rad/s": "deg/h", "m/s2": "ug", "rad": "arcsec"}
+#: a source the 3-D model adds when it estimates the residual clock error of two recorders
+CLOCK_RESIDUAL = "clock_offset_residual"
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,10 +99,13 @@ class Report:
 
 
 def shown(e: SourceEstimate) -> ShownEstimate:
-    """An SI SourceEstimate in its report unit (rad/s → deg/h, m/s² → µg, rad → arcsec)."""
+    """An SI SourceEstimate in its report unit (rad/s → deg/h, m/s² → µg, rad → arcsec,
+    s/s → ppm)."""
     unit = DISPLAY_UNIT.get(e.unit, e.unit)
     if unit in UNITS and e.unit in DISPLAY_UNIT:
         value, sigma = to_unit(e.value, unit), to_unit(e.sigma, unit)
+    elif e.unit == "s/s":  # clock drift: parts per million
+        unit, value, sigma = "ppm", e.value * 1e6, e.sigma * 1e6
     else:
         value, sigma = e.value, e.sigma
     return ShownEstimate(
@@ -232,7 +237,8 @@ def build_report(
             )
         else:
             measured["radial_error_rate"] = m
-    w_clock = clock_warning(pair)
+    # the 3-D model estimates the residual clock error itself when align estimated the clock
+    w_clock = None if CLOCK_RESIDUAL in headline.sources else clock_warning(pair)
     if w_clock is not None:
         warnings.append(w_clock)
     consistent = headline.consistency.verdict == "consistent"

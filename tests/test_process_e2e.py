@@ -26,17 +26,8 @@ from report.jsonout import REQUIRED_KEYS
 pytestmark = pytest.mark.slow
 
 SINGLE = ("flight.bin", "flight.tlog", "flight.mcap", "flight.bag", "flight_ros2")
-#: the INS .bin with a .mcap reference: align's drift on this 20-min flight comes out
-#: −19.9 ± 13.8 ppm (truth +5 ppm); the smoother takes the time base as exact, so the
-#: body-z accelerometer bias ends 3.04σ from truth (−65.1 ± 10.5 µg vs −33.1 µg). The
-#: report flags it (warning ``clock_uncertainty``); a finding for align/estimate, not a
-#: tolerance to loosen.
-CLOCK_FINDING = pytest.mark.xfail(
-    reason="estimated clock drift uncertainty not in the smoother's σ (accel_bias_z 3.04σ)",
-    strict=False,
-)
 SPLIT = (
-    pytest.param("split/flight_ins.bin", "split/flight_gnss.mcap", marks=CLOCK_FINDING),
+    ("split/flight_ins.bin", "split/flight_gnss.mcap"),
     ("split/flight_ins.bag", "split/flight_gnss.tlog"),
 )
 
@@ -160,7 +151,12 @@ def test_two_files_of_different_formats(
     ends_s = rep["flight"]["duration_s"] / 2
     sigma_t = (a["sigma_s"] ** 2 + (a["sigma_drift_ppm"] * 1e-6 * ends_s) ** 2) ** 0.5
     warned = any(w["kind"] == "clock_uncertainty" for w in rep["warnings"])
-    assert warned == (sigma_t * rep["flight"]["mean_ground_speed_mps"] > 0.5)
+    # the 3-D model estimates the residual clock error itself; otherwise the report warns
+    # when the clock's σ × speed exceeds the reference accuracy (σ 0.5 m)
+    modelled = "clock_offset_residual" in rep["estimates"]
+    assert warned == (not modelled and sigma_t * rep["flight"]["mean_ground_speed_mps"] > 0.5)
+    if modelled:
+        assert rep["estimates"]["clock_drift_residual"]["unit"] == "ppm"
     _check_against_truth(rep, truth)
     assert outcome.exit_code == 0
 
