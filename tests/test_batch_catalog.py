@@ -33,7 +33,7 @@ def _record(fid: str, overall: str = "pass", value: float = 0.004) -> dict[str, 
                     "result": overall,
                 }
             ],
-            "warnings": ["[gap] one gap"],
+            "warnings": [{"stage": "align", "kind": "gap", "message": "one gap"}],
         },
     }
 
@@ -50,6 +50,8 @@ def test_upsert_replaces_rows(tmp_path: Path) -> None:
     assert est == [("F1", 0.02), ("F2", 0.004)]
     _, n = query(tmp_path, "SELECT count(*) FROM timings")
     assert n == [(4,)]
+    _, w = query(tmp_path, "SELECT stage, kind, message FROM warnings WHERE flight_id = 'F1'")
+    assert w == [("align", "gap", "one gap")]
 
 
 def test_failed_flight_has_a_row(tmp_path: Path) -> None:

@@ -19,7 +19,7 @@ import pytest
 
 import sim
 from navcert.batch.catalog import query
-from navcert.batch.runner import BatchOptions, run_batch
+from navcert.batch.runner import BatchOptions, run_batch, safe_name
 
 FORMATS_SINGLE = ["dataflash", "tlog", "mcap", "ros1", "ros2"]
 
@@ -81,13 +81,12 @@ def test_batch_processes_skips_and_reruns(archive: Path, tmp_path: Path) -> None
     assert rows["bad/corrupt"][0] == "failed"
     for fid in s1.processed:
         assert rows[fid][0] == "ok" and rows[fid][1] in {"pass", "fail", "inconclusive"}
-        out = results / "flights" / fid.replace("/", "_")
-        report = (
-            json.loads((out / "out" / "report.json").read_text())
-            if (out / "out" / "report.json").exists()
-            else json.loads((out / "report.json").read_text())
-        )
+        out = results / "flights" / safe_name(fid)
+        report = json.loads((out / "report.json").read_text())
+        assert (out / "outcome.json").is_file() and (out / "estimate.parquet").is_file()
         assert report["schema"] == "navcert.report/1"
+    _, shas = query(results, "SELECT DISTINCT config_sha256 FROM flights WHERE status = 'ok'")
+    assert shas == [(report["config_sha256"],)]  # the batch's key hashes what the report names
     _, est = query(results, "SELECT count(DISTINCT flight_id) FROM estimates")
     assert est == [(8,)]
 

@@ -12,7 +12,7 @@ keyed by ``flight_id`` and hold the latest result of each flight):
 ``inputs``    flight_id, role, path, sha256, format
 ``estimates`` flight_id, name, value, sigma, unit     (units as in report.json)
 ``verdicts``  flight_id, criterion, value, sigma, limit_value, unit, result
-``warnings``  flight_id, message
+``warnings``  flight_id, stage, kind, message
 ``timings``   flight_id, stage, seconds
 
 Only the batch's parent process writes; each flight's rows are replaced in one transaction,
@@ -51,7 +51,8 @@ CREATE TABLE IF NOT EXISTS estimates (
 CREATE TABLE IF NOT EXISTS verdicts (
     flight_id VARCHAR, criterion VARCHAR, value DOUBLE, sigma DOUBLE, limit_value DOUBLE,
     unit VARCHAR, result VARCHAR);
-CREATE TABLE IF NOT EXISTS warnings (flight_id VARCHAR, message VARCHAR);
+CREATE TABLE IF NOT EXISTS warnings (
+    flight_id VARCHAR, stage VARCHAR, kind VARCHAR, message VARCHAR);
 CREATE TABLE IF NOT EXISTS timings (flight_id VARCHAR, stage VARCHAR, seconds DOUBLE);
 """
 
@@ -152,7 +153,7 @@ def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> 
                 for v in (report.get("verdicts") or [])
             ],
         )
-        _insert_many(con, "warnings", [[fid, str(w)] for w in (report.get("warnings") or [])])
+        _insert_many(con, "warnings", [[fid, *_warning(w)] for w in (report.get("warnings") or [])])
         _insert_many(
             con,
             "timings",
@@ -162,6 +163,13 @@ def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> 
     except Exception:
         con.execute("ROLLBACK")
         raise
+
+
+def _warning(w: Any) -> tuple[str | None, str | None, str]:
+    """(stage, kind, message) of a report.json warning (a dict, or a plain string)."""
+    if isinstance(w, Mapping):
+        return w.get("stage"), w.get("kind"), str(w.get("message", ""))
+    return None, None, str(w)
 
 
 def _insert_many(con: duckdb.DuckDBPyConnection, table: str, rows: Sequence[Sequence[Any]]) -> None:

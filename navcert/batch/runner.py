@@ -86,8 +86,10 @@ def sha256_path(path: Path) -> str:
 
 
 def config_sha256(config_path: Path | None) -> str:
-    data = config_path.read_bytes() if config_path is not None else b"<default criteria>"
-    return hashlib.sha256(data).hexdigest()
+    """sha256 of the criteria file used (the packaged default when None), as report.json has."""
+    from report.criteria import default_criteria_path
+
+    return hashlib.sha256((config_path or default_criteria_path()).read_bytes()).hexdigest()
 
 
 def job_key(job: FlightJob, options: BatchOptions) -> str:
