@@ -1,6 +1,6 @@
 """Batch throughput: 8 short simulated flights processed with 1 and with 2 workers.
 
-Run: ``.venv/bin/python benchmarks/batch.py [--minutes 10]``. Prints flights/hour for each
+Run: ``.venv/bin/python benchmarks/batch.py [--minutes 20]``. Prints flights/hour for each
 worker count and the speed-up (target ≥ 1.7× with 2 workers on a 2-core machine). Both runs
 start from an empty results folder, so nothing is skipped.
 """
@@ -43,7 +43,7 @@ def make_archive(root: Path, minutes: float) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--minutes", type=float, default=10.0, help="flight length (min)")
+    ap.add_argument("--minutes", type=float, default=20.0, help="flight length (min)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)

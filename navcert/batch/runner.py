@@ -279,7 +279,11 @@ def run_batch(
     *,
     on_record: Callable[[dict[str, Any], int, int], None] | None = None,
 ) -> BatchSummary:
-    """Process every flight of ``archive`` into ``results`` (see module docstring)."""
+    """Process every flight of ``archive`` into ``results`` (see module docstring).
+
+    Local workers are forked from a fork server, so a script that calls this with
+    ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
+    """
     results = results.resolve()
     results.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(results / STAGING, ignore_errors=True)  # leftovers of a killed run
