@@ -70,3 +70,17 @@ def test_query_errors_are_clear(tmp_path: Path) -> None:
         query(tmp_path, "SELECT * FROM nope")
     with pytest.raises(CatalogError, match="query failed"):
         query(tmp_path, "DELETE FROM flights")  # read-only
+
+
+def test_campaign_outliers_use_robust_spread() -> None:
+    import numpy as np
+
+    from navcert.batch.campaign import find_outliers
+
+    ids = [f"F{i}" for i in range(6)]
+    vals = np.array([0.004, 0.005, 0.0045, 0.0042, 0.0048, 0.02])
+    sig = np.full(6, 0.0005)
+    out = find_outliers(ids, vals, sig, "gyro_drift_n", "deg/h")
+    assert [o.flight_id for o in out] == ["F5"]
+    assert out[0].centre == pytest.approx(float(np.median(vals)))
+    assert find_outliers(ids[:2], vals[:2], sig[:2], "x", "u") == []  # too few flights

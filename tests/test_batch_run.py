@@ -16,10 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 import sim
+from navcert.batch.campaign import write_campaign
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch, safe_name
+from navcert.cli import cli as cli_group
 
 FORMATS_SINGLE = ["dataflash", "tlog", "mcap", "ros1", "ros2"]
 
@@ -89,6 +92,14 @@ def test_batch_processes_skips_and_reruns(archive: Path, tmp_path: Path) -> None
     assert shas == [(report["config_sha256"],)]  # the batch's key hashes what the report names
     _, est = query(results, "SELECT count(DISTINCT flight_id) FROM estimates")
     assert est == [(8,)]
+
+    page = write_campaign(results).read_text()  # the campaign view over the catalog
+    assert page.count("<svg") >= 4 and "gyro_drift_n" in page and "accel_bias_e" in page
+    assert "bad/corrupt" in page and "processing failed" in page
+    cli = CliRunner().invoke(
+        cli_group, ["catalog", str(results), "SELECT count(*) AS n FROM flights", "--csv"]
+    )
+    assert cli.exit_code == 0 and cli.output.splitlines() == ["n", "9"]
 
     s2 = run_batch(archive, results, opts)  # nothing changed: everything good is skipped
     assert sorted(s2.skipped) == sorted(s1.processed) and not s2.processed
