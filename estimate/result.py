@@ -7,7 +7,10 @@ Canonical source names (SI values inside; ``unit`` says which):
   C_nb times the body-frame ones, flight mean), ``accel_bias_n``, ``accel_bias_e`` [m/s²],
   ``tilt_n_final``, ``tilt_e_final`` [rad] (φ at the last epoch, C_nb(INS) = (I − [φ×]) C_nb(true)).
 - 3-D model also: ``gyro_bias_x|y|z`` [rad/s], ``accel_bias_x|y|z`` [m/s²] (body FRD),
-  ``heading_error_final`` [rad].
+  ``heading_error_final`` [rad]; when the INS → reference clock was estimated (two
+  recorders), ``clock_offset_residual`` ["s"] and ``clock_drift_residual`` ["s/s"], the
+  correction to align's clock relation, with ``derived["clock_offset_refined"]`` and
+  ``derived["clock_drift_refined"]`` (align's value plus the residual).
 """
 
 from __future__ import annotations

@@ -43,7 +43,9 @@ class Role(StrEnum):
 # are present only when the log has the quantity; absent values inside a present column are NaN.
 
 T_NS = "t_ns"
-#: GPS time of the sample (ns since the GPS epoch) where the record itself carries GPS week/ms.
+#: GPS time of the sample (ns since the GPS epoch) where the record itself carries GPS week/ms:
+#: int64 when every record has it, else pandas' nullable ``Int64`` with ``<NA>`` where a record
+#: has none (e.g. GPS week 0 before the first fix).
 T_GPS_NS = "t_gps_ns"
 
 INS_REQUIRED = ("t_ns", "lat_deg", "lon_deg", "alt_m")
