@@ -20,7 +20,6 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Literal
 
-from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Reader, ReaderError, Writer
 
 from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
@@ -30,6 +29,7 @@ from ingest.ros1_recover import Recovered, scan
 from ingest.ros_common import (
     META_TOPIC,
     Container,
+    connection_messages,
     meta_json,
     navcert_typestore,
     parse_meta,
@@ -106,22 +106,12 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
 def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
     conns = reader.connections
     topics: dict[str, TopicInfo] = {}
-    by_topic: dict[str, list[Connection]] = {}
     for c in conns:
         prev = topics.get(c.topic)
         topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (prev.count if prev else 0))
-        by_topic.setdefault(c.topic, []).append(c)
     store, skipped = typestore_for([(c.msgtype, c.msgdef.data) for c in conns], ros_version=1)
 
-    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
-        sel = [c for t in wanted for c in by_topic.get(t, [])]
-        if not sel:
-            return
-        try:
-            for conn, t, raw in reader.messages(connections=sel):
-                yield conn.topic, t, raw
-        except ReaderError as err:
-            raise CorruptRecordError(path, f"damaged ROS 1 bag ({err})") from err
+    messages = connection_messages(path, reader, conns, ReaderError, "damaged ROS 1 bag ({err})")
 
     meta = None
     meta_info = topics.get(META_TOPIC)

@@ -15,11 +15,9 @@ version-9 bag with the topics of :mod:`ingest.ros_encode` and the navcert metada
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Literal
 
-from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
 
 from ingest.errors import CorruptRecordError, IngestError, UnsupportedFormatError
@@ -28,6 +26,7 @@ from ingest.registry import RoleOverrides
 from ingest.ros_common import (
     META_KEY,
     Container,
+    connection_messages,
     meta_json,
     navcert_typestore,
     parse_meta,
@@ -159,19 +158,10 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
     }
     if skipped:
         details["definitions_not_parsed"] = ", ".join(skipped)
-    by_topic: dict[str, list[Connection]] = {}
-    for c in conns:
-        by_topic.setdefault(c.topic, []).append(c)
-
-    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
-        sel = [c for t in wanted for c in by_topic.get(t, [])]
-        if not sel:
-            return
-        try:
-            for conn, t, raw in reader.messages(connections=sel):
-                yield conn.topic, t, raw
-        except Exception as err:  # sqlite3/mcap storage errors on damaged files
-            raise CorruptRecordError(path, f"cannot read bag messages: {err}") from err
+    # sqlite3/mcap storage plugins raise their own exception types on damaged files
+    messages = connection_messages(
+        path, reader, conns, Exception, "cannot read bag messages: {err}"
+    )
 
     encodings: dict[str, Encoding] = dict.fromkeys(topics, "cdr")
     dur = reader.duration / 1e9 if reader.message_count else 0.0

@@ -25,7 +25,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from ingest.errors import IngestWarning, MissingStreamError, WarningKind
+from ingest.errors import CorruptRecordError, IngestWarning, MissingStreamError, WarningKind
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role, SourceInfo, Stream
 from ingest.registry import RoleOverrides
 from ingest.ros_assemble import (
@@ -52,6 +52,35 @@ META_KEY = "navcert"
 DATUM_OF_TYPE = {NAVSATFIX: AltitudeDatum.ELLIPSOID, J_INS: AltitudeDatum.ELLIPSOID}
 
 MessageIter = Callable[[set[str]], Iterator[tuple[str, int, bytes | memoryview]]]
+
+
+def connection_messages(
+    path: Path,
+    reader: Any,
+    connections: Sequence[Any],
+    errors: type[BaseException] | tuple[type[BaseException], ...],
+    reason: str,
+) -> MessageIter:
+    """A :data:`MessageIter` over a rosbags reader's connections, grouped by topic.
+
+    A reader exception of type ``errors`` becomes a :class:`CorruptRecordError` naming the
+    file; ``reason`` is its message, with ``{err}`` standing for the reader's own words.
+    """
+    by_topic: dict[str, list[Any]] = {}
+    for c in connections:
+        by_topic.setdefault(c.topic, []).append(c)
+
+    def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
+        sel = [c for t in wanted for c in by_topic.get(t, [])]
+        if not sel:
+            return
+        try:
+            for conn, t, raw in reader.messages(connections=sel):
+                yield conn.topic, t, raw
+        except errors as err:
+            raise CorruptRecordError(path, reason.format(err=err)) from err
+
+    return messages
 
 
 @dataclass
