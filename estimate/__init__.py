@@ -15,7 +15,11 @@ from estimate.result import (
     Estimate,
     EstimateWarning,
     EstimateWarningKind,
+    ModelFit,
+    SolutionJudgement,
+    SolutionKind,
     SourceEstimate,
+    VerticalModel,
 )
 from estimate.smoother import EstimateSet, run
 
@@ -30,8 +34,12 @@ __all__ = [
     "KalmanRun",
     "KalmanSetup",
     "ModelError",
+    "ModelFit",
     "SmootherOptions",
+    "SolutionJudgement",
+    "SolutionKind",
     "SourceEstimate",
+    "VerticalModel",
     "estimate_3d",
     "filter_smooth",
     "run",

@@ -15,6 +15,7 @@ Canonical source names (SI values inside; ``unit`` says which):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -82,6 +83,88 @@ class Consistency:
     gate_sigma: float
 
 
+class SolutionKind(StrEnum):
+    """What kind of navigation solution the INS stream is (judged before any verdict).
+
+    - ``free``: free-inertial horizontal channels (the vertical may be baro- or GNSS-height-
+      aided): the error model applies and every criterion can be judged.
+    - ``corrected``: the paper's GNSS-corrected loop with known gains K1..K3.
+    - ``fused``: a solution that already fuses the reference it is judged against (ArduPilot /
+      PX4 EKF outputs, ROS fusion nodes): criteria that assume an unaided INS do not apply.
+    """
+
+    FREE = "free"
+    CORRECTED = "corrected"
+    FUSED = "fused"
+
+
+@dataclass(frozen=True, slots=True)
+class SolutionJudgement:
+    """The solution kind and how it was decided.
+
+    ``decided_by``: ``"user"`` (``--ins-kind`` / the configuration), ``"provenance"`` (message
+    types that are GNSS-fused by definition), ``"data"`` (residuals bounded at the reference's
+    noise level, no Schuler growth) or ``"default"``. ``reasons``: sentences for the report.
+    ``evidence``: the numbers the data test used (name -> value, units in the names).
+    """
+
+    kind: SolutionKind
+    decided_by: str
+    reasons: tuple[str, ...] = ()
+    evidence: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class ModelFit:
+    """Does the error model fit this flight? The evidence behind trusting its σ.
+
+    ``variance_factor``: a-posteriori variance factor, mean NIS / dof over the accepted
+    updates (1 = the stated noise is right). ``by_component``: the same per measured component
+    (``dpos_n_m`` …). ``window_factors``: per consecutive time window of ``window_s``.
+    ``tolerance``: the factor above which the σ are inflated and inconsistency is warned about;
+    ``sigma_scale`` = max(1, √variance_factor): the verdicts multiply every σ by it (never
+    shrink). ``gated_fraction``: share of the measurement components the innovation gate threw
+    away. ``excursions``: random-walk state -> its largest smoothed excursion in σ of its own
+    random walk over the flight. ``fits``: False when the model demonstrably does not fit (then
+    no verdict may PASS or FAIL on it); ``reasons`` says why.
+    """
+
+    variance_factor: float
+    tolerance: float
+    sigma_scale: float = 1.0
+    by_component: Mapping[str, float] = field(default_factory=dict)
+    window_s: float = math.nan
+    window_factors: tuple[float, ...] = ()
+    gated_fraction: float = 0.0
+    excursions: Mapping[str, float] = field(default_factory=dict)
+    fits: bool = True
+    reasons: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class VerticalModel:
+    """The vertical-channel model the 3-D smoother used, and how it was chosen.
+
+    General linear baro-inertial loop on the height error δr_D (NED, down):
+    δṙ_D −= k1 δr_D; δv̇_D += −k2 δr_D + a; ȧ = −k3 δr_D. ``kind``: ``"free"`` (k = 0),
+    ``"loop"`` (gains as given or identified), ``"gnss_height"`` (the vertical is aided by the
+    reference height), ``"baro"`` (pure baro height) …; ``decided_by``: ``"config"``,
+    ``"identified"`` (maximum likelihood from the flight) or ``"default"``. ``sigma_*``: 1σ of
+    identified gains (NaN when given). ``description``: one sentence for the report.
+    """
+
+    kind: str
+    k1_per_s: float = 0.0
+    k2_per_s2: float = 0.0
+    k3_per_s3: float = 0.0
+    decided_by: str = "default"
+    sigma_k1_per_s: float = math.nan
+    sigma_k2_per_s2: float = math.nan
+    sigma_k3_per_s3: float = math.nan
+    identifiable: bool = True
+    description: str = ""
+
+
 @dataclass(frozen=True, slots=True)
 class Estimate:
     """What a smoother found.
@@ -106,3 +189,9 @@ class Estimate:
     derived: Mapping[str, SourceEstimate] = field(default_factory=dict)
     residual_rms: Mapping[str, float] = field(default_factory=dict)  # e.g. "pos_m": 7.6
     warnings: tuple[EstimateWarning, ...] = ()
+    #: does the model fit the flight (variance factor, gating, state excursions); None: not judged
+    fit: ModelFit | None = None
+    #: the vertical-channel model used (3-D model); None: not applicable (channel model)
+    vertical: VerticalModel | None = None
+    #: the kind of INS solution judged before the verdicts; None: not judged
+    solution: SolutionJudgement | None = None

@@ -25,7 +25,9 @@ from report.quantity import to_unit
 PASS = "pass"
 FAIL = "fail"
 INCONCLUSIVE = "inconclusive"
-EXIT_CODES: dict[str, int] = {PASS: 0, FAIL: 1, INCONCLUSIVE: 2}
+#: the method does not apply to this INS (e.g. a GNSS-fused solution judged against its own GNSS)
+NOT_APPLICABLE = "not_applicable"
+EXIT_CODES: dict[str, int] = {PASS: 0, FAIL: 1, INCONCLUSIVE: 2, NOT_APPLICABLE: 2}
 
 
 @dataclass(frozen=True, slots=True)
