@@ -56,6 +56,7 @@ import hashlib
 import re
 from pathlib import Path
 
+from ingest import provenance
 from ingest.dataflash_fields import (
     EKF2_PRIMARY,
     EKF2_SECOND_CORE,
@@ -169,6 +170,9 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         imu = imu_stream(log, imu_names, warns)
         sha = hashlib.sha256(mm if mm is not None else bytes(buf)).hexdigest()
         details = _details(log)
+        details.update(
+            provenance.dataflash(ins.source if ins else "", log.messages, "writer" in details)
+        )
     finally:
         del buf
         if mm is not None:

@@ -250,8 +250,9 @@ def parse_markers(messages: list[str]) -> tuple[dict[str, str], list[str]]:
     """``key=value`` pairs of the navcert writer's MSG records, and the ones rejected.
 
     Keys: ``clock`` (a ClockKind value), ``t0_ns`` (int), ``clock_id``, ``alt_<role>`` (an
-    AltitudeDatum value), ``absent_<role>`` (comma-separated columns, accumulated).
-    A damaged marker is rejected (and reported), never half-applied.
+    AltitudeDatum value), ``absent_<role>`` (comma-separated columns, accumulated),
+    ``ins_solution`` (:mod:`ingest.provenance`). A damaged marker is rejected (and
+    reported), never half-applied.
     """
     out: dict[str, str] = {}
     bad: list[str] = []
@@ -269,6 +270,8 @@ def parse_markers(messages: list[str]) -> tuple[dict[str, str], list[str]]:
                 ok = value.isdigit()
             elif key.startswith("alt_"):
                 ok = value in datums
+            elif key == "ins_solution":  # see ingest.provenance
+                ok = value in ("free", "corrected", "fused")
             elif not (key == "clock_id" or key.startswith("absent_")):
                 ok = False
             if not ok:

@@ -26,7 +26,9 @@ Quantisation (what ``read(write(x))`` returns, per field)
     ``fix_type``/``num_sats`` uint8. Euler angles are derived from ``q_nb`` when only the
     quaternion is given and vice versa. INS ``fsp_b_*``/``rate_b_*`` float32 (``NCF1``).
     Columns the input lacks are listed in ``navcert: absent_<role>=…`` markers and dropped
-    again by the reader. INS ``t_gps_ns`` has no place in these messages and is not written.
+    again by the reader. ``navcert: ins_solution=<kind>`` records the INS solution kind the
+    log's INS source states (:mod:`ingest.provenance`). INS ``t_gps_ns`` has no place in
+    these messages and is not written.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ingest import provenance
 from ingest.dataflash_messages import (
     ALL_DEFS,
     FIRMWARE_LINE,
@@ -312,7 +315,11 @@ def write(log: FlightLog, path: Path) -> None:
     t0_ns = 0
     if clock != ClockKind.BOOT:
         t0_ns = min(int(s.data[T_NS].min()) for s in streams) // NS_PER_S * NS_PER_S
-    parts = _metadata(_markers(streams, clock, t0_ns))
+    markers = _markers(streams, clock, t0_ns)
+    kind = provenance.stated_kind(log)  # the INS solution kind, as the log's source states it
+    if kind is not None:
+        markers.append(provenance.marker_text(kind))
+    parts = _metadata(markers)
     for s in streams:
         build = {Role.INS: _ins_parts, Role.GNSS: _gnss_parts, Role.IMU: _imu_parts}[s.role]
         parts.extend(build(s, t0_ns, path))

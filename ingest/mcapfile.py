@@ -284,6 +284,11 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         dur,
     )
     container.topic_stores = {t: s for t, s in stores.items() if s is not None}
+    container.publishers = {  # ROS 1 conversions keep the publisher's callerid
+        ch.topic: str(ch.metadata["callerid"])
+        for ch in scan.channels.values()
+        if (ch.metadata or {}).get("callerid")
+    }
     return read_container(container, roles)
 
 

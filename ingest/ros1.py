@@ -121,6 +121,7 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
             meta = parse_meta(getattr(msg, "data", ""))
             break
     details = {"storage": "rosbag1", "serialization": "ros1", "ros_distro": "ros1"}
+    publishers = {c.topic: str(getattr(c.ext, "callerid", "") or "") for c in conns}
     if skipped:
         details["definitions_not_parsed"] = ", ".join(skipped)
     encodings: dict[str, Encoding] = dict.fromkeys(topics, "ros1")
@@ -138,6 +139,7 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
         meta,
         dur,
     )
+    container.publishers = {t: p for t, p in publishers.items() if p}
     return read_container(container, roles)
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
+from ingest import provenance
 from ingest.errors import CorruptRecordError, IngestWarning, MissingStreamError, WarningKind
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role, SourceInfo, Stream
 from ingest.registry import RoleOverrides
@@ -105,6 +106,8 @@ class Container:
     duration_s: float = 0.0
     #: per-topic typestores where topics need different ones (MCAP with ROS 1 and ROS 2)
     topic_stores: dict[str, Typestore] = field(default_factory=dict)
+    #: topic -> publishing node where the container records it (ROS 1 ``callerid``)
+    publishers: dict[str, str] = field(default_factory=dict)
 
 
 def sha256_of(files: Sequence[Path]) -> str:
@@ -305,6 +308,9 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
         f"{t}: {td.bulk_batches} bulk/{td.slow_batches} per-message batches"
         for t, td in data.items()
     )
+    ins_topics = [t for t in (plan.ins_pos, plan.ins_vel) if t and ins is not None]
+    frames = {t: data[t].frame_id for t in ins_topics if t in data}
+    details.update(provenance.ros(ins_topics, c.publishers, frames, c.meta))
     size = sum(f.stat().st_size for f in c.files)
     info = SourceInfo(
         path=path,

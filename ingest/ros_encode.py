@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from rosbags.typesys.store import Typestore
 
+from ingest import provenance
 from ingest.flightlog import FlightLog, Stream
 from ingest.ros_convert import euler_to_quat_nb, frd_to_flu, ned_to_enu, quat_nb_to_ros
 from ingest.ros_fields import (
@@ -330,4 +331,8 @@ def navcert_metadata(log: FlightLog) -> dict[str, Any]:
                 "alt_datum": str(s.alt_datum),
                 "source": s.source,
             }
-    return {"navcert_metadata_version": 1, "streams": streams}
+    meta: dict[str, Any] = {"navcert_metadata_version": 1, "streams": streams}
+    kind = provenance.stated_kind(log)  # the INS solution kind the log's source states
+    if kind is not None:
+        meta[provenance.KEY] = kind
+    return meta

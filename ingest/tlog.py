@@ -49,6 +49,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ingest import provenance
 from ingest.cleanup import finalize_stream
 from ingest.errors import (
     EmptyLogError,
@@ -196,7 +197,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
             sorted(set(counts) - {n for v in choice.values() for n in v} - CLOCK_MESSAGES)
         ),
         sha256=hashlib.sha256(buf).hexdigest(),
-        details=details(dec, sc, sysid, gnss_clock),
+        details=_with_provenance(details(dec, sc, sysid, gnss_clock), ins, dec),
     )
     return FlightLog(
         ins=ins,
@@ -313,3 +314,14 @@ def _clock_links(
                 )
             )
     return tuple(links)
+
+
+def _with_provenance(
+    details: dict[str, str], ins: Stream | None, dec: dict[str, Decoded]
+) -> dict[str, str]:
+    """``details`` plus what the recording says about the INS solution (ingest.provenance)."""
+    tx = dec.get("STATUSTEXT")
+    raw = tx.values["text"] if tx is not None else np.zeros(0, "S50")
+    texts = [bytes(r).split(b"\0", 1)[0].decode("ascii", "replace").strip() for r in raw]
+    src = ins.source if ins is not None else ""
+    return details | provenance.tlog(src, details.get("autopilot", ""), texts)

@@ -14,6 +14,8 @@ LOCAL_POSITION_NED     one per INS row with velocity: float32 m/s velocity (NaN 
 HIGHRES_IMU            one per IMU row: SI float32, ``time_usec`` boot µs, ``fields_updated``
                        bits cleared for NaN axes
 GPS_RAW_INT            one per GNSS row, with the MAVLink 2 extension h_acc/v_acc/vel_acc
+STATUSTEXT             ``navcert: ins_solution=<kind>`` once, when the log's INS source states
+                       its kind (:mod:`ingest.provenance`)
 =====================  =====================================================================
 
 Clocks: INS and IMU must be on one boot clock (ClockKind.BOOT): ``time_boot_ms`` =
@@ -46,6 +48,7 @@ import numpy as np
 import pymap3d
 from scipy.spatial.transform import Rotation
 
+from ingest import provenance
 from ingest.errors import IngestError
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Stream
 from ingest.tlog_frames import (
@@ -65,6 +68,7 @@ SYSID = 1
 COMPID = 1
 DEFAULT_EPOCH_US = 1_577_836_800_000_000  # 2020-01-01T00:00:00Z, recorder start w/o any link
 MAV_STATE_ACTIVE = 4
+MAV_SEVERITY_INFO = 6
 WRITE_CHUNK = 65_536  # messages framed at once (bounds the temporary arrays)
 
 
@@ -114,6 +118,7 @@ def write(log: FlightLog, path: Path) -> None:
     elif gnss is not None:
         hb_t = np.arange(int(gnss.t_ns[0]), int(gnss.t_ns[-1]) + 1, NS_PER_S, dtype=np.int64)
         batches.append(_heartbeat(hb_t, hb_t // NS_PER_US))
+    batches += _solution_marker(log, batches[0].rec_us[:1])  # with the first HEARTBEAT
     if log.ins is not None:
         batches += _ins(log.ins, to_rec(log.ins.t_ns))
     if log.imu is not None:
@@ -392,3 +397,15 @@ def _frames(b: _Batch, seq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rec[rows, at] = crc & 0xFF
     rec[rows, at + 1] = crc >> 8
     return rec, at + 2
+
+
+def _solution_marker(log: FlightLog, rec: np.ndarray) -> list[_Batch]:
+    """A STATUSTEXT ``navcert: ins_solution=<kind>`` when the log's INS source states the
+    kind of INS solution (:mod:`ingest.provenance`); none otherwise."""
+    kind = provenance.stated_kind(log)
+    if kind is None or not len(rec):
+        return []
+    v = _empty("STATUSTEXT", 1)
+    v["severity"] = MAV_SEVERITY_INFO
+    v["text"] = provenance.marker_text(kind).encode("ascii")
+    return [_Batch("STATUSTEXT", v, rec[:1])]
