@@ -32,6 +32,8 @@ class EstimateWarningKind(StrEnum):
     MODEL_MISMATCH = "model_mismatch"
     DERIVED_INPUT = "derived_input"
     ASSUMED = "assumed"
+    #: the stated or recorded INS solution kind contradicts strong evidence (estimate.solution)
+    SOLUTION_KIND = "solution_kind"
     OTHER = "other"
 
 

@@ -11,18 +11,20 @@ Usage::
     from estimate import run, SmootherOptions
     result = run(pair)                     # EstimateSet
     result.headline.sources["gyro_drift_e"].value, result.reason
+    result.headline.solution.kind          # free | corrected | fused (estimate.solution)
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from align.pair import AlignedPair
 from estimate.errors import EstimationError
 from estimate.ins3d import estimate_3d
 from estimate.options import SmootherOptions
 from estimate.result import Estimate
+from estimate.solution import SolutionOptions, judge_solution
 
 MODELS = ("auto", "3d", "channel", "both")
 
@@ -53,9 +55,16 @@ def _channel() -> Callable[[AlignedPair, SmootherOptions], Estimate] | None:
 
 
 def run(
-    pair: AlignedPair, model: str = "auto", options: SmootherOptions | None = None
+    pair: AlignedPair,
+    model: str = "auto",
+    options: SmootherOptions | None = None,
+    solution: SolutionOptions | None = None,
 ) -> EstimateSet:
     """Run ``model`` ("auto" | "3d" | "channel" | "both") over ``pair``; see the module doc.
+
+    Every estimate carries the judged kind of INS solution (:mod:`estimate.solution`, with the
+    user's statement and thresholds in ``solution``); the headline also any warning that the
+    statement or the provenance contradicts the data.
 
     Raises :class:`EstimationError` for an unknown model, for "3d"/"both" on a pair without
     attitude, when the channel model is asked for but missing, or when no model can run.
@@ -110,4 +119,14 @@ def run(
         )
     if notes:
         reason += "; " + "; ".join(notes)
-    return EstimateSet(headline=headline, by_model=by_model, reason=reason)
+    judged, warns = judge_solution(pair, solution)
+    key = headline.model if headline.model in by_model else next(iter(by_model))
+    by_model = {
+        name: replace(
+            est,
+            solution=judged,
+            warnings=est.warnings + (warns if name == key else ()),
+        )
+        for name, est in by_model.items()
+    }
+    return EstimateSet(headline=by_model[key], by_model=by_model, reason=reason)
