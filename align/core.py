@@ -106,7 +106,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         if gconv.t_gps_ns is not None:
             gconv = replace(gconv, t_gps_ns=gconv.t_gps_ns[keep])
     ref, rejected, w3 = select_epochs(
-        gnss, t_ref, min_fix_type=opt.min_fix_type, max_sigma_h_m=opt.max_sigma_h_m
+        gnss, t_ref, min_fix_type=opt.min_fix_type, max_sigma_h_m=opt.max_sigma_h_m, ins=ins
     )
     warns += w3
     if not ref.usable.any():

@@ -5,6 +5,11 @@ minimum (``"fix type"``), its stated horizontal accuracy is worse than allowed (
 accuracy"``) or its position is missing (NaN, or exactly 0°/0° as receivers write before a
 fix: ``"no position"``). When the log states no accuracy, defaults by fix type are used and an
 ASSUMED warning says so (:data:`DEFAULT_SIGMAS`).
+
+The measurement σ are the stated (or assumed) accuracies with the rounding of the logged
+integer fields of both streams added in quadrature (LSB²/12 per field,
+:func:`align.streams.quantisation_variance`): MAVLink's cm/s, cdeg course and 1e-7°
+positions are part of the difference the smoother sees.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from align.pair import AlignWarning, AlignWarningKind, Gap
+from align.streams import quantisation_variance
 from ingest import Stream
 from ingest.flightlog import FIX_3D, FIX_DGPS, FIX_RTK_FIXED, FIX_RTK_FLOAT
 from ingest.units import DEG_TO_RAD, NS_PER_S
@@ -31,7 +37,11 @@ OUTAGE_STEPS = 3.0
 
 @dataclass(frozen=True, slots=True)
 class RefEpochs:
-    """Reference epochs on GPS time with validity and 1σ. Shapes (m,) and (m, 3)."""
+    """Reference epochs on GPS time with validity and 1σ. Shapes (m,) and (m, 3).
+
+    ``sigma_*``: measurement 1σ, the stated accuracy with the quantisation of both streams'
+    logged integer fields added in quadrature (see the module docstring).
+    """
 
     t_gps_ns: np.ndarray
     llh: np.ndarray  # rad, rad, m
@@ -43,9 +53,15 @@ class RefEpochs:
 
 
 def select_epochs(
-    gnss: Stream, t_gps_ns: np.ndarray, *, min_fix_type: int, max_sigma_h_m: float
+    gnss: Stream,
+    t_gps_ns: np.ndarray,
+    *,
+    min_fix_type: int,
+    max_sigma_h_m: float,
+    ins: Stream | None = None,
 ) -> tuple[RefEpochs, dict[str, int], list[AlignWarning]]:
-    """Classify each epoch of ``gnss`` (times ``t_gps_ns``, (m,) int64)."""
+    """Classify each epoch of ``gnss`` (times ``t_gps_ns``, (m,) int64); ``ins``: the INS
+    stream whose quantisation joins the σ (None: the reference's alone)."""
     df = gnss.data
     m = len(df)
     warns: list[AlignWarning] = []
@@ -96,12 +112,16 @@ def select_epochs(
     usable = reason == ""
     names, counts = np.unique(reason[~usable].astype(str), return_counts=True)
     rejected = {str(r): int(c) for r, c in zip(names, counts, strict=True)}
+    q_pos, q_vel = quantisation_variance(gnss, llh, vel)
+    if ins is not None:
+        qi_pos, qi_vel = quantisation_variance(ins, llh, vel)
+        q_pos, q_vel = q_pos + qi_pos, q_vel + qi_vel
     ref = RefEpochs(
         t_gps_ns=np.asarray(t_gps_ns, np.int64),
         llh=llh,
         vel_ned_mps=vel,
-        sigma_pos_ned_m=np.stack([sh, sh, sv], axis=1),
-        sigma_vel_ned_mps=np.stack([svel, svel, svel], axis=1),
+        sigma_pos_ned_m=np.sqrt(np.stack([sh, sh, sv], axis=1) ** 2 + q_pos),
+        sigma_vel_ned_mps=np.sqrt(np.stack([svel, svel, svel], axis=1) ** 2 + q_vel),
         usable=usable,
         reason=reason,
     )

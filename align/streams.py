@@ -10,10 +10,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
+from align.geodesy import (
+    C_en_from_latlon,
+    ecef_from_llh,
+    meridian_radius_m,
+    ned_from_ecef_vec,
+    prime_vertical_radius_m,
+)
 from align.pair import AlignWarning, AlignWarningKind
 from ingest import Stream
-from ingest.flightlog import T_GPS_NS
+from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS, T_GPS_NS
 from ingest.units import DEG_TO_RAD
 
 VEL_COLS = ("vel_n_mps", "vel_e_mps", "vel_d_mps")
@@ -80,6 +86,45 @@ def ins_arrays(ins: Stream) -> tuple[np.ndarray, np.ndarray, bool]:
     if ins.has(*VEL_COLS):
         return llh, df[list(VEL_COLS)].to_numpy(np.float64), True
     return llh, np.full_like(llh, np.nan), False
+
+
+def quantisation_variance(
+    stream: Stream, llh: np.ndarray, vel_ned_mps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Variance of the rounding of ``stream``'s logged integer fields (``Stream.resolution``)
+    in NED at the epochs of ``llh`` (m, 3) [rad, rad, m] and ``vel_ned_mps`` (m, 3).
+
+    Uniform quantisation: LSB²/12 per field. Latitude/longitude LSBs become north/east metres
+    ((R_M + h)·Δφ, (R_N + h)·cos φ·Δλ), height and Cartesian velocities are used as they are; a
+    velocity logged as ground speed v and course χ (LSBs Δv, Δχ) has along-track variance
+    Δv²/12 and cross-track (v·Δχ)²/12, rotated into north/east by χ (diagonal only: the small
+    N–E covariance is left out). Returns (position [m²], velocity [(m/s)²]), each (m, 3), 0 where
+    nothing is quantised. An INS value interpolated between two samples has at most this
+    variance ((w² + (1 − w)²)·LSB²/12).
+    """
+    res = stream.resolution
+    m = llh.shape[0]
+    pos = np.zeros((m, 3))
+    vel = np.zeros((m, 3))
+    if not res:
+        return pos, vel
+    lat, h = llh[:, 0], llh[:, 2]
+    pos[:, 0] = (res.get("lat_deg", 0.0) * DEG_TO_RAD * (meridian_radius_m(lat) + h)) ** 2
+    pos[:, 1] = (
+        res.get("lon_deg", 0.0) * DEG_TO_RAD * (prime_vertical_radius_m(lat) + h) * np.cos(lat)
+    ) ** 2
+    pos[:, 2] = res.get("alt_m", 0.0) ** 2
+    for j, c in enumerate(VEL_COLS):
+        vel[:, j] = res.get(c, 0.0) ** 2
+    if RES_GROUND_SPEED_MPS in res or RES_COURSE_DEG in res:
+        speed = np.hypot(vel_ned_mps[:, 0], vel_ned_mps[:, 1])
+        course = np.arctan2(vel_ned_mps[:, 1], vel_ned_mps[:, 0])
+        along = res.get(RES_GROUND_SPEED_MPS, 0.0) ** 2
+        cross = (speed * res.get(RES_COURSE_DEG, 0.0) * DEG_TO_RAD) ** 2
+        c2, s2 = np.cos(course) ** 2, np.sin(course) ** 2
+        vel[:, 0] += c2 * along + s2 * cross
+        vel[:, 1] += s2 * along + c2 * cross
+    return np.nan_to_num(pos / 12.0), np.nan_to_num(vel / 12.0)
 
 
 #: a mean vertical INS − reference difference above this (m) points at different datums

@@ -50,6 +50,15 @@ FORMAT_CHARS: dict[str, tuple[str | tuple[str, tuple[int]], float | None]] = {
     "Q": ("<u8", None),
 }
 
+#: LSB of each integer format character's value as decoded (after the multiplier above: 0.01
+#: for ``c C e E``, 1e-7 for ``L``, else 1); float characters have none (the quantisation of
+#: logged integer fields, ``ingest.Stream.resolution``)
+INTEGER_LSB: dict[str, float] = {
+    ch: (mult if mult is not None else 1.0)
+    for ch, (base, mult) in FORMAT_CHARS.items()
+    if isinstance(base, str) and np.dtype(base).kind in "iu"
+}
+
 #: bytes per chunk of the chain scan; bounds the scan's temporary memory.
 CHUNK_BYTES = 8 << 20
 #: at most this many garbage runs are reported one by one; the rest are summed up.
@@ -74,6 +83,12 @@ class MessageFormat:
     @property
     def decodable(self) -> bool:
         return self.dtype is not None
+
+    def lsb(self, column: str) -> float | None:
+        """LSB of ``column`` as decoded (:data:`INTEGER_LSB`); None for a float or absent one."""
+        if column not in self.columns:
+            return None
+        return INTEGER_LSB.get(self.format[self.columns.index(column)])
 
 
 def record_dtype(fmt: str, columns: Iterable[str]) -> np.dtype:

@@ -49,6 +49,8 @@ from ingest.dataflash_fields import (
 )
 from ingest.errors import IngestWarning, MissingStreamError, RoleSelectionError, WarningKind
 from ingest.flightlog import (
+    RES_COURSE_DEG,
+    RES_GROUND_SPEED_MPS,
     T_GPS_NS,
     T_NS,
     AltitudeDatum,
@@ -152,7 +154,8 @@ def ins_stream(
     df = pd.DataFrame(cols)
     del cols, m, pm  # only the frame is needed now: keep peak memory near the stream's size
     log.release()
-    return finish_stream(log, Role.INS, df, source, warns)
+    res = resolution_of(log, primary, VEL_NED) | resolution_of(log, pos_src, POSITION)
+    return finish_stream(log, Role.INS, df, source, warns, resolution=res)
 
 
 def _second_core(
@@ -300,7 +303,10 @@ def gnss_stream(
         )
     del cols, m
     log.release()
-    stream = finish_stream(log, Role.GNSS, df, "+".join(used), warns, clock=clock)
+    res = resolution_of(log, gps, POSITION) | resolution_of(log, gps, _GPS_VZ)
+    if {"vel_n_mps", "vel_e_mps"} <= set(df.columns):
+        res |= resolution_of(log, gps, _GPS_VELOCITY)
+    stream = finish_stream(log, Role.GNSS, df, "+".join(used), warns, clock=clock, resolution=res)
     return stream, clock_link_of(stream)
 
 
@@ -341,6 +347,22 @@ def imu_stream(
     return finish_stream(log, Role.IMU, df, name, warns)
 
 
+def resolution_of(log: DecodedLog, name: str, table: tuple[Field, ...]) -> dict[str, float]:
+    """Stream.resolution of the columns ``table`` maps from integer fields of ``name``: LSB ×
+    the field's scale (``ingest.dataflash_layout.INTEGER_LSB``), under the canonical column."""
+    t = log.result.type_id(name)
+    if t is None:
+        return {}
+    fmt = log.result.formats[t]
+    lsb = {f: fmt.lsb(f.src) for f in table}
+    return {f.dst: v * abs(f.scale) for f, v in lsb.items() if v}
+
+
+#: GPS ground speed and course (vel_n/vel_e are formed from them) and climb rate
+_GPS_VELOCITY = (Field("Spd", RES_GROUND_SPEED_MPS), Field("GCrs", RES_COURSE_DEG))
+_GPS_VZ = (Field("VZ", "vel_d_mps"),)
+
+
 def finish_stream(
     log: DecodedLog,
     role: Role,
@@ -349,6 +371,7 @@ def finish_stream(
     warns: list[IngestWarning],
     *,
     clock: ClockKind = ClockKind.BOOT,
+    resolution: dict[str, float] | None = None,
 ) -> Stream:
     for c in df.columns:
         if not isinstance(df[c].dtype, np.dtype):  # nullable Int64 t_gps_ns
@@ -373,4 +396,6 @@ def finish_stream(
     out, w = finalize_stream(df, role, log.path, source)
     warns.extend(w)
     datum = AltitudeDatum(marker.get(f"alt_{role.value}", AltitudeDatum.MSL.value))
-    return Stream(role, out, clock, clock_id, source, datum)
+    known = {*out.columns, RES_GROUND_SPEED_MPS, RES_COURSE_DEG}  # of columns still present
+    res = {c: v for c, v in (resolution or {}).items() if c in known}
+    return Stream(role, out, clock, clock_id, source, datum, res)

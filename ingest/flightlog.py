@@ -116,6 +116,13 @@ FIX_RTK_FLOAT = 5
 FIX_RTK_FIXED = 6
 
 
+#: :attr:`Stream.resolution` keys of a horizontal velocity logged in polar form: the LSB of the
+#: ground speed [m/s] and of the course over ground [deg] (MAVLink GPS_RAW_INT ``vel`` cm/s and
+#: ``cog`` cdeg: 0.04 m/s across track at 230 m/s)
+RES_GROUND_SPEED_MPS = "ground_speed_mps"
+RES_COURSE_DEG = "course_deg"
+
+
 class AltitudeDatum(StrEnum):
     """What ``alt_m`` is measured from."""
 
@@ -131,6 +138,13 @@ class Stream:
     ``clock_id`` names the physical clock (e.g. ``"<file>:boot"``), so that two streams on
     the same clock are known to need no clock estimation between them. ``source`` is the
     vendor message(s) or topic(s) it came from, e.g. ``"XKF1+XKQ"`` or ``"/fix"``.
+
+    ``resolution``: the least significant bit of each column the log stores as a scaled
+    integer, in the column's own unit (``lat_deg``: 1e-7 deg, ``alt_m``: 1e-3 m,
+    ``vel_n_mps``: 0.01 m/s), or, for a horizontal velocity logged as ground speed and course,
+    under :data:`RES_GROUND_SPEED_MPS` and :data:`RES_COURSE_DEG` (``vel_n_mps``/``vel_e_mps``
+    were formed from them). Columns not named are floats (no quantisation known). ``align``
+    adds the uniform quantisation variance LSB²/12 of both streams to the measurement σ.
     """
 
     role: Role
@@ -139,6 +153,7 @@ class Stream:
     clock_id: str
     source: str
     alt_datum: AltitudeDatum = AltitudeDatum.UNKNOWN
+    resolution: Mapping[str, float] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.data)

@@ -44,6 +44,7 @@ and pymavlink read back.
 from __future__ import annotations
 
 import hashlib
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -125,7 +126,13 @@ def write(log: FlightLog, path: Path) -> None:
 
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a tlog into a :class:`FlightLog` (see the module docstring for every choice)."""
-    from ingest.tlog_streams import gnss_columns, imu_columns, ins_columns  # scipy: lazily
+    from ingest.tlog_streams import (  # scipy: lazily
+        GPS_RAW_INT_RESOLUTION,
+        gnss_columns,
+        imu_columns,
+        ins_columns,
+        ins_resolution,
+    )
 
     spath = str(path)
     buf = path.read_bytes()
@@ -162,6 +169,8 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
             spath,
         )
         ins = _stream(Role.INS, df, ClockKind.BOOT, boot_id, "+".join(names), path, w)
+        lpn = dec["LOCAL_POSITION_NED"].values if "LOCAL_POSITION_NED" in names else None
+        ins = replace(ins, resolution=ins_resolution(dec["GLOBAL_POSITION_INT"].values, lpn))
         warnings += w
     gnss_clock = ""
     if choice[Role.GNSS]:
@@ -178,6 +187,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
                 (ClockKind.UTC, f"{spath}:gnss_utc") if on_unix else (ClockKind.BOOT, boot_id)
             )
             gnss = _stream(Role.GNSS, df, clock, cid, name, path, warnings)
+            gnss = replace(gnss, resolution=GPS_RAW_INT_RESOLUTION)
     if choice[Role.IMU] and len(dec[choice[Role.IMU][0]].values):
         (name,) = choice[Role.IMU]
         df, on_unix = imu_columns(dec[name].values, name)

@@ -13,6 +13,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation, Slerp
 
 from ingest.errors import IngestWarning, WarningKind
+from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS
 from ingest.units import DEG_TO_RAD, G0_MPS2, NS_PER_MS, NS_PER_US
 
 DEGE7_TO_DEG = 1e-7
@@ -23,6 +24,26 @@ MG_TO_MPS2 = 1e-3 * G0_MPS2
 MRAD_TO_RAD = 1e-3
 UINT16_UNKNOWN = 65535
 UINT8_UNKNOWN = 255
+
+#: Stream.resolution of the integer fields, LSB in the canonical column's unit (the scales
+#: above): GLOBAL_POSITION_INT lat/lon degE7, alt mm, vx/vy/vz cm/s
+GLOBAL_POSITION_INT_RESOLUTION = {
+    "lat_deg": DEGE7_TO_DEG,
+    "lon_deg": DEGE7_TO_DEG,
+    "alt_m": MM_TO_M,
+    "vel_n_mps": CM_TO_M,
+    "vel_e_mps": CM_TO_M,
+    "vel_d_mps": CM_TO_M,
+}
+#: GPS_RAW_INT / GPS2_RAW: lat/lon degE7, alt mm, ground speed ``vel`` cm/s and course ``cog``
+#: cdeg (vel_n/vel_e are formed from them)
+GPS_RAW_INT_RESOLUTION = {
+    "lat_deg": DEGE7_TO_DEG,
+    "lon_deg": DEGE7_TO_DEG,
+    "alt_m": MM_TO_M,
+    RES_GROUND_SPEED_MPS: CM_TO_M,
+    RES_COURSE_DEG: CDEG_TO_DEG,
+}
 
 #: A ``time_usec`` at or above this (UNIX µs, 2001-09-09) is UNIX time; below, boot time.
 UNIX_US_MIN = 1_000_000_000_000_000
@@ -85,6 +106,19 @@ def ins_columns(
     if att is not None and len(att):
         cols.update(_attitude_at(att, t_ns))
     return pd.DataFrame(cols), warnings
+
+
+def ins_resolution(gpi: np.ndarray, lpn: np.ndarray | None) -> dict[str, float]:
+    """Stream.resolution of the INS columns :func:`ins_columns` builds from the same records:
+    GLOBAL_POSITION_INT's, without the velocity when LOCAL_POSITION_NED's float velocity
+    replaced it at every epoch."""
+    res = dict(GLOBAL_POSITION_INT_RESOLUTION)
+    if lpn is not None and len(lpn) and len(gpi):
+        _, hit = _match(boot_ms_to_ns(lpn["time_boot_ms"]), boot_ms_to_ns(gpi["time_boot_ms"]))
+        if hit.all():
+            for c in ("vel_n_mps", "vel_e_mps", "vel_d_mps"):
+                del res[c]
+    return res
 
 
 def _match(t_src: np.ndarray, t_dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
