@@ -7,8 +7,9 @@ stage, and writes the output directory atomically (complete or absent). Every fa
 :class:`PipelineError` naming the stage, unless ``NAVCERT_DEBUG`` is set in the environment).
 
 Exit codes (:attr:`FlightOutcome.exit_code`): 0 the INS passes every criterion, 1 it fails at
-least one, 2 no criterion fails but at least one is inconclusive; errors are exit 2 too (the
-command line turns the raised NavcertError into one line on stderr).
+least one, 2 no criterion fails but at least one is inconclusive or not applicable (a
+GNSS-fused INS solution, judged against the GNSS it fuses); errors are exit 2 too (the command
+line turns the raised NavcertError into one line on stderr).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,8 @@ from navcert import __version__
 
 STAGES = ("ingest", "align", "estimate", "report")
 MODELS = ("auto", "3d", "channel", "both")
+#: what the user may state the INS solution to be (estimate.result.SolutionKind)
+INS_KINDS = ("free", "corrected", "fused")
 
 #: progress callback: (stage name, "start" | "done")
 Progress = Callable[[str, str], None]
@@ -45,13 +48,16 @@ class ProcessOptions:
     ins_topics: tuple[str, ...] | None = None
     gnss_topics: tuple[str, ...] | None = None
     pdf: bool = True
+    #: the user's statement of the INS solution kind (``--ins-kind``); wins over the criteria
+    #: file's ``[solution] kind``; None: judged (provenance, data)
+    ins_kind: str | None = None
 
 
 @dataclass(frozen=True)
 class FlightOutcome:
     """The result of one flight: verdict, exit code, report.json content, files, timings."""
 
-    overall: str  # "pass" | "fail" | "inconclusive"
+    overall: str  # "pass" | "fail" | "inconclusive" | "not_applicable"
     exit_code: int
     report: dict[str, Any]
     outputs: tuple[Path, ...]
@@ -113,8 +119,15 @@ def process_flight(
 
     if options.model not in MODELS:
         raise NavcertError(f"unknown model {options.model!r}; choose one of {', '.join(MODELS)}")
+    if options.ins_kind is not None and options.ins_kind not in INS_KINDS:
+        raise NavcertError(
+            f"unknown INS kind {options.ins_kind!r}; choose one of {', '.join(INS_KINDS)}"
+        )
     timings: dict[str, float] = {}
     criteria = load_criteria(config_path)
+    solution = criteria.solution
+    if options.ins_kind is not None:  # the command line wins over the criteria file
+        solution = replace(solution, stated=options.ins_kind, stated_by="--ins-kind")
     ins_path = Path(ins_path)
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
 
@@ -145,7 +158,7 @@ def process_flight(
     with _stage("estimate", timings, progress):
         from estimate.smoother import run
 
-        est = run(pair, model=options.model)
+        est = run(pair, model=options.model, solution=solution)
 
     with _stage("report", timings, progress):
         from report.build import build_report, inputs_from_sources
@@ -180,7 +193,18 @@ def summary_text(report: Mapping[str, Any]) -> str:
     def f(x: Any, digits: int = 4) -> str:
         return "—" if x is None else f"{x:.{digits}g}"
 
-    lines = [f"model: {report.get('model', '?')} ({report.get('headline_reason', '')})", ""]
+    lines = [f"model: {report.get('model', '?')} ({report.get('headline_reason', '')})"]
+    sol = report.get("solution") or {}
+    if sol:
+        lines.append(f"INS solution: {sol.get('kind')} (decided by {sol.get('decided_by')})")
+    fit = report.get("model_fit") or {}
+    if fit:
+        lines.append(
+            f"model fit: variance factor {f(fit.get('variance_factor'), 3)} (tolerance "
+            f"{f(fit.get('tolerance'), 3)}), σ ×{f(fit.get('sigma_scale'), 3)}, "
+            f"{'fits' if fit.get('fits') else 'DOES NOT FIT'}"
+        )
+    lines.append("")
     lines.append(f"{'estimate':<24}{'value':>12}   {'σ':>10}  unit")
     for name, e in report.get("estimates", {}).items():
         lines.append(f"{name:<24}{f(e['value']):>12} ± {f(e['sigma'], 3):>10}  {e['unit']}")
@@ -202,4 +226,6 @@ def summary_text(report: Mapping[str, Any]) -> str:
     ]
     n_warn = len(report.get("warnings", []))
     lines += ["", f"warnings: {n_warn}", f"overall: {str(report.get('overall', '?')).upper()}"]
+    if report.get("overall_reason"):
+        lines.append(f"  {report['overall_reason']}")
     return "\n".join(lines)

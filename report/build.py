@@ -16,14 +16,30 @@ from datetime import UTC, datetime
 import numpy as np
 
 from align.pair import AlignedPair, ClockRelation, Gap
-from estimate.result import Confound, Consistency, Estimate, SourceEstimate
+from estimate.result import (
+    Confound,
+    Consistency,
+    Estimate,
+    ModelFit,
+    SolutionJudgement,
+    SourceEstimate,
+    VerticalModel,
+)
 from ingest.errors import IngestWarning
 from ingest.flightlog import SourceInfo
 from report.criteria import Criteria
 from report.errors import ReportError
 from report.quantity import UNITS, to_unit
 from report.ranking import Ranking, rank_contributions
-from report.verdicts import Measured, Verdict, evaluate, overall, radial_error_rate
+from report.sections import fit_of, fit_warning
+from report.verdicts import (
+    Measured,
+    Verdict,
+    evaluate,
+    overall,
+    overall_reason,
+    radial_error_rate,
+)
 
 #: SI unit of an estimate -> the unit reports show it in
 DISPLAY_UNIT: dict[str, str] = {"rad/s": "deg/h", "m/s2": "ug", "rad": "arcsec"}
@@ -96,6 +112,15 @@ class Report:
     estimate: Estimate
     by_model: Mapping[str, Estimate] = field(default_factory=dict)
     created_utc: str = ""
+    #: the kind of INS solution judged before the verdicts (None: not judged)
+    solution: SolutionJudgement | None = None
+    #: the model fit the verdicts used, and where it came from (report.sections.fit_of)
+    fit: ModelFit | None = None
+    fit_source: str = ""
+    #: the headline model's vertical-channel model (3-D model), None when not reported
+    vertical: VerticalModel | None = None
+    #: why the overall result is what it is (one sentence)
+    overall_reason: str = ""
 
 
 def shown(e: SourceEstimate) -> ShownEstimate:
@@ -241,19 +266,20 @@ def build_report(
     w_clock = None if CLOCK_RESIDUAL in headline.sources else clock_warning(pair)
     if w_clock is not None:
         warnings.append(w_clock)
-    consistent = headline.consistency.verdict == "consistent"
-    if not consistent:
-        warnings.append(
-            ReportWarning(
-                "report",
-                "inconsistent",
-                f"{headline.model} model innovations are {headline.consistency.verdict} "
-                f"(mean NIS {headline.consistency.nis_mean:.3g}, 95 % band "
-                f"[{headline.consistency.lower:.3g}, {headline.consistency.upper:.3g}]): "
-                "its σ may not be trustworthy",
-            )
-        )
-    verdicts = evaluate(criteria, measured, model=headline.model, consistent=consistent)
+    fit, fit_source = fit_of(headline)
+    w_fit = fit_warning(fit, headline.model)
+    # consistent: the variance factor within its tolerance (require_consistent uses it)
+    consistent = w_fit is None and fit.fits
+    if w_fit is not None:
+        warnings.append(ReportWarning("report", "inconsistent", w_fit))
+    verdicts = evaluate(
+        criteria,
+        measured,
+        model=headline.model,
+        consistent=consistent,
+        solution=headline.solution,
+        fit=fit,
+    )
     speed = mean_ground_speed_mps(pair)
     ranking = rank_contributions(
         headline.sources,
@@ -295,4 +321,9 @@ def build_report(
         estimate=headline,
         by_model=runs,
         created_utc=datetime.now(UTC).replace(microsecond=0).isoformat(),
+        solution=headline.solution,
+        fit=fit,
+        fit_source=fit_source,
+        vertical=headline.vertical,
+        overall_reason=overall_reason(verdicts, headline.solution),
     )

@@ -15,6 +15,14 @@ File format (the documented default is ``report/default_criteria.toml``)::
     [criteria]
     gyro_drift = "0.01 deg/h"    # or a table: { limit = "0.01 deg/h" }
     radial_error_rate = { limit = "2 nmi/h", percentile = 95, min_time = "15 min" }
+    [solution]                   # the kind of INS solution (estimate.solution)
+    kind = "free"                # stated: "free" | "corrected" | "fused"; absent: judged
+    min_duration = "15 min"      # the data test's thresholds (SolutionOptions)
+    window = "1 min"
+    bounded_rms_ratio = 3.0
+    bounded_window_ratio = 5.0
+    unaided_rms_ratio = 10.0
+    unaided_growth_ratio = 2.0
 
 Every quantity is a string ``"<number> <unit>"`` (units in :mod:`report.quantity`); a bare
 number, an unknown unit, a unit of the wrong dimension, or an unknown key is a
@@ -32,6 +40,8 @@ from pathlib import Path
 from statistics import NormalDist
 from typing import Any
 
+from estimate.result import SolutionKind
+from estimate.solution import SolutionOptions
 from report.errors import ConfigError
 from report.quantity import SI_UNIT, Quantity, UnitError, parse_quantity
 
@@ -46,6 +56,9 @@ class CriterionSpec:
     estimates: tuple[str, ...]
     unit: str  # unit the report shows values in
     description: str
+    #: the criterion judges an unaided INS's error sources or error growth: it does not apply
+    #: to a solution that fuses the reference (SolutionKind.FUSED) and is then not_applicable
+    assumes_unaided: bool = True
 
 
 #: criterion key -> meaning. Each named estimate gets its own verdict.
@@ -138,6 +151,8 @@ class Criteria:
     ins_given: Mapping[str, str]
     loop: LoopSpec
     criteria: tuple[Criterion, ...] = field(default_factory=tuple)
+    #: the stated INS kind (``[solution] kind``, None: judged) and the data test's thresholds
+    solution: SolutionOptions = field(default_factory=SolutionOptions)
 
 
 def default_criteria_path() -> Path:
@@ -247,9 +262,38 @@ def _loop(path: str, t: Mapping[str, Any]) -> LoopSpec:
     return LoopSpec(kind=kind, omega0_fraction=frac, **gains)
 
 
+SOLUTION_RATIOS = (
+    "bounded_rms_ratio",
+    "bounded_window_ratio",
+    "unaided_rms_ratio",
+    "unaided_growth_ratio",
+)
+
+
+def _solution(path: str, t: Mapping[str, Any]) -> SolutionOptions:
+    _check_keys(path, "solution", t, {"kind", "min_duration", "window", *SOLUTION_RATIOS})
+    kind = t.get("kind")
+    kinds = [k.value for k in SolutionKind]
+    if kind is not None and kind not in kinds:
+        raise _fail(path, "solution.kind", f"{kind!r} is not one of {', '.join(kinds)}")
+    values: dict[str, float] = {}
+    for key in SOLUTION_RATIOS:
+        if key in t:
+            values[key] = _number(path, f"solution.{key}", t[key])
+            if values[key] <= 0.0:
+                raise _fail(path, f"solution.{key}", "must be positive")
+    for key, field_name in (("min_duration", "min_duration_s"), ("window", "window_s")):
+        if key in t:
+            values[field_name] = _quantity(path, f"solution.{key}", t[key], "time").si
+            if values[field_name] <= 0.0:
+                raise _fail(path, f"solution.{key}", "must be positive")
+    stated_by = f"[solution] kind in {path}" if kind is not None else ""
+    return SolutionOptions(stated=kind, stated_by=stated_by, **values)
+
+
 def parse_criteria(doc: Mapping[str, Any], path: str = "<criteria>", sha256: str = "") -> Criteria:
     """Check a parsed TOML document (see the module docstring) and convert it to SI."""
-    _check_keys(path, "", doc, {"name", "decision", "ins_class", "loop", "criteria"})
+    _check_keys(path, "", doc, {"name", "decision", "ins_class", "loop", "criteria", "solution"})
     name = doc.get("name", "")
     if not isinstance(name, str):
         raise _fail(path, "name", "expected a string")
@@ -292,4 +336,5 @@ def parse_criteria(doc: Mapping[str, Any], path: str = "<criteria>", sha256: str
         ins_given=given,
         loop=_loop(path, _table(path, doc, "loop")),
         criteria=criteria,
+        solution=_solution(path, _table(path, doc, "solution")),
     )

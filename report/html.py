@@ -16,6 +16,7 @@ import jinja2
 from ingest.units import RAD_TO_ARCSEC
 from report.build import Report
 from report.plots import Plot
+from report.sections import fit_rows, solution_rows, vertical_rows
 
 TEMPLATE = "report.html.j2"
 
@@ -61,4 +62,7 @@ def render_html(r: Report, plots: Sequence[Plot]) -> str:
             ("Position error", r.ranking.position, "m", 1.0),
             ("Tilt", r.ranking.tilt, "arcsec", RAD_TO_ARCSEC),
         ],
+        solution_rows=solution_rows(r.solution),
+        fit_rows=fit_rows(r.fit, r.fit_source) if r.fit is not None else [],
+        vertical_rows=vertical_rows(r.vertical),
     )

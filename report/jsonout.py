@@ -13,6 +13,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from estimate.result import ModelFit, SolutionJudgement, VerticalModel
 from ingest.units import RAD_TO_ARCSEC
 from report.build import Report, ShownEstimate
 from report.ranking import Contribution
@@ -77,6 +78,54 @@ def _contribution(c: Contribution) -> dict[str, Any]:
     }
 
 
+def _solution(s: SolutionJudgement | None) -> dict[str, Any] | None:
+    if s is None:
+        return None
+    return {
+        "kind": str(s.kind),
+        "decided_by": s.decided_by,
+        "reasons": list(s.reasons),
+        "evidence": dict(s.evidence),
+    }
+
+
+def _fit(fit: ModelFit | None, source: str) -> dict[str, Any] | None:
+    if fit is None:
+        return None
+    thresholds: Mapping[str, float] = getattr(fit, "thresholds", {})
+    return {
+        "variance_factor": fit.variance_factor,
+        "tolerance": fit.tolerance,
+        "sigma_scale": max(1.0, fit.sigma_scale),
+        "by_component": dict(fit.by_component),
+        "window_s": fit.window_s,
+        "window_factors": list(fit.window_factors),
+        "gated_fraction": fit.gated_fraction,
+        "excursions": dict(fit.excursions),
+        "fits": fit.fits,
+        "reasons": list(fit.reasons),
+        "thresholds": dict(thresholds),
+        "source": source,
+    }
+
+
+def _vertical(v: VerticalModel | None) -> dict[str, Any] | None:
+    if v is None:
+        return None
+    return {
+        "kind": v.kind,
+        "k1_per_s": v.k1_per_s,
+        "k2_per_s2": v.k2_per_s2,
+        "k3_per_s3": v.k3_per_s3,
+        "sigma_k1_per_s": v.sigma_k1_per_s,
+        "sigma_k2_per_s2": v.sigma_k2_per_s2,
+        "sigma_k3_per_s3": v.sigma_k3_per_s3,
+        "decided_by": v.decided_by,
+        "identifiable": v.identifiable,
+        "description": v.description,
+    }
+
+
 def report_dict(r: Report) -> dict[str, Any]:
     """The report.json content as a plain dict (see the module docstring and docs/report.md)."""
     ck = r.clock
@@ -103,6 +152,8 @@ def report_dict(r: Report) -> dict[str, Any]:
             "require_consistent": r.criteria.require_consistent,
             "ins_class": dict(r.criteria.ins_given),
             "loop": r.criteria.loop.kind,
+            "ins_kind": r.criteria.solution.stated,
+            "solution_thresholds": r.criteria.solution.thresholds(),
         },
         "flight": {
             "start_gps_s": r.flight_start_gps_s,
@@ -174,10 +225,16 @@ def report_dict(r: Report) -> dict[str, Any]:
                 "unit": v.unit,
                 "result": v.result,
                 "reason": v.reason,
+                "sigma_stated": v.sigma_stated,
+                "sigma_scale": v.sigma_scale,
             }
             for v in r.verdicts
         ],
         "overall": r.overall,
+        "overall_reason": r.overall_reason,
+        "solution": _solution(r.solution),
+        "model_fit": _fit(r.fit, r.fit_source),
+        "vertical_model": _vertical(r.vertical),
         "warnings": [{"stage": w.stage, "kind": w.kind, "message": w.message} for w in r.warnings],
         "created_utc": r.created_utc,
     }

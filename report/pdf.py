@@ -31,8 +31,14 @@ from ingest.units import RAD_TO_ARCSEC
 from report.build import Report
 from report.html import num
 from report.plots import Plot
+from report.sections import Rows, fit_rows, solution_rows, vertical_rows
 
-RESULT_COLOURS = {"pass": "#2e7d32", "fail": "#c62828", "inconclusive": "#ef6c00"}
+RESULT_COLOURS = {
+    "pass": "#2e7d32",
+    "fail": "#c62828",
+    "inconclusive": "#ef6c00",
+    "not_applicable": "#546e7a",
+}
 WIDTH = A4[0] - 3.6 * cm
 
 
@@ -74,6 +80,16 @@ def _contrib_rows(items: Sequence[Any], scale: float) -> list[list[str]]:
     return rows
 
 
+def _kv(title: str, rows: Rows, h: ParagraphStyle, small: ParagraphStyle) -> list[Any]:
+    """A heading and a two-column table of (label, text) rows; nothing when there are none."""
+    if not rows:
+        return []
+    return [
+        Paragraph(escape(title), h),
+        _table([["", ""], *rows], small, [5.0 * cm, WIDTH - 5 * cm]),
+    ]
+
+
 def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
     """The printable report as PDF bytes."""
     ss = getSampleStyleSheet()
@@ -91,30 +107,45 @@ def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
             f"“{r.criteria.name}” · headline model {r.model} ({r.headline_reason})",
             body,
         ),
+        _p(r.overall_reason, body),
         Spacer(1, 0.3 * cm),
+        *_kv("INS solution", solution_rows(r.solution), h2, small),
         Paragraph("Verdicts", h2),
         _p(
             f"Pass when |value| + kσ ≤ limit, fail when |value| − kσ > limit, otherwise "
             f"inconclusive; k = {num(r.criteria.k)} "
-            f"(one-sided {num(r.criteria.confidence * 100, 3)} %).",
+            f"(one-sided {num(r.criteria.confidence * 100, 3)} %). σ is the stated σ × the "
+            "model fit's scale max(1, √variance factor). Not applicable: the criterion assumes "
+            "an unaided INS and the solution is fused.",
             small,
         ),
         _table(
-            [["criterion", "value", "σ", "limit", "unit", "result", "evidence"]]
+            [["criterion", "value", "σ", "σ stated", "limit", "unit", "result", "evidence"]]
             + [
                 [
                     v.criterion,
                     num(v.value),
                     num(v.sigma),
+                    num(v.sigma_stated)
+                    + (f" ×{num(v.sigma_scale, 3)}" if v.sigma_scale > 1 else ""),
                     num(v.limit),
                     v.unit,
-                    v.result.upper(),
+                    v.result.upper().replace("_", " "),
                     v.reason,
                 ]
                 for v in r.verdicts
             ],
             small,
-            [2.8 * cm, 1.7 * cm, 1.5 * cm, 1.5 * cm, 1.2 * cm, 2.0 * cm, WIDTH - 10.7 * cm],
+            [
+                2.6 * cm,
+                1.5 * cm,
+                1.3 * cm,
+                1.6 * cm,
+                1.3 * cm,
+                1.1 * cm,
+                1.9 * cm,
+                WIDTH - 11.3 * cm,
+            ],
         ),
         Paragraph(f"Estimates ({r.model} model)", h2),
         _table(
@@ -159,6 +190,13 @@ def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
         Paragraph("Tilt [arcsec]", ss["Heading3"]),
         _table(_contrib_rows(r.ranking.tilt, RAD_TO_ARCSEC), small),
         Paragraph("Evidence", h2),
+        *_kv(
+            "Does the error model fit the flight?",
+            fit_rows(r.fit, r.fit_source) if r.fit else [],
+            ss["Heading3"],
+            small,
+        ),
+        *_kv("Vertical channel model", vertical_rows(r.vertical), ss["Heading3"], small),
         _p(
             f"Mean NIS {num(r.consistency.nis_mean)} over {r.consistency.n_updates} updates "
             f"({r.consistency.dof} components); 95 % band [{num(r.consistency.lower)}, "

@@ -5,20 +5,29 @@ For a limit ``L`` on ``|x|`` and an estimate ``x̂ ± σ`` with ``k = Φ⁻¹(co
 - **pass** when ``|x̂| + kσ ≤ L`` (the INS meets the limit at that confidence),
 - **fail** when ``|x̂| − kσ > L`` (it violates the limit at that confidence),
 - **inconclusive** otherwise (the uncertainty straddles the limit), and whenever the value or
-  σ is missing or not finite, or the configuration demands a consistent filter and it is not.
+  σ is missing or not finite, the configuration demands a consistent filter and it is not, or
+  the error model demonstrably does not fit the flight (``ModelFit.fits`` False) for a value
+  that rests on the model;
+- **not_applicable** when the INS solution is GNSS-fused (``SolutionKind.FUSED``) and the
+  criterion assumes an unaided INS (``CriterionSpec.assumes_unaided``).
 
-The overall result is ``fail`` if any verdict fails, else ``inconclusive`` if any is (or there
-are none), else ``pass``; exit codes 0 / 1 / 2 follow (:data:`EXIT_CODES`).
+σ is the stated σ times ``ModelFit.sigma_scale`` = max(1, √variance factor), never shrunk;
+each verdict keeps both (``sigma`` is the one judged, ``sigma_stated`` the estimator's).
+
+The overall result is ``fail`` if any verdict fails, else ``not_applicable`` if any verdict
+is, else ``inconclusive`` if any is (or there are none), else ``pass``; exit codes 0 / 1 / 2
+follow (:data:`EXIT_CODES`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from estimate.result import ModelFit, SolutionJudgement, SolutionKind
 from report.criteria import Criteria, Criterion
 from report.quantity import to_unit
 
@@ -27,12 +36,17 @@ FAIL = "fail"
 INCONCLUSIVE = "inconclusive"
 #: the method does not apply to this INS (e.g. a GNSS-fused solution judged against its own GNSS)
 NOT_APPLICABLE = "not_applicable"
+RESULTS = (PASS, FAIL, INCONCLUSIVE, NOT_APPLICABLE)
 EXIT_CODES: dict[str, int] = {PASS: 0, FAIL: 1, INCONCLUSIVE: 2, NOT_APPLICABLE: 2}
 
 
 @dataclass(frozen=True, slots=True)
 class Verdict:
-    """One judged quantity; ``value``, ``sigma``, ``limit`` in ``unit`` (the report's unit)."""
+    """One judged quantity; ``value``, ``sigma``, ``limit`` in ``unit`` (the report's unit).
+
+    ``sigma`` is the σ judged: ``sigma_stated`` (the estimator's) × ``sigma_scale`` (the
+    model fit's inflation, ≥ 1).
+    """
 
     criterion: str  # the judged estimate, e.g. "gyro_drift_n"
     key: str  # the criteria-file key, e.g. "gyro_drift"
@@ -42,15 +56,22 @@ class Verdict:
     unit: str
     result: str
     reason: str
+    sigma_stated: float = math.nan
+    sigma_scale: float = 1.0
 
 
 @dataclass(frozen=True, slots=True)
 class Measured:
-    """A value and its 1σ in SI, as the verdicts need them; ``note`` says where it came from."""
+    """A value and its 1σ in SI, as the verdicts need them; ``note`` says where it came from.
+
+    ``from_model``: the value rests on the error model (a smoother estimate); False for a
+    quantity measured directly from the differences (``radial_error_rate``).
+    """
 
     value: float
     sigma: float
     note: str = ""
+    from_model: bool = True
 
 
 def judge(value: float, sigma: float, limit: float, k: float) -> tuple[str, str]:
@@ -65,17 +86,34 @@ def judge(value: float, sigma: float, limit: float, k: float) -> tuple[str, str]
     return INCONCLUSIVE, f"[{max(lo, 0.0):.4g}, {hi:.4g}] (±{k:.3g}σ) straddles limit {limit:.4g}"
 
 
-def _verdict(c: Criterion, name: str, m: Measured | None, k: float, model: str) -> Verdict:
+def sigma_scale_of(fit: ModelFit | None) -> float:
+    """The factor every verdict's σ is multiplied by: max(1, fit.sigma_scale), 1 without a fit."""
+    if fit is None or not math.isfinite(fit.sigma_scale):
+        return 1.0
+    return max(1.0, float(fit.sigma_scale))
+
+
+def _verdict(
+    c: Criterion, name: str, m: Measured | None, k: float, model: str, scale: float
+) -> Verdict:
     unit = c.spec.unit
     limit = to_unit(c.limit_si, unit)
     if m is None:
         why = f"not estimated by the {model} model" if model else "not available"
         return Verdict(name, c.key, math.nan, math.nan, limit, unit, INCONCLUSIVE, why)
-    value, sigma = to_unit(m.value, unit), to_unit(m.sigma, unit)
+    value, stated = to_unit(m.value, unit), to_unit(m.sigma, unit)
+    sigma = stated * scale
     result, reason = judge(value, sigma, limit, k)
+    if scale > 1.0 and math.isfinite(stated):
+        reason = f"{reason}; σ {sigma:.3g} = stated {stated:.3g} × {scale:.3g} (model fit)"
     if m.note:
         reason = f"{reason}; {m.note}"
-    return Verdict(name, c.key, value, sigma, limit, unit, result, reason)
+    return Verdict(name, c.key, value, sigma, limit, unit, result, reason, stated, scale)
+
+
+def _fused_reason(solution: SolutionJudgement) -> str:
+    why = solution.reasons[0] if solution.reasons else ""
+    return f"the INS solution is GNSS-fused (decided by {solution.decided_by}: {why})"
 
 
 def evaluate(
@@ -84,39 +122,85 @@ def evaluate(
     *,
     model: str = "",
     consistent: bool = True,
+    solution: SolutionJudgement | None = None,
+    fit: ModelFit | None = None,
 ) -> list[Verdict]:
     """One verdict per (criterion, estimate) pair, in the configuration's order.
 
     ``measured`` maps estimate names (``gyro_drift_n``, ``radial_error_rate`` …) to SI values.
-    When ``criteria.require_consistent`` and not ``consistent``, every result is inconclusive.
+    ``solution``: the judged kind of INS solution (fused: criteria that assume an unaided INS
+    are not_applicable); ``fit``: the model fit (σ inflated by its ``sigma_scale``; when it
+    does not fit, no verdict on a model estimate passes or fails). When
+    ``criteria.require_consistent`` and not ``consistent``, every result is inconclusive.
     """
+    scale = sigma_scale_of(fit)
+    fused = solution is not None and solution.kind == SolutionKind.FUSED
     out: list[Verdict] = []
     for c in criteria.criteria:
         for name in c.spec.estimates:
-            v = _verdict(c, name, measured.get(name), criteria.k, model)
-            if criteria.require_consistent and not consistent and v.result != INCONCLUSIVE:
-                v = Verdict(
-                    v.criterion,
-                    v.key,
-                    v.value,
-                    v.sigma,
-                    v.limit,
-                    v.unit,
-                    INCONCLUSIVE,
-                    f"filter innovations inconsistent (required consistent); would be {v.result}",
+            m = measured.get(name)
+            v = _verdict(c, name, m, criteria.k, model, scale)
+            if fused and c.spec.assumes_unaided and solution is not None:
+                v = replace(
+                    v,
+                    result=NOT_APPLICABLE,
+                    reason=f"not applicable: {_fused_reason(solution)}; the {c.key} criterion "
+                    f"assumes an unaided INS (by the numbers alone: {v.result})",
+                )
+            elif (
+                fit is not None
+                and not fit.fits
+                and v.result in (PASS, FAIL)
+                and (m is None or m.from_model)
+            ):
+                why = "; ".join(fit.reasons) or "see the model-fit evidence"
+                v = replace(
+                    v,
+                    result=INCONCLUSIVE,
+                    reason=f"the error model does not fit this flight ({why}); would be "
+                    f"{v.result}: {v.reason}",
+                )
+            elif criteria.require_consistent and not consistent and v.result != INCONCLUSIVE:
+                v = replace(
+                    v,
+                    result=INCONCLUSIVE,
+                    reason=f"filter innovations inconsistent (required consistent); would be "
+                    f"{v.result}",
                 )
             out.append(v)
     return out
 
 
 def overall(verdicts: Sequence[Verdict]) -> str:
-    """``fail`` if any fails, else ``inconclusive`` if any is or there are none, else ``pass``."""
+    """``fail`` if any fails, else ``not_applicable`` if any is, else ``inconclusive`` if any
+    is or there are none, else ``pass``."""
     results = {v.result for v in verdicts}
     if FAIL in results:
         return FAIL
+    if NOT_APPLICABLE in results:
+        return NOT_APPLICABLE
     if INCONCLUSIVE in results or not verdicts:
         return INCONCLUSIVE
     return PASS
+
+
+def overall_reason(verdicts: Sequence[Verdict], solution: SolutionJudgement | None) -> str:
+    """One sentence: why the overall result is what it is."""
+    result = overall(verdicts)
+    count = {r: sum(v.result == r for v in verdicts) for r in RESULTS}
+    tally = ", ".join(f"{n} {r}" for r, n in count.items() if n)
+    if not verdicts:
+        return "no criteria were judged"
+    if result == NOT_APPLICABLE and solution is not None:
+        return (
+            f"not applicable ({tally}): {_fused_reason(solution)}, so criteria that assume an "
+            "unaided INS cannot judge it"
+        )
+    return {
+        FAIL: f"the INS fails at least one criterion ({tally})",
+        INCONCLUSIVE: f"no criterion fails, but not every one could be decided ({tally})",
+        PASS: f"the INS passes every criterion ({tally})",
+    }.get(result, tally)
 
 
 def radial_error_rate(
@@ -147,4 +231,4 @@ def radial_error_rate(
     value = float(np.percentile(rate, percentile))
     sigma = float(np.percentile(sig, percentile))
     note = f"{percentile:g}th percentile of r/t over {int(ok.sum())} epochs after {min_time_s:g} s"
-    return Measured(value, sigma, note)
+    return Measured(value, sigma, note, from_model=False)

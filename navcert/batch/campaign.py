@@ -4,7 +4,9 @@
 (self-contained: plots as inline SVG), with per-estimate trend plots (value ± σ per flight,
 in flight-start order), pass/fail counts and the outliers: flights whose estimate lies more
 than 3 combined σ from the campaign's robust centre (median, with the spread taken as the
-larger of the flight's σ and 1.4826·MAD).
+larger of the flight's σ and 1.4826·MAD). Flights whose INS solution was judged GNSS-fused
+(``flights.solution_kind = 'fused'``, overall ``not_applicable``) are counted but left out of
+the trends and outliers: their estimates are not the INS's error sources.
 """
 
 from __future__ import annotations
@@ -94,8 +96,12 @@ def write_campaign(results: Path) -> Path:
         est = con.execute(
             "SELECT e.flight_id, e.name, e.value, e.sigma, e.unit FROM estimates e "
             "JOIN flights f USING (flight_id) WHERE f.status = 'ok' "
+            "AND f.solution_kind IS DISTINCT FROM 'fused' "
             "ORDER BY f.start_gps_s NULLS LAST, f.flight_id"
         ).fetchall()
+        (n_fused,) = con.execute(
+            "SELECT count(*) FROM flights WHERE status = 'ok' AND solution_kind = 'fused'"
+        ).fetchone() or (0,)
     counts: dict[str, int] = {}
     for _, status, overall, _, _ in flights:
         k = str(overall) if status == "ok" else "processing failed"
@@ -127,6 +133,12 @@ def write_campaign(results: Path) -> Path:
         )
         or "<tr><td colspan=6>none</td></tr>"
     )
+    fused_note = (
+        f"<p>{n_fused} flight(s) with a GNSS-fused INS solution (not applicable) are left out "
+        "of the trends and outliers: their estimates are not the INS's error sources.</p>"
+        if n_fused
+        else ""
+    )
     doc = f"""<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">
 <title>navcert campaign</title><style>
 body{{font-family:sans-serif;margin:2em;max-width:70em}} table{{border-collapse:collapse}}
@@ -136,7 +148,7 @@ td,th{{border:1px solid #bbb;padding:2px 8px;text-align:left}}</style></head><bo
 <h2>Outliers (more than {OUTLIER_SIGMAS:g} σ from the campaign median)</h2>
 <table><tr><th>flight</th><th>estimate</th><th>value</th><th>σ</th><th>median</th><th>unit</th></tr>
 {out_rows}</table>
-<h2>Trends</h2>{"".join(sections) or "<p>No successful flights yet.</p>"}
+<h2>Trends</h2>{fused_note}{"".join(sections) or "<p>No successful flights yet.</p>"}
 <h2>Flights</h2><table><tr><th>flight</th><th>status</th><th>overall</th><th>error</th></tr>
 {flight_rows}</table></body></html>
 """

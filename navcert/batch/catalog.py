@@ -6,12 +6,15 @@ keyed by ``flight_id`` and hold the latest result of each flight):
 ``runs``      run_id, started_utc, finished_utc, navcert_version, config_sha256, archive,
               workers, scheduler, n_found, n_processed, n_skipped, n_failed, status
 ``flights``   flight_id, status ('ok' | 'failed'), last_action ('processed' | 'skipped' |
-              'failed'), overall, exit_code, error, job_key, ins_path, gnss_path,
-              config_sha256, navcert_version, start_gps_s, duration_s, model, processed_utc,
-              last_run_id, output_dir, wall_s
+              'failed'), overall ('pass' | 'fail' | 'inconclusive' | 'not_applicable'),
+              exit_code, error, job_key, ins_path, gnss_path, config_sha256,
+              navcert_version, start_gps_s, duration_s, model, processed_utc, last_run_id,
+              output_dir, wall_s, solution_kind ('free' | 'corrected' | 'fused'),
+              solution_decided_by, overall_reason
 ``inputs``    flight_id, role, path, sha256, format
 ``estimates`` flight_id, name, value, sigma, unit     (units as in report.json)
-``verdicts``  flight_id, criterion, value, sigma, limit_value, unit, result
+``verdicts``  flight_id, criterion, value, sigma, limit_value, unit, result, reason,
+              sigma_stated (sigma is the judged σ: sigma_stated × the model fit's scale)
 ``warnings``  flight_id, stage, kind, message
 ``timings``   flight_id, stage, seconds
 
@@ -54,7 +57,21 @@ CREATE TABLE IF NOT EXISTS verdicts (
 CREATE TABLE IF NOT EXISTS warnings (
     flight_id VARCHAR, stage VARCHAR, kind VARCHAR, message VARCHAR);
 CREATE TABLE IF NOT EXISTS timings (flight_id VARCHAR, stage VARCHAR, seconds DOUBLE);
+ALTER TABLE flights ADD COLUMN IF NOT EXISTS solution_kind VARCHAR;
+ALTER TABLE flights ADD COLUMN IF NOT EXISTS solution_decided_by VARCHAR;
+ALTER TABLE flights ADD COLUMN IF NOT EXISTS overall_reason VARCHAR;
+ALTER TABLE verdicts ADD COLUMN IF NOT EXISTS reason VARCHAR;
+ALTER TABLE verdicts ADD COLUMN IF NOT EXISTS sigma_stated DOUBLE;
 """
+#: the columns of each row inserted (catalogs of earlier versions gain the new ones, last)
+FLIGHT_COLUMNS = (
+    "flight_id, status, last_action, overall, exit_code, error, job_key, ins_path, gnss_path, "
+    "config_sha256, navcert_version, start_gps_s, duration_s, model, processed_utc, "
+    "last_run_id, output_dir, wall_s, solution_kind, solution_decided_by, overall_reason"
+)
+VERDICT_COLUMNS = (
+    "flight_id, criterion, value, sigma, limit_value, unit, result, reason, sigma_stated"
+)
 
 CHILD_TABLES = ("inputs", "estimates", "verdicts", "warnings", "timings")
 
@@ -93,13 +110,14 @@ def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> 
     fid = record["flight_id"]
     report: Mapping[str, Any] = record.get("report") or {}
     flight = report.get("flight") or {}
+    solution = report.get("solution") or {}
     con.execute("BEGIN TRANSACTION")
     try:
         con.execute("DELETE FROM flights WHERE flight_id = ?", [fid])
         for table in CHILD_TABLES:
             con.execute(f"DELETE FROM {table} WHERE flight_id = ?", [fid])
         con.execute(
-            "INSERT INTO flights VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            f"INSERT INTO flights ({FLIGHT_COLUMNS}) VALUES ({', '.join('?' * 21)})",
             [
                 fid,
                 record["status"],
@@ -119,6 +137,9 @@ def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> 
                 record.get("run_id"),
                 record.get("output_dir"),
                 _num(record.get("wall_s")),
+                solution.get("kind"),
+                solution.get("decided_by"),
+                report.get("overall_reason"),
             ],
         )
         _insert_many(
@@ -139,7 +160,7 @@ def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> 
         )
         _insert_many(
             con,
-            "verdicts",
+            f"verdicts ({VERDICT_COLUMNS})",
             [
                 [
                     fid,
@@ -149,6 +170,8 @@ def upsert_flight(con: duckdb.DuckDBPyConnection, record: Mapping[str, Any]) -> 
                     _num(v.get("limit")),
                     v.get("unit"),
                     v.get("result"),
+                    v.get("reason"),
+                    _num(v.get("sigma_stated")),
                 ]
                 for v in (report.get("verdicts") or [])
             ],

@@ -10,6 +10,7 @@ Two ways, in this order:
        gnss = "2026-03-01/F012_ref.tlog"   # optional: omit when one file holds both
        ins_topic = ["/ins/fix"]        # optional role overrides, as for `navcert process`
        gnss_topic = ["/gnss/fix"]
+       ins_kind = "fused"              # optional: the INS solution kind, as --ins-kind
 
 2. Without a manifest, the naming rule: every log file (recognised by content, or carrying a
    log suffix ``.bin .tlog .log .bag .mcap .db3``) and every ROS 2 bag folder (holding
@@ -31,6 +32,7 @@ from ingest.errors import NavcertError
 from ingest.registry import detect_format
 
 MANIFEST_NAME = "flights.toml"
+INS_KINDS = ("free", "corrected", "fused")
 LOG_SUFFIXES = {".bin", ".tlog", ".log", ".bag", ".mcap", ".db3"}
 _INS_RE = re.compile(r"^(?P<name>.+?)[_.-]ins$", re.IGNORECASE)
 _GNSS_RE = re.compile(r"^(?P<name>.+?)[_.-](gnss|ref|reference|gps)$", re.IGNORECASE)
@@ -49,6 +51,7 @@ class FlightJob:
     gnss: Path | None = None
     ins_topics: tuple[str, ...] = ()
     gnss_topics: tuple[str, ...] = ()
+    ins_kind: str | None = None  # stated INS solution kind (None: judged)
 
     @property
     def inputs(self) -> tuple[Path, ...]:
@@ -84,12 +87,16 @@ def _from_manifest(manifest: Path, root: Path) -> list[FlightJob]:
         fid = str(entry.get("id") or _strip_suffix(ins.relative_to(root).as_posix()))
         if fid in jobs:
             raise ManifestError(f"{where}: duplicate flight id {fid!r}")
+        kind = entry.get("ins_kind")
+        if kind is not None and kind not in INS_KINDS:
+            raise ManifestError(f"{where}: ins_kind {kind!r} is not one of {', '.join(INS_KINDS)}")
         jobs[fid] = FlightJob(
             fid,
             ins,
             gnss,
             tuple(str(t) for t in entry.get("ins_topic", ())),
             tuple(str(t) for t in entry.get("gnss_topic", ())),
+            kind,
         )
     return [jobs[k] for k in sorted(jobs)]
 

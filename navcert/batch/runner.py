@@ -48,6 +48,8 @@ class BatchOptions:
     model: str = "auto"
     pdf: bool = True
     progress: bool = True
+    #: the stated INS solution kind of every flight (a manifest entry's ``ins_kind`` wins)
+    ins_kind: str | None = None
 
 
 @dataclass(slots=True)
@@ -57,7 +59,8 @@ class BatchSummary:
     processed: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
-    overall: dict[str, str] = field(default_factory=dict)  # flight -> pass/fail/inconclusive
+    #: flight -> pass / fail / inconclusive / not_applicable
+    overall: dict[str, str] = field(default_factory=dict)
     wall_s: float = 0.0
 
     @property
@@ -102,6 +105,9 @@ def job_key(job: FlightJob, options: BatchOptions) -> str:
         "model": options.model,
         "pdf": options.pdf,
     }
+    kind = job.ins_kind or options.ins_kind
+    if kind is not None:  # (absent when not stated: keys of earlier runs stay valid)
+        parts["ins_kind"] = kind
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 
@@ -142,6 +148,7 @@ def process_job(job: FlightJob, key: str, results: str, options: BatchOptions) -
             pdf=options.pdf,
             ins_topics=job.ins_topics,
             gnss_topics=job.gnss_topics,
+            ins_kind=job.ins_kind or options.ins_kind,
         )
         outcome = process_flight(
             job.ins, job.gnss, stage / "out", config_path=options.config_path, options=popts

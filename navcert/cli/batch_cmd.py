@@ -41,6 +41,13 @@ from navcert.batch.runner import BatchOptions, run_batch
     help="Run on an existing Dask distributed scheduler instead of local processes.",
 )
 @click.option("--model", type=click.Choice(["auto", "3d", "channel", "both"]), default="auto")
+@click.option(
+    "--ins-kind",
+    type=click.Choice(["free", "corrected", "fused"]),
+    default=None,
+    help="State the INS solution kind of every flight (a manifest entry's ins_kind wins). "
+    "Default: judged per flight from provenance and data.",
+)
 @click.option("--no-pdf", is_flag=True, help="Skip the PDF reports (faster).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def batch(
@@ -50,6 +57,7 @@ def batch(
     workers: int | None,
     scheduler: str | None,
     model: str,
+    ins_kind: str | None,
     no_pdf: bool,
     quiet: bool,
 ) -> None:
@@ -61,7 +69,8 @@ def batch(
     rerun and finishes the rest. A bad flight fails alone, with its reason recorded.
 
     Exit status: 0 = every flight processed or skipped, 1 = at least one flight failed,
-    2 = the batch itself could not run.
+    2 = the batch itself could not run. (A flight's own result, pass / fail / inconclusive /
+    not_applicable, is in the catalog and summary.json, not in the exit status.)
     """
     from tqdm import tqdm
 
@@ -72,6 +81,7 @@ def batch(
         model=model,
         pdf=not no_pdf,
         progress=not quiet,
+        ins_kind=ins_kind,
     )
     bar = tqdm(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
 

@@ -7,7 +7,14 @@ from pathlib import Path
 
 import click
 
-from navcert.pipeline import MODELS, STAGES, ProcessOptions, process_flight, summary_text
+from navcert.pipeline import (
+    INS_KINDS,
+    MODELS,
+    STAGES,
+    ProcessOptions,
+    process_flight,
+    summary_text,
+)
 
 
 def _lever_arm(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[float, ...]:
@@ -108,6 +115,14 @@ class _StageBar:
     multiple=True,
     help="Message type / topic of the reference (repeatable or comma-separated).",
 )
+@click.option(
+    "--ins-kind",
+    type=click.Choice(INS_KINDS),
+    default=None,
+    help="State the INS solution: free (unaided), corrected (the paper's loop) or fused "
+    "(fuses the reference: unaided-INS criteria are then not applicable). Default: judged "
+    "from the log's provenance and the data.",
+)
 @click.option("--no-pdf", is_flag=True, help="Do not write report.pdf.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 def process(
@@ -120,6 +135,7 @@ def process(
     lever_arm: tuple[float, float, float],
     ins_topic: tuple[str, ...],
     gnss_topic: tuple[str, ...],
+    ins_kind: str | None,
     no_pdf: bool,
     quiet: bool,
 ) -> None:
@@ -132,7 +148,8 @@ def process(
     Exit status:
       0  the INS passes every criterion
       1  it fails at least one criterion
-      2  could not decide (a verdict is inconclusive and none fails),
+      2  could not decide (a verdict is inconclusive and none fails), or the
+         criteria do not apply (a GNSS-fused INS solution: not_applicable),
          or the input is unusable / an error occurred (one line on stderr)
     """
     options = ProcessOptions(
@@ -142,6 +159,7 @@ def process(
         ins_topics=_names(ins_topic),
         gnss_topics=_names(gnss_topic),
         pdf=not no_pdf,
+        ins_kind=ins_kind,
     )
     bar = _StageBar(enabled=not quiet)
     try:
