@@ -14,7 +14,7 @@ from typing import Any
 from sim.errors import SimConfigError
 
 PROFILES = ("an148", "straight", "racetrack")
-MODES = ("free", "corrected")
+MODES = ("free", "corrected", "fused")
 
 Vec3 = tuple[float, float, float]
 
@@ -64,7 +64,9 @@ class SimConfig:
     radius_error_m: float = 0.0
     gravity_error_mps2: float = 0.0
     # --- the INS ----------------------------------------------------------------------------
-    mode: str = "free"  # "free" (baro-damped vertical) or "corrected" (K1/K2/K3 on GNSS)
+    # "free" (baro-damped vertical), "corrected" (K1/K2/K3 on GNSS) or "fused" (an EKF-style
+    # output that fuses the GNSS: bounded at its noise, sim.fused)
+    mode: str = "free"
     omega0_radps: float | None = None  # corrected: triple pole at −ω0; None: 0.01·ω_s
     gains: tuple[float, float, float] | None = None  # corrected: explicit (K1, K2, K3)
     baro_time_constant_s: float = 100.0  # free: third-order baro loop, poles at −1/τ

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ingest import provenance
 from ingest.flightlog import (
     AltitudeDatum,
     ClockKind,
@@ -27,6 +28,7 @@ from ingest.units import ARCSEC_TO_RAD, DEG_TO_RAD, MPS2_TO_UG, NS_PER_S, RAD_PE
 from sim import earth, rotation, strapdown
 from sim.clock import ClockTruth, utc_iso_to_gps_ns
 from sim.config import SimConfig
+from sim.fused import fuse
 from sim.gnss import GnssFixes, make_fixes
 from sim.imu import STREAM_BARO, ImuErrors, apply_errors, draw_errors, rng_for
 from sim.ins import GnssAiding, InsState, design_gains, run
@@ -100,6 +102,11 @@ def simulate(cfg: SimConfig, progress: Callable[[int], None] | None = None) -> S
         aiding=aiding, progress=progress,
     )  # fmt: skip
 
+    if cfg.mode == "fused":  # an EKF-style output that fuses the reference (sim.fused)
+        sig_pos = (cfg.gnss_sigma_h_m, cfg.gnss_sigma_h_m, cfg.gnss_sigma_v_m)
+        lever = np.asarray(cfg.lever_arm_b_m, dtype=np.float64)
+        state = fuse(state, fixes, every, dt, sig_pos, cfg.gnss_sigma_vel_mps, m_th / dt, lever)
+
     t0_gps = utc_iso_to_gps_ns(cfg.start_time_utc)
     step_ns = np.round(np.arange(n + 1) * (NS_PER_S / cfg.imu_rate_hz)).astype(np.int64)
     t_gps = t0_gps + step_ns
@@ -114,8 +121,10 @@ def simulate(cfg: SimConfig, progress: Callable[[int], None] | None = None) -> S
     comb_gnss_df = _gnss_frame(cfg, fixes, clock.ins_stamp_ns(gnss_gps), gnss_gps)
 
     details = {"simulator": "navcert sim", "profile": cfg.profile, "seed": str(cfg.seed)}
+    # honest provenance: the kind of INS simulated, which the writers mark (ingest.provenance)
+    ins_details = details | provenance.statement(cfg.mode, f"navcert simulator, mode {cfg.mode!r}")
     ins_src = SourceInfo(
-        "<simulated INS recorder>", "simulated", 0, cfg.duration_s, {}, details=details
+        "<simulated INS recorder>", "simulated", 0, cfg.duration_s, {}, details=ins_details
     )
     gnss_src = SourceInfo(
         "<simulated GNSS reference>", "simulated", 0, cfg.duration_s, {}, details=details
