@@ -201,17 +201,13 @@ def judge_solution(
     opts = options or SolutionOptions()
     test = data_test(pair, opts)
     prov = provenance_of(pair.sources)
-    reasons: list[str] = []
+    notes: list[str] = []
     warns: list[str] = []
-    ev = dict(test.evidence)
-    if prov is not None:
-        reasons.append(f"provenance: {prov[0].value} ({prov[1]})")
-    reasons.append(f"data: {test.outcome} ({test.reason})")
     data_kind = {BOUNDED: SolutionKind.FUSED, GROWING: SolutionKind.FREE}.get(test.outcome)
 
     if opts.stated is not None:
         kind, by = SolutionKind(opts.stated), "user"
-        reasons.insert(0, f"stated by the user ({opts.stated_by or 'configuration'}): {kind}")
+        first = f"the user's statement ({opts.stated_by or 'configuration'}): {kind}"
         if prov is not None and (prov[0] == SolutionKind.FUSED) != (kind == SolutionKind.FUSED):
             warns.append(
                 f"the INS kind is stated as {kind}, but its provenance says {prov[0].value} "
@@ -225,34 +221,42 @@ def judge_solution(
                 f"({test.reason}); the statement is used"
             )
     elif prov is not None and prov[0] == SolutionKind.FUSED:
-        kind, by = SolutionKind.FUSED, "provenance"
+        kind, by, first = SolutionKind.FUSED, "provenance", f"provenance: {prov[1]}"
         if test.outcome == GROWING:
-            reasons.append(
+            notes.append(
                 "the differences exceed the reference's noise, yet the message type is a "
                 "fused filter's output by definition (lag, tuning or another receiver)"
             )
     elif test.outcome == BOUNDED and (prov is None or prov[0] == SolutionKind.FREE):
-        kind, by = SolutionKind.FUSED, "data"
+        kind, by, first = SolutionKind.FUSED, "data", f"the data: {test.reason}"
         if prov is not None:
             warns.append(
                 f"the provenance says the INS is free-inertial ({prov[1]}), but the data are "
                 f"bounded at the reference's noise ({test.reason}): judged fused"
             )
     elif prov is not None:
-        kind, by = prov[0], "provenance"
+        kind, by, first = prov[0], "provenance", f"provenance: {prov[1]}"
         if test.outcome == BOUNDED:
-            reasons.append(
+            notes.append(
                 "the differences are bounded at the reference's noise, as a strongly "
                 "corrected loop's are"
             )
     elif data_kind is not None:
-        kind, by = data_kind, "data"
+        kind, by, first = data_kind, "data", f"the data: {test.reason}"
     else:
         kind, by = SolutionKind.FREE, "default"
-        reasons.append(
-            "neither the recording nor the data say otherwise: assumed free-inertial "
-            "(state the kind with --ins-kind or [solution] kind)"
+        first = (
+            "default: neither the recording nor the data say otherwise, so free-inertial is "
+            "assumed (state the kind with --ins-kind or [solution] kind)"
         )
+    # the deciding reason first, then the other evidence
+    reasons = [first]
+    if prov is not None and by != "provenance":
+        reasons.append(f"provenance: {prov[0].value} ({prov[1]})")
+    if by != "data":
+        reasons.append(f"the data: {test.outcome} ({test.reason})")
+    reasons += notes
+    ev = dict(test.evidence)
     ev["data_bounded"] = float(test.outcome == BOUNDED)
     ev["data_growing"] = float(test.outcome == GROWING)
     judgement = SolutionJudgement(kind, by, tuple(reasons), ev)

@@ -112,8 +112,8 @@ def _verdict(
 
 
 def _fused_reason(solution: SolutionJudgement) -> str:
-    why = solution.reasons[0] if solution.reasons else ""
-    return f"the INS solution is GNSS-fused (decided by {solution.decided_by}: {why})"
+    why = solution.reasons[0] if solution.reasons else solution.decided_by
+    return f"the INS solution is GNSS-fused (by {why})"
 
 
 def evaluate(
