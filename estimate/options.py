@@ -45,6 +45,24 @@ class SmootherOptions:
     # measurement handling
     gate_sigma: float = 5.0  # innovation gate, in σ of the innovation, per component
     use_velocity: bool = True
+    # model fit (estimate.fit, docs/model.md "Does the model fit the flight?"): with 10⁴–10⁵
+    # updates the χ² band of the mean NIS is ±1 %, so these are engineering tolerances
+    #: variance factor (mean NIS / dof) above which inconsistency is warned about; the verdicts'
+    #: σ are multiplied by max(1, √factor) whatever it is (1.5: stated σ 22 % optimistic)
+    fit_variance_factor_tolerance: float = 1.5
+    #: variance factor (overall, of one component or one window) above which the model does not
+    #: fit the flight and no verdict may rest on it (2× the tolerance; σ 1.7× optimistic)
+    fit_max_variance_factor: float = 3.0
+    #: length of the consecutive windows of the per-window variance factors [s]
+    fit_window_s: float = 600.0
+    #: largest / smallest window factor above which the windows show structure (does not fit)
+    fit_max_window_ratio: float = 2.0
+    #: share of the measurement components the gate may reject before the model is judged not
+    #: to fit (a 5σ gate rejects 6e-7 of Gaussian data) [fraction, 0.01 = 1 %]
+    fit_max_gated_fraction: float = 0.01
+    #: largest move of a random-walk state (bias) in σ of its own random walk, |Δx̂| / (q√Δt),
+    #: beyond which it absorbs an unmodelled error (a correct model stays below ~√(2 ln n) ≈ 5)
+    fit_max_excursion_sigma: float = 8.0
     # the INS under test
     #: time constant of the INS's barometric vertical-channel loop (third order, poles at −1/τ);
     #: None: the vertical channel is modelled as free inertial

@@ -141,6 +141,9 @@ class ModelFit:
     excursions: Mapping[str, float] = field(default_factory=dict)
     fits: bool = True
     reasons: tuple[str, ...] = ()
+    #: the thresholds of the judgement (``max_variance_factor``, ``window_s`` [s],
+    #: ``max_window_ratio``, ``max_gated_fraction``, ``max_excursion_sigma`` …), for the report
+    thresholds: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
