@@ -17,7 +17,9 @@ Packing into the Estimate: ``estimate.ins3d_report``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,20 +42,24 @@ from estimate.ins3d_model import (
     POS,
     STATE_NAMES,
     VEL,
+    VerticalChannel,
+    add_vertical,
     discretise,
     llh_offset_m,
     noise_density,
     skew,
     specific_force_from_velocity,
     system_matrix,
+    vertical_noise_density,
 )
 from estimate.ins3d_report import pack_estimate
 from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
 from estimate.options import SmootherOptions
 from estimate.result import Estimate, EstimateWarning, EstimateWarningKind
 
-#: time constant of the INS's third-order baro-inertial vertical loop assumed when the options
-#: do not say [s] (a typical aircraft INS; the simulator's default)
+if TYPE_CHECKING:
+    from estimate.vertical import VerticalChoice
+
 #: prior σ of the velocity error when neither the options nor the first epoch give one [m/s]
 DEFAULT_VEL_SIGMA0_MPS = 1.0
 _CHUNK = 8192
@@ -227,36 +233,130 @@ def prepare_inputs(
     )
 
 
-def baro_tau_s(options: SmootherOptions) -> float | None:
-    """The vertical loop's time constant [s] (None: free vertical channel)."""
-    return options.baro_time_constant_s
+@dataclass(frozen=True)
+class Intervals:
+    """The INS state over each model interval (c intervals; at full rate (i−1, i], i = 1 … n−1).
+
+    ``dt_s`` (c,) [s]; ``lat_rad``, ``h_m`` (c,); ``vel_ned_mps`` (c, 3); ``C_nb`` (c, 3, 3);
+    ``fsp_ned_mps2`` (c, 3): means over the interval; ``loop_on`` (c,): share of the interval a
+    loop closed on the reference height had that height (1 = always, 0 = an outage).
+    """
+
+    dt_s: np.ndarray
+    lat_rad: np.ndarray
+    h_m: np.ndarray
+    vel_ned_mps: np.ndarray
+    C_nb: np.ndarray
+    fsp_ned_mps2: np.ndarray
+    loop_on: np.ndarray
 
 
-def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
-    """Φ, Q_d, H, R and the prior for the 16-state model (plus the residual clock states,
-    random constants: Φ = I, Q_d = 0 on their block); see the module docstring."""
-    n, k = inp.t_s.size, inp.n_states
-    k0 = N_STATES
-    Q = noise_density(
+#: a reference interval longer than this many median intervals opens a GNSS-height loop
+LOOP_OPEN_AFTER_INTERVALS = 2.5
+
+
+def intervals(inp: Inputs3d) -> Intervals:
+    """The full-rate model intervals of ``inp`` (midpoint INS state, interval-mean force)."""
+    a, b = slice(0, -1), slice(1, None)
+    dt = np.diff(inp.t_s)
+    has_h = np.isfinite(inp.z[:-1, 2])
+    on = has_h & (dt <= LOOP_OPEN_AFTER_INTERVALS * float(np.median(dt)))
+    return Intervals(
+        dt_s=dt,
+        lat_rad=0.5 * (inp.lat_rad[a] + inp.lat_rad[b]),
+        h_m=0.5 * (inp.h_m[a] + inp.h_m[b]),
+        vel_ned_mps=0.5 * (inp.vel_ned_mps[a] + inp.vel_ned_mps[b]),
+        C_nb=0.5 * (inp.C_nb[a] + inp.C_nb[b]),
+        fsp_ned_mps2=inp.fsp_ned_mps2[b],
+        loop_on=on.astype(np.float64),
+    )
+
+
+def aid_psd_m2_s(inp: Inputs3d) -> float:
+    """PSD [m²·s] of the reference height's white noise as a GNSS-height loop sees it, σ_D²·Δt
+    (median vertical position σ and median reference interval)."""
+    sig = inp.sigma[:, 2]
+    sig = sig[np.isfinite(sig)]
+    if sig.size == 0 or inp.t_s.size < 2:
+        return 0.0
+    return float(np.median(sig)) ** 2 * float(np.median(np.diff(inp.t_s)))
+
+
+def fixed_channel(options: SmootherOptions, inp: Inputs3d) -> VerticalChannel:
+    """The vertical channel the options fix without identification: ``vertical_gains`` when
+    given, else the third-order loop of ``baro_time_constant_s`` (the a-priori model of
+    ``vertical="identify"``); ``"free"``: free inertial; ``"baro"``: decoupled."""
+    kind = options.vertical
+    if kind == "free":
+        return VerticalChannel()
+    if kind == "baro":
+        return VerticalChannel(
+            decoupled=True,
+            decoupled_accel_noise_mps2_per_sqrt_hz=options.vertical_decoupled_accel_noise_mps2_per_sqrt_hz,
+        )
+    if options.vertical_gains is not None:
+        k1, k2, k3 = (float(g) for g in options.vertical_gains)
+        ch = VerticalChannel(k1, k2, k3, integrator=k3 != 0.0)
+    else:
+        ch = VerticalChannel.third_order(options.baro_time_constant_s)
+    if kind == "gnss_height":
+        ch = dataclasses.replace(ch, aid_psd_m2_s=aid_psd_m2_s(inp))
+    return ch
+
+
+def noise(options: SmootherOptions) -> np.ndarray:
+    """The continuous process-noise density Q (16, 16) of the inertial error sources."""
+    return noise_density(
         options.angle_random_walk_rad_per_sqrt_s,
         options.velocity_random_walk_mps_per_sqrt_s,
         options.gyro_bias_rw_radps_per_sqrt_s,
         options.accel_bias_rw_mps2_per_sqrt_s,
     )
-    Phi = np.zeros((n, k, k))
-    Qd = np.zeros((n, k, k))
-    Phi[:] = np.eye(k)
-    dt = np.diff(inp.t_s)
-    for c0 in range(1, n, _CHUNK):
-        c1 = min(c0 + _CHUNK, n)
-        a, b = slice(c0 - 1, c1 - 1), slice(c0, c1)  # interval (i−1, i] for i in [c0, c1)
-        lat = 0.5 * (inp.lat_rad[a] + inp.lat_rad[b])
-        h = 0.5 * (inp.h_m[a] + inp.h_m[b])
-        v = 0.5 * (inp.vel_ned_mps[a] + inp.vel_ned_mps[b])
-        C = 0.5 * (inp.C_nb[a] + inp.C_nb[b])
-        F = system_matrix(lat, h, v, C, inp.fsp_ned_mps2[b], baro_tau_s(options))
-        Phi[b, :k0, :k0], Qd[b, :k0, :k0] = discretise(F, Q, dt[c0 - 1 : c1 - 1])
 
+
+def base_system_matrices(iv: Intervals, lo: int = 0, hi: int | None = None) -> np.ndarray:
+    """The free-inertial F (c, 16, 16) over intervals ``lo:hi`` (the vertical loop not added)."""
+    s = slice(lo, hi)
+    return system_matrix(
+        iv.lat_rad[s], iv.h_m[s], iv.vel_ned_mps[s], iv.C_nb[s], iv.fsp_ned_mps2[s]
+    )
+
+
+def transitions(
+    iv: Intervals, options: SmootherOptions, vertical: VerticalChannel
+) -> tuple[np.ndarray, np.ndarray]:
+    """Φ and Q_d (c, 16, 16) over the intervals, with the vertical channel ``vertical``."""
+    c = iv.dt_s.size
+    Phi = np.empty((c, N_STATES, N_STATES))
+    Qd = np.empty((c, N_STATES, N_STATES))
+    Q = noise(options)
+    Qv = vertical_noise_density(vertical)
+    for c0 in range(0, c, _CHUNK):
+        c1 = min(c0 + _CHUNK, c)
+        on = iv.loop_on[c0:c1] if vertical.aid_psd_m2_s > 0.0 else None
+        F = add_vertical(base_system_matrices(iv, c0, c1), vertical, on)
+        Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
+        Phi[c0:c1], Qd[c0:c1] = discretise(F, Qc, iv.dt_s[c0:c1])
+    return Phi, Qd
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """The model's measurements and prior: ``z`` (n, 6) with the epoch-0 rows that set the
+    initial state NaN'd, ``H`` (n, 6, k), ``R`` (n, 6) variances (NaN where z is), ``x0`` (k,),
+    ``P0`` (k, k)."""
+
+    z: np.ndarray
+    H: np.ndarray
+    R: np.ndarray
+    x0: np.ndarray
+    P0: np.ndarray
+
+
+def measurements(inp: Inputs3d, options: SmootherOptions) -> Measurements:
+    """H, R, the prior from the first epoch's differences, and the remaining measurements."""
+    n, k = inp.t_s.size, inp.n_states
+    k0 = N_STATES
     m = len(COMPONENTS)
     H = np.zeros((n, m, k))
     H[:, 0:3, POS] = np.eye(3)
@@ -293,6 +393,29 @@ def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
     P0 = np.diag(p0)
     if inp.clock is not None:
         P0 = initial_covariance(P0, inp.clock, H[0, init_rows, k0:], init_rows)
+    return Measurements(z=z, H=H, R=np.where(np.isfinite(z), R, np.nan), x0=x0, P0=P0)
+
+
+def build_setup(
+    inp: Inputs3d, options: SmootherOptions, vertical: VerticalChannel | None = None
+) -> KalmanSetup:
+    """Φ, Q_d, H, R and the prior for the 16-state model (plus the residual clock states,
+    random constants: Φ = I, Q_d = 0 on their block); see the module docstring.
+
+    ``vertical``: the INS's vertical channel; None: :func:`fixed_channel` of the options (no
+    identification: ``estimate_3d`` identifies when the options ask for it).
+    """
+    n, k = inp.t_s.size, inp.n_states
+    k0 = N_STATES
+    ch = vertical if vertical is not None else fixed_channel(options, inp)
+    Phi = np.zeros((n, k, k))
+    Qd = np.zeros((n, k, k))
+    Phi[:] = np.eye(k)
+    if n > 1:
+        Phi[1:, :k0, :k0], Qd[1:, :k0, :k0] = transitions(intervals(inp), options, ch)
+    meas = measurements(inp, options)
+    z, H, x0, P0 = meas.z, meas.H, meas.x0, meas.P0
+    R = meas.R
     return KalmanSetup(
         state_names=inp.state_names,
         x0=x0,
@@ -309,10 +432,21 @@ def build_setup(inp: Inputs3d, options: SmootherOptions) -> KalmanSetup:
 def run_3d(
     pair: AlignedPair, options: SmootherOptions, *, clock_states: bool = True
 ) -> tuple[Inputs3d, KalmanSetup, KalmanRun]:
-    """Prepare, build and run the smoother; the pieces :func:`estimate_3d` packs."""
+    """Prepare, resolve the vertical channel (identifying it when the options ask), build and
+    run the smoother; the pieces :func:`estimate_3d` packs."""
+    inp, setup, run, _ = _run(pair, options, clock_states)
+    return inp, setup, run
+
+
+def _run(
+    pair: AlignedPair, options: SmootherOptions, clock_states: bool
+) -> tuple[Inputs3d, KalmanSetup, KalmanRun, VerticalChoice]:
+    from estimate.vertical import resolve_vertical  # vertical builds on this module
+
     inp = prepare_inputs(pair, options, with_clock=clock_states)
-    setup = build_setup(inp, options)
-    return inp, setup, filter_smooth(setup)
+    choice = resolve_vertical(inp, options)
+    setup = build_setup(inp, options, choice.channel)
+    return inp, setup, filter_smooth(setup), choice
 
 
 def estimate_3d(
@@ -323,8 +457,12 @@ def estimate_3d(
     ``clock_states``: when align estimated the clock relation, also estimate the residual clock
     offset and drift (``sources["clock_offset_residual"]`` [s], ``["clock_drift_residual"]``
     [s/s]; ``derived["clock_offset_refined"]``, ``["clock_drift_refined"]``); False takes
-    align's clock as exact (the σ then omit its uncertainty).
+    align's clock as exact (the σ then omit its uncertainty). The vertical channel is
+    ``options.vertical`` (``estimate.vertical``): ``Estimate.vertical`` records which, with the
+    identified gains; their uncertainty is in the sources' σ.
     """
+    from estimate.vertical import inflate
+
     opts = options if options is not None else SmootherOptions()
-    inp, setup, run = run_3d(pair, opts, clock_states=clock_states)
-    return pack_estimate(inp, setup, run, opts)
+    inp, setup, run, choice = _run(pair, opts, clock_states)
+    return inflate(pack_estimate(inp, setup, run, opts, vertical=choice.record), choice)

@@ -12,18 +12,28 @@ Phi-angle form (Titterton & Weston §12.3, with this φ sign)::
     φ̇  = −ω_in × φ + δω_in − C b_g
     ḃ_g = w_bg,  ḃ_a = w_ba           (random walks; the random constant is the prior)
 
-with ARW/VRW white noise entering φ and δv. Vertical channel: a third-order baro-inertial loop
-on a barometric height taken as exact (the INS's own ``h' −= c1 e``, ``v_D' += c2 e + a``,
-``a' = c3 e`` with e = h − h_baro and c1, c2, c3 = 3/τ, 3/τ², 1/τ³, poles at −1/τ), adding
-the loop integrator a as state 16::
+with ARW/VRW white noise entering φ and δv. Vertical channel (:class:`VerticalChannel`): the
+INS's own baro-inertial loop, a general linear loop on an external height taken as exact
+(the INS's ``h' −= k1 e``, ``v_D' += k2 e + a``, ``a' = k3 e`` with e = h − h_aid; in errors,
+δh = −δr_D)::
 
-    δṙ_D ∋ −c1 δr_D,   δv̇_D ∋ −c2 δr_D + a,   ȧ = −c3 δr_D
+    δṙ_D ∋ −k1 δr_D,   δv̇_D ∋ −k2 δr_D + a,   ȧ = −k3 δr_D        (a: state 16)
 
-With τ = None the vertical channel is free inertial (unstable, √(2g/R)) and a stays inert.
+free inertial: k = 0 (unstable, √(2g/R)); second order: k1 = 2ζω0, k2 = ω0², k3 = 0 (no
+integrator: a is left out of the dynamics); third order with poles at −1/τ: 3/τ, 3/τ², 1/τ³.
+GNSS-height aided (``kind="gnss_height"``): the same loop closed on a GNSS height whose white
+noise (PSD ``aid_psd_m2_s`` = σ²·Δt) enters through (k1, k2, k3) as process noise (its
+correlation with the reference's own noise is neglected). Decoupled (``decoupled=True``: a
+pure-baro vertical, or a loop the flight could not identify): δr_D, δv_D follow their own
+kinematic model (δṙ_D = δv_D, δv̇_D = white noise) and no inertial error drives them, so the
+vertical data cannot move the tilt or the body biases.
 Everything is stacked over epochs, shapes (n, 16, 16).
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -68,6 +78,69 @@ HEADING = 8  # index of φ_D
 #: longest interval the third-order series is applied to directly; longer ones are halved and
 #: the halves composed (Φ = Φ_h Φ_h, Q = Φ_h Q_h Φ_hᵀ + Q_h)
 MAX_SERIES_DT_S = 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class VerticalChannel:
+    """The INS's vertical channel as the error model needs it (see the module docstring).
+
+    Gains ``k1_per_s`` [1/s], ``k2_per_s2`` [1/s²], ``k3_per_s3`` [1/s³] of the loop on the
+    height error δr_D; ``integrator``: the loop has the integrator state a (third order; False
+    leaves state 16 inert); ``aid_psd_m2_s``: PSD of the aiding height's white noise [m²·s]
+    (GNSS-height aiding, 0 for a baro height taken as exact); ``decoupled``: the vertical errors
+    follow the kinematic model with acceleration noise density ``decoupled_accel_noise`` [(m/s²)
+    /√Hz = (m/s)/√s] instead of the inertial error equations.
+    """
+
+    k1_per_s: float = 0.0
+    k2_per_s2: float = 0.0
+    k3_per_s3: float = 0.0
+    integrator: bool = False
+    aid_psd_m2_s: float = 0.0
+    decoupled: bool = False
+    decoupled_accel_noise_mps2_per_sqrt_hz: float = 0.0
+
+    @staticmethod
+    def third_order(tau_s: float | None) -> VerticalChannel:
+        """The loop with a triple pole at −1/τ (τ [s]); ``None``: free inertial."""
+        if tau_s is None:
+            return VerticalChannel()
+        return VerticalChannel(3.0 / tau_s, 3.0 / tau_s**2, 1.0 / tau_s**3, integrator=True)
+
+    @staticmethod
+    def second_order(omega0_radps: float, zeta: float) -> VerticalChannel:
+        """The loop s² + 2ζω0 s + ω0² (no integrator)."""
+        return VerticalChannel(2.0 * zeta * omega0_radps, omega0_radps**2, 0.0)
+
+    @property
+    def gains(self) -> tuple[float, float, float]:
+        return (self.k1_per_s, self.k2_per_s2, self.k3_per_s3)
+
+    def is_free(self) -> bool:
+        return not self.decoupled and not any(self.gains) and not self.integrator
+
+
+def loop_gains(omega0_radps: float, zeta: float, pole_per_s: float) -> tuple[float, float, float]:
+    """(k1, k2, k3) of (s + p)(s² + 2ζω0 s + ω0²): [1/s], [1/s²], [1/s³]; p = 0: second order."""
+    p, w, z = pole_per_s, omega0_radps, zeta
+    return (p + 2.0 * z * w, w * w + 2.0 * z * w * p, p * w * w)
+
+
+def loop_poles(gains: tuple[float, float, float], integrator: bool) -> np.ndarray:
+    """Roots of s³ + k1 s² + k2 s + k3 (or s² + k1 s + k2 without integrator) [1/s]."""
+    k1, k2, k3 = gains
+    coeffs = [1.0, k1, k2, k3] if integrator else [1.0, k1, k2]
+    roots: np.ndarray = np.roots(coeffs)
+    return roots
+
+
+def second_order_parameters(gains: tuple[float, float, float]) -> tuple[float, float]:
+    """(ω0 [rad/s], ζ) of a second-order loop's gains (k1 = 2ζω0, k2 = ω0²); NaN when k2 ≤ 0."""
+    k1, k2, _ = gains
+    if not k2 > 0.0:
+        return math.nan, math.nan
+    w = math.sqrt(k2)
+    return w, k1 / (2.0 * w)
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -149,12 +222,14 @@ def system_matrix(
     vel_ned_mps: np.ndarray,
     C_nb: np.ndarray,
     fsp_ned_mps2: np.ndarray,
-    baro_tau_s: float | None,
+    vertical: VerticalChannel | None = None,
+    loop_on: np.ndarray | None = None,
 ) -> np.ndarray:
     """Continuous-time F (c, 16, 16) from the INS state over each interval (c epochs).
 
-    Inputs (c,), (c,), (c, 3), (c, 3, 3), (c, 3); SI units, radians; ``baro_tau_s`` [s] the
-    baro-inertial loop's time constant, None for a free vertical channel.
+    Inputs (c,), (c,), (c, 3), (c, 3, 3), (c, 3); SI units, radians; ``vertical``: the INS's
+    vertical channel (None: free inertial); ``loop_on`` (c,): share of each interval the loop
+    is closed (GNSS-height aiding through an outage opens it), None = always.
     """
     c = lat_rad.shape[0]
     R_M, R_N = radii_m(lat_rad)
@@ -200,12 +275,48 @@ def system_matrix(
     F[:, ATT, VEL] = M_v
     F[:, ATT, ATT] = -skew(w_ie + w_en)
     F[:, ATT, BG] = -C_nb
-    if baro_tau_s is not None:
-        F[:, 2, 2] -= 3.0 / baro_tau_s
-        F[:, 5, 2] -= 3.0 / baro_tau_s**2
-        F[:, 5, BARO] = 1.0
-        F[:, BARO, 2] = -1.0 / baro_tau_s**3
+    if vertical is not None:
+        add_vertical(F, vertical, loop_on)
     return F
+
+
+def add_vertical(
+    F: np.ndarray, vertical: VerticalChannel, loop_on: np.ndarray | None = None
+) -> np.ndarray:
+    """Add the vertical channel's terms to a free-inertial F (..., 16, 16), in place; returns F.
+
+    ``loop_on`` (...,) scales the gains (share of each interval the loop is closed).
+    """
+    if vertical.decoupled:
+        F[..., 5, :] = 0.0  # no inertial error reaches the vertical velocity
+        F[..., 2, :] = 0.0
+        F[..., 2, 5] = 1.0
+        return F
+    on = 1.0 if loop_on is None else loop_on
+    k1, k2, k3 = vertical.gains
+    F[..., 2, 2] -= k1 * on
+    F[..., 5, 2] -= k2 * on
+    if vertical.integrator:
+        F[..., 5, BARO] = 1.0
+        F[..., BARO, 2] = -k3 * on
+    return F
+
+
+def vertical_noise_density(vertical: VerticalChannel) -> np.ndarray:
+    """The vertical channel's own continuous process noise (16, 16), to add to
+    :func:`noise_density`'s: the aiding height's noise through the gains, or the decoupled
+    channel's acceleration noise (scaled by loop_on² where the loop is partly open)."""
+    q = np.zeros((N_STATES, N_STATES))
+    if vertical.decoupled:
+        q[5, 5] = vertical.decoupled_accel_noise_mps2_per_sqrt_hz**2
+        return q
+    if vertical.aid_psd_m2_s > 0.0:
+        g = np.zeros(N_STATES)
+        g[2], g[5] = vertical.k1_per_s, vertical.k2_per_s2
+        if vertical.integrator:
+            g[BARO] = vertical.k3_per_s3
+        q += vertical.aid_psd_m2_s * np.outer(g, g)
+    return q
 
 
 def noise_density(

@@ -40,6 +40,7 @@ from estimate.result import (
     EstimateWarning,
     EstimateWarningKind,
     SourceEstimate,
+    VerticalModel,
 )
 
 if TYPE_CHECKING:
@@ -134,9 +135,14 @@ def heading_rate_coefficients(inp: Inputs3d) -> np.ndarray:
 
 
 def pack_estimate(
-    inp: Inputs3d, setup: KalmanSetup, run: KalmanRun, options: SmootherOptions
+    inp: Inputs3d,
+    setup: KalmanSetup,
+    run: KalmanRun,
+    options: SmootherOptions,
+    vertical: VerticalModel | None = None,
 ) -> Estimate:
-    """The full Estimate of one ``3d`` run (see ``estimate/result.py`` for each field)."""
+    """The full Estimate of one ``3d`` run (see ``estimate/result.py`` for each field);
+    ``vertical``: the vertical-channel model used (``estimate.vertical``)."""
     T = float(inp.t_s[-1])
     warnings = list(inp.warnings)
     names, A = _mean_rows(inp)
@@ -263,4 +269,5 @@ def pack_estimate(
         derived=derived,
         residual_rms=resid,
         warnings=tuple(warnings),
+        vertical=vertical,
     )

@@ -1,8 +1,9 @@
 """The Kalman engine: one forward filter and one Rauch-Tung-Striebel smoother over a linear model.
 
 Everything sequential in the estimator happens here (STYLE §9): the forward filter and the RTS
-pass in :func:`filter_smooth`, and the cross-epoch covariance recursion of
-:func:`smoothed_mean` (flight means with their exact σ). The models
+pass in :func:`filter_smooth`, the cross-epoch covariance recursion of :func:`smoothed_mean`
+(flight means with their exact σ), and the innovation log-likelihood of many candidate models
+at once, :func:`log_likelihood` (the vertical loop's identification, ``estimate.vertical``). The models
 (``estimate.ins3d``, ``estimate.channel``) build their transition matrices, noise and measurements
 as stacked arrays and hand them over in a :class:`KalmanSetup`.
 
@@ -26,6 +27,7 @@ The engine is plain numpy/LAPACK. filterpy's ``KalmanFilter`` gives the same num
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -282,3 +284,62 @@ def smoothed_mean(
             cross += U @ run.P_smooth[j] @ A3[j].T
     cov = (cov + cross + cross.T) / (n * n)
     return y_mean, 0.5 * (cov + cov.T)
+
+
+def log_likelihood(
+    Phi: np.ndarray,
+    Qd: np.ndarray,
+    x0: np.ndarray,
+    P0: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray,
+    R: np.ndarray,
+) -> np.ndarray:
+    """Innovation log-likelihood ln p(z₁ … zₙ) of ``b`` linear-Gaussian models at once.
+
+    The models share the measurements ``z`` (n, m) (NaN = missing), ``H`` (n, m, k), ``R``
+    (n, m) and the prior ``x0`` (k,), ``P0`` (k, k); they differ in ``Phi`` and ``Qd``
+    (b, n, k, k), epoch 0 ignored as in :class:`KalmanSetup`. Forward filter only, no gate (every
+    candidate model is judged on every measurement; a gate would let a wrong model discard the
+    data that refute it), Joseph-form updates. Returns (b,): Σᵢ −½ (νᵢᵀ Sᵢ⁻¹ νᵢ + ln det 2πSᵢ).
+    Raises :class:`EstimationError` when an innovation covariance is not positive definite.
+    """
+    b, n, k, _ = Phi.shape
+    avail = np.isfinite(z)
+    x = np.broadcast_to(np.asarray(x0, dtype=np.float64), (b, k)).copy()
+    P = np.broadcast_to(0.5 * (P0 + P0.T), (b, k, k)).copy()
+    ll = np.zeros(b)
+    eye = np.eye(k)
+    log_2pi = math.log(2.0 * math.pi)
+    # --- the one sequential loop of the likelihood ---
+    for i in range(n):
+        if i > 0:
+            F = Phi[:, i]
+            x = np.einsum("bij,bj->bi", F, x)
+            P = F @ P @ np.swapaxes(F, 1, 2) + Qd[:, i]
+        idx = np.flatnonzero(avail[i])
+        if not idx.size:
+            continue
+        Hi, zi, Ri = H[i, idx], z[i, idx], R[i, idx]
+        PHt = P @ Hi.T  # (b, k, a)
+        S = Hi @ PHt
+        S += np.diag(Ri)
+        try:
+            L = np.linalg.cholesky(S)
+        except np.linalg.LinAlgError as err:
+            raise EstimationError(
+                "innovation covariance lost positive definiteness (likelihood)", epoch=i
+            ) from err
+        Sinv = np.linalg.inv(S)
+        nu = zi - x @ Hi.T  # (b, a)
+        K = PHt @ Sinv  # (b, k, a)
+        ll -= 0.5 * (
+            np.einsum("ba,bac,bc->b", nu, Sinv, nu)
+            + 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
+            + idx.size * log_2pi
+        )
+        x = x + np.einsum("bka,ba->bk", K, nu)
+        IKH = eye - K @ Hi
+        P = IKH @ P @ np.swapaxes(IKH, 1, 2) + (K * Ri) @ np.swapaxes(K, 1, 2)
+        P = 0.5 * (P + np.swapaxes(P, 1, 2))
+    return ll

@@ -64,6 +64,27 @@ class SmootherOptions:
     #: beyond which it absorbs an unmodelled error (a correct model stays below ~√(2 ln n) ≈ 5)
     fit_max_excursion_sigma: float = 8.0
     # the INS under test
-    #: time constant of the INS's barometric vertical-channel loop (third order, poles at −1/τ);
-    #: None: the vertical channel is modelled as free inertial
+    #: time constant of the INS's barometric vertical-channel loop (third order, poles at −1/τ)
+    #: used by ``vertical="loop"`` when ``vertical_gains`` is None (None there: free inertial),
+    #: and one of the starting points of the identification
     baro_time_constant_s: float | None = 100.0
+    #: the INS's vertical channel (docs/model.md, "The vertical channel"): ``"identify"`` (the
+    #: loop's gains by maximum likelihood from the flight; for an unknown INS), ``"loop"`` (a
+    #: baro-inertial loop with ``vertical_gains``, else the third-order loop of
+    #: ``baro_time_constant_s``), ``"free"`` (free inertial; short flights), ``"gnss_height"``
+    #: (a loop closed on a GNSS height: ``vertical_gains``, else identified), ``"baro"`` (a pure
+    #: barometric height: the vertical errors are decoupled from the inertial ones)
+    vertical: str = "identify"
+    #: (k1 [1/s], k2 [1/s²], k3 [1/s³]) of the loop δṙ_D −= k1 δr_D, δv̇_D += −k2 δr_D + a,
+    #: ȧ = −k3 δr_D, as the INS manufacturer states them (k3 = 0: second order, no integrator)
+    vertical_gains: tuple[float, float, float] | None = None
+    #: identification: number of block-averaged epochs its likelihood is evaluated on
+    vertical_identify_epochs: int = 400
+    #: identification: longest block of reference epochs averaged into one of those [s]
+    vertical_identify_max_block_s: float = 10.0
+    #: identification: largest relative 1σ of ω0, ζ (and the real pole) for the loop to count
+    #: as identified; beyond it the vertical is decoupled and accel_bias_z weakly observable
+    vertical_identify_max_rel_sigma: float = 0.3
+    #: decoupled vertical (``"baro"``, or a loop the flight cannot identify): white acceleration
+    #: noise driving the vertical velocity error [(m/s²)/√Hz = (m/s)/√s]
+    vertical_decoupled_accel_noise_mps2_per_sqrt_hz: float = 1e-3

@@ -168,6 +168,17 @@ class VerticalModel:
     sigma_k3_per_s3: float = math.nan
     identifiable: bool = True
     description: str = ""
+    #: loop order: 0 free, 2 (no integrator), 3 (with the integrator a); -1 not a loop
+    order: int = -1
+    #: a second-order loop's natural frequency [rad/s] and damping with 1σ (NaN otherwise)
+    omega0_radps: float = math.nan
+    zeta: float = math.nan
+    sigma_omega0_radps: float = math.nan
+    sigma_zeta: float = math.nan
+    #: the part of accel_bias_z's σ [m/s²] that comes from the identified gains' uncertainty
+    accel_bias_z_gain_sigma_mps2: float = 0.0
+    #: identification: candidate -> BIC-penalised ln L ("free", "order 2", "order 3")
+    candidates: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
