@@ -15,6 +15,8 @@ from sim.errors import SimConfigError
 
 PROFILES = ("an148", "straight", "racetrack")
 MODES = ("free", "corrected", "fused")
+VERTICAL_AIDING = ("baro", "gnss", "none")
+VERTICAL_LOOP_ORDERS = (2, 3)
 
 Vec3 = tuple[float, float, float]
 
@@ -69,8 +71,17 @@ class SimConfig:
     mode: str = "free"
     omega0_radps: float | None = None  # corrected: triple pole at −ω0; None: 0.01·ω_s
     gains: tuple[float, float, float] | None = None  # corrected: explicit (K1, K2, K3)
-    baro_time_constant_s: float = 100.0  # free: third-order baro loop, poles at −1/τ
+    baro_time_constant_s: float = 100.0  # third-order vertical loop: poles at −1/τ [s]
     baro_noise_m: float = 0.0  # 1σ white noise on the barometric altitude
+    # the INS's vertical channel: h' −= k1 e, v_D' += k2 e + a, a' = k3 e, e = h − h_aid
+    #: the height the loop is closed on: "baro" (barometric height), "gnss" (the reference
+    #: fixes' height at the INS, held between fixes, the loop open after 2 missed fixes),
+    #: "none" (free-inertial vertical: only for short flights, it diverges as e^(t/570 s))
+    vertical_aiding: str = "baro"
+    #: 3: k = 3/τ, 3/τ², 1/τ³ (τ = baro_time_constant_s); 2: k = 2ζω0, ω0², 0 (no integrator)
+    vertical_loop_order: int = 3
+    vertical_omega0_radps: float = 0.02  # second-order loop: natural frequency
+    vertical_zeta: float = 0.707  # second-order loop: damping ratio
     initial_tilt_arcsec: tuple[float, float] = (0.0, 0.0)  # INS − truth tilt N, E at start
     initial_heading_error_deg: float = 0.0
     # --- recorder clocks ----------------------------------------------------------------------
@@ -88,6 +99,17 @@ class SimConfig:
     @property
     def imu_per_gnss(self) -> int:
         return round(self.imu_rate_hz / self.gnss_rate_hz)
+
+    @property
+    def vertical_gains(self) -> tuple[float, float, float]:
+        """The vertical loop's (k1 [1/s], k2 [1/s²], k3 [1/s³]); zeros when free inertial."""
+        if self.vertical_aiding == "none":
+            return (0.0, 0.0, 0.0)
+        if self.vertical_loop_order == 2:
+            w, z = self.vertical_omega0_radps, self.vertical_zeta
+            return (2.0 * z * w, w * w, 0.0)
+        tau = self.baro_time_constant_s
+        return (3.0 / tau, 3.0 / tau**2, 1.0 / tau**3)
 
     def without_errors(self) -> SimConfig:
         """This configuration with perfect sensors, Earth model, initial state and reference."""
@@ -144,6 +166,17 @@ def check(cfg: SimConfig) -> None:
     for name in non_negative:
         if not getattr(cfg, name) >= 0:
             raise SimConfigError(name, f"must not be negative, got {getattr(cfg, name)}")
+    if cfg.vertical_aiding not in VERTICAL_AIDING:
+        raise SimConfigError(
+            "vertical_aiding", f"{cfg.vertical_aiding!r} is not one of {', '.join(VERTICAL_AIDING)}"
+        )
+    if cfg.vertical_loop_order not in VERTICAL_LOOP_ORDERS:
+        raise SimConfigError(
+            "vertical_loop_order", f"must be 2 or 3, got {cfg.vertical_loop_order}"
+        )
+    for name in ("vertical_omega0_radps", "vertical_zeta"):
+        if not getattr(cfg, name) > 0:
+            raise SimConfigError(name, f"must be positive, got {getattr(cfg, name)}")
     if cfg.omega0_radps is not None and not cfg.omega0_radps > 0:
         raise SimConfigError("omega0_radps", f"must be positive, got {cfg.omega0_radps}")
     for name in ("ins_rate_hz", "gnss_rate_hz"):

@@ -82,6 +82,7 @@ def simulate(cfg: SimConfig, progress: Callable[[int], None] | None = None) -> S
     )
     q0 = rotation.multiply(rotation.from_rotvec(-tilt0), q_true[0])
     baro = alt + rng_for(cfg.seed, STREAM_BARO).normal(0.0, cfg.baro_noise_m, alt.shape)
+    aid = vertical_aid(cfg, baro, fixes, q_true)
     gains = _gains(cfg, lat0, alt)
     aiding = None
     if cfg.mode == "corrected":
@@ -97,7 +98,7 @@ def simulate(cfg: SimConfig, progress: Callable[[int], None] | None = None) -> S
     every = cfg.imu_per_ins
     state = run(
         m_th, m_v, dt, lat0, lon0, kin.alt0_m, kin.vel_ned_mps[0], q0, every,
-        baro_alt_m=baro, baro_time_constant_s=cfg.baro_time_constant_s,
+        baro_alt_m=aid, vertical_gains=cfg.vertical_gains,
         radius_error_m=cfg.radius_error_m, gravity_error_mps2=cfg.gravity_error_mps2,
         aiding=aiding, progress=progress,
     )  # fmt: skip
@@ -161,6 +162,36 @@ def simulate(cfg: SimConfig, progress: Callable[[int], None] | None = None) -> S
     injected = _injected(cfg, errors, gains, tilt0, t0_gps, n, fixes)
     truth = SimTruth(injected, err, clock, traj)
     return SimFlight(cfg, ins_log, gnss_log, combined, truth)
+
+
+#: a GNSS-height loop opens after this many fix intervals without a fix
+GNSS_LOOP_HOLD_FIXES = 2
+
+
+def vertical_aid(
+    cfg: SimConfig, baro_alt_m: np.ndarray, fixes: GnssFixes, q_true: np.ndarray
+) -> np.ndarray | None:
+    """The height the INS's vertical loop is closed on at each IMU step, (N + 1,) [m].
+
+    ``"baro"``: the barometric height; ``"gnss"``: the last fix's height at the INS (antenna
+    height plus the lever arm's down component, noise included), held for
+    :data:`GNSS_LOOP_HOLD_FIXES` fix intervals, NaN (loop open) beyond and before the first fix;
+    ``"none"``: None (free inertial).
+    """
+    if cfg.vertical_aiding == "none":
+        return None
+    if cfg.vertical_aiding == "baro":
+        return baro_alt_m
+    n1 = baro_alt_m.shape[0]
+    lever = np.broadcast_to(np.asarray(cfg.lever_arm_b_m, dtype=np.float64), (fixes.k.size, 3))
+    at_ins = fixes.alt_m + rotation.rotate(q_true[fixes.k], lever)[:, 2]
+    steps = np.arange(n1)
+    j = np.searchsorted(fixes.k, steps, side="right") - 1
+    jj = np.maximum(j, 0)
+    held = at_ins[jj] if fixes.k.size else np.full(n1, np.nan)
+    stale = (j < 0) | (steps - fixes.k[jj] > GNSS_LOOP_HOLD_FIXES * cfg.imu_per_gnss)
+    out: np.ndarray = np.where(stale, np.nan, held)
+    return out
 
 
 def _gains(cfg: SimConfig, lat0: float, alt: np.ndarray) -> tuple[float, float, float]:
@@ -262,6 +293,7 @@ def _injected(
         "gravity_error_mps2": cfg.gravity_error_mps2,
         "initial_tilt_ned_rad": tilt0.tolist(),
         "mode": cfg.mode,
+        "vertical": _vertical_truth(cfg),
         "gains_k1_per_s_k2_per_m_k3_per_s": list(gains),
         "gnss_sigma_pos_ned_m": [cfg.gnss_sigma_h_m, cfg.gnss_sigma_h_m, cfg.gnss_sigma_v_m],
         "gnss_sigma_vel_ned_mps": [cfg.gnss_sigma_vel_mps] * 3,
@@ -272,3 +304,23 @@ def _injected(
         "altitude_datum": AltitudeDatum.ELLIPSOID.value,
         "tilt_definition": "C_nb(INS) = (I - [tilt x]) C_nb(true); tilt_d = -(yaw_INS - yaw_true)",
     }
+
+
+def _vertical_truth(cfg: SimConfig) -> dict[str, object]:
+    """The INS's vertical loop as simulated (truth.json ``vertical``), units in the keys."""
+    k1, k2, k3 = cfg.vertical_gains
+    doc: dict[str, object] = {
+        "aiding": cfg.vertical_aiding,
+        "k1_per_s": k1,
+        "k2_per_s2": k2,
+        "k3_per_s3": k3,
+        "convention": "e = h - h_aid; h' -= k1 e; v_D' += k2 e + a; a' = k3 e",
+    }
+    if cfg.vertical_aiding == "none":
+        doc["loop_order"] = 0
+    elif cfg.vertical_loop_order == 2:
+        doc |= {"loop_order": 2, "omega0_radps": cfg.vertical_omega0_radps}
+        doc["zeta"] = cfg.vertical_zeta
+    else:
+        doc |= {"loop_order": 3, "time_constant_s": cfg.baro_time_constant_s}
+    return doc

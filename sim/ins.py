@@ -9,7 +9,9 @@ A_k, velocity and position in plain scalar arithmetic (about 4 µs per IMU step)
 rotation is applied in two halves, so that the velocity increment is rotated with the
 mid-step attitude q(−ω_in dt/2) ⊗ q_k ⊗ q(Δθ_k/2) (:mod:`sim.strapdown`).
 
-Vertical channel: a third-order barometric loop (poles at −1/τ) on the given baro altitude.
+Vertical channel: a linear loop on an aiding height h_aid (barometric, or GNSS held between
+fixes): with e = h − h_aid, h' −= k1 e, v_D' += k2 e + a, a' = k3 e (third order with poles at
+−1/τ: k = 3/τ, 3/τ², 1/τ³; second order: 2ζω0, ω0², 0), open (free inertial) where h_aid is NaN.
 Horizontal channels: free-inertial, or ("corrected") the paper's loop on the GNSS reference:
 v' += −K1 δv, nav-frame rate ω_c = (−K2 δv_E, K2 δv_N, 0), position' += −K3 δp, with
 δ = INS − GNSS (lever arm compensated) evaluated at each GNSS epoch and held until the next.
@@ -70,6 +72,7 @@ def run(
     *,
     baro_alt_m: np.ndarray | None = None,
     baro_time_constant_s: float = 100.0,
+    vertical_gains: tuple[float, float, float] | None = None,
     radius_error_m: float = 0.0,
     gravity_error_mps2: float = 0.0,
     aiding: GnssAiding | None = None,
@@ -77,8 +80,10 @@ def run(
 ) -> InsState:
     """Integrate the increments Δθ, Δv (N, 3) from the initial state; output every M steps.
 
-    ``baro_alt_m`` (N + 1,) is the barometric height at each step (``None``: free vertical
-    channel). Returns the state at steps 0, M, 2M, … ≤ N.
+    ``baro_alt_m`` (N + 1,) is the aiding height at each step [m] (NaN: the loop is open at that
+    step; ``None``: free vertical channel); ``vertical_gains`` (k1 [1/s], k2 [1/s²], k3 [1/s³])
+    the loop's gains, None: third order from ``baro_time_constant_s`` [s].
+    Returns the state at steps 0, M, 2M, … ≤ N.
     """
     n = dtheta.shape[0]
     b_cum = rotation.cumulative_product(rotation.from_rotvec(dtheta))
@@ -100,8 +105,10 @@ def run(
     fmf = 1.0 + earth.F + earth.WGS84_M
     f2 = 2.0 * earth.F
     d_r, d_g = radius_error_m, gravity_error_mps2
-    tau = baro_time_constant_s
-    c1, c2, c3 = 3.0 / tau, 3.0 / tau**2, 1.0 / tau**3
+    if vertical_gains is None:
+        tau = baro_time_constant_s
+        vertical_gains = (3.0 / tau, 3.0 / tau**2, 1.0 / tau**3)
+    c1, c2, c3 = (float(c) for c in vertical_gains)
     acc_b = 0.0
     # corrected mode: held correction rates, next aiding epoch
     cvn = cve = cwn = cwe = cpn = cpe = 0.0
@@ -180,7 +187,7 @@ def run(
             ve1 = ve + dve - (wd * vn - wn * vd) * dt_s + cve * dt_s
             vd1 = vd + dvd + (g - (wn * ve - we * vn)) * dt_s
             dh = -0.5 * (vd + vd1) * dt_s
-            if baro is not None:
+            if baro is not None and baro[k] == baro[k]:  # NaN: loop open
                 e = h - baro[k]
                 dh -= c1 * e * dt_s
                 vd1 += (c2 * e + acc_b) * dt_s

@@ -23,7 +23,7 @@ from tqdm import tqdm
 from ingest.registry import FORMATS
 from sim import SimConfig, n_imu_steps, write_flight
 from sim import simulate as run_simulation
-from sim.config import MODES, PROFILES
+from sim.config import MODES, PROFILES, VERTICAL_AIDING
 
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*([smh]?)\s*$")
 _UNIT_S = {"": 1.0, "s": 1.0, "m": 60.0, "h": 3600.0}
@@ -94,6 +94,25 @@ def _size(path: Path) -> int:
 @click.option("--no-imu", is_flag=True, help="Leave the raw IMU stream out of the files.")
 @click.option("--mode", type=click.Choice(MODES), default="free", show_default=True)
 @click.option("--omega0", type=float, default=None, help="Corrected mode: loop pole ω0 [rad/s].")
+@click.option(
+    "--vertical-aiding",
+    type=click.Choice(VERTICAL_AIDING),
+    default="baro",
+    show_default=True,
+    help="Height the INS's vertical loop is closed on (none: free inertial).",
+)
+@click.option(
+    "--vertical-order",
+    type=click.Choice(["2", "3"]),
+    default="3",
+    show_default=True,
+    help="Vertical loop order: 3 (poles at −1/τ) or 2 (ω0, ζ).",
+)
+@click.option("--baro-tau", type=float, default=100.0, show_default=True, help="3rd order: τ [s]")
+@click.option(
+    "--vertical-omega0", type=float, default=0.02, show_default=True, help="2nd order: ω0 [rad/s]"
+)
+@click.option("--vertical-zeta", type=float, default=0.707, show_default=True, help="2nd order: ζ")
 @click.option("--imu-rate", type=float, default=100.0, show_default=True, help="Hz")
 @click.option("--ins-rate", type=float, default=50.0, show_default=True, help="Hz")
 @click.option("--gnss-rate", type=float, default=5.0, show_default=True, help="Hz")
@@ -156,6 +175,11 @@ def config_from_options(opt: dict[str, Any]) -> SimConfig:
         "seed": opt["seed"],
         "mode": opt["mode"],
         "omega0_radps": opt["omega0"],
+        "vertical_aiding": opt["vertical_aiding"],
+        "vertical_loop_order": int(opt["vertical_order"]),
+        "baro_time_constant_s": opt["baro_tau"],
+        "vertical_omega0_radps": opt["vertical_omega0"],
+        "vertical_zeta": opt["vertical_zeta"],
         "imu_rate_hz": opt["imu_rate"],
         "ins_rate_hz": opt["ins_rate"],
         "gnss_rate_hz": opt["gnss_rate"],
