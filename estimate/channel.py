@@ -44,6 +44,7 @@ from estimate.evidence import (
     separation,
     smoothed_residual_rms,
 )
+from estimate.fit import fit_warnings, judge_fit
 from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth, smoothed_mean
 from estimate.loop import FREE_INERTIAL, Gains
 from estimate.options import SmootherOptions
@@ -289,11 +290,9 @@ def _pack(
         )))  # fmt: skip
 
     cons = consistency(run, options.gate_sigma)
-    if cons.verdict not in ("consistent", "no updates"):
-        warnings.append(EstimateWarning(EstimateWarningKind.INCONSISTENT, (
-            f"mean NIS {cons.nis_mean:.3g} outside its 95 % band [{cons.lower:.3g}, "
-            f"{cons.upper:.3g}] over {cons.n_updates} updates: {cons.verdict}"
-        )))  # fmt: skip
+    # inconsistency and mismatch from the fit statistics (estimate.fit), not the χ² band
+    fit = judge_fit(run, setup, t_s - t_s[0], COMPONENTS, options)
+    warnings += fit_warnings(fit)
     if run.n_rejected:
         warnings.append(EstimateWarning(
             EstimateWarningKind.OUTLIERS,
@@ -324,6 +323,7 @@ def _pack(
         confounds=tuple(confounds),
         residual_rms=residual,
         warnings=tuple(warnings),
+        fit=fit,
     )
 
 

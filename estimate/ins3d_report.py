@@ -22,6 +22,7 @@ from estimate.evidence import (
     separation,
     smoothed_residual_rms,
 )
+from estimate.fit import fit_warnings, judge_fit
 from estimate.ins3d_clock import clock_sources
 from estimate.ins3d_model import (
     ATT,
@@ -48,8 +49,6 @@ if TYPE_CHECKING:
 
 #: |ρ| at or above which two quantities are reported as confounded
 CONFOUND_RHO = 0.8
-#: mean NIS above this multiple of its expectation is a model mismatch, not mere inconsistency
-MISMATCH_NIS_RATIO = 3.0
 #: observability ratio (posterior/prior σ) above which a source is reported as weakly observed
 WEAK_OBSERVABILITY = 0.8
 
@@ -221,25 +220,10 @@ def pack_estimate(
                 f"{options.gate_sigma:g}σ innovation gate",
             )
         )
-    if cons.verdict in ("optimistic", "pessimistic"):
-        warnings.append(
-            EstimateWarning(
-                EstimateWarningKind.INCONSISTENT,
-                f"mean NIS {cons.nis_mean:.3f} outside its 95 % band "
-                f"[{cons.lower:.3f}, {cons.upper:.3f}]: the stated accuracies look {cons.verdict}",
-            )
-        )
-    expected = float(np.mean(run.dof[run.dof > 0])) if cons.n_updates else math.nan
-    if cons.n_updates and cons.nis_mean > MISMATCH_NIS_RATIO * expected:
-        warnings.append(
-            EstimateWarning(
-                EstimateWarningKind.MODEL_MISMATCH,
-                f"mean NIS {cons.nis_mean:.1f} is over {MISMATCH_NIS_RATIO:g}× its expected "
-                f"{expected:.1f}: the INS errors do not follow the free-inertial error model "
-                "(e.g. the log's navigation solution is itself GNSS-aided, or the reference "
-                "accuracies are far too small); the estimates are not trustworthy",
-            )
-        )
+    # inconsistency and model mismatch from the fit statistics (estimate.fit), not from the
+    # χ² band of the mean NIS (±1 % over 10⁴ updates: it trips on any small unmodelled effect)
+    fit = judge_fit(run, setup, inp.t_s, COMPONENTS, options)
+    warnings += fit_warnings(fit)
     observability = {name: src.observability for name, src in sources.items()}
     observability |= {name: src.observability for name, src in derived.items()}
     for name, src in sources.items():
@@ -269,5 +253,6 @@ def pack_estimate(
         derived=derived,
         residual_rms=resid,
         warnings=tuple(warnings),
+        fit=fit,
         vertical=vertical,
     )

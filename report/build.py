@@ -325,5 +325,20 @@ def build_report(
         fit=fit,
         fit_source=fit_source,
         vertical=headline.vertical,
-        overall_reason=overall_reason(verdicts, headline.solution),
+        overall_reason=_overall_reason(verdicts, headline.solution, warnings),
     )
+
+
+def _overall_reason(
+    verdicts: Sequence[Verdict], solution: SolutionJudgement | None, warnings: list[ReportWarning]
+) -> str:
+    """The overall reason; it says so when the user's statement of the INS kind overrode
+    strong evidence (a ``solution_kind`` warning)."""
+    text = overall_reason(verdicts, solution)
+    against = [w for w in warnings if w.kind == "solution_kind"]
+    if solution is not None and solution.decided_by == "user" and against:
+        text += (
+            f"; the INS was judged as {solution.kind} because the user stated it, against "
+            f"{len(against)} piece(s) of evidence (see the solution_kind warnings)"
+        )
+    return text
