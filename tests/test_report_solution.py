@@ -18,6 +18,7 @@ from ingest.units import DEG_PER_H_TO_RAD_PER_S
 from navcert.pipeline import summary_text
 from report.build import Report, build_report, inputs_from_sources
 from report.criteria import load_criteria, parse_criteria
+from report.errors import ConfigError
 from report.jsonout import REQUIRED_KEYS, report_dict
 from report.outputs import render_outputs
 from report.verdicts import (
@@ -203,3 +204,21 @@ def test_without_a_model_fit_the_mean_nis_gives_the_factor() -> None:
     d = report_dict(r)
     assert d["model_fit"]["source"] == "mean NIS" and d["solution"] is None
     assert d["overall"] in ("pass", "fail", "inconclusive")
+
+
+def test_criteria_file_states_the_kind_and_the_data_test_thresholds() -> None:
+    base = {"ins_class": {"gyro_drift": "0.01 deg/h"}}
+    c = parse_criteria({**base, "solution": {"kind": "fused", "min_duration": "5 min"}}, "c.toml")
+    assert c.solution.stated == "fused" and "c.toml" in c.solution.stated_by
+    assert c.solution.min_duration_s == 300.0 and c.solution.bounded_rms_ratio == 3.0
+    assert load_criteria().solution.stated is None  # the default file judges it
+    assert load_criteria().solution.min_duration_s == 900.0
+    for bad, match in (
+        ({"kind": "ekf"}, r"key 'solution.kind': 'ekf' is not one of free, corrected, fused"),
+        ({"bounded_rms_ratio": -1.0}, r"solution.bounded_rms_ratio': must be positive"),
+        ({"min_duration": 900}, r"solution.min_duration': expected a string"),
+        ({"window": "5 m"}, r"solution.window'.*dimension length"),
+        ({"speed": 1}, r"solution.speed': unknown key"),
+    ):
+        with pytest.raises(ConfigError, match=match):
+            parse_criteria({**base, "solution": bad}, "c.toml")
