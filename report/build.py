@@ -22,6 +22,7 @@ from estimate.result import (
     Estimate,
     ModelFit,
     SolutionJudgement,
+    SolutionKind,
     SourceEstimate,
     VerticalModel,
 )
@@ -266,6 +267,18 @@ def build_report(
     w_clock = None if CLOCK_RESIDUAL in headline.sources else clock_warning(pair)
     if w_clock is not None:
         warnings.append(w_clock)
+    sol = headline.solution
+    if sol is not None and sol.kind == SolutionKind.CORRECTED and criteria.loop.kind == "free":
+        warnings.append(
+            ReportWarning(
+                "report",
+                "solution_kind",
+                "the INS solution is corrected (the paper's loop), but the criteria's [loop] "
+                "is free inertial: the predicted contributions assume an unaided INS, and the "
+                f"{headline.model} model's horizontal channels are free inertial; give the "
+                "loop's gains in [loop] (kind = 'gains' or 'designed')",
+            )
+        )
     fit, fit_source = fit_of(headline)
     w_fit = fit_warning(fit, headline.model)
     # consistent: the variance factor within its tolerance (require_consistent uses it)

@@ -222,3 +222,12 @@ def test_criteria_file_states_the_kind_and_the_data_test_thresholds() -> None:
     ):
         with pytest.raises(ConfigError, match=match):
             parse_criteria({**base, "solution": bad}, "c.toml")
+
+
+def test_a_corrected_solution_is_judged_and_the_loop_mismatch_warned() -> None:
+    corrected = SolutionJudgement(SolutionKind.CORRECTED, "user", ("the user's statement",))
+    r = _report(corrected, _fit())
+    assert NOT_APPLICABLE not in {v.result for v in r.verdicts}
+    w = [x for x in r.warnings if x.kind == "solution_kind"]
+    assert len(w) == 1 and "[loop] is free inertial" in w[0].message
+    assert not [x for x in _report(FREE, _fit()).warnings if x.kind == "solution_kind"]
