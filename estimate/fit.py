@@ -298,10 +298,11 @@ def fit_thresholds(options: SmootherOptions) -> dict[str, float]:
 def fit_warnings(fit: ModelFit) -> list[EstimateWarning]:
     """The warnings a :class:`ModelFit` calls for.
 
-    INCONSISTENT only when the variance factor exceeds its tolerance or the window factors
-    show structure (a window above the tolerance, or the largest/smallest window factor above
-    ``max_window_ratio``): not for the χ² band of the mean NIS, which 10⁴ updates narrow to
-    ±1 %. MODEL_MISMATCH once per reason the model does not fit.
+    INCONSISTENT only when the variance factor (overall or of a component) exceeds its
+    tolerance or the window factors show structure (a window above the tolerance, or the
+    largest/smallest window factor above ``max_window_ratio``): not for the χ² band of the
+    mean NIS, which 10⁴ updates narrow to ±1 %. MODEL_MISMATCH once per reason the model does
+    not fit.
     """
     out: list[EstimateWarning] = []
     f, tol = fit.variance_factor, fit.tolerance
@@ -310,6 +311,10 @@ def fit_warnings(fit: ModelFit) -> list[EstimateWarning]:
         parts.append(
             f"the variance factor (mean NIS / dof) is {f:.3g}, above its tolerance {tol:g}"
         )
+    high = {c: v for c, v in fit.by_component.items() if v > tol}
+    if high:
+        listed = ", ".join(f"{c} {v:.3g}" for c, v in high.items())
+        parts.append(f"per component {listed} (tolerance {tol:g})")
     ext = window_extremes(fit.window_factors)
     if ext is not None:
         hi, lo, ratio = ext

@@ -231,5 +231,9 @@ def test_warnings_only_above_tolerance_or_with_structure() -> None:
     local = replace(quiet, window_factors=(1.0, 1.7, 1.0))
     (w,) = fit_warnings(local)
     assert w.kind is EstimateWarningKind.INCONSISTENT and "window from 600 s" in w.message
+    vertical = replace(quiet, by_component={"dpos_n_m": 1.02, "dpos_d_m": 2.76})
+    (w,) = fit_warnings(vertical)
+    assert w.kind is EstimateWarningKind.INCONSISTENT and "dpos_d_m 2.76" in w.message
+    assert "dpos_n_m" not in w.message
     bad = replace(quiet, fits=False, reasons=("a", "b"))
     assert [w.kind for w in fit_warnings(bad)] == [EstimateWarningKind.MODEL_MISMATCH] * 2
