@@ -17,8 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: finite-difference step of the quadratic fit [ln units, i.e. relative]
+#: largest and smallest finite-difference step of the quadratic fit [ln units, i.e. relative];
+#: between them the step follows the current curvature, one σ per parameter (1/√−H_ii), so that
+#: the fit stays inside the quadratic region of a sharp likelihood
 FD_STEP = 0.05
+FD_STEP_MIN = 1e-3
 #: trust-region radius of the first Newton step [ln units]
 RADIUS0 = 0.7
 #: batched passes of the Newton iteration at most
@@ -29,25 +32,25 @@ PRED_TOL = 0.02
 MODEL_MARGIN = 3.0
 
 
-def design(theta: np.ndarray, h: float) -> np.ndarray:
-    """Centre, ±h on each axis, +h on each pair: (1 + 2p + p(p−1)/2, p) points."""
+def design(theta: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Centre, ±h_i on each axis, +(h_i, h_j) on each pair: (1 + 2p + p(p−1)/2, p) points."""
     p = theta.size
     pts = [theta.copy()]
     for i in range(p):
         for s in (1.0, -1.0):
             q = theta.copy()
-            q[i] += s * h
+            q[i] += s * h[i]
             pts.append(q)
     for i in range(p):
         for j in range(i + 1, p):
             q = theta.copy()
-            q[i] += h
-            q[j] += h
+            q[i] += h[i]
+            q[j] += h[j]
             pts.append(q)
     return np.array(pts)
 
 
-def quadratic(f: np.ndarray, p: int, h: float) -> tuple[float, np.ndarray, np.ndarray]:
+def quadratic(f: np.ndarray, p: int, h: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """(f0, gradient, Hessian) from the values at :func:`_design`'s points."""
     f0 = float(f[0])
     plus, minus = f[1 : 1 + 2 * p : 2], f[2 : 2 + 2 * p : 2]
@@ -56,7 +59,7 @@ def quadratic(f: np.ndarray, p: int, h: float) -> tuple[float, np.ndarray, np.nd
     q = 1 + 2 * p
     for i in range(p):
         for j in range(i + 1, p):
-            H[i, j] = H[j, i] = (f[q] - plus[i] - plus[j] + f0) / h**2
+            H[i, j] = H[j, i] = (f[q] - plus[i] - plus[j] + f0) / (h[i] * h[j])
             q += 1
     return f0, g, H
 
@@ -99,6 +102,7 @@ class Track:
     done: bool = False
     at_bound: bool = False
     passes: int = 0
+    h: np.ndarray = field(default_factory=lambda: np.zeros(0))  # finite-difference steps
     lo: np.ndarray = field(default_factory=lambda: np.zeros(0))  # bounds [ln units]
     hi: np.ndarray = field(default_factory=lambda: np.zeros(0))
     newton: bool = False  # the last proposed step was the full Newton step (model's maximum)
@@ -108,7 +112,7 @@ class Track:
 def advance(t: Track, f: np.ndarray) -> None:
     """Take the design values at ``t.trial``; accept or shrink; propose the next trial."""
     p = t.trial.size
-    f0, g, H = quadratic(f, p, FD_STEP)
+    f0, g, H = quadratic(f, p, t.h)
     if not np.all(np.isfinite(f)):
         f0 = -math.inf
     if f0 >= t.L:
@@ -120,6 +124,8 @@ def advance(t: Track, f: np.ndarray) -> None:
             elif ratio < 0.25:
                 t.radius = max(0.25 * step, 1e-3)
         t.theta, t.L, t.g, t.H = t.trial, f0, g, H
+        curv = np.maximum(-np.diag(H), 1e-12)
+        t.h = np.clip(1.0 / np.sqrt(curv), FD_STEP_MIN, FD_STEP)
     else:
         t.radius = max(0.25 * float(np.linalg.norm(t.trial - t.theta)), 1e-3)
     if not math.isfinite(t.L):
@@ -178,12 +184,12 @@ def optimise(
         best = max(idx, key=lambda i: L[i])
         lo, hi = bounds[order][:, 0], bounds[order][:, 1]
         start = np.clip(grid[best][1], lo + FD_STEP, hi - FD_STEP)
-        tracks.append(Track(order, start, lo=lo, hi=hi))
+        tracks.append(Track(order, start, h=np.full(start.size, FD_STEP), lo=lo, hi=hi))
     for _ in range(MAX_PASSES):
         active = [t for t in tracks if not t.done]
         if not active:
             break
-        designs = [design(t.trial, FD_STEP) for t in active]
+        designs = [design(t.trial, t.h) for t in active]
         cands = [(t.order, q) for t, d in zip(active, designs, strict=True) for q in d]
         f = evaluate(cands)
         i = 0
