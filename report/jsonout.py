@@ -92,7 +92,7 @@ def _solution(s: SolutionJudgement | None) -> dict[str, Any] | None:
 def _fit(fit: ModelFit | None, source: str) -> dict[str, Any] | None:
     if fit is None:
         return None
-    thresholds: Mapping[str, float] = getattr(fit, "thresholds", {})
+    thresholds = fit.thresholds
     return {
         "variance_factor": fit.variance_factor,
         "tolerance": fit.tolerance,

@@ -82,7 +82,7 @@ def solution_rows(s: SolutionJudgement | None) -> Rows:
 
 def fit_rows(fit: ModelFit, source: str) -> Rows:
     """(label, text) rows of the model-fit evidence."""
-    thresholds: Mapping[str, float] = getattr(fit, "thresholds", {})
+    thresholds = fit.thresholds
     rows = [
         (
             "fits the flight",
