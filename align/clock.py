@@ -88,14 +88,17 @@ class LinkFit:
         return guess
 
     def _segment_index(self, t: np.ndarray) -> np.ndarray:
+        """The segment of each time: the first (in record order) whose span holds it, else
+        the nearest. Spans overlap only after a backward step of the from-clock; a stream
+        cleaned by ingest (each record later than every earlier one) keeps, in the overlap,
+        only records from before the step, hence the first segment."""
         starts = np.array([s.t_start_ns for s in self.segments], np.int64)
         ends = np.array([s.t_end_ns for s in self.segments], np.int64)
-        idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(starts) - 1)
-        # between two segments: take the nearer one
-        nxt = np.clip(idx + 1, 0, len(starts) - 1)
-        after_end = t > ends[idx]
-        nearer_next = (starts[nxt] - t) < (t - ends[idx])
-        out: np.ndarray = np.where(after_end & nearer_next, nxt, idx)
+        inside = (t[None, :] >= starts[:, None]) & (t[None, :] <= ends[:, None])
+        dist = np.maximum(starts[:, None] - t[None, :], t[None, :] - ends[:, None])
+        out: np.ndarray = np.where(
+            inside.any(axis=0), np.argmax(inside, axis=0), np.argmin(dist, axis=0)
+        )
         return out
 
 
@@ -164,8 +167,11 @@ def fit_link(link: ClockLink) -> LinkFit:
             )
         )
     t_from, t_to = t_from[ok], t_to[ok]
-    order = np.argsort(t_from, kind="stable")
-    t_from, t_to = t_from[order], t_to[order]
+    # in record order when the from-clock steps back (a boot clock set back): sorting would
+    # interleave the pairs of both sides of the step; otherwise in time order
+    if not np.any(np.diff(t_from) < -round(MIN_JUMP_S * NS_PER_S)):
+        order = np.argsort(t_from, kind="stable")
+        t_from, t_to = t_from[order], t_to[order]
     if t_from.shape[0] == 0:
         raise ValueError(f"clock link {link.source} has no usable pairs")
     d = t_to - t_from
@@ -186,11 +192,12 @@ def fit_link(link: ClockLink) -> LinkFit:
     segs: list[LinkSegment] = []
     n_out = 0
     for a, b in itertools.pairwise(bounds):
-        tf = t_from[a:b]
+        within = a + np.argsort(t_from[a:b], kind="stable")
+        tf, ds = t_from[within], d_s[within]
         mid = int(tf[0] + (tf[-1] - tf[0]) // 2)
         x = (tf - mid).astype(np.float64) / NS_PER_S
-        coef, keep = _robust_line(x, d_s[a:b], 3.0 * floor_s)
-        r = d_s[a:b][keep] - (coef[0] + coef[1] * x[keep])
+        coef, keep = _robust_line(x, ds, 3.0 * floor_s)
+        r = ds[keep] - (coef[0] + coef[1] * x[keep])
         n = int(keep.sum())
         # residual scatter, never below the record's resolution (uniform quantisation)
         sig = max(float(np.std(r)) if n > 2 else 0.0, floor_s / np.sqrt(12.0))
@@ -228,8 +235,13 @@ def fit_link(link: ClockLink) -> LinkFit:
             AlignWarning(
                 AlignWarningKind.CLOCK_JUMP,
                 f"clock link {link.source}: {link.to_clock} − {link.from_clock} steps by "
-                f"{jump:+.3f} s at {link.from_clock} time {t_from[c] / NS_PER_S:.3f} s; "
-                "fitted separately on each side",
+                f"{jump:+.3f} s at {link.from_clock} time {t_from[c] / NS_PER_S:.3f} s"
+                + (
+                    f" (the {link.from_clock} clock stepped back)"
+                    if t_from[c] < t_from[c - 1]
+                    else ""
+                )
+                + "; fitted separately on each side",
             )
         )
     return LinkFit(
@@ -245,12 +257,20 @@ def fit_link(link: ClockLink) -> LinkFit:
 
 @dataclass(frozen=True, slots=True)
 class Conversion:
-    """A stream's timestamps on GPS time, and how they were obtained."""
+    """A stream's timestamps on GPS time, and how they were obtained.
+
+    ``sigma_s`` / ``sigma_drift_ppm``: 1σ of the conversion's offset [s] and rate [ppm] (the
+    link fits', root-sum-square over a chain; 0 for a clock that is absolute itself);
+    ``to_clock``: the absolute clock kind reached (the stream's own when absolute, the chain's
+    end for ``link:``; None without a path).
+    """
 
     t_gps_ns: np.ndarray | None  # None when the clock has no path to an absolute time
     method: str  # "gps", "leap_table", "link:<sources>", "none"
     sigma_s: float
     warnings: tuple[AlignWarning, ...] = ()
+    sigma_drift_ppm: float = 0.0
+    to_clock: ClockKind | None = None
 
 
 def _absolute_to_gps(t_ns: np.ndarray, kind: ClockKind, ros_is_gps: bool) -> np.ndarray:
@@ -308,25 +328,45 @@ def nominal_gps_ns(
     """Convert ``stream.t_ns`` from its own clock to GPS time (see module docstring)."""
     t = stream.t_ns
     if stream.clock == ClockKind.GPS:
-        return Conversion(t, "gps", 0.0)
+        return Conversion(t, "gps", 0.0, to_clock=ClockKind.GPS)
     if stream.clock in ABSOLUTE:
         method = "gps" if stream.clock == ClockKind.ROS and ros_is_gps else "leap_table"
-        return Conversion(_absolute_to_gps(t, stream.clock, ros_is_gps), method, 0.0)
+        gps = _absolute_to_gps(t, stream.clock, ros_is_gps)
+        return Conversion(gps, method, 0.0, to_clock=stream.clock)
     path = link_path(stream.clock_id, links)
     if path is None:
         return Conversion(None, "none", float("inf"))
-    warns: list[AlignWarning] = []
-    sigma2 = 0.0
-    names: list[str] = []
-    cur = t
-    kind: ClockKind = stream.clock
+    cur, kind, fits = map_along(t, stream.clock, path, links)
+    sigma_s, sigma_drift_ppm = chain_sigma(fits)
+    gps = _absolute_to_gps(cur, kind, ros_is_gps)
+    return Conversion(
+        gps,
+        "link:" + "+".join(f.source for f in fits),
+        sigma_s,
+        tuple(w for f in fits for w in f.warnings),
+        sigma_drift_ppm,
+        kind,
+    )
+
+
+def map_along(
+    t_ns: np.ndarray, kind: ClockKind, path: list[tuple[int, bool]], links: tuple[ClockLink, ...]
+) -> tuple[np.ndarray, ClockKind, list[LinkFit]]:
+    """Times ``t_ns`` (int64 ns) on a clock of ``kind`` carried along ``path`` (see
+    :func:`link_path`): the times on the last clock, its kind, and each link's fit."""
+    cur = np.asarray(t_ns, np.int64)
+    fits: list[LinkFit] = []
     for idx, fwd in path:
         fit = fit_link(links[idx])
-        warns.extend(fit.warnings)
-        seg_sig = max(s.sigma_offset_s for s in fit.segments)
-        sigma2 += seg_sig**2
-        names.append(fit.source)
+        fits.append(fit)
         cur = fit.map(cur) if fwd else fit.inverse(cur)
         kind = fit.to_clock if fwd else fit.from_clock
-    gps = _absolute_to_gps(cur, kind, ros_is_gps)
-    return Conversion(gps, "link:" + "+".join(names), float(np.sqrt(sigma2)), tuple(warns))
+    return cur, kind, fits
+
+
+def chain_sigma(fits: list[LinkFit]) -> tuple[float, float]:
+    """1σ of a chain of link fits: offset [s] and rate [ppm], root-sum-square over the links
+    of each link's worst segment (infinite rate σ when a segment's rate is not determined)."""
+    s2 = sum(max(s.sigma_offset_s for s in f.segments) ** 2 for f in fits)
+    d2 = sum(max(s.sigma_drift_ppm for s in f.segments) ** 2 for f in fits)
+    return float(np.sqrt(s2)), float(np.sqrt(d2))

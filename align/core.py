@@ -1,7 +1,8 @@
 """The ``align`` façade: FlightLog → :class:`AlignedPair` (one time base, one frame).
 
 Steps: each stream's clock to GPS time (:mod:`align.clock`); the clock relation INS →
-reference, known (shared clock or a link between the clocks), given, or estimated from the
+reference, known (shared clock or a link between the clocks), given, nominal (each stream's
+own absolute time, :mod:`align.nominal`) checked by the motion, or estimated from the
 motion (:mod:`align.match`); reference epochs classified (:mod:`align.reference`); the INS
 resampled at them (:mod:`align.resample`), the lever arm applied and INS − reference
 differences formed (:mod:`align.geodesy`).
@@ -34,6 +35,7 @@ from align.geodesy import (
     llh_from_ecef,
     ned_from_ecef_vec,
 )
+from align.nominal import nominal_clock, reference_absolute
 from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import outages, select_epochs, stretch_gaps
@@ -49,7 +51,7 @@ from align.streams import (
     velocity_from_position,
 )
 from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
-from ingest import FlightLog, WarningKind
+from ingest import ClockKind, FlightLog, WarningKind
 from ingest.flightlog import T_GPS_NS
 from ingest.units import NS_PER_S
 
@@ -128,16 +130,31 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
             "and altitude are never all present), so there is no INS − reference difference "
             "to form"
         )
-    shared = ins.clock_id == gnss.clock_id or (
-        link_path(ins.clock_id, log.clock_links, goal=gnss.clock_id) is not None
+    # linked through the recorder's stamps is not one clock: those carry transport latency
+    firm = tuple(
+        lk for lk in log.clock_links if ClockKind.RECORDER not in (lk.from_clock, lk.to_clock)
     )
+    shared = ins.clock_id == gnss.clock_id or (
+        link_path(ins.clock_id, firm, goal=gnss.clock_id) is not None
+    )
+    t_ins_nominal = iconv.t_gps_ns if iconv.t_gps_ns is not None else ins.t_ns
+    nominal = None
+    if (
+        opt.nominal_clock
+        and not shared
+        and reference_absolute(gconv, gnss, T_GPS_NS in gnss.data.columns)
+    ):
+        nominal = nominal_clock(
+            ins, gnss, log.clock_links, iconv, t_ins_nominal, opt, ros_is_gps=opt.ros_time_is_gps
+        )
     timing = Timing(
-        t_ins_nominal_ns=iconv.t_gps_ns if iconv.t_gps_ns is not None else ins.t_ns,
+        t_ins_nominal_ns=t_ins_nominal,
         ins_absolute=iconv.t_gps_ns is not None,
         t_ref_ns=ref.t_gps_ns,
         ref_usable=ref.usable,
         t_gnss_nominal_ns=gconv.t_gps_ns,
         shared=shared,
+        nominal=nominal,
     )
     if not has_vel:
         t_s = (timing.t_ins_nominal_ns - timing.t_ins_nominal_ns[0]) / NS_PER_S

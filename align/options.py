@@ -27,6 +27,18 @@ class AlignOptions:
       again and invalidate pieces whose clock disagrees (an INS clock step).
     - ``estimate_shared_latency``: with known clocks, use the motion-matched offset (±1 s
       around the clocks' value) instead, method ``"estimated"``.
+    - ``nominal_clock``: when the two streams are on clocks that no link joins but each
+      carries absolute time, start from the relation those clocks state (``"nominal_link"``,
+      checked by the motion); False: estimate it from the motion alone, as before.
+    - ``nominal_clock_allowance_s``: 1σ allowed, on top of the link fit's own, for the
+      difference between the autopilot's UTC (its SYSTEM_TIME, or the GPS week/ms it logs)
+      and the reference receiver's time when the two streams are on two clocks that no link
+      joins but each carries absolute time (method ``"nominal_link"``, :mod:`align.nominal`).
+      50 ms: an autopilot sets its UTC from a GNSS fix it receives some tens of ms after the
+      fix; the motion match checks it where the flight has speed or heading changes.
+    - ``recorder_link_allowance_s``: the same allowance when the INS reaches the reference's
+      clock only through the recorder's stamps of both streams' records (the GNSS fix and
+      the INS output travel to the recorder with different latencies): 250 ms.
     """
 
     given_offset_s: float | None = None
@@ -42,3 +54,6 @@ class AlignOptions:
     check_clock_pieces: bool = True
     fit_ins_errors: bool = True
     estimate_shared_latency: bool = False
+    nominal_clock: bool = True
+    nominal_clock_allowance_s: float = 0.05
+    recorder_link_allowance_s: float = 0.25

@@ -26,6 +26,10 @@ class AlignWarningKind(StrEnum):
     LEAP_SECOND = "leap_second"
     SHORT_OVERLAP = "short_overlap"
     ASSUMED = "assumed"
+    #: the clock relation comes from the recording's clocks and the motion could not check it
+    CLOCK_UNVERIFIED = "clock_unverified"
+    #: the motion contradicts the clock relation of the recording's clocks
+    CLOCK_DISAGREEMENT = "clock_disagreement"
     OTHER = "other"
 
 
@@ -49,10 +53,14 @@ class ClockRelation:
 
     ``t_ref = t_ins + offset_s + drift_ppm·1e-6·(t_ins − t_mid)`` with all times in seconds,
     ``t_ins`` being the INS timestamps after conversion of its own clock to GPS time, and
-    ``t_mid`` = ``t_mid_gps_ns`` the middle of the flight. ``method`` is ``"estimated"``,
-    ``"given"`` (user override, reported as such) or ``"shared_clock"`` (one recorder).
-    ``ambiguity`` is the ratio of the second-best to the best match cost (< 1; near 1 means
-    the match is not unambiguous).
+    ``t_mid`` = ``t_mid_gps_ns`` the middle of the flight. ``method`` is one of
+    :data:`CLOCK_METHODS`: ``"estimated"`` (from the motion), ``"given"`` (user override,
+    reported as such), ``"shared_clock"`` (one recorder), ``"link"`` (a link between the two
+    streams' clocks), ``"nominal_link"`` (each stream's own absolute time, no link joining
+    them, not verified by the motion: :mod:`align.nominal`) or ``"nominal_link_verified"``
+    (the same, checked and refined by the motion match). ``ambiguity`` is the ratio of the
+    second-best to the best match cost (< 1; near 1 means the match is not unambiguous).
+    ``basis``: in words, what the relation rests on (empty when the method says it all).
     """
 
     offset_s: float
@@ -65,6 +73,26 @@ class ClockRelation:
     #: diagnostic curve for the report: trial offsets (s) and the match cost at each
     trial_offsets_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     trial_cost: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    basis: str = ""
+
+    @property
+    def uncertain(self) -> bool:
+        """True when the relation is an estimate whose error the smoother should carry
+        (:data:`UNCERTAIN_METHODS`); False for one clock, a link, or the user's word."""
+        return self.method in UNCERTAIN_METHODS
+
+
+#: every ``ClockRelation.method``
+CLOCK_METHODS = (
+    "estimated",
+    "given",
+    "shared_clock",
+    "link",
+    "nominal_link",
+    "nominal_link_verified",
+)
+#: methods whose relation is uncertain: the 3-D smoother estimates a residual clock error
+UNCERTAIN_METHODS = frozenset({"estimated", "nominal_link", "nominal_link_verified"})
 
 
 @dataclass(frozen=True, slots=True)

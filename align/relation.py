@@ -22,6 +22,7 @@ from align.match import (
     match_clocks,
     wide_search,
 )
+from align.nominal import NominalClock, reconcile, unverified
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.timesys import gps_range_text
@@ -35,6 +36,8 @@ if TYPE_CHECKING:
 AMBIGUOUS_RATIO = 0.5
 #: with a known clock, a motion match further than this plus 3σ from it is warned about (s)
 VERIFY_TOLERANCE_S = 0.02
+#: the hint of a refusal for want of a clock relation
+OFFSET_HINT = "give the INS → reference clock offset with --offset (s) if it is known"
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,6 +52,7 @@ class Timing:
     shared: bool  # same recorder clock as the INS, or linked to it
     C_nb_ins: np.ndarray | None = None  # INS attitude at its samples (n, 3, 3), if logged
     pos_ins_e_m: np.ndarray | None = None  # INS antenna position, ECEF (n, 3) [m]
+    nominal: NominalClock | None = None  # what the recording's clocks say (align.nominal)
 
 
 def _mid_ns(t: Timing, prior_ns: int) -> int:
@@ -155,7 +159,8 @@ def match_relation(
         )
     except NoMotionError as err:
         raise AlignmentError(
-            f"{files}: cannot estimate the INS → reference clock offset: {err}"
+            f"{files}: cannot estimate the INS → reference clock offset: {err}; the clocks "
+            f"of the two streams are not linked either; {OFFSET_HINT}"
         ) from err
     warns: list[AlignWarning] = []
     if m.ambiguity > AMBIGUOUS_RATIO:
@@ -207,6 +212,8 @@ def relate(
         ), []
     if t.shared:
         return _known(t, vel_ins, ref, opt, files)
+    if t.nominal is not None and t.ins_absolute:
+        return _nominal(t, t.nominal, vel_ins, ref, opt, files)
     prior_ns = 0
     warns: list[AlignWarning] = []
     if not t.ins_absolute:
@@ -222,7 +229,8 @@ def relate(
             lag, ncc = wide_search(ti, vel_ins[gi][:, axes], tr[gr], v_ref[gr][:, axes])
         except NoMotionError as err:
             raise AlignmentError(
-                f"{files}: cannot find the INS in the reference record: {err}"
+                f"{files}: cannot find the INS in the reference record: {err}; the INS clock "
+                f"has no absolute time; {OFFSET_HINT}"
             ) from err
         prior_ns = t0 - int(t.t_ins_nominal_ns[0]) + round(lag * NS_PER_S)
         warns.append(
@@ -236,6 +244,31 @@ def relate(
         t, vel_ins, ref, opt, files, prior_ns, opt.max_offset_search_s, opt.given_drift_ppm
     )
     return rel, warns + w
+
+
+def _nominal(
+    t: Timing,
+    nominal: NominalClock,
+    vel_ins: np.ndarray,
+    ref: RefEpochs,
+    opt: AlignOptions,
+    files: str,
+) -> tuple[ClockRelation, list[AlignWarning]]:
+    """Two unlinked absolute clocks: the recording's relation, checked by the motion match
+    over the whole offset search window around it (:mod:`align.nominal`)."""
+    nom = nominal.at(_mid_ns(t, round(nominal.offset_s * NS_PER_S)))
+    prior_ns = round(nom.offset_s * NS_PER_S)
+    try:
+        chk, w = match_relation(
+            t, vel_ins, ref, opt, files, prior_ns, opt.max_offset_search_s, opt.given_drift_ppm
+        )
+    except AlignmentError as err:
+        cause = err.__cause__ if isinstance(err.__cause__, NoMotionError) else err
+        reason = str(cause).removeprefix(f"{files}: ")
+        return unverified(nom, reason)
+    if chk.ambiguity > AMBIGUOUS_RATIO:
+        return unverified(nom, f"the velocity match is ambiguous, ratio {chk.ambiguity:.2f}")
+    return reconcile(nom, chk, w)
 
 
 def _known(

@@ -35,7 +35,9 @@ Clocks
     The 8-byte record timestamps are ClockKind.RECORDER, clock_id ``"<path>:recorder"``.
     ClockLinks: boot → recorder from every decoded record that carries ``time_boot_ms``
     (resolution 1 ms plus the unknown link latency), boot → UTC from SYSTEM_TIME records
-    with a non-zero ``time_unix_usec``.
+    with a non-zero ``time_unix_usec``, and, when the GNSS is on the receiver's UNIX clock,
+    receiver UTC → recorder from the GNSS records' own ``time_usec`` and record timestamps
+    (the fix's arrival at the recorder: latency included).
 
 Writing (:func:`write`, in :mod:`ingest.tlog_write`) produces MAVLink 2 frames that this reader
 and pymavlink read back.
@@ -195,6 +197,8 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         imu = _stream(Role.IMU, df, clock, cid, name, path, warnings)
 
     links = _clock_links(dec, sc, boot_id, rec_id, f"{spath}:utc")
+    if gnss is not None and gnss.clock is ClockKind.UTC:
+        links += _gnss_recorder_link(dec[choice[Role.GNSS][0]], sc, gnss.clock_id, rec_id)
     ts = sc.ts_us
     info = SourceInfo(
         path=spath,
@@ -324,6 +328,27 @@ def _clock_links(
                 )
             )
     return tuple(links)
+
+
+def _gnss_recorder_link(gps: Decoded, sc: Scan, gnss_id: str, rec_id: str) -> tuple[ClockLink, ...]:
+    """Receiver UTC → recorder: each GNSS record's UNIX ``time_usec`` and its record stamp."""
+    from ingest.tlog_streams import UNIX_US_MIN
+
+    tu = gps.values["time_usec"].astype(np.int64)
+    ok = tu >= UNIX_US_MIN
+    if ok.sum() < 2:
+        return ()
+    return (
+        ClockLink(
+            gnss_id,
+            ClockKind.UTC,
+            rec_id,
+            ClockKind.RECORDER,
+            tu[ok] * NS_PER_US,
+            sc.ts_us[gps.index[ok]] * NS_PER_US,
+            "GNSS time_usec vs record timestamp",
+        ),
+    )
 
 
 def _with_provenance(

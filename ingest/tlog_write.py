@@ -25,7 +25,10 @@ Recorder timestamps: the log's boot → recorder ClockLink (interpolated, slope 
 made monotone), else its boot → UTC link, else the first boot sample at 2020-01-01T00:00Z
 (deliberately not at the GNSS UTC time: that would invent a boot ↔ UTC relation). The
 boot → UTC link comes back exactly (SYSTEM_TIME at its points); the boot → recorder link is
-re-derived by the reader.
+re-derived by the reader. GNSS records on UTC are stamped when they reached the recorder: through
+a link between the GNSS clock and the boot clock (the boot time each fix arrived), else one to
+a recorder clock, else at their own UTC time (SYSTEM_TIME is written from a boot → UTC link of
+another UTC clock than the GNSS's when there is one).
 
 Quantisation on the way back (read(write(x))): time 1 ms (INS), 1 µs (IMU, GNSS); lat/lon
 1e-7°; alt 1 mm; INS velocity float32 (LOCAL_POSITION_NED); Euler angles and rates float32;
@@ -104,7 +107,8 @@ def write(log: FlightLog, path: Path) -> None:
             f"tlog GPS_RAW_INT time is UNIX or vehicle boot time; GNSS is on {gnss.clock} "
             f"({gnss.clock_id}); convert it first",
         )
-    to_rec = _recorder_map(log, boot_id)
+    avoid = gnss.clock_id if gnss is not None and gnss.clock is ClockKind.UTC else None
+    to_rec = _recorder_map(log, boot_id, avoid)
     batches: list[_Batch] = []
     boot_times = [s.t_ns for s in boot]
     if gnss is not None and gnss.clock is ClockKind.BOOT:
@@ -114,7 +118,7 @@ def write(log: FlightLog, path: Path) -> None:
         t0, t1 = int(t_all.min()), int(t_all.max())
         hb_t = np.arange(t0, t1 + 1, NS_PER_S, dtype=np.int64)
         batches.append(_heartbeat(hb_t, to_rec(hb_t)))
-        batches += _system_time(log, boot_id, to_rec)
+        batches += _system_time(log, boot_id, to_rec, avoid)
     elif gnss is not None:
         hb_t = np.arange(int(gnss.t_ns[0]), int(gnss.t_ns[-1]) + 1, NS_PER_S, dtype=np.int64)
         batches.append(_heartbeat(hb_t, hb_t // NS_PER_US))
@@ -124,7 +128,11 @@ def write(log: FlightLog, path: Path) -> None:
     if log.imu is not None:
         batches.append(_highres_imu(log.imu, to_rec(log.imu.t_ns)))
     if gnss is not None:
-        rec = to_rec(gnss.t_ns) if gnss.clock is ClockKind.BOOT else gnss.t_ns // NS_PER_US
+        rec = (
+            to_rec(gnss.t_ns)
+            if gnss.clock is ClockKind.BOOT
+            else _gnss_arrival(log, gnss, boot_id, to_rec)
+        )
         batches.append(_gps_raw_int(gnss, rec))
     data = _serialise(batches, path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
@@ -141,24 +149,50 @@ def write(log: FlightLog, path: Path) -> None:
         raise
 
 
-def _link_points(log: FlightLog, boot_id: str, kind: ClockKind) -> tuple[np.ndarray, np.ndarray]:
-    """(boot ns, other ns) of the log's links between ``boot_id`` and a clock of ``kind``."""
-    for lk in log.clock_links:
-        if lk.from_id == boot_id and lk.to_clock is kind and len(lk.t_from_ns):
-            return lk.t_from_ns.astype(np.int64), lk.t_to_ns.astype(np.int64)
-        if lk.to_id == boot_id and lk.from_clock is kind and len(lk.t_from_ns):
-            return lk.t_to_ns.astype(np.int64), lk.t_from_ns.astype(np.int64)
+def _link_points(
+    log: FlightLog,
+    clock_id: str,
+    kind: ClockKind | None,
+    avoid_id: str | None = None,
+    other_id: str | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(``clock_id`` ns, other ns) of the first link between ``clock_id`` and a clock of
+    ``kind`` (any kind: None) or the clock ``other_id``; one to ``avoid_id`` only if no other."""
+    for skip in (avoid_id, None) if avoid_id is not None else (None,):
+        for lk in log.clock_links:
+            for a, b, kb, ta, tb in (
+                (lk.from_id, lk.to_id, lk.to_clock, lk.t_from_ns, lk.t_to_ns),
+                (lk.to_id, lk.from_id, lk.from_clock, lk.t_to_ns, lk.t_from_ns),
+            ):
+                if a != clock_id or b == skip or not len(ta):
+                    continue
+                if (kind is None or kb is kind) and (other_id is None or b == other_id):
+                    return ta.astype(np.int64), tb.astype(np.int64)
     return np.zeros(0, np.int64), np.zeros(0, np.int64)
 
 
 RecorderMap = Callable[[np.ndarray], np.ndarray]
 
 
-def _recorder_map(log: FlightLog, boot_id: str) -> RecorderMap:
+def _gnss_arrival(log: FlightLog, gnss: Stream, boot_id: str, to_rec: RecorderMap) -> np.ndarray:
+    """Recorder UNIX µs (n,) of GNSS records on a UTC clock: when each fix reached the recorder
+    (see the module docstring)."""
+    t = gnss.t_ns.astype(np.int64)
+    for kind, other in ((ClockKind.BOOT, boot_id), (ClockKind.RECORDER, None)):
+        tg, tx = _link_points(log, gnss.clock_id, kind, other_id=other)
+        if len(tg) >= 2:
+            order = np.argsort(tg, kind="stable")
+            x = np.interp(t.astype(np.float64), tg[order].astype(np.float64), tx[order])
+            x_ns = np.round(x).astype(np.int64)
+            return np.asarray(to_rec(x_ns) if kind is ClockKind.BOOT else x_ns // NS_PER_US)
+    return t // NS_PER_US
+
+
+def _recorder_map(log: FlightLog, boot_id: str, avoid_id: str | None = None) -> RecorderMap:
     """A function boot ns (n,) → recorder UNIX µs (n,), int64 (see module docstring)."""
-    tb, tr = _link_points(log, boot_id, ClockKind.RECORDER)
+    tb, tr = _link_points(log, boot_id, ClockKind.RECORDER, avoid_id)
     if not len(tb):
-        tb, tr = _link_points(log, boot_id, ClockKind.UTC)
+        tb, tr = _link_points(log, boot_id, ClockKind.UTC, avoid_id)
     if len(tb):
         order = np.argsort(tb, kind="stable")
         # a monotone map keeps every stream's records in time order in the file
@@ -211,8 +245,10 @@ def _heartbeat(t_ns: np.ndarray, rec: np.ndarray) -> _Batch:
     return _Batch("HEARTBEAT", v, rec)
 
 
-def _system_time(log: FlightLog, boot_id: str, to_rec: RecorderMap) -> list[_Batch]:
-    tb, tu = _link_points(log, boot_id, ClockKind.UTC)
+def _system_time(
+    log: FlightLog, boot_id: str, to_rec: RecorderMap, avoid_id: str | None = None
+) -> list[_Batch]:
+    tb, tu = _link_points(log, boot_id, ClockKind.UTC, avoid_id)
     if not len(tb):
         return []
     v = _empty("SYSTEM_TIME", len(tb))

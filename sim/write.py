@@ -18,10 +18,22 @@ lists every file written with the clock its streams are on.
 Format adaptations (the streams are otherwise written as simulated):
 
 - tlog keeps INS and IMU on a vehicle *boot* clock: ``t_boot = t_ins_utc − boot_epoch_utc_ns``
-  (the boot instant on the INS recorder's UTC clock, stated in truth.json), with the
-  recorder's UTC clock as the boot → UTC link (MAVLink SYSTEM_TIME). In one recorder the GNSS
-  is stamped on that boot clock; a separate tlog GNSS file holds UTC from the receiver
-  (t_gps − leap seconds), since a tlog cannot hold GPS time.
+  (the boot instant on the INS recorder's UTC clock, stated in truth.json). Two layouts
+  (``tlog_clock``):
+
+  - ``"recorder"`` (default): the recorder's UTC clock (offset and drift of
+    :class:`~sim.clock.ClockTruth`) is the boot → UTC link (MAVLink SYSTEM_TIME). In one
+    recorder the GNSS is stamped on that boot clock.
+  - ``"linked"``: an autopilot whose UTC comes from GPS. SYSTEM_TIME (1 Hz) pairs boot time
+    with *true* UTC (plus ``system_time_error_s``), so the boot clock's drift is in the link;
+    GPS_RAW_INT ``time_usec`` is the receiver's UTC of the fix (its own clock,
+    ``GNSS_UTC_CLOCK_ID``), and each GNSS record is stamped by the recorder when the fix
+    arrived (a link GNSS UTC → boot tells the writer when). After each stream's own
+    conversion to GPS time the INS → reference relation is offset ``−system_time_error_s``,
+    drift 0 (``relation_after_conversion`` in truth.json).
+
+  A separate tlog GNSS file holds UTC from the receiver (t_gps − leap seconds), since a tlog
+  cannot hold GPS time.
 """
 
 from __future__ import annotations
@@ -36,13 +48,16 @@ import numpy as np
 from ingest.flightlog import ClockKind, ClockLink, FlightLog, Stream
 from ingest.registry import FORMATS, write_log
 from ingest.units import NS_PER_S
-from sim.clock import UTC_TO_GPS_NS
+from sim.clock import UTC_TO_GPS_NS, ClockTruth
 from sim.errors import SimError
 from sim.flight import SimFlight
 
 SUFFIX = {"tlog": ".tlog", "dataflash": ".bin", "mcap": ".mcap", "ros1": ".bag", "ros2": "_ros2"}
 BOOT_CLOCK_ID = "sim:ins_boot"
 GNSS_UTC_CLOCK_ID = "sim:gnss_receiver_utc"
+AUTOPILOT_UTC_CLOCK_ID = "sim:autopilot_utc"
+#: tlog clock layouts (see the module docstring)
+TLOG_CLOCKS = ("recorder", "linked")
 #: the INS recorder booted this long before its first sample (tlog boot clock)
 BOOT_LEAD_S = 600
 SYSTEM_TIME_EVERY_S = 1
@@ -74,15 +89,33 @@ def _gps_to_utc(s: Stream) -> Stream:
     return replace(s, data=data, clock=ClockKind.UTC, clock_id=GNSS_UTC_CLOCK_ID)
 
 
-def adapt(log: FlightLog, fmt: str) -> tuple[FlightLog, dict[str, Any]]:
-    """The log as format ``fmt`` can hold it, and a note of the clocks used (for truth.json)."""
+def adapt(
+    log: FlightLog,
+    fmt: str,
+    *,
+    tlog_clock: str = "recorder",
+    clock: ClockTruth | None = None,
+    system_time_error_s: float = 0.0,
+) -> tuple[FlightLog, dict[str, Any]]:
+    """The log as format ``fmt`` can hold it, and a note of the clocks used (for truth.json).
+
+    ``tlog_clock``, ``clock`` (the flight's recorder clock, needed by ``"linked"``) and
+    ``system_time_error_s`` (autopilot UTC − true UTC [s]) choose the tlog layout (module
+    docstring); other formats ignore them.
+    """
     if fmt != "tlog":
         return log, {"clocks": _clocks(log)}
+    if tlog_clock not in TLOG_CLOCKS:
+        raise SimError(f"unknown tlog clock layout {tlog_clock!r}; choose from {TLOG_CLOCKS}")
     boot_streams = [s for s in (log.ins, log.imu) if s is not None]
     if not boot_streams:  # a GNSS-only tlog: receiver UTC
         assert log.gnss is not None
         out = replace(log, gnss=_gps_to_utc(log.gnss), clock_links=())
         return out, {"clocks": _clocks(out)}
+    if tlog_clock == "linked":
+        if clock is None:
+            raise SimError("the linked tlog layout needs the flight's clock truth")
+        return _adapt_linked(log, clock, system_time_error_s)
     epoch = boot_epoch_utc_ns(log)
     t0 = min(int(s.t_ns[0]) for s in boot_streams)
     t1 = max(int(s.t_ns[-1]) for s in boot_streams)
@@ -103,6 +136,55 @@ def adapt(log: FlightLog, fmt: str) -> tuple[FlightLog, dict[str, Any]]:
         clock_links=(link,),
     )
     return out, {"clocks": _clocks(out), "boot_epoch_utc_ns": epoch}
+
+
+def _adapt_linked(
+    log: FlightLog, clock: ClockTruth, error_s: float
+) -> tuple[FlightLog, dict[str, Any]]:
+    """The ``"linked"`` tlog layout (module docstring) of a log with an INS or IMU stream."""
+    boot_streams = [s for s in (log.ins, log.imu) if s is not None]
+    epoch = boot_epoch_utc_ns(log)
+    t0 = min(int(s.t_ns[0]) for s in boot_streams) - epoch
+    t1 = max(int(s.t_ns[-1]) for s in boot_streams) - epoch
+    boot_pts = np.arange(t0 // NS_PER_S, t1 // NS_PER_S + 2, SYSTEM_TIME_EVERY_S) * NS_PER_S
+    utc_pts = clock.true_gps_ns(boot_pts + epoch) - UTC_TO_GPS_NS + round(error_s * NS_PER_S)
+    links = [
+        ClockLink(
+            BOOT_CLOCK_ID, ClockKind.BOOT, AUTOPILOT_UTC_CLOCK_ID, ClockKind.UTC,
+            boot_pts, utc_pts, "autopilot UTC (SYSTEM_TIME)", 1000,
+        )
+    ]  # fmt: skip
+    gnss = log.gnss
+    if gnss is not None:
+        if "t_gps_ns" not in gnss.data.columns:
+            raise SimError("the linked tlog layout needs the fixes' GPS time (t_gps_ns)")
+        recv_utc = gnss.data["t_gps_ns"].to_numpy(np.int64) - UTC_TO_GPS_NS
+        if gnss.clock_id == boot_streams[0].clock_id:  # fixes stamped by the INS recorder
+            arrival_boot = gnss.t_ns.astype(np.int64) - epoch
+            links.append(
+                ClockLink(
+                    GNSS_UTC_CLOCK_ID, ClockKind.UTC, BOOT_CLOCK_ID, ClockKind.BOOT,
+                    recv_utc, arrival_boot, "GNSS fix arrival", 1000,
+                )
+            )  # fmt: skip
+        data = gnss.data.copy()
+        data["t_ns"] = recv_utc
+        gnss = replace(gnss, data=data, clock=ClockKind.UTC, clock_id=GNSS_UTC_CLOCK_ID)
+    out = replace(
+        log,
+        ins=_on_boot(log.ins, epoch),
+        imu=_on_boot(log.imu, epoch),
+        gnss=gnss,
+        clock_links=tuple(links),
+    )
+    note: dict[str, Any] = {
+        "clocks": _clocks(out),
+        "boot_epoch_utc_ns": epoch,
+        "tlog_clock": "linked",
+        "system_time_error_s": error_s,
+        "relation_after_conversion": {"offset_s": -error_s, "drift_ppm": 0.0},
+    }
+    return out, note
 
 
 def _clocks(log: FlightLog) -> dict[str, str]:
@@ -128,12 +210,16 @@ def write_flight(
     gnss_formats: Sequence[str] | None = None,
     truth: bool = True,
     on_file: Callable[[Path], None] | None = None,
+    tlog_clock: str = "recorder",
+    system_time_error_s: float = 0.0,
 ) -> list[Path]:
     """Write ``flight`` in each of ``formats`` into ``out_dir``; return the paths written.
 
     ``split``: INS (+ IMU) and GNSS in two files per format; ``gnss_formats`` (same length as
     ``formats``) then chooses the GNSS file's format for each, e.g. an INS .bin with a GNSS
-    .mcap. ``imu=False`` leaves the raw IMU stream out (small sample files).
+    .mcap. ``imu=False`` leaves the raw IMU stream out (small sample files). ``tlog_clock``
+    (``"recorder"`` or ``"linked"``) and ``system_time_error_s`` choose the tlog clock layout
+    (module docstring).
     """
     out = Path(out_dir)
     jobs = plan_files(flight, formats, split, stem=stem, imu=imu, gnss_formats=gnss_formats)
@@ -142,7 +228,13 @@ def write_flight(
     files: dict[str, Any] = {}
     for fmt, name, log in jobs:
         path = out / name
-        adapted, note = adapt(log, fmt)
+        adapted, note = adapt(
+            log,
+            fmt,
+            tlog_clock=tlog_clock,
+            clock=flight.truth.clock,
+            system_time_error_s=system_time_error_s,
+        )
         write_log(adapted, path, fmt)
         files[path.name] = {"format": fmt, **note}
         written.append(path)

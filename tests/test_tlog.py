@@ -196,7 +196,10 @@ def test_round_trip_within_quantisation(tmp_path: Path, gnss_clock: ClockKind) -
     np.testing.assert_array_equal(utc[0].t_from_ns, src.clock_links[0].t_from_ns)
     np.testing.assert_array_equal(utc[0].t_to_ns, src.clock_links[0].t_to_ns)
     rec = [lk for lk in back.clock_links if lk.to_clock is ClockKind.RECORDER]
-    assert len(rec) == 1
+    # boot → recorder, and receiver UTC → recorder from the GNSS records' own stamps
+    assert [lk.from_id for lk in rec] == [boot_id] + (
+        [back.gnss.clock_id] if gnss_clock is ClockKind.UTC else []
+    )
     # the recorder clock follows UTC here (written from the boot→UTC link)
     off = rec[0].t_to_ns - rec[0].t_from_ns
     assert np.ptp(off) <= 1_000 and abs(off[0] - (UTC0_NS - T0_BOOT_NS)) <= 1_000
