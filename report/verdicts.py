@@ -111,9 +111,13 @@ def _verdict(
     return Verdict(name, c.key, value, sigma, limit, unit, result, reason, stated, scale)
 
 
-def _fused_reason(solution: SolutionJudgement) -> str:
-    why = solution.reasons[0] if solution.reasons else solution.decided_by
-    return f"the INS solution is GNSS-fused (by {why})"
+def _fused_reason(solution: SolutionJudgement, *, full: bool = True) -> str:
+    """Why the solution is fused: its deciding reason (``full``), else where it came from."""
+    if full and solution.reasons:
+        return f"the INS solution is GNSS-fused (by {solution.reasons[0]})"
+    return (
+        f"the INS solution is GNSS-fused (decided by {solution.decided_by}: see the INS solution)"
+    )
 
 
 def evaluate(
@@ -144,7 +148,8 @@ def evaluate(
                 v = replace(
                     v,
                     result=NOT_APPLICABLE,
-                    reason=f"not applicable: {_fused_reason(solution)}; the {c.key} criterion "
+                    reason=f"not applicable: {_fused_reason(solution, full=False)}; the {c.key} "
+                    "criterion "
                     f"assumes an unaided INS (by the numbers alone: {v.result})",
                 )
             elif (

@@ -65,9 +65,9 @@ def test_real_ardupilot_ekf_solutions_never_pass_unaided_criteria(
         for v in judged:
             assert v["result"] != "pass", (rel, v)
             assert v["result"] == "not_applicable", (rel, v)
-            assert "GNSS-fused" in v["reason"] and "ArduPilot" in v["reason"], (rel, v)
+            assert "GNSS-fused (decided by provenance" in v["reason"], (rel, v)
         assert rep["overall"] == "not_applicable" and outcome.exit_code == 2, rel
-        assert "GNSS-fused" in rep["overall_reason"]
+        assert "GNSS-fused" in rep["overall_reason"] and "ArduPilot" in rep["overall_reason"]
         html = (out / "report.html").read_text()
         assert 'id="solution-table"' in html and "already fuses the GPS" in html
     assert reported >= EXPECTED_REPORTS, reported

@@ -64,7 +64,10 @@ def test_fused_solution_makes_unaided_criteria_not_applicable() -> None:
     assert [v.result for v in evaluate(CRIT, GOOD, solution=FREE)] == [PASS] * 3
     v = evaluate(CRIT, GOOD, solution=FUSED)
     assert [x.result for x in v] == [NOT_APPLICABLE] * 3
-    assert "GNSS-fused (by provenance: ArduPilot DataFlash INS from XKF1)" in v[0].reason
+    assert "GNSS-fused (decided by provenance: see the INS solution)" in v[0].reason
+    assert "GNSS-fused (by provenance: ArduPilot DataFlash INS from XKF1)" in overall_reason(
+        v, FUSED
+    )
     assert "assumes an unaided INS" in v[0].reason and "by the numbers alone: pass" in v[0].reason
     assert v[0].value == pytest.approx(0.001)  # the numbers are still shown
     assert overall(v) == NOT_APPLICABLE and EXIT_CODES[NOT_APPLICABLE] == 2
