@@ -215,7 +215,7 @@ def prepare_inputs(
         )
     if not np.all(np.isfinite(z[0, 0:3])):
         raise EstimationError("the first valid epoch has no usable position accuracy", epoch=i0)
-    clock, w_clock = clock_states(pair, int(t_ns[0]), with_clock)
+    clock, w_clock = clock_states(pair, int(t_ns[0]), with_clock, options)
     warnings += w_clock
     return Inputs3d(
         t_gps_ns=t_ns,

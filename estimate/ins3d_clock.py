@@ -1,8 +1,9 @@
 """Residual clock error of a two-recorder flight as states of the ``3d`` smoother.
 
-When ``align`` ESTIMATED the clock relation (``pair.clock.method == "estimated"``), the INS
-samples were put on the reference's time base with ``t_ref = t_ins + ô + d̂·(t_ins − t_mid)``
-and the estimate (ô, d̂) is uncertain. The residual is modelled as
+When ``align``'s clock relation is uncertain (``pair.clock.uncertain``: estimated from the
+motion, or the recording's nominal relation, ``"nominal_link"`` / ``"nominal_link_verified"``),
+the INS samples were put on the reference's time base with ``t_ref = t_ins + ô + d̂·(t_ins −
+t_mid)`` and the estimate (ô, d̂) is uncertain. The residual is modelled as
 
     τ(t) = δt0 + δd·(t − t_mid)      (δt0 [s] at t_mid, δd [s/s], random constants)
 
@@ -20,11 +21,16 @@ Hence the measurement rows ``∂dpos/∂(δt0, δd) = v_ned·[1, t − t_mid]`` 
 gravity model, Coriolis term or accelerometer (whose bias is one of the unknowns), and the INS
 velocity is smooth, so the difference adds no noise worth speaking of.
 
-Priors: σ(δt0) = ``clock.sigma_offset_s``, σ(δd) = ``clock.sigma_drift_ppm``·1e-6. Each state is
-included only when the relation was estimated and its σ is finite and > 0; a ``"shared_clock"``
-or ``"given"`` relation (the user vouches for it) adds none, so those runs are the 16-state model
-unchanged. A non-finite σ (align could not determine the drift) leaves the state out with a
-warning: a flat prior would let the smoother trade the drift freely against the biases.
+Priors: σ(δt0) = max(``clock.sigma_offset_s``, ``SmootherOptions.clock_offset_sigma0_floor_s``),
+σ(δd) = max(``clock.sigma_drift_ppm``·1e-6, ``clock_drift_sigma0_floor_s_per_s``): align's
+stated σ, never narrower than a floor, because a prior narrower than align's true error pins
+the residual near zero (align's motion match said 21.8 ± 0.27 ppm of a 20 ppm clock, and the
+residual state ended 2.9σ off; from a wide prior the data recover 19.92 ppm). Each state is
+included only when the relation is uncertain and its σ is finite; a ``"shared_clock"``,
+``"link"`` or ``"given"`` relation (one clock, or the user vouches for it) adds none, so those
+runs are the 16-state model unchanged, and so does a held term (σ 0: a drift the user gave).
+A non-finite σ (align could not determine the drift) leaves the state out with a warning: a
+flat prior would let the smoother trade the drift freely against the biases.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from align.pair import AlignedPair
+from estimate.options import SmootherOptions
 from estimate.result import EstimateWarning, EstimateWarningKind, SourceEstimate
 
 CLOCK_STATE_NAMES: tuple[str, str] = ("clock_offset_residual_s", "clock_drift_residual_s_per_s")
@@ -50,14 +57,16 @@ class ClockStates:
     """Which residual clock states a run carries and their priors.
 
     ``terms`` are 0 (offset) and/or 1 (drift), in state order; ``sigma0`` (len(terms),) the
-    prior 1σ in SI (s, s/s); ``estimate`` align's (offset [s], drift [s/s]);
-    ``t_mid_s`` t_mid in the run's seconds (since its first epoch).
+    prior 1σ in SI (s, s/s), floored; ``stated`` (len(terms),) align's own 1σ before the
+    floor; ``estimate`` align's (offset [s], drift [s/s]); ``t_mid_s`` t_mid in the run's
+    seconds (since its first epoch).
     """
 
     terms: tuple[int, ...]
     sigma0: tuple[float, ...]
     estimate: tuple[float, float]
     t_mid_s: float
+    stated: tuple[float, ...] = ()
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -65,24 +74,32 @@ class ClockStates:
 
 
 def clock_states(
-    pair: AlignedPair, t0_gps_ns: int, enabled: bool = True
+    pair: AlignedPair,
+    t0_gps_ns: int,
+    enabled: bool = True,
+    options: SmootherOptions | None = None,
 ) -> tuple[ClockStates | None, list[EstimateWarning]]:
     """The residual clock states for ``pair`` (None: none), with any warning about them.
 
-    ``t0_gps_ns``: GPS time of the run's first epoch; ``enabled=False`` leaves them out.
+    ``t0_gps_ns``: GPS time of the run's first epoch; ``enabled=False`` leaves them out;
+    ``options``: the prior floors (module docstring; defaults when None).
     """
     c = pair.clock
-    if not enabled or c.method != "estimated":
+    if not enabled or not c.uncertain:
         return None, []
+    opts = options or SmootherOptions()
+    floors = (opts.clock_offset_sigma0_floor_s, opts.clock_drift_sigma0_floor_s_per_s)
     warnings: list[EstimateWarning] = []
     terms: list[int] = []
     sig: list[float] = []
+    stated: list[float] = []
     for j, (s, what) in enumerate(
         ((c.sigma_offset_s, "offset"), (c.sigma_drift_ppm * PPM, "drift"))
     ):
-        if math.isfinite(s) and s > 0.0:
+        if math.isfinite(s) and s > 0.0:  # σ 0: held at a value the user gave
             terms.append(j)
-            sig.append(float(s))
+            sig.append(max(float(s), floors[j]))
+            stated.append(float(s))
         elif not math.isfinite(s):
             warnings.append(
                 EstimateWarning(
@@ -95,7 +112,7 @@ def clock_states(
         return None, warnings
     t_mid_s = float(c.t_mid_gps_ns - t0_gps_ns) / 1e9
     est = (float(c.offset_s), float(c.drift_ppm) * PPM)
-    return ClockStates(tuple(terms), tuple(sig), est, t_mid_s), warnings
+    return ClockStates(tuple(terms), tuple(sig), est, t_mid_s, tuple(stated)), warnings
 
 
 def velocity_rate_mps2(t_s: np.ndarray, vel_ned_mps: np.ndarray) -> np.ndarray:
@@ -163,7 +180,7 @@ def clock_sources(
             unit,
             s / s0,
             f"residual clock {what} to add to align's estimate (prior σ {s0:.3g} {unit}: "
-            "align's stated accuracy)",
+            "align's stated accuracy, or the floor when that is smaller)",
         )
         ref_name = "clock_offset_refined" if j == 0 else "clock_drift_refined"
         base = cs.estimate[j]
@@ -177,12 +194,15 @@ def clock_sources(
             f"{base:.6g} {unit} plus the smoother's residual"
             + (f" ({(base + v) / PPM:.3f} ± {s / PPM:.3f} ppm)" if j == 1 else ""),
         )
-        if abs(v) > CLOCK_RESIDUAL_WARN_SIGMA * s0:
+        said = cs.stated[q] if cs.stated else s0
+        # beyond align's stated σ and the smoother's own together: align was optimistic
+        if abs(v) > CLOCK_RESIDUAL_WARN_SIGMA * math.hypot(said, s):
             warnings.append(
                 EstimateWarning(
                     EstimateWarningKind.OTHER,
                     f"the smoother moved align's clock {what} by {v:+.3g} {unit}, "
-                    f"{abs(v) / s0:.1f}× align's stated σ: the clock estimate was optimistic",
+                    f"{abs(v) / said:.1f}× align's stated σ ({said:.3g} {unit}): the clock "
+                    "estimate was optimistic",
                 )
             )
     return sources, derived, warnings

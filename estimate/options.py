@@ -37,6 +37,13 @@ class SmootherOptions:
     #: None: taken from the first measurement's stated accuracy
     pos_sigma0_m: float | None = None
     vel_sigma0_mps: float | None = None
+    #: floors of the residual clock states' prior 1σ (estimate.ins3d_clock): align's stated σ,
+    #: never below these. Offset: 50 ms, align's allowance for an autopilot's UTC against the
+    #: receiver's (AlignOptions.nominal_clock_allowance_s). Drift: 5 ppm (5e-6 s/s), wide
+    #: enough that the flight's data decide it (align's motion match once said 21.8 ± 0.27 ppm
+    #: of a 20 ppm clock; crystal clocks are specified to ±20–50 ppm)
+    clock_offset_sigma0_floor_s: float = 0.05
+    clock_drift_sigma0_floor_s_per_s: float = 5e-6
     # process noise
     angle_random_walk_rad_per_sqrt_s: float = 0.002 * DEG_PER_SQRT_H_TO_RAD_PER_SQRT_S
     velocity_random_walk_mps_per_sqrt_s: float = 20.0 * UG_PER_SQRT_HZ_TO_MPS_PER_SQRT_S

@@ -64,7 +64,15 @@ def test_clock_rows_are_velocity_and_acceleration_times_the_basis() -> None:
     acc = np.gradient(inp.vel_ned_mps, inp.t_s, axis=0)
     np.testing.assert_allclose(setup.H[:, 3:6, 16], acc)
     np.testing.assert_allclose(setup.H[:, 3:6, 17], acc * dt[:, None])
-    np.testing.assert_allclose(np.diag(setup.P0)[16:], [0.01**2, (20 * PPM) ** 2])
+    # align's stated σ (10 ms, 20 ppm), never below the floors (50 ms, 5 ppm)
+    floors = (opts.clock_offset_sigma0_floor_s, opts.clock_drift_sigma0_floor_s_per_s)
+    np.testing.assert_allclose(floors, (0.05, 5 * PPM))
+    np.testing.assert_allclose(np.diag(setup.P0)[16:], [0.05**2, (20 * PPM) ** 2])
+    unfloored = SmootherOptions(
+        clock_offset_sigma0_floor_s=0.0, clock_drift_sigma0_floor_s_per_s=0.0
+    )
+    P0 = build_setup(prepare_inputs(pair, unfloored), unfloored).P0
+    np.testing.assert_allclose(np.diag(P0)[16:], [0.01**2, (20 * PPM) ** 2])
     # without clock states the setup is the 16-state one
     assert build_setup(prepare_inputs(pair, opts, with_clock=False), opts).P0.shape == (16, 16)
 
