@@ -36,9 +36,7 @@ SPEED_MPS = 230.0
 def without_resolution(log: FlightLog) -> FlightLog:
     """The same log as if every field were a float (no quantisation known)."""
     assert log.ins is not None and log.gnss is not None
-    return replace(
-        log, ins=replace(log.ins, resolution={}), gnss=replace(log.gnss, resolution={})
-    )
+    return replace(log, ins=replace(log.ins, resolution={}), gnss=replace(log.gnss, resolution={}))
 
 
 @pytest.fixture(scope="module")
