@@ -4,7 +4,9 @@ Flight-mean sources (body biases, nav-frame drifts and accelerometer biases, the
 drift-minus-heading-rate combinations) are means over the epochs of the smoothed states, and
 their σ is the exact smoothed covariance of that mean (``estimate.kalman.smoothed_mean``), which
 counts the correlation of the smoothed states across epochs. Two-recorder runs also report the
-residual clock states and the refined clock relation (``estimate.ins3d_clock``).
+residual clock states and the refined clock relation (``estimate.ins3d_clock``). Whether the
+model fits the flight (variance factor, gated share, bias excursions) is ``Estimate.fit``,
+from ``estimate.fit``, which also decides the inconsistency and model-mismatch warnings.
 """
 
 from __future__ import annotations
