@@ -123,12 +123,13 @@ class ModelFit:
     ``variance_factor``: a-posteriori variance factor, mean NIS / dof over the accepted
     updates (1 = the stated noise is right). ``by_component``: the same per measured component
     (``dpos_n_m`` …). ``window_factors``: per consecutive time window of ``window_s``.
-    ``tolerance``: the factor above which the σ are inflated and inconsistency is warned about;
-    ``sigma_scale`` = max(1, √variance_factor): the verdicts multiply every σ by it (never
-    shrink). ``gated_fraction``: share of the measurement components the innovation gate threw
-    away. ``excursions``: random-walk state -> its largest smoothed excursion in σ of its own
-    random walk over the flight. ``fits``: False when the model demonstrably does not fit (then
-    no verdict may PASS or FAIL on it); ``reasons`` says why.
+    ``tolerance``: the factor above which inconsistency is warned about (an engineering
+    tolerance, not the χ² band); ``sigma_scale`` = max(1, √variance_factor): the verdicts
+    multiply every σ by it, whatever the tolerance (never shrink). ``gated_fraction``: share
+    of the measurement components the innovation gate threw away. ``excursions``: random-walk
+    state -> its largest smoothed excursion in σ of its own random walk over the flight.
+    ``fits``: False when the model demonstrably does not fit (then no verdict may PASS or FAIL
+    on it); ``reasons`` says why.
     """
 
     variance_factor: float
