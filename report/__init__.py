@@ -14,10 +14,19 @@ from report.errors import ConfigError, ReportError
 from report.jsonout import SCHEMA, report_dict
 from report.outputs import render_outputs, write_outputs
 from report.ranking import Contribution, Ranking, rank_contributions
-from report.verdicts import EXIT_CODES, Verdict, evaluate, judge, overall
+from report.verdicts import (
+    EXIT_CODES,
+    NOT_APPLICABLE,
+    Verdict,
+    evaluate,
+    judge,
+    overall,
+    overall_reason,
+)
 
 __all__ = [
     "EXIT_CODES",
+    "NOT_APPLICABLE",
     "SCHEMA",
     "ConfigError",
     "Contribution",
@@ -38,6 +47,7 @@ __all__ = [
     "judge",
     "load_criteria",
     "overall",
+    "overall_reason",
     "rank_contributions",
     "render_outputs",
     "report_dict",
