@@ -3,9 +3,9 @@
 Everything sequential in the estimator happens here (STYLE §9): the forward filter and the RTS
 pass in :func:`filter_smooth`, the cross-epoch covariance recursion of :func:`smoothed_mean`
 (flight means with their exact σ), and the innovation log-likelihood of many candidate models
-at once, :func:`log_likelihood` (the vertical loop's identification, ``estimate.vertical``). The models
-(``estimate.ins3d``, ``estimate.channel``) build their transition matrices, noise and measurements
-as stacked arrays and hand them over in a :class:`KalmanSetup`.
+at once, :func:`log_likelihood` (the vertical loop's identification, ``estimate.vertical``).
+The models (``estimate.ins3d``, ``estimate.channel``) build their transition matrices, noise
+and measurements as stacked arrays and hand them over in a :class:`KalmanSetup`.
 
 Shapes: ``n`` epochs, ``k`` states, ``m`` measurement components per epoch.
 

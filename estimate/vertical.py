@@ -45,19 +45,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from estimate.errors import EstimationError
-from estimate.ins3d import Inputs3d, aid_psd_m2_s, fixed_channel
+from estimate.ins3d import Inputs3d
+from estimate.ins3d_dynamics import aid_psd_m2_s, fixed_channel
 from estimate.ins3d_model import (
-    ATT,
-    BA,
-    BG,
-    HEADING,
     VerticalChannel,
-    earth_rates,
     loop_gains,
     loop_poles,
     second_order_parameters,
 )
-from estimate.kalman import filter_smooth, log_likelihood
+from estimate.kalman import log_likelihood
 from estimate.options import SmootherOptions
 from estimate.result import (
     Estimate,
@@ -66,7 +62,14 @@ from estimate.result import (
     SourceEstimate,
     VerticalModel,
 )
-from estimate.vertical_data import Decimated, candidate_transitions, decimate, decimated_setup
+from estimate.vertical_data import (
+    SPREAD_NAMES,
+    Decimated,
+    candidate_transitions,
+    decimate,
+    flight_sources,
+    gain_variance,
+)
 from estimate.vertical_fit import MODEL_MARGIN, Track, optimise
 from ingest.units import UG_TO_MPS2
 
@@ -163,61 +166,6 @@ def _grid(options: SmootherOptions) -> list[tuple[int, np.ndarray]]:
     return pts
 
 
-# --- the sources' sensitivity to the loop ------------------------------------------------
-
-#: the sources whose σ the loop's uncertainty widens (flight means, then the final attitude)
-SPREAD_NAMES: tuple[str, ...] = (
-    *(f"gyro_bias_{a}" for a in "xyz"),
-    *(f"accel_bias_{a}" for a in "xyz"),
-    "gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e",
-    "gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate",
-    "tilt_n_final", "tilt_e_final", "heading_error_final",
-)  # fmt: skip
-
-
-def _mean_rows(dec: Decimated) -> np.ndarray:
-    """A (nb, 12, k): the flight-mean rows of :data:`SPREAD_NAMES` on the blocks."""
-    nb, k = dec.n_epochs, dec.x0.size
-    A = np.zeros((nb, 12, k))
-    for a in range(3):
-        A[:, a, BG.start + a] = 1.0
-        A[:, 3 + a, BA.start + a] = 1.0
-    C = dec.C_nb
-    A[:, 6, BG], A[:, 7, BG] = C[:, 0], C[:, 1]
-    A[:, 8, BA], A[:, 9, BA] = C[:, 0], C[:, 1]
-    w_ie, w_en = earth_rates(dec.lat_rad, dec.h_m, dec.vel_ned_mps)
-    w = w_ie + w_en
-    A[:, 10, BG], A[:, 10, HEADING] = C[:, 0], w[:, 1]
-    A[:, 11, BG], A[:, 11, HEADING] = C[:, 1], -w[:, 0]
-    return A
-
-
-def _sources(dec: Decimated, options: SmootherOptions, ch: VerticalChannel) -> np.ndarray:
-    """:data:`SPREAD_NAMES` from the decimated smoother with channel ``ch``, (15,) SI."""
-    run = filter_smooth(decimated_setup(dec, options, ch))
-    y = np.einsum("nqk,nk->q", _mean_rows(dec), run.x_smooth) / dec.n_epochs
-    return np.concatenate([y, run.x_smooth[-1, ATT]])
-
-
-def _gain_variance(
-    dec: Decimated,
-    options: SmootherOptions,
-    order: int,
-    theta: np.ndarray,
-    cov: np.ndarray,
-    psd: float,
-) -> np.ndarray:
-    """J Σ_θ Jᵀ diagonal (15,): central differences along the principal axes of Σ_θ."""
-    lam, V = np.linalg.eigh(cov)
-    var = np.zeros(len(SPREAD_NAMES))
-    for lv, v in zip(lam, V.T, strict=True):
-        u = math.sqrt(max(float(lv), 0.0)) * v
-        y_p = _sources(dec, options, _channel(order, theta + u, psd))
-        y_m = _sources(dec, options, _channel(order, theta - u, psd))
-        var += (0.5 * (y_p - y_m)) ** 2
-    return var
-
-
 # --- identification ------------------------------------------------------------------------
 
 
@@ -312,15 +260,18 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
         return _unidentified(options, kind, f"best fit {best.name}, but {best.why_not}; {rel_text}")
     var = np.zeros(len(SPREAD_NAMES))
     if best.order and best.cov is not None:
-        var += _gain_variance(dec, options, best.order, best.theta, best.cov, psd)
+        order = best.order
+        var += gain_variance(
+            dec, options, lambda th: _channel(order, th, psd), best.theta, best.cov
+        )
     rivals = [mo for mo in models if mo is not best and mo.score > best.score - MODEL_MARGIN]
     rivals = [mo for mo in rivals if not mo.why_not]
     if rivals:  # Bayesian model averaging with BIC weights: the spread between the orders
-        y_best = _sources(dec, options, best.channel)
+        y_best = flight_sources(dec, options, best.channel)
         w = np.exp([mo.score - best.score for mo in rivals])
         w /= 1.0 + w.sum()
         for wi, mo in zip(w, rivals, strict=True):
-            var += wi * (_sources(dec, options, mo.channel) - y_best) ** 2
+            var += wi * (flight_sources(dec, options, mo.channel) - y_best) ** 2
     gain_sigma = dict(zip(SPREAD_NAMES, np.sqrt(var).tolist(), strict=True))
     scores = {mo.name: mo.score - best.score for mo in models}
     rec = _identified_record(kind, best, gain_sigma, scores, rel_text, dec)

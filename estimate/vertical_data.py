@@ -14,34 +14,33 @@ run). Each block becomes one model epoch at its mean time with
 A block mean equals the state at the block's mean time up to the state's curvature over the
 block, (ωT)²/24 of the signal at frequency ω (0.08 % for a 0.02 rad/s loop and 7 s blocks),
 while the noise falls by √c: the slow loop dynamics keep their information at a fraction of the
-cost. Candidate models share this problem (:func:`candidate_transitions`).
+cost. Candidate models share this problem (:func:`candidate_transitions`), and the sources'
+sensitivity to the loop's gains is measured on it (:func:`gain_variance`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from estimate.ins3d import (
-    Inputs3d,
-    Intervals,
-    Measurements,
-    base_system_matrices,
-    intervals,
-    measurements,
-    noise,
-)
+from estimate.ins3d import Inputs3d, Measurements, measurements
+from estimate.ins3d_dynamics import Intervals, base_system_matrices, intervals, noise
 from estimate.ins3d_model import (
+    ATT,
+    BA,
+    BG,
+    HEADING,
     N_STATES,
     VerticalChannel,
     add_vertical,
     discretise,
+    earth_rates,
     vertical_noise_density,
 )
-from estimate.kalman import KalmanSetup
+from estimate.kalman import KalmanSetup, filter_smooth
 from estimate.options import SmootherOptions
 
 
@@ -206,3 +205,57 @@ def decimated_setup(dec: Decimated, options: SmootherOptions, ch: VerticalChanne
         R=np.where(np.isfinite(dec.z), dec.R, 1.0),
         gate_sigma=math.inf,
     )
+
+
+#: the sources whose σ the loop's uncertainty widens (flight means, then the final attitude)
+SPREAD_NAMES: tuple[str, ...] = (
+    *(f"gyro_bias_{a}" for a in "xyz"),
+    *(f"accel_bias_{a}" for a in "xyz"),
+    "gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e",
+    "gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate",
+    "tilt_n_final", "tilt_e_final", "heading_error_final",
+)  # fmt: skip
+
+
+def mean_rows(dec: Decimated) -> np.ndarray:
+    """A (nb, 12, k): the flight-mean rows of :data:`SPREAD_NAMES` on the blocks."""
+    nb, k = dec.n_epochs, dec.x0.size
+    A = np.zeros((nb, 12, k))
+    for a in range(3):
+        A[:, a, BG.start + a] = 1.0
+        A[:, 3 + a, BA.start + a] = 1.0
+    C = dec.C_nb
+    A[:, 6, BG], A[:, 7, BG] = C[:, 0], C[:, 1]
+    A[:, 8, BA], A[:, 9, BA] = C[:, 0], C[:, 1]
+    w_ie, w_en = earth_rates(dec.lat_rad, dec.h_m, dec.vel_ned_mps)
+    w = w_ie + w_en
+    A[:, 10, BG], A[:, 10, HEADING] = C[:, 0], w[:, 1]
+    A[:, 11, BG], A[:, 11, HEADING] = C[:, 1], -w[:, 0]
+    return A
+
+
+def flight_sources(dec: Decimated, options: SmootherOptions, ch: VerticalChannel) -> np.ndarray:
+    """:data:`SPREAD_NAMES` from the decimated smoother with channel ``ch``, (15,) SI."""
+    run = filter_smooth(decimated_setup(dec, options, ch))
+    y = np.einsum("nqk,nk->q", mean_rows(dec), run.x_smooth) / dec.n_epochs
+    return np.concatenate([y, run.x_smooth[-1, ATT]])
+
+
+def gain_variance(
+    dec: Decimated,
+    options: SmootherOptions,
+    channel: Callable[[np.ndarray], VerticalChannel],
+    theta: np.ndarray,
+    cov: np.ndarray,
+) -> np.ndarray:
+    """J Σ_θ Jᵀ diagonal (15,) of :data:`SPREAD_NAMES`: central differences of the decimated
+    smoother's sources along the principal axes u of Σ_θ, ((y(θ + u) − y(θ − u))/2)² summed;
+    ``channel`` maps θ to the vertical channel."""
+    lam, V = np.linalg.eigh(cov)
+    var = np.zeros(len(SPREAD_NAMES))
+    for lv, v in zip(lam, V.T, strict=True):
+        u = math.sqrt(max(float(lv), 0.0)) * v
+        y_p = flight_sources(dec, options, channel(theta + u))
+        y_m = flight_sources(dec, options, channel(theta - u))
+        var += (0.5 * (y_p - y_m)) ** 2
+    return var

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from estimate import EstimationError, SmootherOptions, estimate_3d
-from estimate.ins3d import build_setup, fixed_channel, prepare_inputs
+from estimate.ins3d import build_setup, prepare_inputs
+from estimate.ins3d_dynamics import fixed_channel
 from estimate.ins3d_model import (
     BARO,
     N_STATES,
