@@ -139,6 +139,7 @@ def evaluate(
     """
     scale = sigma_scale_of(fit)
     fused = solution is not None and solution.kind == SolutionKind.FUSED
+    contradicted = solution is not None and stated_against_bounded_data(solution)
     out: list[Verdict] = []
     for c in criteria.criteria:
         for name in c.spec.estimates:
@@ -151,6 +152,15 @@ def evaluate(
                     reason=f"not applicable: {_fused_reason(solution, full=False)}; the {c.key} "
                     "criterion "
                     f"assumes an unaided INS (by the numbers alone: {v.result})",
+                )
+            elif contradicted and c.spec.assumes_unaided and v.result == PASS:
+                v = replace(
+                    v,
+                    result=INCONCLUSIVE,
+                    reason="the INS is stated to be unaided, but its differences from the "
+                    "reference stay bounded at the reference's noise for the whole flight, as a "
+                    "GNSS-fused solution's do: a PASS cannot be certified against that evidence; "
+                    f"would be {v.result}: {v.reason}",
                 )
             elif (
                 fit is not None
@@ -174,6 +184,17 @@ def evaluate(
                 )
             out.append(v)
     return out
+
+
+def stated_against_bounded_data(solution: SolutionJudgement) -> bool:
+    """True when the user stated an unaided INS (free or corrected) and the data test found the
+    differences bounded at the reference's noise (fused-like): the statement is used, but no
+    criterion that assumes an unaided INS may PASS on it (a FAIL still stands)."""
+    return (
+        solution.decided_by == "user"
+        and solution.kind != SolutionKind.FUSED
+        and solution.evidence.get("data_bounded", 0.0) == 1.0
+    )
 
 
 def overall(verdicts: Sequence[Verdict]) -> str:

@@ -120,3 +120,9 @@ def test_the_users_statement_wins_and_is_flagged(flights: Path, tmp_path: Path) 
     warned = " | ".join(w["message"] for w in rep["warnings"] if w["kind"] == "solution_kind")
     assert "provenance says fused" in warned and "data look bounded" in warned
     assert "because the user stated it, against 2 piece(s) of evidence" in rep["overall_reason"]
+    # the statement is used, but no unaided-INS criterion may PASS against bounded data
+    results = [v["result"] for v in rep["verdicts"]]
+    assert "pass" not in results, results
+    assert any(
+        "stays bounded" in v["reason"] or "stay bounded" in v["reason"] for v in rep["verdicts"]
+    )
