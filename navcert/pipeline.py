@@ -29,6 +29,8 @@ STAGES = ("ingest", "align", "estimate", "report")
 MODELS = ("auto", "3d", "channel", "both")
 #: what the user may state the INS solution to be (estimate.result.SolutionKind)
 INS_KINDS = ("free", "corrected", "fused")
+#: the 3-D model's vertical channel (estimate.options.SmootherOptions.vertical)
+VERTICAL_MODELS = ("identify", "loop", "free", "gnss_height", "baro")
 
 #: progress callback: (stage name, "start" | "done")
 Progress = Callable[[str, str], None]
@@ -51,6 +53,12 @@ class ProcessOptions:
     #: the user's statement of the INS solution kind (``--ins-kind``); wins over the criteria
     #: file's ``[solution] kind``; None: judged (provenance, data)
     ins_kind: str | None = None
+    #: the INS's vertical channel (``--vertical``): wins over the criteria file's ``[vertical]
+    #: model``; None: the file's, else identified from the flight
+    vertical: str | None = None
+    #: stated loop gains (k1 [1/s], k2 [1/s²], k3 [1/s³]) (``--vertical-gains``); None: the
+    #: file's, else none
+    vertical_gains: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -128,6 +136,7 @@ def process_flight(
     solution = criteria.solution
     if options.ins_kind is not None:  # the command line wins over the criteria file
         solution = replace(solution, stated=options.ins_kind, stated_by="--ins-kind")
+    smoother = smoother_options(criteria, options)
     ins_path = Path(ins_path)
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
 
@@ -158,7 +167,7 @@ def process_flight(
     with _stage("estimate", timings, progress):
         from estimate.smoother import run
 
-        est = run(pair, model=options.model, solution=solution)
+        est = run(pair, model=options.model, options=smoother, solution=solution)
 
     with _stage("report", timings, progress):
         from report.build import build_report, inputs_from_sources
@@ -185,6 +194,40 @@ def process_flight(
         outputs=tuple(outputs),
         timings_s=timings,
     )
+
+
+def smoother_options(criteria: Any, options: ProcessOptions) -> Any:
+    """The estimator's settings: the defaults, then the criteria file's ``[vertical]``, then the
+    command line (``--vertical``, ``--vertical-gains``). Returns a SmootherOptions.
+
+    Stated gains mean a stated loop (``"loop"``) unless the model says ``"gnss_height"``.
+    """
+    from estimate.options import SmootherOptions
+
+    spec = criteria.vertical
+    model = options.vertical or spec.model
+    gains = options.vertical_gains if options.vertical_gains is not None else spec.gains
+    if model is not None and model not in VERTICAL_MODELS:
+        raise NavcertError(
+            f"unknown vertical model {model!r}; choose one of {', '.join(VERTICAL_MODELS)}"
+        )
+    if gains is not None:
+        if len(gains) != 3 or min(gains) < 0.0:
+            raise NavcertError(
+                f"vertical gains must be three non-negative numbers k1,k2,k3; got {gains}"
+            )
+        if model in (None, "identify"):
+            model = "loop"
+        elif model in ("free", "baro"):
+            raise NavcertError(f"vertical model {model!r} takes no loop gains")
+    fields: dict[str, Any] = {}
+    if model is not None:
+        fields["vertical"] = model
+    if gains is not None:
+        fields["vertical_gains"] = tuple(float(g) for g in gains)
+    if spec.baro_time_constant_s is not None:
+        fields["baro_time_constant_s"] = spec.baro_time_constant_s
+    return SmootherOptions(**fields)
 
 
 def summary_text(report: Mapping[str, Any]) -> str:

@@ -23,6 +23,12 @@ File format (the documented default is ``report/default_criteria.toml``)::
     bounded_window_ratio = 5.0
     unaided_rms_ratio = 10.0
     unaided_growth_ratio = 2.0
+    [vertical]                   # the INS's vertical channel, for the 3-D model
+    model = "identify"           # "identify" | "loop" | "free" | "gnss_height" | "baro"
+    k1_per_s = 0.0283            # stated loop gains (all three; model "loop"/"gnss_height")
+    k2_per_s2 = 4.0e-4
+    k3_per_s3 = 0.0
+    baro_time_constant = "100 s" # model "loop" without gains: the third-order loop's τ
 
 Every quantity is a string ``"<number> <unit>"`` (units in :mod:`report.quantity`); a bare
 number, an unknown unit, a unit of the wrong dimension, or an unknown key is a
@@ -112,6 +118,9 @@ INS_CLASS_KEYS: dict[str, str] = {
 }
 
 LOOP_KINDS = ("free", "designed", "gains")
+#: the 3-D model's vertical channel (estimate.options.SmootherOptions.vertical)
+VERTICAL_MODELS = ("identify", "loop", "free", "gnss_height", "baro")
+VERTICAL_GAINS = ("k1_per_s", "k2_per_s2", "k3_per_s3")
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,6 +147,21 @@ class LoopSpec:
 
 
 @dataclass(frozen=True, slots=True)
+class VerticalSpec:
+    """The INS's vertical channel as the configuration states it (``[vertical]``).
+
+    ``model``: one of :data:`VERTICAL_MODELS`, None when the file does not say (the
+    estimator's default, identification, is used); ``gains``: (k1 [1/s], k2 [1/s²], k3 [1/s³])
+    as the INS manufacturer states them, or None; ``baro_time_constant_s``: the third-order
+    loop's τ [s] (``model = "loop"`` without gains), or None.
+    """
+
+    model: str | None = None
+    gains: tuple[float, float, float] | None = None
+    baro_time_constant_s: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
 class Criteria:
     """A parsed configuration. ``sha256`` is of the file's bytes (traceability)."""
 
@@ -153,6 +177,8 @@ class Criteria:
     criteria: tuple[Criterion, ...] = field(default_factory=tuple)
     #: the stated INS kind (``[solution] kind``, None: judged) and the data test's thresholds
     solution: SolutionOptions = field(default_factory=SolutionOptions)
+    #: the INS's vertical channel (``[vertical]``), for the 3-D model
+    vertical: VerticalSpec = field(default_factory=VerticalSpec)
 
 
 def default_criteria_path() -> Path:
@@ -291,9 +317,37 @@ def _solution(path: str, t: Mapping[str, Any]) -> SolutionOptions:
     return SolutionOptions(stated=kind, stated_by=stated_by, **values)
 
 
+def _vertical(path: str, t: Mapping[str, Any]) -> VerticalSpec:
+    _check_keys(path, "vertical", t, {"model", "baro_time_constant", *VERTICAL_GAINS})
+    model = t.get("model")
+    if model is not None and model not in VERTICAL_MODELS:
+        raise _fail(path, "vertical.model", f"{model!r} is not one of {', '.join(VERTICAL_MODELS)}")
+    given = [g for g in VERTICAL_GAINS if g in t]
+    gains: tuple[float, float, float] | None = None
+    if given:
+        if len(given) != len(VERTICAL_GAINS):
+            raise _fail(path, "vertical", "gains need all of k1_per_s, k2_per_s2 and k3_per_s3")
+        k1, k2, k3 = (_number(path, f"vertical.{g}", t[g]) for g in VERTICAL_GAINS)
+        if min(k1, k2, k3) < 0.0:
+            raise _fail(path, "vertical", "loop gains cannot be negative")
+        gains = (k1, k2, k3)
+        if model in (None, "identify"):
+            model = "loop"  # gains that are stated are used, not identified
+        elif model in ("free", "baro"):
+            raise _fail(path, "vertical", f"model = {model!r} takes no loop gains")
+    tau = None
+    if "baro_time_constant" in t:
+        tau = _quantity(path, "vertical.baro_time_constant", t["baro_time_constant"], "time").si
+        if tau <= 0.0:
+            raise _fail(path, "vertical.baro_time_constant", "must be positive")
+    return VerticalSpec(model=model, gains=gains, baro_time_constant_s=tau)
+
+
 def parse_criteria(doc: Mapping[str, Any], path: str = "<criteria>", sha256: str = "") -> Criteria:
     """Check a parsed TOML document (see the module docstring) and convert it to SI."""
-    _check_keys(path, "", doc, {"name", "decision", "ins_class", "loop", "criteria", "solution"})
+    _check_keys(
+        path, "", doc, {"name", "decision", "ins_class", "loop", "criteria", "solution", "vertical"}
+    )
     name = doc.get("name", "")
     if not isinstance(name, str):
         raise _fail(path, "name", "expected a string")
@@ -337,4 +391,5 @@ def parse_criteria(doc: Mapping[str, Any], path: str = "<criteria>", sha256: str
         loop=_loop(path, _table(path, doc, "loop")),
         criteria=criteria,
         solution=_solution(path, _table(path, doc, "solution")),
+        vertical=_vertical(path, _table(path, doc, "vertical")),
     )

@@ -11,6 +11,7 @@ from navcert.pipeline import (
     INS_KINDS,
     MODELS,
     STAGES,
+    VERTICAL_MODELS,
     ProcessOptions,
     process_flight,
     summary_text,
@@ -28,6 +29,22 @@ def _lever_arm(ctx: click.Context, param: click.Parameter, value: str | None) ->
     if len(xyz) != 3:
         raise click.BadParameter(f"expected X,Y,Z in metres (body FRD), got {value!r}")
     return xyz
+
+
+def _gains(
+    ctx: click.Context, param: click.Parameter, value: str | None
+) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    try:
+        k = tuple(float(p) for p in value.split(","))
+    except ValueError:
+        k = ()
+    if len(k) != 3 or min(k) < 0.0:
+        raise click.BadParameter(
+            f"expected K1,K2,K3 (k1 [1/s], k2 [1/s²], k3 [1/s³], each ≥ 0), got {value!r}"
+        )
+    return (k[0], k[1], k[2])
 
 
 def _names(values: tuple[str, ...]) -> tuple[str, ...] | None:
@@ -123,6 +140,21 @@ class _StageBar:
     "(fuses the reference: unaided-INS criteria are then not applicable). Default: judged "
     "from the log's provenance and the data.",
 )
+@click.option(
+    "--vertical",
+    type=click.Choice(VERTICAL_MODELS),
+    default=None,
+    help="The INS's vertical channel for the 3-D model: identify (its loop gains by maximum "
+    "likelihood from the flight; the default), loop (stated gains, or the 3rd-order loop of "
+    "[vertical] baro_time_constant), free, gnss_height, baro. Wins over [vertical] model.",
+)
+@click.option(
+    "--vertical-gains",
+    callback=_gains,
+    default=None,
+    help="Stated vertical-loop gains K1,K2,K3 (δṙ_D −= k1 δr_D; δv̇_D += −k2 δr_D + a; "
+    "ȧ = −k3 δr_D), e.g. 0.0283,4e-4,0 for a 2nd-order loop ω0 = 0.02 rad/s, ζ = 0.707.",
+)
 @click.option("--no-pdf", is_flag=True, help="Do not write report.pdf.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 def process(
@@ -136,6 +168,8 @@ def process(
     ins_topic: tuple[str, ...],
     gnss_topic: tuple[str, ...],
     ins_kind: str | None,
+    vertical: str | None,
+    vertical_gains: tuple[float, float, float] | None,
     no_pdf: bool,
     quiet: bool,
 ) -> None:
@@ -160,6 +194,8 @@ def process(
         gnss_topics=_names(gnss_topic),
         pdf=not no_pdf,
         ins_kind=ins_kind,
+        vertical=vertical,
+        vertical_gains=vertical_gains,
     )
     bar = _StageBar(enabled=not quiet)
     try:
