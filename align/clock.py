@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import itertools
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -66,6 +66,9 @@ class LinkFit:
     segments: tuple[LinkSegment, ...]
     source: str
     warnings: tuple[AlignWarning, ...] = ()
+    #: (start, end] on the from-clock [ns] after each backward step of it: between the last
+    #: pair before the step and one pair interval later, a time may be from either side
+    ambiguous_ns: tuple[tuple[int, int], ...] = ()
 
     def map(self, t_from_ns: np.ndarray) -> np.ndarray:
         """Times on the ``from`` clock (int64 ns) → the ``to`` clock (int64 ns)."""
@@ -227,6 +230,12 @@ def fit_link(link: ClockLink) -> LinkFit:
                 count=n_out,
             )
         )
+    ambiguous: list[tuple[int, int]] = []
+    for k, c in enumerate(cuts):
+        if t_from[c] < t_from[c - 1]:  # the from-clock stepped back
+            prev = np.sort(t_from[bounds[k] : c])
+            step = int(np.median(np.diff(prev))) if prev.shape[0] > 1 else 0
+            ambiguous.append((int(prev[-1]), int(prev[-1]) + step))
     for c in cuts:
         jump = float(
             np.median(d_s[c : c + JUMP_CONFIRM]) - np.median(d_s[max(0, c - JUMP_CONFIRM) : c])
@@ -252,6 +261,7 @@ def fit_link(link: ClockLink) -> LinkFit:
         tuple(segs),
         link.source,
         tuple(warns),
+        tuple(ambiguous),
     )
 
 
@@ -262,7 +272,7 @@ class Conversion:
     ``sigma_s`` / ``sigma_drift_ppm``: 1σ of the conversion's offset [s] and rate [ppm] (the
     link fits', root-sum-square over a chain; 0 for a clock that is absolute itself);
     ``to_clock``: the absolute clock kind reached (the stream's own when absolute, the chain's
-    end for ``link:``; None without a path).
+    end for ``link:``; None without a path); ``ambiguous_ns``: see the field.
     """
 
     t_gps_ns: np.ndarray | None  # None when the clock has no path to an absolute time
@@ -271,6 +281,9 @@ class Conversion:
     warnings: tuple[AlignWarning, ...] = ()
     sigma_drift_ppm: float = 0.0
     to_clock: ClockKind | None = None
+    #: (start, end] on the stream's own clock [ns] whose conversion is ambiguous (just after a
+    #: backward step of its clock: a record there may be from either side of the step)
+    ambiguous_ns: tuple[tuple[int, int], ...] = ()
 
 
 def _absolute_to_gps(t_ns: np.ndarray, kind: ClockKind, ros_is_gps: bool) -> np.ndarray:
@@ -346,7 +359,31 @@ def nominal_gps_ns(
         tuple(w for f in fits for w in f.warnings),
         sigma_drift_ppm,
         kind,
+        fits[0].ambiguous_ns if path[0][1] else (),  # a forward first link: the stream's clock
     )
+
+
+def drop_ambiguous(
+    stream: Stream, conv: Conversion, name: str
+) -> tuple[Stream, Conversion, list[AlignWarning]]:
+    """``stream`` and ``conv`` without the records whose conversion is ambiguous
+    (``conv.ambiguous_ns``), and a CLOCK_JUMP warning saying how many were left out."""
+    t = stream.t_ns
+    bad = np.zeros(t.shape, bool)
+    for a, b in conv.ambiguous_ns:
+        bad |= (t > a) & (t <= b)
+    if not bad.any() or conv.t_gps_ns is None:
+        return stream, conv, []
+    keep = ~bad
+    n = int(bad.sum())
+    w = AlignWarning(
+        AlignWarningKind.CLOCK_JUMP,
+        f"{name} ({stream.source}): {n} records stamped just after its clock stepped back "
+        "could be from either side of the step (the clock link has no pair between); not used",
+        count=n,
+    )
+    out = replace(stream, data=stream.data.loc[keep].reset_index(drop=True))
+    return out, replace(conv, t_gps_ns=conv.t_gps_ns[keep]), [w]
 
 
 def map_along(

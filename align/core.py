@@ -24,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from align.clock import link_path, nominal_gps_ns
+from align.clock import drop_ambiguous, link_path, nominal_gps_ns
 from align.consistency import Disagreement, check_pieces
 from align.errors import AlignmentError
 from align.geodesy import (
@@ -84,6 +84,8 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     # --- the reference on GPS time ---------------------------------------------------------
     gconv = nominal_gps_ns(gnss, log.clock_links, ros_is_gps=opt.ros_time_is_gps)
     warns += gconv.warnings
+    gnss, gconv, w_amb = drop_ambiguous(gnss, gconv, "GNSS")
+    warns += w_amb
     t_ref, have = reference_times(gnss, gconv.t_gps_ns)
     if not have.any():
         raise AlignmentError(
@@ -123,6 +125,8 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     # --- the INS on GPS time ------------------------------------------------------------------
     iconv = nominal_gps_ns(ins, log.clock_links, ros_is_gps=opt.ros_time_is_gps)
     warns += iconv.warnings
+    ins, iconv, w_amb = drop_ambiguous(ins, iconv, "INS")
+    warns += w_amb
     llh_ins, vel_ins, has_vel = ins_arrays(ins)
     if not np.isfinite(llh_ins).all(axis=1).any():
         raise AlignmentError(

@@ -95,8 +95,9 @@ def nominal_clock(
     if iconv.method.startswith("link:") and iconv.to_clock in FIRM:
         allow = opt.nominal_clock_allowance_s
         basis = (
-            f"INS {ins.clock} clock through {iconv.method[5:]} to {iconv.to_clock} (fit 1σ "
-            f"{iconv.sigma_s * 1e3:.2g} ms), reference on its receiver's {gnss.clock} time; "
+            f"INS {ins.clock} clock through {iconv.method[5:]} to "
+            f"{str(iconv.to_clock).upper()} (fit 1σ {iconv.sigma_s * 1e3:.2g} ms), reference "
+            f"on its receiver's {str(gnss.clock).upper()} time; "
             f"{allow * 1e3:.0f} ms allowed for the one against the other"
         )
         return NominalClock(

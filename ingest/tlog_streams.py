@@ -133,8 +133,9 @@ def _match(t_src: np.ndarray, t_dst: np.ndarray) -> tuple[np.ndarray, np.ndarray
 def _attitude_at(att: np.ndarray, t_ns: np.ndarray) -> dict[str, np.ndarray]:
     """Euler angles, quaternion q_nb and body rates from ATTITUDE at times ``t_ns``."""
     ta = boot_ms_to_ns(att["time_boot_ms"])
-    keep = np.concatenate(([True], np.diff(ta) > 0)) if len(ta) > 1 else np.ones(len(ta), bool)
-    keep &= np.maximum.accumulate(ta) == ta
+    # strictly later than every earlier sample (a boot clock set back repeats earlier times)
+    prev = np.concatenate(([np.iinfo(np.int64).min], np.maximum.accumulate(ta)[:-1]))
+    keep = ta > prev
     att, ta = att[keep], ta[keep]
     euler = np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
     rates = np.column_stack([att["rollspeed"], att["pitchspeed"], att["yawspeed"]])

@@ -185,7 +185,7 @@ def clock_warning(pair: AlignedPair) -> ReportWarning | None:
     reference's stated horizontal accuracy somewhere in the flight: the smoother takes the
     time base as exact, so its σ would then be too small (the estimates may be biased)."""
     ck = pair.clock
-    if ck.method != "estimated" or len(pair) < 2:
+    if not ck.uncertain or len(pair) < 2:  # estimated, or the nominal relation of two clocks
         return None
     sd = ck.sigma_drift_ppm if math.isfinite(ck.sigma_drift_ppm) else 0.0
     if pair.sigma_time_s is not None and len(pair.sigma_time_s) == len(pair):

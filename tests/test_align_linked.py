@@ -171,3 +171,59 @@ def test_a_motion_that_contradicts_the_clocks_wins_with_a_warning(
     assert abs(c.offset_s + 0.6) < 3 * c.sigma_offset_s + 1e-3, c
     (w,) = [w for w in pair.warnings if w.kind == AlignWarningKind.CLOCK_DISAGREEMENT]
     assert "+0.000 ± 0.050 s" in w.message and "--offset" in w.message
+
+
+def test_navcert_simulate_writes_the_linked_layout(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from navcert.cli import cli
+
+    args = ["simulate", "--profile", "straight", "--duration", "2m", "--formats", "tlog"]
+    args += ["--imu-rate", "20", "--ins-rate", "10", "--no-imu", "--tlog-clock", "linked"]
+    res = CliRunner().invoke(cli, [*args, "--system-time-error", "0.01", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    log = read_log(tmp_path / "flight.tlog")
+    assert log.gnss is not None and log.gnss.clock_id.endswith(":gnss_utc")
+    pair = align(log)
+    assert pair.clock.method == "nominal_link"
+    err = _time_error_s(simulate(_cli_config()), pair)
+    assert np.max(np.abs(err - 0.01)) < 1e-3
+
+
+def _cli_config() -> SimConfig:
+    """The configuration ``navcert simulate`` used above (its defaults, and the options)."""
+    return SimConfig(profile="straight", duration_s=120.0, imu_rate_hz=20, ins_rate_hz=10, seed=0)
+
+
+def test_a_boot_clock_set_back_anywhere_reads_and_aligns(tmp_path: Path) -> None:
+    """``sim.damage.boot_clock_jump`` at 12 places of a 3-minute linked tlog: each copy reads
+    (the samples that repeat earlier boot times are dropped, whichever message the cut falls
+    in), the SYSTEM_TIME link splits at the step, and every INS record kept lands on its true
+    time. Truth per record: northbound, its latitude is unique, so it names its truth epoch
+    (the clean file's records are the truth's INS epochs, one to one)."""
+    from sim.damage import boot_clock_jump
+
+    f = _flight("straight", 4, duration_s=180.0)
+    path = _write(f, tmp_path)
+    data = path.read_bytes()
+    clean = read_log(path).ins
+    assert clean is not None
+    lat = clean.data["lat_deg"].to_numpy()
+    assert np.all(np.diff(lat) > 0)
+    t_true = f.truth.errors["t_gps_ns"].to_numpy(np.int64)
+    dropped = 0
+    for at in np.linspace(0.3, 0.7, 12):
+        cut = tmp_path / f"jump_{at:.3f}.tlog"
+        cut.write_bytes(boot_clock_jump(data, float(at), -30.0))
+        log = read_log(cut)
+        assert log.ins is not None and np.all(np.diff(log.ins.t_ns) > 0)
+        pair = align(log)
+        jumps = [w for w in pair.warnings if w.kind == AlignWarningKind.CLOCK_JUMP]
+        assert any("+30.000 s" in w.message for w in jumps), pair.warnings
+        dropped += sum(w.count for w in jumps if "either side" in w.message)
+        k = np.searchsorted(lat, pair.ins_full["lat_deg"].to_numpy())
+        assert np.array_equal(lat[k], pair.ins_full["lat_deg"].to_numpy())
+        t = pair.ins_full["t_gps_ns"].to_numpy(np.int64)
+        err_s = (t - t_true[k]) / NS_PER_S - UTC_ERROR_S
+        assert np.max(np.abs(err_s)) < 1e-3, (at, err_s.min(), err_s.max())
+    assert dropped > 0  # some cuts fall after the last SYSTEM_TIME before the step

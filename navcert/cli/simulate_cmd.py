@@ -24,6 +24,7 @@ from ingest.registry import FORMATS
 from sim import SimConfig, n_imu_steps, write_flight
 from sim import simulate as run_simulation
 from sim.config import MODES, PROFILES, VERTICAL_AIDING
+from sim.write import TLOG_CLOCKS
 
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*([smh]?)\s*$")
 _UNIT_S = {"": 1.0, "s": 1.0, "m": 60.0, "h": 3600.0}
@@ -128,6 +129,21 @@ def _size(path: Path) -> int:
     help="s to add to INS stamps at mid-flight to get GPS time.",
 )
 @click.option("--clock-drift-ppm", type=float, default=5.0, show_default=True)
+@click.option(
+    "--tlog-clock",
+    type=click.Choice(TLOG_CLOCKS),
+    default="recorder",
+    show_default=True,
+    help="tlog clocks: SYSTEM_TIME from the INS recorder's clock, or 'linked': SYSTEM_TIME "
+    "from the autopilot's GPS-set UTC and GPS_RAW_INT in the receiver's UTC.",
+)
+@click.option(
+    "--system-time-error",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="--tlog-clock linked: the autopilot's UTC minus the receiver's, s.",
+)
 @click.option("--gyro-bias", default=None, help="°/h x,y,z (default: drawn from the σ).")
 @click.option("--gyro-bias-sigma", type=float, default=0.01, show_default=True, help="°/h")
 @click.option("--accel-bias", default=None, help="µg x,y,z (default: drawn from the σ).")
@@ -159,7 +175,8 @@ def simulate(**opt: Any) -> None:
         bar.update(total - bar.n)
     paths = write_flight(
         flight, opt["out_dir"], formats, opt["split"], imu=not opt["no_imu"],
-        gnss_formats=gnss_formats,
+        gnss_formats=gnss_formats, tlog_clock=opt["tlog_clock"],
+        system_time_error_s=opt["system_time_error"],
     )  # fmt: skip
     click.echo(f"simulated {cfg.profile}, {cfg.duration_s:.0f} s, seed {cfg.seed}:")
     for p in paths:
