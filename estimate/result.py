@@ -176,7 +176,8 @@ class VerticalModel:
     zeta: float = math.nan
     sigma_omega0_radps: float = math.nan
     sigma_zeta: float = math.nan
-    #: the part of accel_bias_z's σ [m/s²] that comes from the identified gains' uncertainty
+    #: the part of accel_bias_z's σ [m/s²] that comes from the identified loop's uncertainty
+    #: (its gains', and a competing loop order's by model averaging)
     accel_bias_z_gain_sigma_mps2: float = 0.0
     #: identification: candidate -> BIC-penalised ln L ("free", "order 2", "order 3")
     candidates: Mapping[str, float] = field(default_factory=dict)

@@ -43,6 +43,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from estimate.errors import EstimationError
 from estimate.ins3d import Inputs3d
@@ -68,7 +69,7 @@ from estimate.vertical_data import (
     candidate_transitions,
     decimate,
     flight_sources,
-    gain_variance,
+    gain_covariance,
 )
 from estimate.vertical_fit import MODEL_MARGIN, Track, optimise
 from ingest.units import UG_TO_MPS2
@@ -258,21 +259,23 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
     )
     if best.why_not:
         return _unidentified(options, kind, f"best fit {best.name}, but {best.why_not}; {rel_text}")
-    var = np.zeros(len(SPREAD_NAMES))
+    extra = np.zeros((len(SPREAD_NAMES), len(SPREAD_NAMES)))
     if best.order and best.cov is not None:
         order = best.order
-        var += gain_variance(
+        extra += gain_covariance(
             dec, options, lambda th: _channel(order, th, psd), best.theta, best.cov
         )
     rivals = [mo for mo in models if mo is not best and mo.score > best.score - MODEL_MARGIN]
-    rivals = [mo for mo in rivals if not mo.why_not]
-    if rivals:  # Bayesian model averaging with BIC weights: the spread between the orders
-        y_best = flight_sources(dec, options, best.channel)
+    if rivals:  # Bayesian model averaging with BIC weights, about the best model's estimate
+        y_best, c_best = flight_sources(dec, options, best.channel)
         w = np.exp([mo.score - best.score for mo in rivals])
         w /= 1.0 + w.sum()
         for wi, mo in zip(w, rivals, strict=True):
-            var += wi * (flight_sources(dec, options, mo.channel) - y_best) ** 2
-    gain_sigma = dict(zip(SPREAD_NAMES, np.sqrt(var).tolist(), strict=True))
+            y, c = flight_sources(dec, options, mo.channel)
+            extra += wi * (np.outer(y - y_best, y - y_best) + c - c_best)
+    lam, V = np.linalg.eigh(0.5 * (extra + extra.T))
+    extra = (V * np.clip(lam, 0.0, None)) @ V.T  # the part that widens (PSD)
+    gain_sigma = dict(zip(SPREAD_NAMES, np.sqrt(np.diag(extra)).tolist(), strict=True))
     scores = {mo.name: mo.score - best.score for mo in models}
     rec = _identified_record(kind, best, gain_sigma, scores, rel_text, dec)
     return VerticalChoice(best.channel, rec, gain_sigma)
@@ -356,9 +359,22 @@ def _widen(
     return out
 
 
+def _widen_states(states: pd.DataFrame, extra: Mapping[str, float]) -> pd.DataFrame:
+    """The bias states' σ columns over time widened as their flight means (the final-attitude
+    terms only widen the final sources)."""
+    cols: dict[str, np.ndarray] = {}
+    for name, e in extra.items():
+        for unit in ("radps", "mps2"):
+            col = f"sigma_{name}_{unit}"
+            if e > 0.0 and col in states.columns:
+                cols[col] = np.hypot(states[col].to_numpy(), e)
+    return states.assign(**cols) if cols else states
+
+
 def inflate(est: Estimate, choice: VerticalChoice) -> Estimate:
-    """``est`` with ``choice.record`` and its warnings, and every source's σ (and observability
-    ratio) widened by the loop's uncertainty: √(σ² + σ_loop²)."""
+    """``est`` with ``choice.record`` and its warnings, and every source's σ (its observability
+    ratio, and the bias states' σ over time) widened by the loop's uncertainty:
+    √(σ² + σ_loop²)."""
     sources = _widen(est.sources, choice.gain_sigma)
     derived = _widen(est.derived, choice.gain_sigma)
     observability = dict(est.observability)
@@ -367,6 +383,7 @@ def inflate(est: Estimate, choice: VerticalChoice) -> Estimate:
             observability[name] = src.observability
     return dataclasses.replace(
         est,
+        states=_widen_states(est.states, choice.gain_sigma),
         sources=sources,
         derived=derived,
         observability=observability,

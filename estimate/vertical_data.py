@@ -15,7 +15,7 @@ A block mean equals the state at the block's mean time up to the state's curvatu
 block, (ωT)²/24 of the signal at frequency ω (0.08 % for a 0.02 rad/s loop and 7 s blocks),
 while the noise falls by √c: the slow loop dynamics keep their information at a fraction of the
 cost. Candidate models share this problem (:func:`candidate_transitions`), and the sources'
-sensitivity to the loop's gains is measured on it (:func:`gain_variance`).
+sensitivity to the loop's gains is measured on it (:func:`gain_covariance`).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from estimate.ins3d_model import (
     earth_rates,
     vertical_noise_density,
 )
-from estimate.kalman import KalmanSetup, filter_smooth
+from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
 from estimate.options import SmootherOptions
 
 
@@ -234,28 +234,38 @@ def mean_rows(dec: Decimated) -> np.ndarray:
     return A
 
 
-def flight_sources(dec: Decimated, options: SmootherOptions, ch: VerticalChannel) -> np.ndarray:
-    """:data:`SPREAD_NAMES` from the decimated smoother with channel ``ch``, (15,) SI."""
-    run = filter_smooth(decimated_setup(dec, options, ch))
-    y = np.einsum("nqk,nk->q", mean_rows(dec), run.x_smooth) / dec.n_epochs
-    return np.concatenate([y, run.x_smooth[-1, ATT]])
+def flight_sources(
+    dec: Decimated, options: SmootherOptions, ch: VerticalChannel
+) -> tuple[np.ndarray, np.ndarray]:
+    """:data:`SPREAD_NAMES` from the decimated smoother with channel ``ch``: values (15,) and
+    their covariance (15, 15), SI (flight means with the exact smoothed covariance of the
+    mean, the final attitude with its own; the two groups taken as uncorrelated)."""
+    setup = decimated_setup(dec, options, ch)
+    run = filter_smooth(setup)
+    y, cov = smoothed_mean(run, setup.Phi, mean_rows(dec))
+    q = y.size
+    C = np.zeros((q + 3, q + 3))
+    C[:q, :q] = cov
+    C[q:, q:] = run.P_smooth[-1, ATT, ATT]
+    return np.concatenate([y, run.x_smooth[-1, ATT]]), C
 
 
-def gain_variance(
+def gain_covariance(
     dec: Decimated,
     options: SmootherOptions,
     channel: Callable[[np.ndarray], VerticalChannel],
     theta: np.ndarray,
     cov: np.ndarray,
 ) -> np.ndarray:
-    """J Σ_θ Jᵀ diagonal (15,) of :data:`SPREAD_NAMES`: central differences of the decimated
-    smoother's sources along the principal axes u of Σ_θ, ((y(θ + u) − y(θ − u))/2)² summed;
-    ``channel`` maps θ to the vertical channel."""
+    """J Σ_θ Jᵀ (15, 15) of :data:`SPREAD_NAMES`: central differences of the decimated
+    smoother's sources along the principal axes u of Σ_θ, Δ_u = (y(θ + u) − y(θ − u))/2,
+    Σ_u Δ_u Δ_uᵀ; ``channel`` maps θ to the vertical channel."""
     lam, V = np.linalg.eigh(cov)
-    var = np.zeros(len(SPREAD_NAMES))
+    out = np.zeros((len(SPREAD_NAMES), len(SPREAD_NAMES)))
     for lv, v in zip(lam, V.T, strict=True):
         u = math.sqrt(max(float(lv), 0.0)) * v
-        y_p = flight_sources(dec, options, channel(theta + u))
-        y_m = flight_sources(dec, options, channel(theta - u))
-        var += (0.5 * (y_p - y_m)) ** 2
-    return var
+        y_p, _ = flight_sources(dec, options, channel(theta + u))
+        y_m, _ = flight_sources(dec, options, channel(theta - u))
+        d = 0.5 * (y_p - y_m)
+        out += np.outer(d, d)
+    return out

@@ -157,3 +157,78 @@ def test_given_gains_equal_the_identified_run_within_sigma(
         a, b = ident.sources[name], given.sources[name]
         assert abs(a.value - b.value) < a.sigma, name
         assert b.sigma <= a.sigma * (1 + 1e-9), name  # given gains: no gain uncertainty
+
+
+def test_sim_config_checks_and_records_the_vertical_loop() -> None:
+    from sim import SimConfigError
+
+    with pytest.raises(SimConfigError, match="vertical_aiding"):
+        SimConfig(vertical_aiding="radar")
+    with pytest.raises(SimConfigError, match="vertical_loop_order"):
+        SimConfig(vertical_loop_order=4)
+    with pytest.raises(SimConfigError, match="vertical_zeta"):
+        SimConfig(vertical_loop_order=2, vertical_zeta=0.0)
+    cfg = SimConfig(vertical_loop_order=2, vertical_omega0_radps=0.03, vertical_zeta=0.5)
+    assert cfg.vertical_gains == pytest.approx((0.03, 0.0009, 0.0))
+    assert SimConfig(baro_time_constant_s=50.0).vertical_gains == pytest.approx(
+        (0.06, 0.0012, 8e-6)
+    )
+    assert SimConfig(vertical_aiding="none").vertical_gains == (0.0, 0.0, 0.0)
+    short = SimConfig(profile="straight", duration_s=60.0, gnss_rate_hz=1.0, **CASES[
+        "gnss 2nd w0=0.02"][0])  # fmt: skip
+    doc = simulate(short).truth.injected["vertical"]
+    assert doc["aiding"] == "gnss" and doc["loop_order"] == 2  # type: ignore[index]
+    assert doc["k2_per_s2"] == pytest.approx(4e-4)  # type: ignore[index]
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {"vertical_loop_order": 2, "vertical_omega0_radps": 0.02, "vertical_zeta": 0.707},
+        {"vertical_aiding": "gnss", "vertical_loop_order": 2, "vertical_omega0_radps": 0.05},
+        {"baro_time_constant_s": 60.0},
+        {"vertical_aiding": "none", "duration_s": 600.0},
+    ],
+    ids=["2nd order", "gnss 2nd order", "3rd order tau=60", "free"],
+)
+def test_noise_free_flights_are_reproduced_by_the_model(fields: dict[str, Any]) -> None:
+    """No sensor noise or bias random walk, an exact reference (which also makes the GNSS
+    height the INS aids on exact), the true gains given and tiny noise told to the smoother:
+    the biases and the tilt come back almost exactly. Any error in the sign convention of the
+    loop, in the simulator's or in the model's, shows here far above σ."""
+    import dataclasses
+
+    from ingest.units import ARCSEC_TO_RAD, DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
+
+    quiet = {
+        "gnss_noise": False, "angle_random_walk_deg_per_sqrt_h": 0.0,
+        "velocity_random_walk_ug_per_sqrt_hz": 0.0, "gyro_bias_rw_deg_per_h_per_sqrt_h": 0.0,
+        "accel_bias_rw_ug_per_sqrt_h": 0.0, "seed": 8,
+    }  # fmt: skip
+    cfg, (flight, pair) = fly(quiet | fields)
+    pair = dataclasses.replace(
+        pair,
+        sigma_pos_ned_m=pair.sigma_pos_ned_m * 0.01,
+        sigma_vel_ned_mps=pair.sigma_vel_ned_mps * 0.01,
+    )
+    kind = {"baro": "loop", "gnss": "gnss_height", "none": "free"}[cfg.vertical_aiding]
+    o = SmootherOptions(
+        vertical=kind, vertical_gains=cfg.vertical_gains if kind != "free" else None
+    )
+    opts = dataclasses.replace(
+        o,
+        angle_random_walk_rad_per_sqrt_s=o.angle_random_walk_rad_per_sqrt_s * 1e-3,
+        velocity_random_walk_mps_per_sqrt_s=o.velocity_random_walk_mps_per_sqrt_s * 1e-3,
+        gyro_bias_rw_radps_per_sqrt_s=o.gyro_bias_rw_radps_per_sqrt_s * 1e-3,
+        accel_bias_rw_mps2_per_sqrt_s=o.accel_bias_rw_mps2_per_sqrt_s * 1e-3,
+    )
+    est = estimate_3d(pair, opts)
+    truth = truth_rows(flight.truth.errors, est.t_gps_ns)
+    for ax in "xyz":
+        g = est.sources[f"gyro_bias_{ax}"].value - truth[f"gyro_bias_{ax}_radps"].mean()
+        assert abs(g) < 2e-4 * DEG_PER_H_TO_RAD_PER_S, (ax, g / DEG_PER_H_TO_RAD_PER_S)
+        a = est.sources[f"accel_bias_{ax}"].value - truth[f"accel_bias_{ax}_mps2"].mean()
+        assert abs(a) < 0.1 * UG_TO_MPS2, (ax, a / UG_TO_MPS2)
+    for ax in "ne":
+        err = est.states[f"tilt_{ax}_rad"].to_numpy() - truth[f"tilt_{ax}_rad"].to_numpy()
+        assert np.max(np.abs(err)) < 0.05 * ARCSEC_TO_RAD, ax
