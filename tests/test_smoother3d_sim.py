@@ -192,8 +192,15 @@ def test_short_racetrack_through_the_facade() -> None:
 
 def test_nees_over_20_seeds_is_in_its_band() -> None:
     """20 ten-minute racetracks (2 Hz reference); the priors match the simulator's draws
-    (initial tilt/heading drawn per seed, biases 0.01 °/h and 35 µg). NEES of tilt, gyro and
-    accelerometer biases at two epochs per flight."""
+    (initial tilt/heading drawn per seed, biases 0.01 °/h and 35 µg).
+
+    The smoother's own covariance, with the vertical loop the simulator flies given
+    (``vertical="loop"``, 3rd order τ = 100 s): NEES of tilt, gyro and accelerometer biases at
+    two epochs per flight within the χ² band. With the loop identified from the data (the
+    default), the raw covariance is over-confident on accel_bias_z (its NEES share ~4: the gains
+    of a 10-min flight are uncertain by ~15 %), and what the user sees must carry that: the
+    reported σ of accel_bias_z (its state over time and its flight mean, widened by the loop's
+    uncertainty) give normalised squared errors in their χ² bands."""
     tilt0, head0 = 20.0, 0.05  # arcsec, deg
     opts = SmootherOptions(
         tilt_sigma0_rad=tilt0 * ARCSEC_TO_RAD,
@@ -201,9 +208,10 @@ def test_nees_over_20_seeds_is_in_its_band() -> None:
         gyro_bias_sigma0_radps=0.01 * DEG_PER_H_TO_RAD_PER_S,
         accel_bias_sigma0_mps2=35.0 * UG_TO_MPS2,
     )
+    given = dataclasses.replace(opts, vertical="loop")
     cols = [f"tilt_{a}_rad" for a in "ned"] + [f"gyro_bias_{a}_radps" for a in "xyz"]
     cols += [f"accel_bias_{a}_mps2" for a in "xyz"]
-    nees = []
+    nees, z_states, z_mean = [], [], []
     for seed in range(20):
         rng = np.random.default_rng(1000 + seed)
         n_e = rng.normal(0.0, tilt0, 2)
@@ -216,11 +224,25 @@ def test_nees_over_20_seeds_is_in_its_band() -> None:
             initial_tilt_arcsec=(float(n_e[0]), float(n_e[1])),
             initial_heading_error_deg=float(rng.normal(0.0, head0)),
         )
+        assert cfg.baro_time_constant_s == given.baro_time_constant_s == 100.0
         flight = simulate(cfg)
-        inp, _, kr = run_3d(align(flight.combined_log, AlignOptions()), opts)
+        pair = align(flight.combined_log, AlignOptions())
+        inp, _, kr = run_3d(pair, given)
         T = truth_at(flight.truth.errors, inp.t_gps_ns)
-        for i in (len(T) // 3, len(T) - 1):
+        epochs = (len(T) // 3, len(T) - 1)
+        for i in epochs:
             e = kr.x_smooth[i, 6:15] - T.loc[i, cols].to_numpy(np.float64)
             nees.append(float(e @ np.linalg.solve(kr.P_smooth[i, 6:15, 6:15], e)))
+        est = estimate_3d(pair, opts)  # vertical="identify"
+        Ti = truth_at(flight.truth.errors, est.t_gps_ns)
+        for i in epochs:
+            e_z = est.states["accel_bias_z_mps2"].iloc[i] - Ti.loc[i, "accel_bias_z_mps2"]
+            z_states.append(float(e_z / est.states["sigma_accel_bias_z_mps2"].iloc[i]) ** 2)
+        src = est.sources["accel_bias_z"]
+        z_mean.append(((src.value - Ti["accel_bias_z_mps2"].mean()) / src.sigma) ** 2)
     lo, hi = chi2.ppf([0.025, 0.975], 9 * len(nees)) / len(nees)
     assert lo <= np.mean(nees) <= hi, (np.mean(nees), lo, hi)
+    lo, hi = chi2.ppf([0.025, 0.975], len(z_states)) / len(z_states)
+    assert lo <= np.mean(z_states) <= hi, (np.mean(z_states), lo, hi)
+    lo, hi = chi2.ppf([0.025, 0.975], len(z_mean)) / len(z_mean)
+    assert lo <= np.mean(z_mean) <= hi, (np.mean(z_mean), lo, hi)
