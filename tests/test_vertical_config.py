@@ -85,3 +85,51 @@ def test_gains_from_the_command_line_are_used_and_recorded(tmp_path: Path) -> No
         process, ["--ins", str(SAMPLE), "--out", str(out), "--vertical-gains", "1,2"]
     )
     assert bad.exit_code == 2 and "K1,K2,K3" in bad.output
+
+
+def test_batch_takes_the_vertical_from_flag_and_manifest(tmp_path: Path) -> None:
+    """``navcert batch --vertical-gains`` for every flight, a manifest entry's ``vertical`` /
+    ``vertical_gains`` win for its flight; both are in the job key (a change reprocesses) and
+    mistakes in the manifest name the file and the entry."""
+    import sim
+    from navcert.batch.discover import ManifestError, discover
+    from navcert.batch.runner import BatchOptions, job_key
+    from navcert.cli.batch_cmd import batch
+
+    archive = tmp_path / "archive"
+    cfg = sim.SimConfig(profile="racetrack", duration_s=240.0, seed=3, imu_rate_hz=50.0,
+                        ins_rate_hz=10.0, gnss_rate_hz=2.0)  # fmt: skip
+    flight = sim.simulate(cfg)
+    sim.write_flight(flight, archive, ["tlog"], stem="A", imu=False, truth=False)
+    sim.write_flight(flight, archive, ["tlog"], stem="B", imu=False, truth=False)
+    (archive / "flights.toml").write_text(
+        '[[flight]]\nins = "A.tlog"\n'
+        '[[flight]]\nins = "B.tlog"\nvertical = "loop"\nvertical_gains = [0.0283, 4e-4, 0]\n',
+        encoding="utf-8",
+    )
+    jobs = {j.flight_id: j for j in discover(archive)}
+    assert jobs["B"].vertical == "loop" and jobs["B"].vertical_gains == (0.0283, 4e-4, 0.0)
+    assert jobs["A"].vertical is None and jobs["A"].vertical_gains is None
+    plain = BatchOptions(workers=1)
+    assert job_key(jobs["A"], BatchOptions(workers=1, vertical="free")) != job_key(jobs["A"], plain)
+    res = CliRunner().invoke(
+        batch,
+        [str(archive), "--out", str(tmp_path / "res"), "--workers", "1", "--no-pdf", "--quiet",
+         "--model", "3d", "--vertical-gains", "0.06,0.0012,8e-6"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    got = {}
+    for fid in ("A", "B"):
+        doc = json.loads((tmp_path / "res" / "flights" / fid / "report.json").read_text())
+        vm = doc["vertical_model"]
+        assert vm["decided_by"] == "config" and vm["kind"] == "loop", vm
+        got[fid] = (vm["k1_per_s"], vm["k2_per_s2"], vm["k3_per_s3"])
+    assert got == {"A": (0.06, 0.0012, 8e-6), "B": (0.0283, 4e-4, 0.0)}
+    for bad, why in [
+        ('vertical = "kalman"', "vertical 'kalman' is not one of identify"),
+        ("vertical_gains = [1, 2]", r"entry 1: vertical_gains must be \[k1, k2, k3\]"),
+        ("vertical_gains = [0.1, -1, 0]", "vertical_gains must be"),
+    ]:
+        (archive / "flights.toml").write_text(f'[[flight]]\nins = "A.tlog"\n{bad}\n')
+        with pytest.raises(ManifestError, match=why):
+            discover(archive)

@@ -11,6 +11,8 @@ Two ways, in this order:
        ins_topic = ["/ins/fix"]        # optional role overrides, as for `navcert process`
        gnss_topic = ["/gnss/fix"]
        ins_kind = "fused"              # optional: the INS solution kind, as --ins-kind
+       vertical = "loop"               # optional: the INS's vertical channel, as --vertical
+       vertical_gains = [0.0283, 4e-4, 0.0]  # optional: stated K1, K2, K3, as --vertical-gains
 
 2. Without a manifest, the naming rule: every log file (recognised by content, or carrying a
    log suffix ``.bin .tlog .log .bag .mcap .db3``) and every ROS 2 bag folder (holding
@@ -52,6 +54,10 @@ class FlightJob:
     ins_topics: tuple[str, ...] = ()
     gnss_topics: tuple[str, ...] = ()
     ins_kind: str | None = None  # stated INS solution kind (None: judged)
+    #: the INS's vertical channel (``--vertical``; None: the batch's / criteria file's)
+    vertical: str | None = None
+    #: stated vertical-loop gains k1 [1/s], k2 [1/s²], k3 [1/s³] (``--vertical-gains``)
+    vertical_gains: tuple[float, float, float] | None = None
 
     @property
     def inputs(self) -> tuple[Path, ...]:
@@ -90,6 +96,7 @@ def _from_manifest(manifest: Path, root: Path) -> list[FlightJob]:
         kind = entry.get("ins_kind")
         if kind is not None and kind not in INS_KINDS:
             raise ManifestError(f"{where}: ins_kind {kind!r} is not one of {', '.join(INS_KINDS)}")
+        vertical, gains = _vertical(entry, where)
         jobs[fid] = FlightJob(
             fid,
             ins,
@@ -97,8 +104,34 @@ def _from_manifest(manifest: Path, root: Path) -> list[FlightJob]:
             tuple(str(t) for t in entry.get("ins_topic", ())),
             tuple(str(t) for t in entry.get("gnss_topic", ())),
             kind,
+            vertical,
+            gains,
         )
     return [jobs[k] for k in sorted(jobs)]
+
+
+def _vertical(
+    entry: dict[str, object], where: str
+) -> tuple[str | None, tuple[float, float, float] | None]:
+    """An entry's ``vertical`` and ``vertical_gains``, checked (None when absent)."""
+    from navcert.pipeline import VERTICAL_MODELS
+
+    model = entry.get("vertical")
+    if model is not None and model not in VERTICAL_MODELS:
+        raise ManifestError(
+            f"{where}: vertical {model!r} is not one of {', '.join(VERTICAL_MODELS)}"
+        )
+    raw = entry.get("vertical_gains")
+    if raw is None:
+        return (None if model is None else str(model)), None
+    gains: list[float] = []
+    if isinstance(raw, list):
+        gains = [float(k) for k in raw if isinstance(k, int | float) and not isinstance(k, bool)]
+    if not isinstance(raw, list) or len(raw) != 3 or len(gains) != 3 or min(gains) < 0.0:
+        raise ManifestError(
+            f"{where}: vertical_gains must be [k1, k2, k3] (1/s, 1/s², 1/s³, each ≥ 0), got {raw!r}"
+        )
+    return (None if model is None else str(model)), (gains[0], gains[1], gains[2])
 
 
 def _strip_suffix(rel: str) -> str:

@@ -50,6 +50,10 @@ class BatchOptions:
     progress: bool = True
     #: the stated INS solution kind of every flight (a manifest entry's ``ins_kind`` wins)
     ins_kind: str | None = None
+    #: every flight's vertical channel and stated gains (a manifest entry's win; None: the
+    #: criteria file's ``[vertical]``, else identified)
+    vertical: str | None = None
+    vertical_gains: tuple[float, float, float] | None = None
 
 
 @dataclass(slots=True)
@@ -108,6 +112,12 @@ def job_key(job: FlightJob, options: BatchOptions) -> str:
     kind = job.ins_kind or options.ins_kind
     if kind is not None:  # (absent when not stated: keys of earlier runs stay valid)
         parts["ins_kind"] = kind
+    vertical = job.vertical or options.vertical
+    if vertical is not None:
+        parts["vertical"] = vertical
+    gains = job.vertical_gains or options.vertical_gains
+    if gains is not None:
+        parts["vertical_gains"] = list(gains)
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 
@@ -149,6 +159,8 @@ def process_job(job: FlightJob, key: str, results: str, options: BatchOptions) -
             ins_topics=job.ins_topics,
             gnss_topics=job.gnss_topics,
             ins_kind=job.ins_kind or options.ins_kind,
+            vertical=job.vertical or options.vertical,
+            vertical_gains=job.vertical_gains or options.vertical_gains,
         )
         outcome = process_flight(
             job.ins, job.gnss, stage / "out", config_path=options.config_path, options=popts

@@ -11,6 +11,8 @@ import click
 from navcert.batch.campaign import write_campaign
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch
+from navcert.cli.process_cmd import _gains
+from navcert.pipeline import VERTICAL_MODELS
 
 
 @click.command()
@@ -48,6 +50,20 @@ from navcert.batch.runner import BatchOptions, run_batch
     help="State the INS solution kind of every flight (a manifest entry's ins_kind wins). "
     "Default: judged per flight from provenance and data.",
 )
+@click.option(
+    "--vertical",
+    type=click.Choice(VERTICAL_MODELS),
+    default=None,
+    help="Every flight's INS vertical channel, as for process (a manifest entry's vertical "
+    "wins). Default: the criteria file's [vertical], else identified per flight.",
+)
+@click.option(
+    "--vertical-gains",
+    callback=_gains,
+    default=None,
+    help="Stated vertical-loop gains K1,K2,K3 of every flight, as for process (a manifest "
+    "entry's vertical_gains wins).",
+)
 @click.option("--no-pdf", is_flag=True, help="Skip the PDF reports (faster).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def batch(
@@ -58,6 +74,8 @@ def batch(
     scheduler: str | None,
     model: str,
     ins_kind: str | None,
+    vertical: str | None,
+    vertical_gains: tuple[float, float, float] | None,
     no_pdf: bool,
     quiet: bool,
 ) -> None:
@@ -82,6 +100,8 @@ def batch(
         pdf=not no_pdf,
         progress=not quiet,
         ins_kind=ins_kind,
+        vertical=vertical,
+        vertical_gains=vertical_gains,
     )
     bar = tqdm(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
 
