@@ -2,20 +2,20 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   custom_data:
-    navcert: '{"navcert_metadata_version": 1, "streams": {"gnss": {"alt_datum": "wgs84_ellipsoid",
-      "clock": "utc", "clock_id": "sim:ins_recorder", "source": "sim GNSS"}, "ins":
+    navcert: '{"ins_solution": "free", "navcert_metadata_version": 1, "streams": {"gnss":
       {"alt_datum": "wgs84_ellipsoid", "clock": "utc", "clock_id": "sim:ins_recorder",
-      "source": "sim INS"}}}'
+      "source": "sim GNSS"}, "ins": {"alt_datum": "wgs84_ellipsoid", "clock": "utc",
+      "clock_id": "sim:ins_recorder", "source": "sim INS"}}}'
   duration:
     nanoseconds: 1199994000030
   files:
   - duration:
       nanoseconds: 1199994000030
-    message_count: 9605
+    message_count: 12007
     path: flight_ros2.db3
     starting_time:
       nanoseconds_since_epoch: 1781510396753016235
-  message_count: 9605
+  message_count: 12007
   relative_file_paths:
   - flight_ros2.db3
   ros_distro: rosbags
@@ -63,4 +63,20 @@ rosbag2_bagfile_information:
       type: geometry_msgs/msg/TwistWithCovarianceStamped
       type_description_hash: 
         RIHS01_77b67434531e6529b7a0091357b186b6ebdb17fd9ffd3e0c7ce9d3fb11a44563
+  - message_count: 1201
+    topic_metadata:
+      name: /gnss/status
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: navcert_msgs/msg/GnssStatus
+      type_description_hash: 
+        RIHS01_ac1cbb64e4d921e7fa061d36e4b99eac68b9dac18e302739524382e60f7253b1
+  - message_count: 1201
+    topic_metadata:
+      name: /gnss/time_reference
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/TimeReference
+      type_description_hash: 
+        RIHS01_dd66e84cf40bbb5d5a40472e6ecf2675a031334d4c426abdb2ad41801a8efc99
   version: 9
