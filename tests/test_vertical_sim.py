@@ -4,7 +4,8 @@ loops, and a free-inertial vertical over a short flight (``sim`` → ``align`` �
 compared with ``flight.truth``). Each runs the default, ``vertical="identify"`` (or
 ``"gnss_height"`` where the user knows the INS is aided but not its gains).
 
-Tolerances (issue 10): every body bias within 3σ of its flight-mean truth, tilt RMS < 2″, an
+Tolerances (issue 10): every body bias within 3σ of its flight-mean truth, tilt RMS < 2″ and
+≤ 1.5x the RMS of its own σ over the flight (the covariance bound, both axes), an
 identified loop's ω0 and ζ (or gains) within 3σ of the simulated ones. 20-minute racetracks
 (4-minute legs, 1.5 °/s turns), 5 Hz reference, seed 5 (seed 3 puts accel_bias_y at 3.06σ
 with the simulator's default τ = 100 s loop given exactly: a chance of that flight's horizontal
@@ -76,11 +77,19 @@ def check_against_truth(est: Estimate, truth: pd.DataFrame) -> dict[str, float]:
         z[name] = (s.value - float(truth[col].mean())) / s.sigma
     bad = {n: round(v, 2) for n, v in z.items() if abs(v) > 3.0}
     assert not bad, (bad, est.vertical)
+    ratio = []
     for ax in "ne":
         err = est.states[f"tilt_{ax}_rad"].to_numpy() - truth[f"tilt_{ax}_rad"].to_numpy()
         rms = float(np.sqrt(np.mean(err**2))) * RAD_TO_ARCSEC
         assert rms < 2.0, (ax, rms, est.vertical)
+        bound = float(np.sqrt(np.mean(est.states[f"sigma_tilt_{ax}_rad"].to_numpy() ** 2)))
+        ratio.append(rms / (bound * RAD_TO_ARCSEC))
         z[f"tilt_{ax}_rms_arcsec"] = rms
+    # at the flight's covariance bound: the tilt's RMS error ≤ 1.5x the RMS of its own σ, over
+    # both axes (one flight's tilt error is a few independent samples at most: one axis alone
+    # reaches 1.7x by chance, e.g. tilt_e of the 15-min free vertical, seed 5; over seeds 5-10
+    # that axis pools to 1.36x, tilt_n to 0.8x)
+    assert float(np.sqrt(np.mean(np.square(ratio)))) <= 1.5, (ratio, est.vertical)
     return z
 
 
