@@ -334,7 +334,7 @@ def _run(
     inp = prepare_inputs(pair, options, with_clock=clock_states)
     choice = resolve_vertical(inp, options)
     setup = build_setup(inp, options, choice.channel)
-    return inp, setup, filter_smooth(setup), choice
+    return inp, setup, filter_smooth(setup, options.kalman_engine), choice
 
 
 def estimate_3d(

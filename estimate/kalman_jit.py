@@ -1,0 +1,263 @@
+"""Compiled kernels of the Kalman engine (numba): the forward filter and the RTS pass.
+
+The same algebra as the NumPy reference in :mod:`estimate.kalman` (which documents it), step for
+step: Joseph-form updates, Cholesky factorisations of every innovation, predicted, filtered and
+smoothed covariance (a failed one is a loss of definiteness), the per-component innovation gate
+with re-acquisition after ``REACQUIRE_AFTER`` refusals. What differs is only where the loop runs:
+a Python loop over epochs costs ~200 µs per epoch in call overhead whatever the matrix size, the
+compiled loop ~10-20 µs for 16 states. Results agree with the NumPy engine to rounding
+(``tests/test_kalman_jit.py``), and both with filterpy (``tests/test_kalman.py``).
+
+Kernels return a status code and an epoch instead of raising (compiled code cannot build the
+project's exceptions); :mod:`estimate.kalman` turns them into
+:class:`~estimate.errors.EstimationError` with the same messages. Compiled once per machine
+(``cache=True``: the machine code is kept beside this file in ``__pycache__``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+#: status codes of the kernels (0 = fine) -> what lost definiteness
+FAILURES = {
+    1: "prior covariance P0 lost positive definiteness",
+    2: "innovation variance is not positive",
+    3: "innovation covariance lost positive definiteness",
+    4: "filtered covariance lost positive definiteness",
+    5: "predicted covariance (smoother) lost positive definiteness",
+    6: "smoothed covariance lost positive definiteness",
+}
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _chol(A: Any, L: Any, a: int) -> bool:  # pragma: no cover - compiled
+    """Lower Cholesky factor of A[:a, :a] into L[:a, :a]; False when not positive definite."""
+    for j in range(a):
+        s = A[j, j]
+        for p in range(j):
+            s -= L[j, p] * L[j, p]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, a):
+            t = A[i, j]
+            for p in range(j):
+                t -= L[i, p] * L[j, p]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _chol_solve(L: Any, a: int, B: Any, c: int) -> None:  # pragma: no cover - compiled
+    """B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place (forward then back substitution)."""
+    for col in range(c):
+        for i in range(a):
+            t = B[i, col]
+            for p in range(i):
+                t -= L[i, p] * B[p, col]
+            B[i, col] = t / L[i, i]
+        for i in range(a - 1, -1, -1):
+            t = B[i, col]
+            for p in range(i + 1, a):
+                t -= L[p, i] * B[p, col]
+            B[i, col] = t / L[i, i]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _symmetrise(P: Any) -> None:  # pragma: no cover - compiled
+    k = P.shape[0]
+    for i in range(k):
+        for j in range(i + 1, k):
+            v = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = v
+            P[j, i] = v
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def forward(
+    Phi: Any,
+    Qd: Any,
+    z: Any,
+    H: Any,
+    R: Any,
+    x0: Any,
+    P0: Any,
+    gate: float,
+    reacquire_after: int,
+    x_pred: Any,
+    P_pred: Any,
+    x_filt: Any,
+    P_filt: Any,
+    innov: Any,
+    innov_var: Any,
+    nis: Any,
+    dof: Any,
+    rejected: Any,
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """The forward filter over all epochs into the output arrays; returns (status, epoch)."""
+    n, m = z.shape
+    k = x0.shape[0]
+    x = x0.copy()
+    P = 0.5 * (P0 + P0.T)
+    L = np.zeros((max(k, m), max(k, m)))
+    if not _chol(P, L, k):
+        return 1, 0
+    streak = np.zeros(m, dtype=np.int64)
+    idx = np.empty(m, dtype=np.int64)
+    nu = np.empty(m)
+    sd = np.empty(m)
+    ok = np.empty(m, dtype=np.bool_)
+    Hs = np.empty((m, k))
+    S = np.empty((m, m))
+    PHt = np.empty((k, m))
+    B = np.empty((m, k + 1))
+    K = np.empty((k, m))
+    IKH = np.empty((k, k))
+    Rs = np.empty(m)
+    for i in range(n):
+        if i > 0:
+            F = Phi[i]
+            x = F @ x
+            P = F @ P @ F.T + Qd[i]
+            _symmetrise(P)
+        x_pred[i] = x
+        P_pred[i] = P
+        a = 0
+        for j in range(m):
+            if math.isfinite(z[i, j]):
+                idx[a] = j
+                a += 1
+        if a > 0:
+            for r in range(a):
+                j = idx[r]
+                t = z[i, j]
+                for q in range(k):
+                    t -= H[i, j, q] * x[q]
+                nu[r] = t
+            for q in range(k):
+                for r in range(a):
+                    t = 0.0
+                    for p in range(k):
+                        t += P[q, p] * H[i, idx[r], p]
+                    PHt[q, r] = t
+            for r in range(a):
+                for c in range(a):
+                    t = 0.0
+                    for p in range(k):
+                        t += H[i, idx[r], p] * PHt[p, c]
+                    S[r, c] = t
+                S[r, r] += R[i, idx[r]]
+            for r in range(a):
+                sd[r] = S[r, r]
+                if not sd[r] > 0.0:
+                    return 2, i
+                innov[i, idx[r]] = nu[r]
+                innov_var[i, idx[r]] = sd[r]
+            n_ok = 0
+            for r in range(a):
+                good = abs(nu[r]) <= gate * math.sqrt(sd[r])
+                j = idx[r]
+                if good:
+                    streak[j] = 0
+                else:
+                    streak[j] += 1
+                    if streak[j] > reacquire_after:  # persistently refused: re-acquire
+                        good = True
+                ok[r] = good
+                if good:
+                    n_ok += 1
+                else:
+                    rejected[i, j] = True
+            if n_ok > 0:
+                # compact the accepted components (order kept)
+                b = 0
+                for r in range(a):
+                    if ok[r]:
+                        for c in range(k):
+                            Hs[b, c] = H[i, idx[r], c]
+                        for q in range(k):
+                            PHt[q, b] = PHt[q, r]
+                        nu[b] = nu[r]
+                        Rs[b] = R[i, idx[r]]
+                        bb = 0
+                        for c in range(a):
+                            if ok[c]:
+                                S[b, bb] = S[r, c]
+                                bb += 1
+                        b += 1
+                a = n_ok
+                if not _chol(S, L, a):
+                    return 3, i
+                # B = [ (P Hᵀ)ᵀ | ν ], solved in place: S⁻¹ H P and S⁻¹ ν
+                for r in range(a):
+                    for q in range(k):
+                        B[r, q] = PHt[q, r]
+                    B[r, k] = nu[r]
+                _chol_solve(L, a, B, k + 1)
+                t = 0.0
+                for r in range(a):
+                    t += nu[r] * B[r, k]
+                nis[i] = t
+                dof[i] = a
+                for q in range(k):
+                    for r in range(a):
+                        K[q, r] = B[r, q]
+                for q in range(k):
+                    t = 0.0
+                    for r in range(a):
+                        t += K[q, r] * nu[r]
+                    x[q] += t
+                for q in range(k):
+                    for p in range(k):
+                        t = 0.0
+                        for r in range(a):
+                            t += K[q, r] * Hs[r, p]
+                        IKH[q, p] = (1.0 if q == p else 0.0) - t
+                KR = np.empty((k, a))
+                for q in range(k):
+                    for r in range(a):
+                        KR[q, r] = K[q, r] * Rs[r]
+                P = IKH @ P @ IKH.T + KR @ np.ascontiguousarray(K[:, :a]).T
+                _symmetrise(P)
+        if not _chol(P, L, k):
+            return 4, i
+        x_filt[i] = x
+        P_filt[i] = P
+    return 0, 0
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def rts(
+    x_filt: Any, P_filt: Any, x_pred: Any, P_pred: Any, Phi: Any, xs: Any, Ps: Any
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """The RTS backward pass into ``xs``/``Ps`` (filled with the filtered values at the last
+    epoch by the caller); returns (status, epoch)."""
+    n, k = x_filt.shape
+    L = np.zeros((k, k))
+    B = np.empty((k, k))
+    xs[n - 1] = x_filt[n - 1]
+    Ps[n - 1] = P_filt[n - 1]
+    for i in range(n - 2, -1, -1):
+        Pp = P_pred[i + 1]
+        if not _chol(Pp, L, k):
+            return 5, i + 1
+        B[:, :] = Phi[i + 1] @ P_filt[i]
+        _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
+        C = B.T.copy()
+        xs[i] = x_filt[i] + C @ (xs[i + 1] - x_pred[i + 1])
+        P = P_filt[i] + C @ (Ps[i + 1] - Pp) @ B
+        _symmetrise(P)
+        if not _chol(P, L, k):
+            return 6, i
+        Ps[i] = P
+    return 0, 0
+
+
+__all__ = ["FAILURES", "forward", "rts"]
