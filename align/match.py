@@ -21,7 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
+
+from align.peaks import prominent_peaks
 
 #: trial offsets in the coarse grid are this far apart (s)
 COARSE_STEP_S = 0.05
@@ -153,7 +154,7 @@ def ambiguity_of(cost: np.ndarray) -> tuple[int, float]:
     span = float(c.max() - c.min())
     if span <= 0:
         return best, 1.0
-    peaks, _ = find_peaks(-np.concatenate(([c.max()], c, [c.max()])), prominence=0.05 * span)
+    peaks = prominent_peaks(-np.concatenate(([c.max()], c, [c.max()])), 0.05 * span)
     mins = sorted(float(c[p - 1]) for p in peaks if p - 1 != best)
     if not mins:
         return best, 0.0
