@@ -1,19 +1,22 @@
 """Benchmark ``navcert process`` end to end (on demand; not part of the test suite).
 
-Cases, each in a fresh process (so peak RSS is its own):
+Cases, each in a fresh process (so peak RSS is its own, and imports are counted):
   1. the committed 20-minute sample (``sample_logs/an148_20min/flight.bin``), target < 10 s;
-  2. a 3-hour an148-style flight simulated here (INS 50 Hz, reference 5 Hz) written as
-     DataFlash, target < 60 s.
-For each, the full run (HTML + PDF + JSON + Parquet) is timed beside a baseline measured in
-the same run: the same pipeline writing ``report.json`` only (no figures, HTML or PDF), so
-the ratio shows what the rendered report costs. Prints stage timings, wall time, peak RSS.
+  2. an148-style flights of ``--hours`` (default 0.5, 1, 3; add 10 for the long check)
+     simulated here (INS 50 Hz, reference 5 Hz, no raw IMU) written as DataFlash.
+For each, the full run (HTML + JSON + Parquet, PDF too unless ``--no-pdf``) is timed beside
+baselines measured in the same run: the same pipeline writing ``report.json`` only (no
+figures, HTML or PDF), and pymavlink reading the same file (``DFReader_binary.recv_match``
+over every message, the yardstick of issue 15: target full run < 1/5 of it, peak RSS < 1 GB at
+3 h, < 2 GB at 10 h). Prints stage timings, wall time, peak RSS and the ratios.
 
-    .venv/bin/python benchmarks/process.py [--skip-long]
+    .venv/bin/python benchmarks/process.py [--hours 0.5,1,3,10] [--no-pdf] [--skip-long]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import multiprocessing as mp
 import resource
 import shutil
@@ -57,10 +60,23 @@ def _json_only(ins: str, out: str) -> dict[str, Any]:
     return t
 
 
-def _full(ins: str, out: str) -> dict[str, float]:
-    from navcert.pipeline import process_flight
+def _full(ins: str, out: str, pdf: bool = True) -> dict[str, float]:
+    from navcert.pipeline import ProcessOptions, process_flight
 
-    return dict(process_flight(ins, None, out).timings_s)
+    return dict(process_flight(ins, None, out, options=ProcessOptions(pdf=pdf)).timings_s)
+
+
+def _pymavlink(ins: str) -> dict[str, float]:
+    """The yardstick: pymavlink reading every message of the file (opened directly: its
+    ``mavlink_connection`` starts a process for paths containing ``/bin/``)."""
+    from pymavlink.DFReader import DFReader_binary
+
+    t0 = time.perf_counter()
+    reader = DFReader_binary(ins)
+    n = 0
+    while reader.recv_match() is not None:
+        n += 1
+    return {"messages": float(n), "read": time.perf_counter() - t0}
 
 
 def _peak_rss_mib() -> float:
@@ -77,7 +93,14 @@ def _peak_rss_mib() -> float:
 
 def _case(kind: str, ins: str, out: str, q: Any) -> None:
     t0 = time.perf_counter()
-    timings = _full(ins, out) if kind == "full" else _json_only(ins, out)
+    if kind == "pymavlink":
+        timings = _pymavlink(ins)
+    else:
+        timings = (
+            _full(ins, out, kind != "full-nopdf")
+            if kind.startswith("full")
+            else (_json_only(ins, out))
+        )
     wall = time.perf_counter() - t0
     q.put((timings, wall, _peak_rss_mib()))
 
@@ -96,38 +119,51 @@ def _run(kind: str, ins: Path, out: Path) -> tuple[dict[str, float], float, floa
     return res  # type: ignore[no-any-return]
 
 
-def _simulate_long(dir_: Path) -> Path:
+def _simulate(dir_: Path, hours: float) -> Path:
     from sim import SimConfig, simulate, write_flight
 
     t0 = time.perf_counter()
-    flight = simulate(SimConfig(profile="an148", duration_s=3 * 3600.0, seed=5))
+    flight = simulate(SimConfig(profile="an148", duration_s=hours * 3600.0, seed=5))
     write_flight(flight, dir_, formats=("dataflash",), imu=False, truth=False)
-    print(f"  (simulated and wrote the 3-hour flight in {time.perf_counter() - t0:.1f} s)")
+    size = (dir_ / "flight.bin").stat().st_size / 1e6
+    print(f"  (simulated and wrote the {hours:g}-hour flight, {size:.0f} MB, in "
+          f"{time.perf_counter() - t0:.1f} s)")  # fmt: skip
+    del flight
     return dir_ / "flight.bin"
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--skip-long", action="store_true", help="only the 20-minute sample")
+    ap.add_argument("--hours", default="0.5,1,3", help="simulated flight lengths [h]")
+    ap.add_argument("--no-pdf", action="store_true", help="full runs without the PDF")
     args = ap.parse_args()
+    full = "full-nopdf" if args.no_pdf else "full"
     tmp = Path(tempfile.mkdtemp(prefix="navcert-bench-"))
-    cases = [("20-minute sample", SAMPLE, 10.0)]
+    cases: list[tuple[str, Path | float, float]] = [("20-minute sample", SAMPLE, 10.0)]
+    if not args.skip_long:
+        cases += [(f"{h:g}-hour flight", h, math.inf) for h in map(float, args.hours.split(","))]
     try:
-        if not args.skip_long:
-            cases.append(("3-hour flight", _simulate_long(tmp / "long"), 60.0))
-        for name, ins, target in cases:
+        for name, ins_or_h, target in cases:
+            ins = ins_or_h if isinstance(ins_or_h, Path) else _simulate(tmp / name, ins_or_h)
             print(f"\n{name}: {ins}", flush=True)
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
-            full_t, full_wall, full_rss = _run("full", ins, tmp / f"{name}-full")
+            full_t, full_wall, full_rss = _run(full, ins, tmp / f"{name}-full")
+            pm_t, _, pm_rss = _run("pymavlink", ins, tmp / f"{name}-pm")
             stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
             print(f"  full run      {full_wall:7.2f} s  peak RSS {full_rss:7.0f} MiB  ({stages})")
             b_stages = ", ".join(f"{k} {v:.2f} s" for k, v in base_t.items())
             print(f"  baseline JSON {base_wall:7.2f} s  peak RSS {base_rss:7.0f} MiB  ({b_stages})")
-            sys.stdout.flush()
             print(
-                f"  full / baseline = {full_wall / base_wall:.2f}; "
-                f"target {target:.0f} s: {'met' if full_wall < target else 'MISSED'} "
-                f"({full_wall / target:.2f} of target)"
+                f"  pymavlink     {pm_t['read']:7.2f} s  peak RSS {pm_rss:7.0f} MiB  "
+                f"({pm_t['messages']:.0f} messages)"
+            )
+            verdict = f"; target {target:.0f} s: {'met' if full_wall < target else 'MISSED'}"
+            print(
+                f"  full / baseline = {full_wall / base_wall:.2f}; full / pymavlink read = "
+                f"{full_wall / pm_t['read']:.2f} (issue 15 target < 0.2)"
+                + (verdict if math.isfinite(target) else ""),
+                flush=True,
             )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
