@@ -23,7 +23,7 @@ def local_maxima(x: np.ndarray) -> np.ndarray:
     inner = (starts > 0) & (ends < n - 1)
     s, e = starts[inner], ends[inner]
     peak = (x[s - 1] < x[s]) & (x[e + 1] < x[e])
-    return ((s[peak] + e[peak]) // 2).astype(np.intp)
+    return np.asarray((s[peak] + e[peak]) // 2, dtype=np.intp)
 
 
 def prominences(x: np.ndarray, peaks: np.ndarray) -> np.ndarray:

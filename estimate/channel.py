@@ -174,7 +174,7 @@ def estimate_channel(
         H[:, j, state] = 1.0
     setup = KalmanSetup(STATE_NAMES, x0, P0, Phi, Qd, z_used, H, np.nan_to_num(R, nan=1.0),
                         options.gate_sigma)  # fmt: skip
-    run = filter_smooth(setup, options.kalman_engine)
+    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False)
     residual = _residuals(setup, run, z, R, H)
     return _pack(pair, options, gains, setup, run, residual, lat, h, n_bad_sigma)
 

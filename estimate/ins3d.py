@@ -322,19 +322,20 @@ def run_3d(
 ) -> tuple[Inputs3d, KalmanSetup, KalmanRun]:
     """Prepare, resolve the vertical channel (identifying it when the options ask), build and
     run the smoother; the pieces :func:`estimate_3d` packs."""
-    inp, setup, run, _ = _run(pair, options, clock_states)
+    inp, setup, run, _ = _run(pair, options, clock_states, keep_filtered=True)
     return inp, setup, run
 
 
 def _run(
-    pair: AlignedPair, options: SmootherOptions, clock_states: bool
+    pair: AlignedPair, options: SmootherOptions, clock_states: bool, *, keep_filtered: bool
 ) -> tuple[Inputs3d, KalmanSetup, KalmanRun, VerticalChoice]:
     from estimate.vertical import resolve_vertical  # vertical builds on this module
 
     inp = prepare_inputs(pair, options, with_clock=clock_states)
     choice = resolve_vertical(inp, options)
     setup = build_setup(inp, options, choice.channel)
-    return inp, setup, filter_smooth(setup, options.kalman_engine), choice
+    run = filter_smooth(setup, options.kalman_engine, keep_filtered=keep_filtered)
+    return inp, setup, run, choice
 
 
 def estimate_3d(
@@ -352,5 +353,5 @@ def estimate_3d(
     from estimate.vertical import inflate
 
     opts = options if options is not None else SmootherOptions()
-    inp, setup, run, choice = _run(pair, opts, clock_states)
+    inp, setup, run, choice = _run(pair, opts, clock_states, keep_filtered=False)
     return inflate(pack_estimate(inp, setup, run, opts, vertical=choice.record), choice)

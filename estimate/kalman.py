@@ -75,7 +75,10 @@ class KalmanRun:
     """Filter and smoother output (shapes with ``n`` epochs, ``k`` states, ``m`` components).
 
     ``x_pred``/``P_pred`` (n, k)/(n, k, k): before the update at each epoch (epoch 0: the prior);
-    ``x_filt``/``P_filt``: after it; ``x_smooth``/``P_smooth``: RTS smoothed.
+    ``x_filt``/``P_filt``: after it; ``x_smooth``/``P_smooth``: RTS smoothed. ``gain`` (n, k, k):
+    the smoother gains G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ (``G[n − 1]`` = 0) when the engine kept
+    them. A lean run (``filter_smooth(..., keep_filtered=False)``) keeps ``gain`` instead of
+    ``P_pred`` and ``P_filt`` (both None): two (n, k, k) stacks fewer.
     ``innov`` (n, m): z − H x⁻, NaN where the component was missing; rejected components keep their
     innovation and are flagged in ``rejected`` (n, m) bool. ``innov_var`` (n, m): H P⁻ Hᵀ + R
     diagonal, NaN where missing. ``nis`` (n,): νᵀ S⁻¹ ν over the accepted components (NaN when
@@ -84,9 +87,9 @@ class KalmanRun:
 
     state_names: tuple[str, ...]
     x_filt: np.ndarray
-    P_filt: np.ndarray
+    P_filt: np.ndarray | None
     x_pred: np.ndarray
-    P_pred: np.ndarray
+    P_pred: np.ndarray | None
     x_smooth: np.ndarray
     P_smooth: np.ndarray
     innov: np.ndarray
@@ -94,6 +97,7 @@ class KalmanRun:
     nis: np.ndarray
     dof: np.ndarray
     rejected: np.ndarray
+    gain: np.ndarray | None = None
 
     @property
     def n_rejected(self) -> int:
@@ -148,19 +152,24 @@ def _chol_or_raise(A: np.ndarray, what: str, epoch: int) -> np.ndarray:
 ENGINES = ("compiled", "numpy")
 
 
-def filter_smooth(setup: KalmanSetup, engine: str = "compiled") -> KalmanRun:
+def filter_smooth(
+    setup: KalmanSetup, engine: str = "compiled", *, keep_filtered: bool = True
+) -> KalmanRun:
     """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc.
 
-    ``engine``: ``"compiled"`` (numba kernels, ~10-20x faster per epoch) or ``"numpy"`` (the
-    plain NumPy/LAPACK loop below); the two agree to rounding."""
+    ``engine``: ``"compiled"`` (numba kernels, ~4x faster per epoch) or ``"numpy"`` (the plain
+    NumPy/LAPACK loop below); the two agree to rounding. ``keep_filtered=False`` (compiled
+    engine): a lean run, the filtered covariances smoothed in place and the predicted ones not
+    kept, the smoother gains kept instead (what :func:`smoothed_mean` needs): the same numbers
+    with two (n, k, k) stacks fewer."""
     if engine == "compiled":
-        return _filter_smooth_compiled(setup)
+        return _filter_smooth_compiled(setup, keep_filtered)
     if engine != "numpy":
         raise EstimationError(f"unknown Kalman engine {engine!r}; choose one of {ENGINES}")
     return _filter_smooth_numpy(setup)
 
 
-def _filter_smooth_compiled(setup: KalmanSetup) -> KalmanRun:
+def _filter_smooth_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRun:
     from estimate import kalman_jit
 
     n, k, m = _check_setup(setup)
@@ -181,17 +190,26 @@ def _filter_smooth_compiled(setup: KalmanSetup) -> KalmanRun:
         float(setup.gate_sigma), REACQUIRE_AFTER,
         x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
     )  # fmt: skip
-    if status == 0:
+    gain: np.ndarray | None = None
+    kept_filt: np.ndarray | None = P_filt
+    kept_pred: np.ndarray | None = P_pred
+    if status == 0 and keep_filtered:
         x_smooth, P_smooth = np.empty((n, k)), np.empty((n, k, k))
         status, epoch = kalman_jit.rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth)
+    elif status == 0:
+        del P_pred, kept_pred
+        kept_pred = None
+        x_smooth, P_smooth, gain = x_filt.copy(), P_filt, np.empty((n, k, k))
+        kept_filt = None
+        status, epoch = kalman_jit.rts_lean(x_smooth, P_smooth, x_pred, Phi, Qd, gain)
     if status:
         raise EstimationError(f"{kalman_jit.FAILURES[status]} (compiled engine)", epoch=epoch)
     return KalmanRun(
         state_names=tuple(setup.state_names),
         x_filt=x_filt,
-        P_filt=P_filt,
+        P_filt=kept_filt,
         x_pred=x_pred,
-        P_pred=P_pred,
+        P_pred=kept_pred,
         x_smooth=x_smooth,
         P_smooth=P_smooth,
         innov=innov,
@@ -199,6 +217,7 @@ def _filter_smooth_compiled(setup: KalmanSetup) -> KalmanRun:
         nis=nis,
         dof=dof,
         rejected=rejected,
+        gain=gain,
     )
 
 
@@ -326,24 +345,38 @@ def smoothed_mean(
 
     ``A`` (n, q, k) or (q, k); returns ``y_mean`` (q,) and ``cov`` (q, q), including the
     correlation of the smoothed states across epochs: cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] for
-    i < j, with G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ the RTS gains (recomputed here in chunks).
+    i < j, with G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ the RTS gains (``run.gain`` when the run kept
+    them, else recomputed here in chunks of ``chunk`` epochs).
     """
+    from estimate import kalman_jit
+
     n, k = run.x_smooth.shape
     A3 = np.broadcast_to(A, (n, *A.shape[-2:])) if A.ndim == 2 else A
     q = A3.shape[1]
     y_mean = np.einsum("nqk,nk->q", A3, run.x_smooth) / n
-    cov = np.einsum("nqk,nrk->qr", A3 @ run.P_smooth, A3)  # Σ A P Aᵀ (batched matmul first)
-    U = np.zeros((q, k))
-    cross = np.zeros((q, q))
-    for c0 in range(0, n - 1, chunk):
-        c1 = min(c0 + chunk, n - 1)
-        # Gᵀ = P_p[i+1]⁻¹ Φ[i+1] P_f[i], batched
-        Gt = np.linalg.solve(run.P_pred[c0 + 1 : c1 + 1], Phi[c0 + 1 : c1 + 1] @ run.P_filt[c0:c1])
-        G = np.swapaxes(Gt, 1, 2)
-        for i in range(c1 - c0):
-            j = c0 + i + 1
-            U = (U + A3[j - 1]) @ G[i]
-            cross += U @ run.P_smooth[j] @ A3[j].T
+    cov = np.zeros((q, q))
+    for c0 in range(0, n, chunk):  # Σ A P Aᵀ (batched matmul first), in chunks
+        a3 = A3[c0 : c0 + chunk]
+        cov += np.einsum("nqk,nrk->qr", a3 @ run.P_smooth[c0 : c0 + chunk], a3)
+    A_k = np.ascontiguousarray(A[None] if A.ndim == 2 else A, dtype=np.float64)
+    if run.gain is not None:
+        cross = kalman_jit.mean_cross(A_k, run.gain, run.P_smooth)
+    else:  # the gains recomputed from the kept covariances, in chunks (U carried across)
+        if run.P_pred is None or run.P_filt is None:
+            raise EstimationError("smoothed_mean needs the run's gains or its P_pred and P_filt")
+        U = np.zeros((q, k))
+        cross = np.zeros((q, q))
+        for c0 in range(0, n - 1, chunk):
+            c1 = min(c0 + chunk, n - 1)
+            # Gᵀ = P_p[i+1]⁻¹ Φ[i+1] P_f[i], batched
+            Gt = np.linalg.solve(
+                run.P_pred[c0 + 1 : c1 + 1], Phi[c0 + 1 : c1 + 1] @ run.P_filt[c0:c1]
+            )
+            G = np.swapaxes(Gt, 1, 2)
+            for i in range(c1 - c0):
+                j = c0 + i + 1
+                U = (U + A3[j - 1]) @ G[i]
+                cross += U @ run.P_smooth[j] @ A3[j].T
     cov = (cov + cross + cross.T) / (n * n)
     return y_mean, 0.5 * (cov + cov.T)
 

@@ -260,4 +260,52 @@ def rts(
     return 0, 0
 
 
-__all__ = ["FAILURES", "forward", "rts"]
+@njit(cache=True, fastmath=False, nogil=True)
+def rts_lean(
+    x: Any, P: Any, x_pred: Any, Phi: Any, Qd: Any, G: Any
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """The RTS pass in place: ``x``/``P`` hold the filtered states on entry and the smoothed
+    ones on return; the predicted covariances are recomputed from the filtered ones exactly as
+    the forward pass made them (the same operations on the same operands), so they need not be
+    kept; ``G`` (n, k, k) receives the smoother gains (``G[n − 1]`` = 0). (status, epoch)."""
+    n, k = x.shape
+    L = np.zeros((k, k))
+    B = np.empty((k, k))
+    G[n - 1] = 0.0
+    for i in range(n - 2, -1, -1):
+        F = Phi[i + 1]
+        Pf = P[i].copy()  # still the filtered covariance: P[i] is overwritten below
+        Pp = F @ Pf @ F.T + Qd[i + 1]
+        _symmetrise(Pp)
+        if not _chol(Pp, L, k):
+            return 5, i + 1
+        B[:, :] = F @ Pf
+        _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
+        C = B.T.copy()
+        G[i] = C
+        x[i] = x[i] + C @ (x[i + 1] - x_pred[i + 1])
+        Ps = Pf + C @ (P[i + 1] - Pp) @ B
+        _symmetrise(Ps)
+        if not _chol(Ps, L, k):
+            return 6, i
+        P[i] = Ps
+    return 0, 0
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
+    """Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ of the smoothed states, (q, q): the cross-epoch terms
+    of the covariance of a flight mean, with cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] (i < j).
+    ``A`` (n, q, k), or (1, q, k) for every epoch; ``G`` and ``Ps`` (n, k, k)."""
+    n, k = Ps.shape[0], Ps.shape[1]
+    q = A.shape[1]
+    per_epoch = A.shape[0] > 1  # A (n, q, k), or (1, q, k) for every epoch
+    U = np.zeros((q, k))
+    cross = np.zeros((q, q))
+    for j in range(1, n):
+        U = (U + A[j - 1 if per_epoch else 0]) @ G[j - 1]
+        cross += U @ Ps[j] @ A[j if per_epoch else 0].T
+    return cross
+
+
+__all__ = ["FAILURES", "forward", "mean_cross", "rts", "rts_lean"]

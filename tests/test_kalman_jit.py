@@ -114,3 +114,27 @@ def test_estimates_of_the_sample_flights_do_not_depend_on_the_engine(
                 sb = tb[name]
                 assert abs(sa.value - sb.value) <= 1e-6 * sb.sigma, (model, name)
                 assert sa.sigma == pytest.approx(sb.sigma, rel=1e-6), (model, name)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_lean_run_gives_the_same_smoother_and_flight_means(seed: int) -> None:
+    """keep_filtered=False (the predicted covariances recomputed in the backward pass, the
+    filtered ones smoothed in place, the gains kept): the same smoothed states and covariances
+    as the full run bit for bit, and the same flight means with their covariance as the NumPy
+    engine's gains recomputed from P_pred/P_filt."""
+    from estimate.kalman import smoothed_mean
+
+    setup = damaged_system(np.random.default_rng(seed), n=300, k=16, m=6)
+    full = filter_smooth(setup)
+    lean = filter_smooth(setup, keep_filtered=False)
+    assert lean.P_filt is None and lean.P_pred is None and lean.gain is not None
+    np.testing.assert_array_equal(lean.x_smooth, full.x_smooth)
+    np.testing.assert_array_equal(lean.P_smooth, full.P_smooth)
+    np.testing.assert_array_equal(lean.x_filt, full.x_filt)
+    ref = filter_smooth(setup, engine="numpy")
+    rng = np.random.default_rng(seed + 10)
+    for A in (rng.standard_normal((3, 16)), rng.standard_normal((300, 3, 16))):
+        y_a, c_a = smoothed_mean(lean, setup.Phi, A)
+        y_b, c_b = smoothed_mean(ref, setup.Phi, A)
+        np.testing.assert_allclose(y_a, y_b, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(c_a, c_b, rtol=1e-8, atol=1e-14 * np.abs(c_b).max())
