@@ -129,6 +129,12 @@ def _scan_summary(path: Path) -> _Scan | None:
             scan = _Scan(header=header, schemas=dict(summary.schemas))
             scan.channels = dict(summary.channels)
             scan.counts = dict(stats.channel_message_counts)
+            if any(n and cid not in scan.channels for cid, n in scan.counts.items()) or (
+                stats.message_count and not scan.counts
+            ):
+                # Statistics count messages of channels the summary does not describe (a
+                # summary without Channel records is legal): take the inventory from the data
+                return None
             if stats.message_count:
                 scan.t_min, scan.t_max = stats.message_start_time, stats.message_end_time
             for m in reader.iter_metadata():

@@ -9,6 +9,9 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_LOGS = Path(os.environ.get("NAVCERT_REAL_LOGS", REPO.parent / "shared" / "real_logs"))
+MCAP_CONFORMANCE = Path(
+    os.environ.get("NAVCERT_MCAP_CONFORMANCE", REPO.parent / "shared" / "conformance" / "mcap")
+)
 
 
 @pytest.fixture(scope="session")
@@ -17,3 +20,14 @@ def real_logs() -> Path:
     if not REAL_LOGS.is_dir():
         pytest.skip(f"real logs folder {REAL_LOGS} is absent (set NAVCERT_REAL_LOGS)")
     return REAL_LOGS
+
+
+@pytest.fixture(scope="session")
+def mcap_conformance() -> Path:
+    """The official MCAP conformance corpus (env NAVCERT_MCAP_CONFORMANCE, default
+    ../shared/conformance/mcap), read in place."""
+    if not MCAP_CONFORMANCE.is_dir():
+        pytest.skip(
+            f"MCAP conformance folder {MCAP_CONFORMANCE} is absent (set NAVCERT_MCAP_CONFORMANCE)"
+        )
+    return MCAP_CONFORMANCE
