@@ -35,6 +35,7 @@ from ingest.errors import (
     MissingStreamError,
     NavcertError,
     RoleSelectionError,
+    UnhandledDamageError,
     UnsupportedFormatError,
     WarningKind,
 )
@@ -73,6 +74,7 @@ __all__ = [
     "RoleSelectionError",
     "SourceInfo",
     "Stream",
+    "UnhandledDamageError",
     "UnsupportedFormatError",
     "WarningKind",
     "detect_format",

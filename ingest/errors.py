@@ -98,3 +98,37 @@ class IngestWarning:
         loc = f" ({', '.join(where)})" if where else ""
         prefix = f"{self.path}: " if self.path else ""
         return f"{prefix}[{self.kind}] {self.message}{loc}"
+
+
+class UnhandledDamageError(IngestError):
+    """Last resort: a reader let an unexpected exception of a library escape.
+
+    :func:`ingest.read_log` wraps it so that the user still gets one line naming the file
+    (the original exception is ``__cause__``); the fuzz harness counts it as a crash, since
+    every damage a reader can meet should have its own typed error or warning.
+    """
+
+    def __init__(self, path: Path | str, err: BaseException) -> None:
+        self.error_type = type(err).__name__
+        super().__init__(
+            path,
+            f"unexpected damage the reader does not handle ({self.error_type}: {one_line(err)})",
+        )
+
+
+def one_line(err: BaseException | str, limit: int = 300) -> str:
+    """A library's (possibly multi-line) message folded into one line of at most ``limit``
+    characters, control characters escaped."""
+    text = " ".join(str(err).split())
+    return escape_controls(text if len(text) <= limit else text[: limit - 1] + "…")
+
+
+def escape_controls(text: str) -> str:
+    """``text`` with control characters (C0, DEL, C1) shown as escapes, so that a name from a
+    file cannot drive the terminal."""
+    if text.isprintable():
+        return text
+    return "".join(
+        c if c.isprintable() or c == " " else c.encode("unicode_escape").decode("ascii")
+        for c in text
+    )

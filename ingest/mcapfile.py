@@ -299,11 +299,17 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
 
 
 def write(
-    log: FlightLog, path: Path, encoding: McapEncoding = "ros2", *, chunk_size: int = 1 << 20
+    log: FlightLog,
+    path: Path,
+    encoding: McapEncoding = "ros2",
+    *,
+    chunk_size: int = 1 << 20,
+    compression: Literal["zstd", "lz4", "none"] = "zstd",
 ) -> None:
     """Write ``log`` as one MCAP file: ROS 2 CDR channels (profile ros2) or JSON channels.
 
-    ``chunk_size`` (bytes, before compression) bounds what a truncation can lose.
+    ``chunk_size`` (bytes, before compression) bounds what a truncation can lose;
+    ``compression`` is the chunks' compression.
     """
     path = Path(path)
     check_target(log, path)
@@ -312,7 +318,10 @@ def write(
     store = navcert_typestore(2) if encoding == "ros2" else None
     topics = ros_topics(log) if encoding == "ros2" else json_topics(log)
     with path.open("wb") as fh:
-        w = Writer(fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
+        w = Writer(
+            fh, chunk_size=chunk_size, compression=kind.get(compression, CompressionType.NONE)
+        )
         w.start(profile="ros2" if encoding == "ros2" else "", library="navcert")
         chans = []
         schema_ids: dict[str, int] = {}

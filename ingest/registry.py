@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, cast
 
-from ingest.errors import EmptyLogError, IngestError, UnsupportedFormatError
+from ingest.errors import EmptyLogError, IngestError, UnhandledDamageError, UnsupportedFormatError
 from ingest.flightlog import FlightLog, Role
 
 #: format name -> module implementing it. Order is the sniffing order.
@@ -101,10 +101,19 @@ def detect_format(path: Path | str) -> str:
 def read_log(
     path: Path | str, roles: RoleOverrides | None = None, *, fmt: str | None = None
 ) -> FlightLog:
-    """Read one file (or ROS 2 bag directory) into a :class:`FlightLog`."""
+    """Read one file (or ROS 2 bag directory) into a :class:`FlightLog`.
+
+    Every failure is an :class:`IngestError` naming the file; an exception a reader did not
+    expect is wrapped as :class:`UnhandledDamageError` (its cause kept) rather than escaping.
+    """
     path = Path(path)
     fmt = fmt or detect_format(path)
-    return _module(fmt).read(path, roles or RoleOverrides())
+    try:
+        return _module(fmt).read(path, roles or RoleOverrides())
+    except (IngestError, KeyboardInterrupt):
+        raise
+    except (MemoryError, RecursionError, Exception) as err:
+        raise UnhandledDamageError(path, err) from err
 
 
 def load_flight(

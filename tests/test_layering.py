@@ -16,8 +16,9 @@ ALLOWED = {
     "estimate": {"ingest", "align", "estimate"},
     "report": {"ingest", "align", "estimate", "report"},
     "sim": {"ingest", "sim"},
+    "fuzz": {"ingest", "sim", "fuzz"},
 }
-PROJECT = {*ORDER, "sim", "navcert"}
+PROJECT = {*ORDER, "sim", "navcert", "fuzz"}
 
 
 def _imports(path: Path) -> set[str]:
