@@ -20,7 +20,7 @@ from __future__ import annotations
 import io
 import struct
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -30,7 +30,8 @@ from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
+from ingest.decompress import DecompressionError, chunk_limit, decompress
+from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind, one_line
 from ingest.flightlog import FlightLog
 from ingest.mcap_json import json_topics
 from ingest.mcap_schema import schema_bytes
@@ -80,6 +81,30 @@ class _Scan:
     bad_chunks: list[tuple[int, str]] = field(default_factory=list)
 
 
+#: what the mcap library raises on damaged bytes (besides its own McapError)
+RECORD_ERRORS = (
+    McapError,
+    DecompressionError,
+    ValueError,
+    OSError,
+    EOFError,
+    MemoryError,
+    KeyError,
+    IndexError,
+    struct.error,
+    OverflowError,
+    RuntimeError,
+)
+
+
+def _inflated(chunk: Chunk) -> Chunk:
+    """``chunk`` with its records decompressed within the limits of :mod:`ingest.decompress`
+    (the library would trust the declared size and expand without bound)."""
+    limit = chunk_limit(len(chunk.data), chunk.uncompressed_size)
+    data = decompress(chunk.compression, chunk.data, limit, exact=True)
+    return replace(chunk, compression="", data=data)
+
+
 def _records(
     fh: io.BufferedReader, scan: _Scan, path: Path
 ) -> Iterator[Header | Schema | Channel | Message | Metadata]:
@@ -89,7 +114,8 @@ def _records(
     a broken record framing (truncation, garbage between records) ends the file there and
     is noted in ``scan.damage``.
     """
-    reader = StreamReader(fh, emit_chunks=True, record_size_limit=1 << 30)
+    size = path.stat().st_size
+    reader = StreamReader(fh, emit_chunks=True, record_size_limit=max(size, 1))
     it = reader.records
     good = fh.tell()
     while True:
@@ -98,16 +124,16 @@ def _records(
             rec = next(it)
         except StopIteration:
             return
-        except (McapError, ValueError, OSError, EOFError, MemoryError, KeyError) as err:
-            scan.damage = f"{type(err).__name__}: {err}"
+        except RECORD_ERRORS as err:
+            scan.damage = f"{type(err).__name__}: {one_line(err)}"
             scan.damage_offset = good
             return
         good = fh.tell()
         if isinstance(rec, Chunk):
             try:
-                inner = breakup_chunk(rec, validate_crc=True)
-            except (McapError, ValueError, EOFError, MemoryError, KeyError) as err:
-                scan.bad_chunks.append((start, f"{type(err).__name__}: {err}"))
+                inner = breakup_chunk(_inflated(rec), validate_crc=True)
+            except RECORD_ERRORS as err:
+                scan.bad_chunks.append((start, f"{type(err).__name__}: {one_line(err)}"))
                 continue
             for r in inner:
                 if isinstance(r, Schema | Channel | Message):
@@ -141,7 +167,7 @@ def _scan_summary(path: Path) -> _Scan | None:
                 if m.name == META_KEY:
                     scan.meta = dict(m.metadata)
             return scan
-    except (McapError, ValueError, OSError, EOFError, KeyError, struct.error):
+    except RECORD_ERRORS:
         return None
 
 

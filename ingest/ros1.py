@@ -18,18 +18,20 @@ from __future__ import annotations
 import struct
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from rosbags.rosbag1 import Reader, ReaderError, Writer
+from rosbags.typesys.store import Typestore
 
-from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind
+from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind, one_line
 from ingest.flightlog import FlightLog
 from ingest.registry import RoleOverrides
-from ingest.ros1_recover import Recovered, scan
+from ingest.ros1_chunks import bound_chunks, tolerant_messages
+from ingest.ros1_recover import RECORD_ERRORS, Recovered, scan
 from ingest.ros_common import (
     META_TOPIC,
     Container,
-    connection_messages,
+    MessageIter,
     meta_json,
     navcert_typestore,
     parse_meta,
@@ -43,6 +45,8 @@ from ingest.ros_write import check_target, merged
 
 FORMAT = "ros1"
 MAGIC = b"#ROSBAG V2.0\n"
+#: what rosbags raises while opening a damaged bag (besides its ReaderError)
+OPEN_ERRORS = (ReaderError, AssertionError, MemoryError, OverflowError, *RECORD_ERRORS)
 
 
 def sniff(path: Path, head: bytes) -> bool:
@@ -83,21 +87,23 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
     try:
         reader = Reader(path)
         reader.open()
-    except ReaderError as err:
-        where = _index_problem(path)
-        if where is not None:
-            log = _read_unindexed(path, roles, where)
-            if log is not None:
-                return log
-        hint = "; the recording was probably interrupted, `rosbag reindex` can repair it"
-        if where is not None:
-            raise CorruptRecordError(
-                path, f"cannot open ROS 1 bag: {where[1]}{hint}", offset=where[0]
-            ) from err
-        raise CorruptRecordError(path, f"cannot open ROS 1 bag ({err}){hint}") from err
-    except OSError as err:
+    except PermissionError as err:
         raise IngestError(path, f"cannot open ROS 1 bag: {err}") from err
+    except OPEN_ERRORS as err:
+        # a missing or damaged index: recover what the chunks hold
+        where = _index_problem(path) or (
+            len(MAGIC),
+            f"bag index is damaged ({type(err).__name__}: {one_line(err)})",
+        )
+        log = _read_unindexed(path, roles, where)
+        if log is not None:
+            return log
+        hint = "; the recording was probably interrupted, `rosbag reindex` can repair it"
+        raise CorruptRecordError(
+            path, f"cannot open ROS 1 bag: {where[1]}{hint}", offset=where[0]
+        ) from err
     try:
+        bound_chunks(reader)
         return _read_open(path, reader, roles)
     finally:
         reader.close()
@@ -111,15 +117,9 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
         topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (prev.count if prev else 0))
     store, skipped = typestore_for([(c.msgtype, c.msgdef.data) for c in conns], ros_version=1)
 
-    messages = connection_messages(path, reader, conns, ReaderError, "damaged ROS 1 bag ({err})")
-
-    meta = None
-    meta_info = topics.get(META_TOPIC)
-    if meta_info is not None and meta_info.msgtype == STRING:
-        for _, _, raw in messages({META_TOPIC}):
-            msg = store.deserialize_ros1(raw, STRING)
-            meta = parse_meta(getattr(msg, "data", ""))
-            break
+    warnings: list[IngestWarning] = []
+    messages = tolerant_messages(path, reader, conns, warnings)
+    meta = _meta(messages, topics, store)
     details = {"storage": "rosbag1", "serialization": "ros1", "ros_distro": "ros1"}
     publishers = {c.topic: str(getattr(c.ext, "callerid", "") or "") for c in conns}
     if skipped:
@@ -135,12 +135,25 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
         store,
         messages,
         details,
-        [],
+        warnings,
         meta,
         dur,
     )
     container.publishers = {t: p for t, p in publishers.items() if p}
     return read_container(container, roles)
+
+
+def _meta(messages: MessageIter, topics: dict[str, TopicInfo], store: Typestore) -> Any:
+    """The navcert metadata of the bag's ``/navcert/metadata`` message, or None."""
+    info = topics.get(META_TOPIC)
+    if info is None or info.msgtype != STRING:
+        return None
+    for _, _, raw in messages({META_TOPIC}):
+        try:
+            return parse_meta(getattr(store.deserialize_ros1(bytes(raw), STRING), "data", ""))
+        except Exception:  # rosbags raises several types on damaged bytes
+            return None
+    return None
 
 
 def _read_unindexed(path: Path, roles: RoleOverrides, where: tuple[int, str]) -> FlightLog | None:
@@ -166,12 +179,16 @@ def _read_unindexed(path: Path, roles: RoleOverrides, where: tuple[int, str]) ->
         for cid, t, raw in scan(path, Recovered(), wanted=ids):
             yield rec.connections[cid].topic, t, raw
 
-    meta = None
-    info = topics.get(META_TOPIC)
-    if info is not None and info.msgtype == STRING:
-        for _, _, raw in messages({META_TOPIC}):
-            meta = parse_meta(getattr(store.deserialize_ros1(raw, STRING), "data", ""))
-            break
+    meta = _meta(messages, topics, store)
+    bad = [
+        IngestWarning(
+            WarningKind.CRC,
+            f"ROS 1 bag chunk skipped (damaged: {why}); the other chunks are kept",
+            str(path),
+            offset=off,
+        )
+        for off, why in rec.bad_chunks
+    ]
     warning = IngestWarning(
         WarningKind.TRUNCATED,
         f"ROS 1 bag without index ({where[1]}): {sum(rec.counts.values())} messages "
@@ -194,7 +211,7 @@ def _read_unindexed(path: Path, roles: RoleOverrides, where: tuple[int, str]) ->
         store,
         messages,
         details,
-        [warning],
+        [*bad, warning],
         meta,
         dur,
     )

@@ -163,9 +163,15 @@ def require(log: FlightLog, role: Role) -> Stream:
     )
 
 
+#: smallest stored size of one message [bytes] assumed when checking a declared count
+MIN_MESSAGE_BYTES = 16
+
+
 def _decode(c: Container, topics: set[str], warnings: list[IngestWarning]) -> dict[str, TopicData]:
     types = {t.topic: t.msgtype for t in c.topics}
-    counts = {t.topic: t.count for t in c.topics}
+    # a count from an index or summary only preallocates: never more than the files can hold
+    cap = sum(f.stat().st_size for f in c.files if f.is_file()) // MIN_MESSAGE_BYTES
+    counts = {t.topic: min(max(t.count, 0), cap) for t in c.topics}
     decoders = {
         t: TopicDecoder(
             t,
