@@ -54,7 +54,9 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import re
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TypeVar
 
 from ingest import provenance
 from ingest.dataflash_fields import (
@@ -145,6 +147,45 @@ def _wanted(roles: RoleOverrides) -> set[str]:
     return names
 
 
+_T = TypeVar("_T")
+#: the messages each role may be built from (to name the faulty FMT record)
+ROLE_DEFAULTS = {
+    Role.INS: (*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *EKF2_SECOND_CORE.values()),
+    Role.GNSS: (*GNSS_DEFAULT, *GNSS_ACCURACY.values()),
+    Role.IMU: IMU_DEFAULT,
+}
+
+
+def _guarded(
+    log: DecodedLog,
+    role: Role,
+    names: Sequence[str] | None,
+    warns: list[IngestWarning],
+    build: Callable[[], _T],
+) -> _T | None:
+    """``build()``, or None with a warning when the FMT of a message it uses lacks a field
+    that the message type always has (a damaged or foreign FMT record)."""
+    try:
+        return build()
+    except KeyError as err:
+        what = err.args[0] if err.args else "?"
+        wanted = set(names or ROLE_DEFAULTS[role])
+        fmts = [
+            f for f in log.result.formats.values() if f.name in wanted and what not in f.columns
+        ]
+        where = ", ".join(f"{f.name} at byte offset {f.offset}" for f in fmts)
+        warns.append(
+            IngestWarning(
+                WarningKind.UNDECODABLE,
+                f"no {role} stream: the FMT record of {where or 'its message'} lacks the field "
+                f"{what!r} that the message type has",
+                str(log.path),
+                offset=fmts[0].offset if fmts else None,
+            )
+        )
+        return None
+
+
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a DataFlash log into a :class:`FlightLog` (see the module docstring)."""
     path = Path(path)
@@ -165,9 +206,11 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
                     count=len(log.marker_problems),
                 )
             )
-        ins = ins_stream(log, ins_names, warns)
-        gnss, link = gnss_stream(log, gnss_names, warns)
-        imu = imu_stream(log, imu_names, warns)
+        ins = _guarded(log, Role.INS, ins_names, warns, lambda: ins_stream(log, ins_names, warns))
+        gnss, link = _guarded(
+            log, Role.GNSS, gnss_names, warns, lambda: gnss_stream(log, gnss_names, warns)
+        ) or (None, None)
+        imu = _guarded(log, Role.IMU, imu_names, warns, lambda: imu_stream(log, imu_names, warns))
         sha = hashlib.sha256(mm if mm is not None else bytes(buf)).hexdigest()
         details = _details(log)
         details.update(

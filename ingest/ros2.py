@@ -4,8 +4,10 @@ Recognised (``sniff``) as: a directory holding ``metadata.yaml`` or ``.db3``/``.
 files, or a single ``.db3`` file (``SQLite format 3\\0``). A directory of ``.mcap`` files
 without ``metadata.yaml`` is refused with a message telling the user to open the ``.mcap``
 files directly (each is then format ``mcap``); a single ``.mcap`` file is format ``mcap``.
-Only CDR serialisation is supported; any other ``serialization_format`` is refused up front,
-naming the topic and the format.
+``metadata.yaml`` is checked first (:mod:`ingest.ros2_meta`: field types; only CDR
+serialisation). Any exception of rosbags or its storage plugins while opening is an
+:class:`~ingest.errors.IngestError` naming the damaged storage file (and, for MCAP, the
+offset).
 
 Reading goes through ``rosbags.rosbag2.Reader``; decoding, roles and conversions are shared
 with ROS 1 and MCAP (:mod:`ingest.ros_common`). Writing (:func:`write`) produces a rosbag2
@@ -18,11 +20,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
-from ingest.errors import CorruptRecordError, IngestError, UnsupportedFormatError
+from ingest.errors import CorruptRecordError, IngestError, one_line
 from ingest.flightlog import FlightLog
 from ingest.registry import RoleOverrides
+from ingest.ros2_meta import check_metadata
 from ingest.ros_common import (
     META_KEY,
     Container,
@@ -52,40 +55,6 @@ def sniff(path: Path, head: bytes) -> bool:
     return head.startswith(SQLITE_MAGIC)
 
 
-def _check_metadata(path: Path) -> None:
-    """Clear errors for the two ways a bag directory is unusable before rosbags sees it."""
-    meta = path / "metadata.yaml"
-    if not meta.is_file():
-        files = sorted(p.name for p in path.iterdir() if p.suffix in (".db3", ".mcap"))
-        hint = (
-            f"open the .mcap files directly, each is a standalone MCAP file ({', '.join(files)})"
-            if any(f.endswith(".mcap") for f in files)
-            else "recreate it with `ros2 bag reindex`"
-        )
-        raise UnsupportedFormatError(
-            path, f"folder has no metadata.yaml, so it is not a complete ROS 2 bag; {hint}"
-        )
-    from ruamel.yaml import YAML
-    from ruamel.yaml.error import YAMLError
-
-    try:
-        doc = YAML(typ="safe").load(meta.read_text(encoding="utf-8"))
-        topics = doc["rosbag2_bagfile_information"]["topics_with_message_count"]
-        formats = {
-            t["topic_metadata"]["name"]: t["topic_metadata"]["serialization_format"] for t in topics
-        }
-    except (YAMLError, KeyError, TypeError, OSError) as err:
-        raise IngestError(meta, f"cannot read the bag metadata: {err}") from err
-    bad = {t: f for t, f in formats.items() if f != "cdr"}
-    if bad:
-        listed = ", ".join(f"{t} ({f!r})" for t, f in sorted(bad.items()))
-        raise UnsupportedFormatError(
-            meta,
-            f"unsupported serialization format {sorted(set(bad.values()))!r} "
-            f"for topics {listed}; only 'cdr' is supported",
-        )
-
-
 def _open_error(path: Path, err: Exception) -> IngestError:
     """Name the damaged storage file (and, for MCAP, the offset of the damage)."""
     files = sorted(path.iterdir()) if path.is_dir() else [path]
@@ -93,7 +62,10 @@ def _open_error(path: Path, err: Exception) -> IngestError:
         if f.suffix == ".mcap":
             from ingest.mcapfile import damage_info
 
-            info = damage_info(f)
+            try:
+                info = damage_info(f)
+            except OSError:
+                info = None
             if info is not None:
                 off, kept = info
                 hint = (
@@ -109,18 +81,18 @@ def _open_error(path: Path, err: Exception) -> IngestError:
                 )
         if f.suffix == ".db3" and "malformed" in str(err):
             return CorruptRecordError(f, f"sqlite3 storage of bag {path.name} is damaged ({err})")
-    return IngestError(path, f"cannot open ROS 2 bag: {err}")
+    return IngestError(path, f"cannot open ROS 2 bag: {type(err).__name__}: {one_line(err)}")
 
 
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a ROS 2 bag directory (or a ``.db3`` file) into a FlightLog."""
     path = Path(path)
     if path.is_dir():
-        _check_metadata(path)
+        check_metadata(path)
     try:
         reader = Reader(path)
         reader.open()
-    except (ReaderError, FileNotFoundError) as err:
+    except Exception as err:  # rosbags and its storage plugins raise many types on damage
         raise _open_error(path, err) from err
     try:
         return _read_open(path, reader, roles)

@@ -123,6 +123,8 @@ def ins_resolution(gpi: np.ndarray, lpn: np.ndarray | None) -> dict[str, float]:
 
 def _match(t_src: np.ndarray, t_dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each ``t_dst``, an index into ``t_src`` with an equal time and whether it exists."""
+    if not len(t_src):
+        return np.zeros(len(t_dst), np.int64), np.zeros(len(t_dst), bool)
     order = np.argsort(t_src, kind="stable")
     ts = t_src[order]
     k = np.clip(np.searchsorted(ts, t_dst), 0, max(len(ts) - 1, 0))
@@ -135,9 +137,9 @@ def _attitude_at(att: np.ndarray, t_ns: np.ndarray) -> dict[str, np.ndarray]:
     ta = boot_ms_to_ns(att["time_boot_ms"])
     # strictly later than every earlier sample (a boot clock set back repeats earlier times)
     prev = np.concatenate(([np.iinfo(np.int64).min], np.maximum.accumulate(ta)[:-1]))
-    keep = ta > prev
-    att, ta = att[keep], ta[keep]
     euler = np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
+    keep = (ta > prev) & np.isfinite(euler).all(axis=1)  # (a NaN angle is no attitude)
+    att, ta, euler = att[keep], ta[keep], euler[keep]
     rates = np.column_stack([att["rollspeed"], att["pitchspeed"], att["yawspeed"]])
     n = len(t_ns)
     out_e = np.full((n, 3), np.nan)
@@ -147,8 +149,10 @@ def _attitude_at(att: np.ndarray, t_ns: np.ndarray) -> dict[str, np.ndarray]:
     # interpolation between neighbours no more than MAX_ATTITUDE_GAP_NS apart
     k = np.searchsorted(ta, t_ns)
     inside = (k > 0) & (k < len(ta))
+    near = np.zeros(n, dtype=bool)
     kk = np.clip(k, 1, max(len(ta) - 1, 1))
-    near = inside & ((ta[kk] - ta[kk - 1]) <= MAX_ATTITUDE_GAP_NS) & ~hit
+    if len(ta) >= 2:  # (one ATTITUDE sample has no neighbour to interpolate with)
+        near = inside & ((ta[kk] - ta[kk - 1]) <= MAX_ATTITUDE_GAP_NS) & ~hit
     if len(ta) >= 2 and near.any():
         rot = Rotation.from_euler("ZYX", euler)
         r_i = Slerp(ta.astype(np.float64), rot)(t_ns[near].astype(np.float64))
