@@ -32,14 +32,16 @@ class DecompressionError(ValueError):
 class DecompressionLimits:
     """How far one chunk may expand.
 
-    ``max_bytes``: absolute cap of one chunk's uncompressed size [bytes] (default 1 GiB);
-    ``max_ratio``: uncompressed / compressed size allowed (default 1000; real navigation
-    data compress 3-20×, a zero-filled bomb 1000-30,000×); ``floor_bytes``: the ratio does
-    not apply below this uncompressed size [bytes] (default 1 MiB).
+    ``max_bytes``: absolute cap of one chunk's uncompressed size [bytes] (default 256 MiB;
+    recorders write chunks of 0.75-4 MiB); ``max_ratio``: uncompressed / compressed size
+    allowed (default 100; the real logs the tests use compress at most 6.2×, a zero-filled
+    bomb 240× with bz2 and 1000-30,000× with zstd); ``floor_bytes``: the ratio does not
+    apply below this uncompressed size [bytes] (default 1 MiB). So one chunk never takes
+    more than min(256 MiB, max(1 MiB, 100 × its compressed size)).
     """
 
-    max_bytes: int = 1 << 30
-    max_ratio: float = 1000.0
+    max_bytes: int = 256 << 20
+    max_ratio: float = 100.0
     floor_bytes: int = 1 << 20
 
 

@@ -70,6 +70,8 @@ def _records(data: bytes, start: int) -> Iterator[tuple[int, dict[str, bytes], b
         if pos + 8 + hlen > len(data):
             return
         header = header_fields(data[pos + 4 : pos + 4 + hlen])
+        if "op" not in header:
+            raise ValueError(f"record at byte {pos} of its block has no op field")
         (dlen,) = struct.unpack_from("<I", data, pos + 4 + hlen)
         end = pos + 8 + hlen + dlen
         if end > len(data):

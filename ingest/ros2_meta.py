@@ -43,7 +43,7 @@ def _check(value: Any, want: Any, where: str) -> str | None:
         if not isinstance(value, dict):
             return f"{where} should be a mapping, not {type(value).__name__}"
         for key, sub in want.items():
-            if key in value and value[key] is not None:
+            if key in value and (value[key] is not None or sub is int):  # null count: no
                 bad = _check(value[key], sub, f"{where}.{key}" if where else key)
                 if bad:
                     return bad
