@@ -68,7 +68,7 @@ def test_query_errors_are_clear(tmp_path: Path) -> None:
         pass
     with pytest.raises(CatalogError, match="query failed"):
         query(tmp_path, "SELECT * FROM nope")
-    with pytest.raises(CatalogError, match="query failed"):
+    with pytest.raises(CatalogError, match="statements are not run"):
         query(tmp_path, "DELETE FROM flights")  # read-only
 
 

@@ -24,6 +24,7 @@ so a run killed at any moment leaves either the old or the new rows of a flight,
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -31,7 +32,7 @@ from typing import Any
 
 import duckdb
 
-from ingest.errors import NavcertError
+from ingest.errors import NavcertError, one_line
 
 CATALOG_NAME = "catalog.duckdb"
 
@@ -201,12 +202,60 @@ def _insert_many(con: duckdb.DuckDBPyConnection, table: str, rows: Sequence[Sequ
         con.executemany(f"INSERT INTO {table} VALUES ({marks})", rows)
 
 
+#: what ``navcert catalog`` runs: one statement of DuckDB type SELECT starting with these
+QUERY_KEYWORDS = ("SELECT", "WITH", "DESCRIBE", "SHOW")
+#: the query connection cannot touch files, the network or extensions, nor change that
+QUERY_CONFIG = {
+    "enable_external_access": False,
+    "autoinstall_known_extensions": False,
+    "autoload_known_extensions": False,
+    "allow_community_extensions": False,
+    "lock_configuration": True,
+}
+_COMMENTS = re.compile(r"--[^\n]*|/\*.*?\*/", re.DOTALL)
+
+
+def check_query(path: Path, sql: str) -> str:
+    """``sql`` when it is exactly one read-only query (:data:`QUERY_KEYWORDS`), else
+    :class:`CatalogError` saying what is allowed."""
+    allowed = ", ".join(QUERY_KEYWORDS[:-1]) + f" or {QUERY_KEYWORDS[-1]}"
+    try:
+        statements = duckdb.extract_statements(sql)
+    except duckdb.Error as err:
+        raise CatalogError(f"{path}: query does not parse: {one_line(err)}") from err
+    if len(statements) != 1:
+        raise CatalogError(
+            f"{path}: give exactly one statement ({len(statements)} given); "
+            f"the catalog runs one read-only {allowed} query"
+        )
+    words = _COMMENTS.sub(" ", sql).lstrip(" \t\r\n(").split(None, 1)
+    first = words[0].upper() if words else ""
+    if statements[0].type != duckdb.StatementType.SELECT or first not in QUERY_KEYWORDS:
+        kind = str(statements[0].type).rsplit(".", 1)[-1]
+        raise CatalogError(
+            f"{path}: {first or 'empty'} ({kind}) statements are not run; the catalog runs one "
+            f"read-only {allowed} query (no COPY, EXPORT, ATTACH, INSTALL/LOAD, SET, PRAGMA)"
+        )
+    return sql
+
+
 def query(results: Path, sql: str) -> tuple[list[str], list[tuple[Any, ...]]]:
-    """Run ``sql`` read-only against the catalog; returns column names and rows."""
-    with open_catalog(results, read_only=True) as con:
-        try:
-            cur = con.execute(sql)
-        except duckdb.Error as err:
-            raise CatalogError(f"{results / CATALOG_NAME}: query failed: {err}") from err
+    """Run one read-only query (:func:`check_query`) against the catalog, on a connection
+    that can reach no file but the catalog, no network and no extension
+    (:data:`QUERY_CONFIG`); returns column names and rows."""
+    path = results / CATALOG_NAME
+    check_query(path, sql)
+    if not path.is_file():
+        raise CatalogError(f"{path}: no catalog here (run `navcert batch` first)")
+    try:
+        con = duckdb.connect(str(path), read_only=True, config=QUERY_CONFIG)  # type: ignore[arg-type]
+    except duckdb.Error as err:
+        raise CatalogError(f"{path}: cannot open catalog: {one_line(err)}") from err
+    try:
+        cur = con.execute(sql)
         cols = [d[0] for d in (cur.description or [])]
         return cols, list(cur.fetchall())
+    except duckdb.Error as err:
+        raise CatalogError(f"{path}: query failed: {one_line(err)}") from err
+    finally:
+        con.close()
