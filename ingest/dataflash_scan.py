@@ -304,10 +304,7 @@ def open_buffer(path: Path) -> tuple[np.ndarray, mmap.mmap | None]:
 def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
     """Index the record chain of ``buf`` (the bytes of ``path``), keeping ``keep`` offsets."""
     if len(buf) < 3 or bytes(buf[:2]) != HEADER:
-        head = bytes(buf[:8]).hex(" ")
-        raise UnsupportedFormatError(
-            path, f"not a DataFlash log: no record header A3 95 at byte 0 (first bytes {head})"
-        )
+        raise UnsupportedFormatError(path, "not a DataFlash log: no record header A3 95 at byte 0")
     found, problems = read_formats(path, buf)
     if not any(f.type_id != FMT_TYPE for f in found):
         reason = f" ({problems[0].split(':', 1)[1]})" if problems else ""

@@ -91,10 +91,11 @@ def detect_format(path: Path | str) -> str:
             return fmt
     if head.startswith(ULOG_MAGIC):
         raise UnsupportedFormatError(path, "PX4 ULog is recognised but not supported yet")
-    shown = head[:16].hex(" ")
+    # (the file's bytes are not quoted: an error message may end in a catalog or a log)
     raise UnsupportedFormatError(
         path,
-        f"content matches no supported format ({', '.join(FORMATS)}); first bytes: {shown}",
+        f"content matches no supported format ({', '.join(FORMATS)}) "
+        f"({path.stat().st_size if path.is_file() else 0} bytes)",
     )
 
 

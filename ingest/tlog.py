@@ -144,8 +144,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
     if len(sc) == 0:
         raise EmptyLogError(
             path,
-            f"no complete MAVLink record found in {len(buf)} bytes (first bytes: "
-            f"{buf[:16].hex(' ')})",
+            f"no complete MAVLink record found in {len(buf)} bytes",
         )
     warnings = scan_warnings(sc, spath)
     counts = counts_by_type(sc)

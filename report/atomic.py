@@ -12,6 +12,7 @@ An existing output directory is replaced only when it holds nothing but navcert 
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import shutil
 import tempfile
@@ -23,6 +24,28 @@ from report.errors import ReportError
 #: names navcert writes into an output directory (an existing directory with only these is
 #: replaced; anything else there makes the write refuse)
 OUTPUT_NAMES = frozenset({"report.html", "report.pdf", "report.json", "estimate.parquet"})
+
+
+def clean_leftovers(out_dir: Path) -> list[Path]:
+    """Remove what a write of ``out_dir`` killed part-way left next to it: staging folders
+    ``.<name>.tmp-*``, and ``.<name>.old-*`` (the previous outputs, put back as ``out_dir``
+    when the kill came between the two renames). Returns the paths removed."""
+    parent = out_dir.parent
+    if not parent.is_dir():
+        return []
+    removed = []
+    stem = f".{glob.escape(out_dir.name)}"
+    olds = sorted(parent.glob(f"{stem}.old-*"), key=lambda p: p.stat().st_mtime)
+    restored = None
+    if olds and not out_dir.exists():
+        with contextlib.suppress(OSError):
+            restored = olds.pop()
+            restored.replace(out_dir)
+            removed.append(restored)
+    for p in [*parent.glob(f"{stem}.tmp-*"), *olds]:
+        shutil.rmtree(p, ignore_errors=True)
+        removed.append(p)
+    return removed
 
 
 def _umask() -> int:
@@ -96,6 +119,7 @@ def atomic_write_dir(
         parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise ReportError(f"{parent}: cannot create the output folder ({err.strerror})") from err
+    clean_leftovers(out_dir)
     _check_replaceable(out_dir, allowed_existing)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=parent))

@@ -12,6 +12,9 @@ Two ways, in this order:
        gnss_topic = ["/gnss/fix"]
        ins_kind = "fused"              # optional: the INS solution kind, as --ins-kind
 
+   Paths must stay inside the archive (``..`` and links resolved) unless the batch is
+   run with ``--allow-outside``.
+
 2. Without a manifest, the naming rule: every log file (recognised by content, or carrying a
    log suffix ``.bin .tlog .log .bag .mcap .db3``) and every ROS 2 bag folder (holding
    ``metadata.yaml``) is a candidate. Two candidates in the same folder named
@@ -58,18 +61,40 @@ class FlightJob:
         return (self.ins,) if self.gnss is None else (self.ins, self.gnss)
 
 
-def discover(archive: Path, *, exclude: tuple[Path, ...] = ()) -> list[FlightJob]:
-    """The flights of ``archive``, sorted by id (manifest first, else the naming rule)."""
+def discover(
+    archive: Path, *, exclude: tuple[Path, ...] = (), allow_outside: bool = False
+) -> list[FlightJob]:
+    """The flights of ``archive``, sorted by id (manifest first, else the naming rule).
+
+    Manifest paths must lie inside the archive (after resolving links and ``..``) unless
+    ``allow_outside``."""
     archive = archive.resolve()
     if not archive.is_dir():
         raise ManifestError(f"{archive}: archive folder does not exist")
     manifest = archive / MANIFEST_NAME
     if manifest.is_file():
-        return _from_manifest(manifest, archive)
+        return _from_manifest(manifest, archive, allow_outside)
     return _by_naming_rule(archive, tuple(p.resolve() for p in exclude))
 
 
-def _from_manifest(manifest: Path, root: Path) -> list[FlightJob]:
+def _inside(root: Path, value: object, where: str, key: str, allow_outside: bool) -> Path:
+    if not isinstance(value, str) or not value:
+        raise ManifestError(f"{where}: '{key}' must be a path (a non-empty string)")
+    path = (root / value).resolve()
+    if not allow_outside and not path.is_relative_to(root):
+        raise ManifestError(
+            f"{where}: {key} path {value!r} is outside the archive {root}; "
+            "move it into the archive or pass --allow-outside"
+        )
+    return path
+
+
+def _default_id(path: Path, root: Path) -> str:
+    rel = path.relative_to(root).as_posix() if path.is_relative_to(root) else path.as_posix()
+    return _strip_suffix(rel.lstrip("/"))
+
+
+def _from_manifest(manifest: Path, root: Path, allow_outside: bool = False) -> list[FlightJob]:
     try:
         doc = tomllib.loads(manifest.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
@@ -82,9 +107,13 @@ def _from_manifest(manifest: Path, root: Path) -> list[FlightJob]:
         where = f"{manifest}: [[flight]] entry {i + 1}"
         if not isinstance(entry, dict) or "ins" not in entry:
             raise ManifestError(f"{where}: needs an 'ins' path")
-        ins = (root / str(entry["ins"])).resolve()
-        gnss = (root / str(entry["gnss"])).resolve() if entry.get("gnss") else None
-        fid = str(entry.get("id") or _strip_suffix(ins.relative_to(root).as_posix()))
+        ins = _inside(root, entry["ins"], where, "ins", allow_outside)
+        gnss = (
+            _inside(root, entry["gnss"], where, "gnss", allow_outside)
+            if entry.get("gnss")
+            else None
+        )
+        fid = str(entry.get("id") or _default_id(ins, root))
         if fid in jobs:
             raise ManifestError(f"{where}: duplicate flight id {fid!r}")
         kind = entry.get("ins_kind")

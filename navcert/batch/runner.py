@@ -26,6 +26,7 @@ from multiprocessing import get_context
 from multiprocessing.context import BaseContext
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote, unquote
 
 from ingest.errors import NavcertError
 from navcert import __version__
@@ -50,6 +51,8 @@ class BatchOptions:
     progress: bool = True
     #: the stated INS solution kind of every flight (a manifest entry's ``ins_kind`` wins)
     ins_kind: str | None = None
+    #: manifest paths may point outside the archive (default: refused)
+    allow_outside: bool = False
 
 
 @dataclass(slots=True)
@@ -69,10 +72,49 @@ class BatchSummary:
         return 1 if self.failed else 0
 
 
+#: longest flight folder name [characters] (file systems allow 255 bytes)
+MAX_NAME = 200
+
+
+class BatchError(NavcertError):
+    """The batch cannot run as asked (names the archive or the flights concerned)."""
+
+
 def safe_name(flight_id: str) -> str:
-    """A folder name for a flight id (path separators and odd characters replaced)."""
-    keep = "".join(c if c.isalnum() or c in "-_." else "_" for c in flight_id)
-    return keep.strip(".") or "flight"
+    """The folder name of a flight id: one-to-one and reversible (:func:`flight_id_of`).
+
+    Letters, digits, ``-``, ``_`` and ``.`` are kept; every other character (``/`` first)
+    is percent-encoded as UTF-8 (``sub/F1`` → ``sub%2FF1``, so ``sub_F1`` stays apart), and
+    so is a leading ``.`` (no hidden folder, no ``..``). The empty id is ``%``.
+    """
+    name = quote(flight_id, safe="-_.")
+    if name.startswith("."):
+        name = "%2E" + name[1:]
+    return name or "%"
+
+
+def flight_id_of(name: str) -> str:
+    """The flight id whose folder name is ``name`` (the inverse of :func:`safe_name`)."""
+    return "" if name == "%" else unquote(name)
+
+
+def check_names(jobs: Iterable[FlightJob]) -> None:
+    """:class:`BatchError` when two flights would share a folder (ids differing only in
+    case, on a case-insensitive file system) or a name is too long."""
+    seen: dict[str, str] = {}
+    for job in jobs:
+        name = safe_name(job.flight_id)
+        if len(name) > MAX_NAME:
+            raise BatchError(
+                f"flight {job.flight_id!r}: its folder name would be {len(name)} characters "
+                f"(at most {MAX_NAME}); give it a shorter id in the manifest"
+            )
+        other = seen.setdefault(name.casefold(), job.flight_id)
+        if other != job.flight_id:
+            raise BatchError(
+                f"flights {other!r} and {job.flight_id!r} would share the results folder "
+                f"{name!r} (names that differ only in case); give one another id"
+            )
 
 
 def sha256_path(path: Path) -> str:
@@ -292,16 +334,21 @@ def run_batch(
     ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
     """
     results = results.resolve()
+    jobs = discover(archive, exclude=(results,), allow_outside=options.allow_outside)
+    check_names(jobs)
     results.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(results / STAGING, ignore_errors=True)  # leftovers of a killed run
     (results / STAGING).mkdir()
-    jobs = discover(archive, exclude=(results,))
     run_id = datetime.now(UTC).strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
     summary = BatchSummary(run_id=run_id, found=len(jobs))
     t0 = time.perf_counter()
     started = datetime.now(UTC)
     cfg_sha = config_sha256(options.config_path)
     with open_catalog(results) as con:
+        # the catalog is open by one batch at a time: a run still 'running' was killed
+        con.execute(
+            "UPDATE runs SET status = 'interrupted' WHERE status = 'running'",
+        )
         con.execute(
             "INSERT INTO runs VALUES (?, ?, NULL, ?, ?, ?, ?, ?, ?, 0, 0, 0, 'running')",
             [

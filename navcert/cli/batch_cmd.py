@@ -48,6 +48,11 @@ from navcert.batch.runner import BatchOptions, run_batch
     help="State the INS solution kind of every flight (a manifest entry's ins_kind wins). "
     "Default: judged per flight from provenance and data.",
 )
+@click.option(
+    "--allow-outside",
+    is_flag=True,
+    help="Let flights.toml name files outside ARCHIVE (refused by default).",
+)
 @click.option("--no-pdf", is_flag=True, help="Skip the PDF reports (faster).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def batch(
@@ -58,6 +63,7 @@ def batch(
     scheduler: str | None,
     model: str,
     ins_kind: str | None,
+    allow_outside: bool,
     no_pdf: bool,
     quiet: bool,
 ) -> None:
@@ -82,6 +88,7 @@ def batch(
         pdf=not no_pdf,
         progress=not quiet,
         ins_kind=ins_kind,
+        allow_outside=allow_outside,
     )
     bar = tqdm(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
 
@@ -111,8 +118,10 @@ def batch(
 @click.argument("sql")
 @click.option("--csv", "as_csv", is_flag=True, help="Comma-separated output.")
 def catalog(results: Path, sql: str, as_csv: bool) -> None:
-    """Run SQL against the catalog of RESULTS (tables: runs, flights, inputs, estimates,
-    verdicts, warnings, timings), e.g. navcert catalog out "SELECT flight_id, overall FROM flights".
+    """Run one read-only query against the catalog of RESULTS (tables: runs, flights,
+    inputs, estimates, verdicts, warnings, timings), e.g. navcert catalog out "SELECT
+    flight_id, overall FROM flights". Only one SELECT, WITH ... SELECT, DESCRIBE or SHOW
+    statement runs, and it can read no file but the catalog (no COPY, ATTACH, INSTALL...).
     """
     cols, rows = query(results, sql)
     if as_csv:
