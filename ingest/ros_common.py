@@ -243,7 +243,7 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
                 IngestWarning(
                     WarningKind.OTHER,
                     f"INS ({source}) has no position topic: lat/lon/alt are NaN "
-                    "(choose one with RoleOverrides(ins=...))",
+                    "(name one with --ins-topic, or RoleOverrides(ins=...) from Python)",
                     path,
                 )
             )

@@ -13,7 +13,7 @@ from typing import Any
 
 import click
 
-from ingest.errors import NavcertError
+from ingest.errors import NavcertError, one_line
 from navcert import __version__
 
 #: command name -> "module:attribute" of its click command
@@ -80,8 +80,8 @@ def main(argv: list[str] | None = None) -> Any:
     except click.ClickException as err:
         err.show()
         sys.exit(err.exit_code)
-    except NavcertError as err:
-        click.echo(f"navcert: error: {err}", err=True)
+    except NavcertError as err:  # one line, control characters escaped
+        click.echo(f"navcert: error: {one_line(err, limit=2000)}", err=True)
         sys.exit(EXIT_ERROR)
     except KeyboardInterrupt:
         click.echo("navcert: interrupted", err=True)

@@ -22,11 +22,18 @@ import numpy as np
 import pandas as pd
 
 from ingest import FlightLog, NavcertError, Role, RoleOverrides, Stream, read_log
+from ingest.errors import escape_controls, one_line
 from navcert.cli import EXIT_ERROR
 
 
+def _names(values: Sequence[str]) -> tuple[str, ...] | None:
+    """Repeated and/or comma-separated names → one tuple (None: the format default), as
+    ``navcert process`` takes them."""
+    return tuple(n.strip() for v in values for n in v.split(",") if n.strip()) or None
+
+
 def _roles(ins: Sequence[str], gnss: Sequence[str], imu: Sequence[str]) -> RoleOverrides:
-    return RoleOverrides(ins=tuple(ins) or None, gnss=tuple(gnss) or None, imu=tuple(imu) or None)
+    return RoleOverrides(ins=_names(ins), gnss=_names(gnss), imu=_names(imu))
 
 
 def _role_options(f: Callable[..., Any]) -> Callable[..., Any]:
@@ -36,8 +43,8 @@ def _role_options(f: Callable[..., Any]) -> Callable[..., Any]:
             f"{role}_topic",
             multiple=True,
             metavar="NAME",
-            help=f"Message type or topic for the {role.upper()} role (repeatable; "
-            "overrides the format's default).",
+            help=f"Message type or topic for the {role.upper()} role (repeatable or "
+            "comma-separated; overrides the format's default).",
         )(f)
     return f
 
@@ -143,12 +150,13 @@ def _read(path: Path, roles: RoleOverrides) -> tuple[FlightLog | None, str | Non
     try:
         return read_log(path, roles), None
     except NavcertError as err:
-        msg = str(err)
-        return None, msg if str(path) in msg else f"{path}: {msg}"
+        msg = one_line(err, limit=2000)
+        return None, msg if msg.startswith(escape_controls(str(path))) else f"{path}: {msg}"
     except Exception as err:  # a reader bug must not hide the other files
         return (
             None,
-            f"{path}: unexpected {type(err).__name__}: {err} (a navcert bug; please report)",
+            f"{path}: unexpected {type(err).__name__}: {one_line(err)} (a navcert bug; "
+            "please report)",
         )
 
 
@@ -176,8 +184,8 @@ def inspect(
             continue
         summary = summarise(log, path)
         out.append(summary)
-        if not as_json:
-            click.echo(_text(summary))
+        if not as_json:  # names from the file never reach the terminal raw
+            click.echo("\n".join(escape_controls(line) for line in _text(summary).split("\n")))
     if as_json:
         click.echo(json.dumps({"files": out}, indent=2, default=_jsonable))
     if failed:
