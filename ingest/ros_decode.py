@@ -185,16 +185,24 @@ class TopicDecoder:
         except Exception as err:  # rosbags raises several unrelated types on bad bytes
             raise DecodeError(index, f"cannot deserialise {self.msgtype}: {err}") from err
 
-    def _row(self, msg: Any) -> tuple[list[float], int, str]:
-        row: list[float] = []
-        for get, count in self._getters:
-            v = get(msg)
-            if count == 1:
-                row.append(float(v))
-            else:
-                row.extend(float(x) for x in v)
-        st = msg.header.stamp
-        return row, int(st.sec) * 1_000_000_000 + int(st.nanosec), str(msg.header.frame_id)
+    def _row(self, msg: Any, index: int = -1) -> tuple[list[float], int, str]:
+        """The fields of a deserialised message; :class:`DecodeError` when the file's own
+        definition of the type lacks one or gives it another type."""
+        try:
+            row: list[float] = []
+            for get, count in self._getters:
+                v = get(msg)
+                if count == 1:
+                    row.append(float(v))
+                else:
+                    row.extend(float(x) for x in v)
+            st = msg.header.stamp
+            stamp = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            return row, stamp, str(msg.header.frame_id)
+        except (AttributeError, TypeError, ValueError, OverflowError) as err:
+            raise DecodeError(
+                index, f"the file's definition of {self.msgtype} does not fit: {err}"
+            ) from err
 
     def _slow_decode(
         self, raws: list[bytes], start: int
@@ -209,7 +217,7 @@ class TopicDecoder:
                 if self.encoding == "json":
                     row, st, fid = _json_row(raw, self.msgtype, start + i)
                 else:
-                    row, st, fid = self._row(self._deserialize(raw, start + i))
+                    row, st, fid = self._row(self._deserialize(raw, start + i), start + i)
             except DecodeError as err:
                 self.errors.append(err)
                 ok[i] = False
@@ -255,7 +263,7 @@ class TopicDecoder:
         stamp = sec * 1_000_000_000 + nsec
         # cross-check the first message against rosbags' own decoder
         try:
-            row, st, fid = self._row(self._deserialize(raws[0], start))
+            row, st, fid = self._row(self._deserialize(raws[0], start), start)
         except DecodeError:
             return None
         ref = np.asarray(row)
