@@ -243,7 +243,7 @@ def match_times(t: np.ndarray, ts: np.ndarray) -> np.ndarray:
 
 def wrap_pi(a: np.ndarray) -> np.ndarray:
     """Angle into (−π, π]."""
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    return np.asarray(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
 
 
 def parse_markers(messages: list[str]) -> tuple[dict[str, str], list[str]]:

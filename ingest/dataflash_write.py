@@ -123,7 +123,7 @@ def _time_us(s: Stream, t0_ns: int, path: Path) -> np.ndarray:
             path,
             f"{s.role} stream has negative times on its clock ({t.min()} ns); TimeUS is unsigned",
         )
-    return (t + NS_PER_US // 2) // NS_PER_US
+    return np.asarray((t + NS_PER_US // 2) // NS_PER_US)
 
 
 def _gnss_parts(s: Stream, t0_ns: int, path: Path) -> list[_Part]:

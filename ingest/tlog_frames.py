@@ -288,7 +288,7 @@ def x25_crc(body: np.ndarray, length: np.ndarray, crc_extra: int) -> np.ndarray:
     def step(crc: np.ndarray, byte: np.ndarray) -> np.ndarray:
         tmp = (byte.astype(np.uint32) ^ (crc & 0xFF)) & 0xFF
         tmp = (tmp ^ (tmp << 4)) & 0xFF
-        return ((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF
+        return np.asarray(((crc >> 8) ^ (tmp << 8) ^ (tmp << 3) ^ (tmp >> 4)) & 0xFFFF)
 
     full = length >= body.shape[1]
     uniform = bool(np.all(length == body.shape[1]))

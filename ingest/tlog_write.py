@@ -167,7 +167,7 @@ def _int(x: np.ndarray, scale: float, unknown: int, lo: int, hi: int) -> np.ndar
 
 
 def _boot_ms(t_ns: np.ndarray) -> np.ndarray:
-    return (t_ns + NS_PER_MS // 2) // NS_PER_MS
+    return np.asarray((t_ns + NS_PER_MS // 2) // NS_PER_MS)
 
 
 def _heartbeat(t_ns: np.ndarray, rec: np.ndarray) -> _Batch:

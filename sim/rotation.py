@@ -66,7 +66,7 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) by unit quaternions q (..., 4): C(q) @ v."""
     qv = q[..., 1:]
     t = 2.0 * np.cross(qv, v)
-    return v + q[..., :1] * t + np.cross(qv, t)
+    return np.asarray(v + q[..., :1] * t + np.cross(qv, t))
 
 
 def from_euler(yaw_rad: np.ndarray, pitch_rad: np.ndarray, roll_rad: np.ndarray) -> np.ndarray:
