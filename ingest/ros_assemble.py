@@ -242,6 +242,15 @@ def solution_cols(td: TopicData) -> Cols:
     return out
 
 
+def median_step(t_ns: np.ndarray) -> float:
+    """The median of the positive steps of ``t_ns`` [ns] (0 when there is none): a topic
+    whose messages were recorded twice has steps of 0 half the time, which must not make
+    the interpolation tolerance 0."""
+    d = np.diff(t_ns)
+    d = d[d > 0]
+    return float(np.median(d)) if len(d) else 0.0
+
+
 def interp_onto(t_to: np.ndarray, t_from: np.ndarray, cols: Cols, quat: bool) -> Cols:
     """Resample columns given at ``t_from`` onto ``t_to`` (int64 ns), NaN outside tolerance.
 
@@ -252,7 +261,7 @@ def interp_onto(t_to: np.ndarray, t_from: np.ndarray, cols: Cols, quat: bool) ->
     n = len(t_to)
     if len(t_from) == 0:
         return {k: np.full(n, np.nan) for k in cols}
-    step = float(np.median(np.diff(t_from))) if len(t_from) > 1 else 0.0
+    step = median_step(t_from)
     max_gap = MAX_GAP_FACTOR * step
     i1 = np.searchsorted(t_from, t_to, side="left")
     exact = (i1 < len(t_from)) & (t_from[np.minimum(i1, len(t_from) - 1)] == t_to)
@@ -314,7 +323,7 @@ def status_onto(t_to: np.ndarray, td: TopicData, t_from: np.ndarray) -> Cols:
     out = {k: np.full(n, np.nan) for k in ("fix_type", "num_sats", "hdop")}
     if len(t_from) == 0:
         return out
-    step = float(np.median(np.diff(t_from))) if len(t_from) > 1 else 0.0
+    step = median_step(t_from)
     j = np.clip(np.searchsorted(t_from, t_to), 0, len(t_from) - 1)
     jl = np.maximum(j - 1, 0)
     j = np.where(np.abs(t_from[jl] - t_to) < np.abs(t_from[j] - t_to), jl, j)

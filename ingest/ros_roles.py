@@ -209,6 +209,12 @@ def select_roles(path: Path, topics: Sequence[TopicInfo], overrides: RoleOverrid
         names = getattr(overrides, role)
         if names is not None:
             chosen[role] = _override(path, topics, role, names)
+    ins_named = set(chosen.get("ins", {}).values())
+    both = sorted(ins_named & set(chosen.get("gnss", {}).values()))
+    if both:  # the INS judged against itself: every difference would be zero
+        raise RoleSelectionError(
+            path, f"topic {', '.join(both)} is given for both the INS and the reference role"
+        )
     claimed = {t for parts in chosen.values() for t in parts.values()}
     free = [t for t in topics if t.topic not in claimed and t.count > 0]
 
