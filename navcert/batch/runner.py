@@ -26,17 +26,19 @@ from multiprocessing import get_context
 from multiprocessing.context import BaseContext
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote, unquote
 
 from ingest.errors import NavcertError
 from navcert import __version__
 from navcert.batch.catalog import open_catalog, upsert_flight
 from navcert.batch.discover import FlightJob, discover
+from navcert.batch.names import BatchError, check_names, flight_id_of, safe_name
 
 STAGING = ".staging"
 FLIGHTS = "flights"
 OUTCOME = "outcome.json"
 SUMMARY = "summary.json"
+__all__ = ["BatchError", "BatchOptions", "BatchSummary", "check_names", "flight_id_of", "run_batch"]
+__all__ += ["safe_name"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,51 +72,6 @@ class BatchSummary:
     def exit_code(self) -> int:
         """0 when every flight was processed or skipped, 1 when any flight failed."""
         return 1 if self.failed else 0
-
-
-#: longest flight folder name [characters] (file systems allow 255 bytes)
-MAX_NAME = 200
-
-
-class BatchError(NavcertError):
-    """The batch cannot run as asked (names the archive or the flights concerned)."""
-
-
-def safe_name(flight_id: str) -> str:
-    """The folder name of a flight id: one-to-one and reversible (:func:`flight_id_of`).
-
-    Letters, digits, ``-``, ``_`` and ``.`` are kept; every other character (``/`` first)
-    is percent-encoded as UTF-8 (``sub/F1`` → ``sub%2FF1``, so ``sub_F1`` stays apart), and
-    so is a leading ``.`` (no hidden folder, no ``..``). The empty id is ``%``.
-    """
-    name = quote(flight_id, safe="-_.")
-    if name.startswith("."):
-        name = "%2E" + name[1:]
-    return name or "%"
-
-
-def flight_id_of(name: str) -> str:
-    """The flight id whose folder name is ``name`` (the inverse of :func:`safe_name`)."""
-    return "" if name == "%" else unquote(name)
-
-
-def check_names(jobs: Iterable[FlightJob]) -> None:
-    """:class:`BatchError` when two flights would share a folder (ids differing only in
-    case, on a case-insensitive file system) or a name is too long."""
-    seen: dict[str, str] = {}
-    for job in jobs:
-        name = safe_name(job.flight_id)
-        if len(name) > MAX_NAME:
-            raise BatchError(
-                f"flight {job.flight_id!r}: its folder name would be {len(name)} characters "
-                f"(at most {MAX_NAME}); give it a shorter id in the manifest"
-            )
-        other = seen.setdefault(name.casefold(), job.flight_id)
-        if other != job.flight_id:
-            raise BatchError(
-                f"flights {other!r} and {job.flight_id!r} would share the results folder "
-                f"{name!r} (names that differ only in case); give one another id"
-            )
 
 
 def sha256_path(path: Path) -> str:
@@ -335,7 +292,7 @@ def run_batch(
     """
     results = results.resolve()
     jobs = discover(archive, exclude=(results,), allow_outside=options.allow_outside)
-    check_names(jobs)
+    check_names(jobs, archive.resolve())
     results.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(results / STAGING, ignore_errors=True)  # leftovers of a killed run
     (results / STAGING).mkdir()
