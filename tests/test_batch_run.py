@@ -150,7 +150,7 @@ def test_killed_run_resumes_without_loss(archive: Path, tmp_path: Path) -> None:
     _, dup = query(results, "SELECT count(*) - count(DISTINCT flight_id) FROM flights")
     assert dup == [(0,)]
     for name, stamp in first.items():  # completed before the kill: not redone
-        if name != "bad_corrupt":
+        if name != safe_name("bad/corrupt"):  # (failed flights are retried)
             assert (
                 json.loads((results / "flights" / name / "outcome.json").read_text())[
                     "processed_utc"
