@@ -31,11 +31,14 @@ from ingest.errors import NavcertError
 from navcert import __version__
 from navcert.batch.catalog import open_catalog, upsert_flight
 from navcert.batch.discover import FlightJob, discover
+from navcert.batch.names import BatchError, check_names, flight_id_of, safe_name
 
 STAGING = ".staging"
 FLIGHTS = "flights"
 OUTCOME = "outcome.json"
 SUMMARY = "summary.json"
+__all__ = ["BatchError", "BatchOptions", "BatchSummary", "check_names", "flight_id_of", "run_batch"]
+__all__ += ["safe_name"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,6 +57,8 @@ class BatchOptions:
     #: criteria file's ``[vertical]``, else identified)
     vertical: str | None = None
     vertical_gains: tuple[float, float, float] | None = None
+    #: manifest paths may point outside the archive (default: refused)
+    allow_outside: bool = False
 
 
 @dataclass(slots=True)
@@ -71,12 +76,6 @@ class BatchSummary:
     def exit_code(self) -> int:
         """0 when every flight was processed or skipped, 1 when any flight failed."""
         return 1 if self.failed else 0
-
-
-def safe_name(flight_id: str) -> str:
-    """A folder name for a flight id (path separators and odd characters replaced)."""
-    keep = "".join(c if c.isalnum() or c in "-_." else "_" for c in flight_id)
-    return keep.strip(".") or "flight"
 
 
 def sha256_path(path: Path) -> str:
@@ -304,16 +303,21 @@ def run_batch(
     ``workers > 1`` needs the usual ``if __name__ == "__main__":`` guard.
     """
     results = results.resolve()
+    jobs = discover(archive, exclude=(results,), allow_outside=options.allow_outside)
+    check_names(jobs, archive.resolve())
     results.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(results / STAGING, ignore_errors=True)  # leftovers of a killed run
     (results / STAGING).mkdir()
-    jobs = discover(archive, exclude=(results,))
     run_id = datetime.now(UTC).strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
     summary = BatchSummary(run_id=run_id, found=len(jobs))
     t0 = time.perf_counter()
     started = datetime.now(UTC)
     cfg_sha = config_sha256(options.config_path)
     with open_catalog(results) as con:
+        # the catalog is open by one batch at a time: a run still 'running' was killed
+        con.execute(
+            "UPDATE runs SET status = 'interrupted' WHERE status = 'running'",
+        )
         con.execute(
             "INSERT INTO runs VALUES (?, ?, NULL, ?, ?, ?, ?, ?, ?, 0, 0, 0, 'running')",
             [

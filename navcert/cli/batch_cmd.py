@@ -64,6 +64,11 @@ from navcert.pipeline import VERTICAL_MODELS
     help="Stated vertical-loop gains K1,K2,K3 of every flight, as for process (a manifest "
     "entry's vertical_gains wins).",
 )
+@click.option(
+    "--allow-outside",
+    is_flag=True,
+    help="Let flights.toml name files outside ARCHIVE (refused by default).",
+)
 @click.option("--no-pdf", is_flag=True, help="Skip the PDF reports (faster).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def batch(
@@ -76,6 +81,7 @@ def batch(
     ins_kind: str | None,
     vertical: str | None,
     vertical_gains: tuple[float, float, float] | None,
+    allow_outside: bool,
     no_pdf: bool,
     quiet: bool,
 ) -> None:
@@ -102,6 +108,7 @@ def batch(
         ins_kind=ins_kind,
         vertical=vertical,
         vertical_gains=vertical_gains,
+        allow_outside=allow_outside,
     )
     bar = tqdm(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
 
@@ -131,8 +138,10 @@ def batch(
 @click.argument("sql")
 @click.option("--csv", "as_csv", is_flag=True, help="Comma-separated output.")
 def catalog(results: Path, sql: str, as_csv: bool) -> None:
-    """Run SQL against the catalog of RESULTS (tables: runs, flights, inputs, estimates,
-    verdicts, warnings, timings), e.g. navcert catalog out "SELECT flight_id, overall FROM flights".
+    """Run one read-only query against the catalog of RESULTS (tables: runs, flights,
+    inputs, estimates, verdicts, warnings, timings), e.g. navcert catalog out "SELECT
+    flight_id, overall FROM flights". Only one SELECT, WITH ... SELECT, DESCRIBE or SHOW
+    statement runs, and it can read no file but the catalog (no COPY, ATTACH, INSTALL...).
     """
     cols, rows = query(results, sql)
     if as_csv:
