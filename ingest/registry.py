@@ -24,6 +24,7 @@ FORMAT_MODULES: dict[str, str] = {
     "ros1": "ingest.ros1",
     "ros2": "ingest.ros2",
     "mcap": "ingest.mcapfile",
+    "rtklib": "ingest.rtklib",
 }
 FORMATS = tuple(FORMAT_MODULES)
 

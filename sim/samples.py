@@ -13,9 +13,9 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ingest.registry import FORMATS
 from sim.config import SimConfig
 from sim.flight import SimFlight, simulate
+from sim.write import FLIGHT_FORMATS as FORMATS
 from sim.write import write_flight
 
 REPO = Path(__file__).resolve().parents[1]

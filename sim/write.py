@@ -46,13 +46,19 @@ from typing import Any
 import numpy as np
 
 from ingest.flightlog import ClockKind, ClockLink, FlightLog, Stream
-from ingest.registry import FORMATS, write_log
+from ingest.registry import write_log
 from ingest.units import NS_PER_S
 from sim.clock import UTC_TO_GPS_NS, ClockTruth
 from sim.errors import SimError
 from sim.flight import SimFlight
 
 SUFFIX = {"tlog": ".tlog", "dataflash": ".bin", "mcap": ".mcap", "ros1": ".bag", "ros2": "_ros2"}
+SUFFIX |= {"rtklib": ".pos", "nmea": ".nmea"}
+#: formats that hold a whole flight (INS, IMU and GNSS): the default set
+FLIGHT_FORMATS = ("tlog", "dataflash", "mcap", "ros1", "ros2")
+#: formats that hold only a GNSS reference (RTKLIB .pos, NMEA 0183): a GNSS file of its own
+REFERENCE_FORMATS = ("rtklib", "nmea")
+SIM_FORMATS = FLIGHT_FORMATS + REFERENCE_FORMATS
 BOOT_CLOCK_ID = "sim:ins_boot"
 GNSS_UTC_CLOCK_ID = "sim:gnss_receiver_utc"
 AUTOPILOT_UTC_CLOCK_ID = "sim:autopilot_utc"
@@ -65,7 +71,7 @@ SYSTEM_TIME_EVERY_S = 1
 
 def file_name(fmt: str, stem: str) -> str:
     if fmt not in SUFFIX:
-        raise SimError(f"unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
+        raise SimError(f"unknown format {fmt!r}; choose from {', '.join(SIM_FORMATS)}")
     return stem + SUFFIX[fmt]
 
 
@@ -202,7 +208,7 @@ def _without_imu(log: FlightLog) -> FlightLog:
 def write_flight(
     flight: SimFlight,
     out_dir: Path | str,
-    formats: Sequence[str] = FORMATS,
+    formats: Sequence[str] = FLIGHT_FORMATS,
     split: bool = False,
     *,
     stem: str = "flight",
@@ -251,7 +257,7 @@ def write_flight(
 
 def plan_files(
     flight: SimFlight,
-    formats: Sequence[str] = FORMATS,
+    formats: Sequence[str] = FLIGHT_FORMATS,
     split: bool = False,
     *,
     stem: str = "flight",
@@ -259,9 +265,14 @@ def plan_files(
     gnss_formats: Sequence[str] | None = None,
 ) -> list[tuple[str, str, FlightLog]]:
     """(format, file name, log before adaptation) of each file :func:`write_flight` writes."""
-    bad = [f for f in [*formats, *(gnss_formats or ())] if f not in FORMATS]
+    bad = [f for f in [*formats, *(gnss_formats or ())] if f not in SIM_FORMATS]
     if bad:
-        raise SimError(f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMATS)}")
+        raise SimError(f"unknown format(s) {', '.join(bad)}; choose from {', '.join(SIM_FORMATS)}")
+    if split and any(f in REFERENCE_FORMATS for f in formats):
+        raise SimError(
+            f"{', '.join(REFERENCE_FORMATS)} hold only a GNSS reference: with split, name them "
+            "as GNSS formats (--gnss-formats)"
+        )
     if gnss_formats is not None and len(gnss_formats) != len(formats):
         raise SimError("gnss_formats must name one GNSS format per INS format")
     jobs: list[tuple[str, str, FlightLog]] = []
@@ -271,6 +282,8 @@ def plan_files(
             jobs.append((fmt, file_name(fmt, f"{stem}_ins"), ins_log))
             g_fmt = gnss_formats[i] if gnss_formats is not None else fmt
             jobs.append((g_fmt, file_name(g_fmt, f"{stem}_gnss"), flight.gnss_log))
+        elif fmt in REFERENCE_FORMATS:  # a reference-only file beside the others
+            jobs.append((fmt, file_name(fmt, stem), flight.gnss_log))
         else:
             log = flight.combined_log if imu else _without_imu(flight.combined_log)
             jobs.append((fmt, file_name(fmt, stem), log))

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from ingest import FORMATS, ClockKind, read_log
+from ingest import ClockKind, read_log
 from navcert.cli import cli, main
 from navcert.cli.simulate_cmd import parse_duration
 from sim import SimConfig, SimError, SimFlight, simulate, write_flight
 from sim.verify import compare_logs, mismatches
+from sim.write import FLIGHT_FORMATS as FORMATS
 from sim.write import adapt, file_name
 
 SUFFIX_FMT = {".bin": "dataflash", ".tlog": "tlog", ".bag": "ros1", ".mcap": "mcap"}

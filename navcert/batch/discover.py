@@ -15,7 +15,7 @@ Two ways, in this order:
        vertical_gains = [0.0283, 4e-4, 0.0]  # optional: stated K1, K2, K3, as --vertical-gains
 
 2. Without a manifest, the naming rule: every log file (recognised by content, or carrying a
-   log suffix ``.bin .tlog .log .bag .mcap .db3``) and every ROS 2 bag folder (holding
+   log suffix ``.bin .tlog .log .bag .mcap .db3 .ulg .pos .nmea``) and every ROS 2 bag folder (holding
    ``metadata.yaml``) is a candidate. Two candidates in the same folder named
    ``<name>_ins.<ext>`` and ``<name>_gnss.<ext>`` (also ``-ins``/``.ins`` and
    ``_ref``/``_reference``/``_gps`` for the reference) form one flight ``<folder>/<name>``;
@@ -35,7 +35,7 @@ from ingest.registry import detect_format
 
 MANIFEST_NAME = "flights.toml"
 INS_KINDS = ("free", "corrected", "fused")
-LOG_SUFFIXES = {".bin", ".tlog", ".log", ".bag", ".mcap", ".db3"}
+LOG_SUFFIXES = {".bin", ".tlog", ".log", ".bag", ".mcap", ".db3", ".ulg", ".pos", ".nmea"}
 _INS_RE = re.compile(r"^(?P<name>.+?)[_.-]ins$", re.IGNORECASE)
 _GNSS_RE = re.compile(r"^(?P<name>.+?)[_.-](gnss|ref|reference|gps)$", re.IGNORECASE)
 

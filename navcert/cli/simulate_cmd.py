@@ -20,11 +20,10 @@ from typing import Any
 import click
 from tqdm import tqdm
 
-from ingest.registry import FORMATS
 from sim import SimConfig, n_imu_steps, write_flight
 from sim import simulate as run_simulation
 from sim.config import MODES, PROFILES, VERTICAL_AIDING
-from sim.write import TLOG_CLOCKS
+from sim.write import FLIGHT_FORMATS, SIM_FORMATS, TLOG_CLOCKS
 
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*([smh]?)\s*$")
 _UNIT_S = {"": 1.0, "s": 1.0, "m": 60.0, "h": 3600.0}
@@ -56,10 +55,10 @@ def _vector(text: str | None, n: int, name: str) -> tuple[float, ...] | None:
 
 def _formats(text: str) -> tuple[str, ...]:
     names = tuple(f.strip() for f in text.split(",") if f.strip())
-    bad = [f for f in names if f not in FORMATS]
+    bad = [f for f in names if f not in SIM_FORMATS]
     if bad or not names:
         raise click.BadParameter(
-            f"unknown format(s) {', '.join(bad) or '(none)'}; choose from {', '.join(FORMATS)}",
+            f"unknown format(s) {', '.join(bad) or '(none)'}; choose from {', '.join(SIM_FORMATS)}",
             param_hint="--formats",
         )
     return names
@@ -84,7 +83,10 @@ def _size(path: Path) -> int:
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), required=True)
 @click.option(
-    "--formats", default=",".join(FORMATS), show_default=True, help="Comma-separated format names."
+    "--formats",
+    default=",".join(FLIGHT_FORMATS),
+    show_default=True,
+    help="Comma-separated format names.",
 )
 @click.option("--split", is_flag=True, help="INS (+IMU) and GNSS in two files per format.")
 @click.option(
