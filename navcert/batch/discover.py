@@ -15,8 +15,8 @@ Two ways, in this order:
        vertical_gains = [0.0283, 4e-4, 0.0]  # optional: stated K1, K2, K3, as --vertical-gains
 
 2. Without a manifest, the naming rule: every log file (recognised by content, or carrying a
-   log suffix ``.bin .tlog .log .bag .mcap .db3 .ulg .pos .nmea``) and every ROS 2 bag folder (holding
-   ``metadata.yaml``) is a candidate. Two candidates in the same folder named
+   log suffix ``.bin .tlog .log .bag .mcap .db3 .ulg .pos .nmea``) and every ROS 2 bag
+   folder (holding ``metadata.yaml``) is a candidate. Two candidates in the same folder named
    ``<name>_ins.<ext>`` and ``<name>_gnss.<ext>`` (also ``-ins``/``.ins`` and
    ``_ref``/``_reference``/``_gps`` for the reference) form one flight ``<folder>/<name>``;
    every other candidate is a flight whose INS and reference share one file. Hidden folders
