@@ -25,6 +25,7 @@ FORMAT_MODULES: dict[str, str] = {
     "ros2": "ingest.ros2",
     "mcap": "ingest.mcapfile",
     "rtklib": "ingest.rtklib",
+    "nmea": "ingest.nmea",
 }
 FORMATS = tuple(FORMAT_MODULES)
 
