@@ -20,6 +20,9 @@ MAVLink (.tlog)
     ``GLOBAL_POSITION_INT`` / ``LOCAL_POSITION_NED`` from a vehicle whose HEARTBEAT names
     the ArduPilot or PX4 autopilot are their EKF's output: *fused*. Other autopilots: no
     statement.
+PX4 ULog (.ulg)
+    ``vehicle_global_position`` / ``vehicle_local_position`` / ``vehicle_attitude`` are
+    EKF2's outputs (the estimator fuses the GPS): *fused*.
 ROS / MCAP
     A topic published by a known fusion node (the ROS 1 connection's ``callerid``, or MCAP
     channel metadata: robot_localization's ``ekf``/``ukf``/``navsat_transform`` nodes,
@@ -67,6 +70,12 @@ TLOG_FUSED_MESSAGES = ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED")
 TLOG_FUSING_AUTOPILOTS = {
     "MAV_AUTOPILOT_ARDUPILOTMEGA": "ArduPilot",
     "MAV_AUTOPILOT_PX4": "PX4",
+}
+#: PX4 ULog INS topics that are EKF2 outputs -> what they are
+ULOG_FUSED = {
+    "vehicle_global_position": "EKF2 global position",
+    "vehicle_local_position": "EKF2 local position and velocity",
+    "vehicle_attitude": "EKF2 attitude",
 }
 #: ROS publishers (node names) of fusion filters
 ROS_FUSION_NODE = re.compile(
@@ -166,6 +175,18 @@ def tlog(ins_source: str, autopilot: str, texts: Iterable[str]) -> dict[str, str
         f"MAVLink {'/'.join(names)} from a vehicle running {who} (HEARTBEAT autopilot "
         f"{autopilot}): "
         f"{who}'s EKF output, which already fuses the GPS it is judged against",
+    )
+
+
+def ulog(ins_source: str) -> dict[str, str]:
+    """Provenance of a PX4 ULog INS stream (``ins_source`` e.g. ``"vehicle_global_position+…"``)."""
+    what = [f"{n} ({ULOG_FUSED[n]})" for n in ins_source.split("+") if n in ULOG_FUSED]
+    if not what:
+        return {}
+    return statement(
+        FUSED,
+        f"PX4 ULog INS from {', '.join(what)}: EKF2's output, which already fuses the GPS it "
+        "is judged against",
     )
 
 

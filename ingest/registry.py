@@ -24,14 +24,13 @@ FORMAT_MODULES: dict[str, str] = {
     "ros1": "ingest.ros1",
     "ros2": "ingest.ros2",
     "mcap": "ingest.mcapfile",
+    "ulog": "ingest.ulog",
     "rtklib": "ingest.rtklib",
     "nmea": "ingest.nmea",
 }
 FORMATS = tuple(FORMAT_MODULES)
 
 HEAD_BYTES = 64
-
-ULOG_MAGIC = b"ULog\x01\x12\x35"
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,8 +90,6 @@ def detect_format(path: Path | str) -> str:
     for fmt in FORMATS:
         if _module(fmt).sniff(path, head):
             return fmt
-    if head.startswith(ULOG_MAGIC):
-        raise UnsupportedFormatError(path, "PX4 ULog is recognised but not supported yet")
     shown = head[:16].hex(" ")
     raise UnsupportedFormatError(
         path,

@@ -34,8 +34,9 @@ EXPECTED: dict[str, str] = {
     "bad_input/ros2_wrong_serialization_sqlite3": r"unsupported serialization format",
     "ros2_conformance_synthetic/talker_mcap": r"no INS stream",
     "ros2_conformance_synthetic/talker_sqlite3": r"no INS stream",
-    "ulog/mcap_ulog2mcap_test_ulog.ulg": r"PX4 ULog is recognised but not supported",
-    "ulog/pyulog_sample_px4_events_sitl.ulg": r"PX4 ULog is recognised but not supported",
+    # PX4 EKF2 output: a report whose verdicts are not_applicable (a GNSS-fused INS)
+    "ulog/mcap_ulog2mcap_test_ulog.ulg": REPORT,
+    "ulog/pyulog_sample_px4_events_sitl.ulg": REPORT,
 }
 
 
