@@ -92,9 +92,19 @@ _FIRMWARE_RE = re.compile(r"^((?:Ardu|APM:)\w+)\s+V\S+")
 def sniff(path: Path, head: bytes) -> bool:
     """True when the content starts with a DataFlash FMT record (suffix is not trusted)."""
     if len(head) < 9 or head[:2] != HEADER or head[2] != FMT_TYPE:
-        return False
+        return _fmt_after_junk(path)
     name = head[5:9].split(b"\0", 1)[0]
     return head[4] >= 3 and bool(name) and name.isalnum()
+
+
+def _fmt_after_junk(path: Path) -> bool:
+    """A valid FMT record within the first 4 KiB, after bytes that are not records."""
+    from ingest.dataflash_start import START_WINDOW, first_fmt_offset
+
+    if path.is_dir():
+        return False
+    with path.open("rb") as fh:
+        return first_fmt_offset(fh.read(START_WINDOW + 128)) is not None
 
 
 def _details(log: DecodedLog) -> dict[str, str]:

@@ -42,6 +42,7 @@ from ingest.dataflash_layout import (
     read_formats,
     record_dtype,
 )
+from ingest.dataflash_start import first_fmt_offset
 from ingest.errors import (
     CorruptRecordError,
     EmptyLogError,
@@ -165,7 +166,7 @@ class _Scanner:
             lo = hi
         return n
 
-    def run(self, formats: dict[int, MessageFormat]) -> ScanResult:
+    def run(self, formats: dict[int, MessageFormat], start: int = 0) -> ScanResult:
         buf = self.buf
         n = len(buf)
         lens = np.zeros(257, np.int64)
@@ -183,7 +184,9 @@ class _Scanner:
         tmin = np.full(256, np.iinfo(np.int64).max, np.int64)
         tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
         kept: dict[int, list[np.ndarray]] = {t: [] for t in keep_ids}
-        pos = 0
+        pos = start
+        if start > 0:  # bytes before the first FMT record (ingest.dataflash_start)
+            self._garbage(0, start, "at the start of the file, before the first FMT record")
         end = 0
         margin = 300  # > longest record (255 + header)
         while pos < n:
@@ -303,11 +306,13 @@ def open_buffer(path: Path) -> tuple[np.ndarray, mmap.mmap | None]:
 
 def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
     """Index the record chain of ``buf`` (the bytes of ``path``), keeping ``keep`` offsets."""
-    if len(buf) < 3 or bytes(buf[:2]) != HEADER:
+    start = 0 if bytes(buf[:3]) == HEADER + bytes((FMT_TYPE,)) else first_fmt_offset(buf)
+    if len(buf) < 3 or (bytes(buf[:2]) != HEADER and start is None):
         head = bytes(buf[:8]).hex(" ")
         raise UnsupportedFormatError(
             path, f"not a DataFlash log: no record header A3 95 at byte 0 (first bytes {head})"
         )
+    start = start or 0
     found, problems = read_formats(path, buf)
     if not any(f.type_id != FMT_TYPE for f in found):
         reason = f" ({problems[0].split(':', 1)[1]})" if problems else ""
@@ -324,7 +329,7 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
     excluded: set[int] = set()
     for _ in range(4):
         formats = first_definitions(found, excluded)
-        result = _Scanner(path, buf, keep).run(formats)
+        result = _Scanner(path, buf, keep).run(formats, start)
         fmt_offsets = _fmt_chain_offsets(path, buf, result, formats)
         stray = {
             f.offset for t, f in formats.items() if t != FMT_TYPE and f.offset not in fmt_offsets
