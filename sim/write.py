@@ -109,6 +109,12 @@ def adapt(
     ``system_time_error_s`` (autopilot UTC − true UTC [s]) choose the tlog layout (module
     docstring); other formats ignore them.
     """
+    if fmt == "nmea":  # NMEA carries the receiver's UTC
+        assert log.gnss is not None
+        out = replace(log, ins=None, imu=None, gnss=_gps_to_utc(log.gnss), clock_links=())
+        return out, {"clocks": _clocks(out)}
+    if fmt == "rtklib":  # a PPK solution file: GPST
+        return replace(log, ins=None, imu=None, clock_links=()), {"clocks": _clocks(log)}
     if fmt != "tlog":
         return log, {"clocks": _clocks(log)}
     if tlog_clock not in TLOG_CLOCKS:
