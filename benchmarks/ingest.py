@@ -4,7 +4,8 @@ Runs the three per-format benchmarks in turn, each in its own process (so that o
 peak memory does not hide another's), and prints their figures: messages/second and peak
 memory of navcert's reader beside the plain library baseline measured in the same run
 (pymavlink ``recv_match`` loop for .bin and .tlog; rosbags ``AnyReader`` + ``deserialize``
-for the ROS 2 bag). Targets: .bin ≥ 10× pymavlink, .tlog ≥ 3×, ROS ≥ the rosbags baseline.
+for the ROS 2 bag; pyulog for a real PX4 ULog). Targets: .bin ≥ 10× pymavlink, .tlog ≥ 3×,
+ROS ≥ the rosbags baseline.
 
 Run: ``.venv/bin/python benchmarks/ingest.py [--messages N]`` (default 1,000,000; the
 pymavlink baselines take a couple of minutes at that size).
@@ -18,7 +19,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-PARTS = ("ingest_dataflash.py", "ingest_tlog.py", "ingest_ros.py")
+PARTS = ("ingest_dataflash.py", "ingest_tlog.py", "ingest_ros.py", "ingest_ulog.py")
 
 
 def main() -> int:
