@@ -163,6 +163,8 @@ def process_flight(
         lx, ly, lz = options.lever_arm_b_m
         lever = (float(lx), float(ly), float(lz))
         pair = align(log, AlignOptions(given_offset_s=options.offset_s, lever_arm_b_m=lever))
+        sources, ingest_warnings = log.sources, log.warnings
+        del log  # what the report needs of it is kept; the streams go (pair holds its part)
 
     with _stage("estimate", timings, progress):
         from estimate.smoother import run
@@ -181,8 +183,8 @@ def process_flight(
             est.by_model,
             criteria,
             headline_reason=est.reason,
-            inputs=inputs_from_sources(log.sources, _input_roles(paths, log.sources)),
-            ingest_warnings=log.warnings,
+            inputs=inputs_from_sources(sources, _input_roles(paths, sources)),
+            ingest_warnings=ingest_warnings,
             navcert_version=__version__,
         )
         outputs = write_outputs(report, out_dir, pdf=options.pdf)
