@@ -13,12 +13,31 @@ from typing import Any
 
 from sim.errors import SimConfigError
 
-PROFILES = ("an148", "straight", "racetrack")
+PROFILES = ("an148", "straight", "racetrack", "plan")
+SEGMENT_KINDS = ("straight", "turn", "climb")
 MODES = ("free", "corrected", "fused")
 VERTICAL_AIDING = ("baro", "gnss", "none")
 VERTICAL_LOOP_ORDERS = (2, 3)
 
 Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One piece of a ``plan`` profile (``sim.legs``), relative to the aircraft's state.
+
+    ``straight``: level flight for ``duration_s``; ``climb``: ``climb_m`` of height change
+    (negative: descent) over ``duration_s`` on the current heading; ``turn``: a coordinated
+    turn by ``turn_deg`` (positive right) at ``turn_rate_deg_s`` or, when given, at
+    ``bank_deg``; its duration follows from the rate and the roll-rate limit.
+    """
+
+    kind: str
+    duration_s: float = 0.0
+    turn_deg: float = 0.0
+    turn_rate_deg_s: float | None = None
+    bank_deg: float | None = None
+    climb_m: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +107,8 @@ class SimConfig:
     clock_offset_s: float = 3.25  # add to INS stamps (as GPS time) at mid-flight to get GPS time
     clock_drift_ppm: float = 5.0
     label: str = field(default="")
+    #: the ``plan`` profile's pieces, flown in order from the start (``navcert plan`` files)
+    segments: tuple[Segment, ...] = ()
 
     def __post_init__(self) -> None:
         check(self)
@@ -191,5 +212,12 @@ def check(cfg: SimConfig) -> None:
     for start, end in cfg.gnss_outages_s:
         if not 0 <= start < end:
             raise SimConfigError("gnss_outages_s", f"({start}, {end}) is not 0 ≤ start < end")
+    if cfg.profile == "plan" and not cfg.segments:
+        raise SimConfigError("segments", "the plan profile needs at least one segment")
+    for seg in cfg.segments:
+        if seg.kind not in SEGMENT_KINDS:
+            raise SimConfigError("segments", f"{seg.kind!r} is not one of {SEGMENT_KINDS}")
+        if seg.kind != "turn" and not seg.duration_s > 0:
+            raise SimConfigError("segments", f"a {seg.kind} needs a positive duration")
     if cfg.profile == "an148" and cfg.cruise_alt_m <= cfg.ground_alt_m:
         raise SimConfigError("cruise_alt_m", "must be above ground_alt_m")

@@ -9,6 +9,8 @@ Profiles:
 
 - ``straight``: cruise only, straight and level at the start heading.
 - ``racetrack``: cruise only, legs of ``leg_s`` joined by 180° right turns.
+- ``plan``: the pieces of ``SimConfig.segments`` (straight, turns, climbs) in order
+  (``sim.legs``; ``navcert plan`` files).
 - ``an148``: ground alignment, take-off roll, a two-step climb to the cruise altitude, a test
   pattern (racetrack legs, a box of 90° turns, a ±45° dog-leg, repeated as time allows),
   descent, approach, touchdown and roll-out to a stop.
@@ -237,7 +239,12 @@ def _an148_plan(cfg: SimConfig) -> tuple[_Plan, float]:
 
 def build_profile(cfg: SimConfig, t_s: np.ndarray) -> Kinematics:
     """Truth kinematics of ``cfg.profile`` at the times ``t_s`` (n,) [s], ascending from 0."""
-    plan, alt0 = _an148_plan(cfg) if cfg.profile == "an148" else _cruise_plan(cfg)
+    if cfg.profile == "plan":
+        from sim.legs import plan_channels  # builds on this module's channels
+
+        plan, alt0 = plan_channels(cfg)
+    else:
+        plan, alt0 = _an148_plan(cfg) if cfg.profile == "an148" else _cruise_plan(cfg)
     speed, _ = plan.speed.evaluate(t_s)
     speed = np.maximum(speed, 0.0)
     _, alt_rate = plan.alt.evaluate(t_s)

@@ -16,8 +16,10 @@ ALLOWED = {
     "estimate": {"ingest", "align", "estimate"},
     "report": {"ingest", "align", "estimate", "report"},
     "sim": {"ingest", "sim"},
+    # pre-flight planning: above the stages and the simulator, below the command line
+    "plan": {"ingest", "align", "estimate", "report", "sim", "plan"},
 }
-PROJECT = {*ORDER, "sim", "navcert"}
+PROJECT = {*ORDER, "sim", "plan", "navcert"}
 
 
 def _imports(path: Path) -> set[str]:
