@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     "inspect": "navcert.cli.inspect_cmd:inspect",
     "export": "navcert.cli.inspect_cmd:export",
     "simulate": "navcert.cli.simulate_cmd:simulate",
+    "plan": "navcert.cli.plan_cmd:plan",
     "sensitivity": "navcert.cli.sensitivity_cmd:sensitivity",
     "align": "navcert.cli.align_cmd:align",
     "process": "navcert.cli.process_cmd:process",
