@@ -159,6 +159,14 @@ def _size(path: Path) -> int:
 @click.option("--lon", type=float, default=30.0, show_default=True, help="start longitude °")
 @click.option("--heading", type=float, default=0.0, show_default=True, help="start heading °")
 @click.option("--perfect", is_flag=True, help="No sensor, model, alignment or GNSS errors.")
+@click.option(
+    "--plan",
+    "plan_file",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="Fly a navcert plan file: its legs, start, speed, altitude and reference (rate, σ) "
+    "replace --profile, --duration, --lat/--lon/--heading and the --gnss-* rate and σ.",
+)
 def simulate(**opt: Any) -> None:
     """Simulate a flight and write its logs and truth files into --out."""
     cfg = config_from_options(opt)
@@ -223,5 +231,14 @@ def config_from_options(opt: dict[str, Any]) -> SimConfig:
     }
     known = {f.name for f in fields(SimConfig)}
     assert set(values) <= known
+    if opt.get("plan_file") is not None:
+        from plan.format import load_plan
+        from plan.trajectory import sim_config
+
+        planned = ("profile", "duration_s", "start_lat_deg", "start_lon_deg", "start_heading_deg",
+                   "gnss_rate_hz", "gnss_sigma_h_m", "gnss_sigma_v_m", "gnss_sigma_vel_mps")  # fmt: skip
+        rest = {k: v for k, v in values.items() if k not in planned}
+        cfg = sim_config(load_plan(opt["plan_file"]), **rest)
+        return cfg.without_errors() if opt["perfect"] else cfg
     cfg = SimConfig(**values)
     return cfg.without_errors() if opt["perfect"] else cfg
