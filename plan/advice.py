@@ -74,20 +74,30 @@ def alternatives(plan: FlightPlan) -> list[tuple[str, str, FlightPlan]]:
     segs = list(plan.segments)
     out: list[tuple[str, str, FlightPlan]] = []
     i = _longest_straight(segs)
+    cfg = sim_config(plan)
+    t180 = segment_durations(cfg, (Segment("turn", turn_deg=180.0),))[0]
     if i >= 0:
         d = segs[i].duration_s
-        cut3 = [Segment("straight", duration_s=d / 3), Segment("turn", turn_deg=180.0)] * 2
-        cut3.append(Segment("straight", duration_s=d / 3))
-        half = [Segment("straight", duration_s=d / 2), Segment("turn", turn_deg=90.0),
-                Segment("straight", duration_s=d / 2)]  # fmt: skip
+        third = max(MIN, (d - 2 * t180) / 3)
+        cut3 = [Segment("straight", duration_s=third), Segment("turn", turn_deg=180.0)] * 2
+        cut3.append(Segment("straight", duration_s=third))
+        half = [
+            Segment("straight", duration_s=d / 2),
+            Segment("turn", turn_deg=90.0),
+            Segment("straight", duration_s=d / 2),
+        ]
         n_s = max(1, int(d / (3 * MIN + 90.0)) - 1)
         s_turns = [Segment("turn", turn_deg=45.0)]
         for k in range(n_s):
-            s_turns += [Segment("straight", duration_s=3 * MIN),
-                        Segment("turn", turn_deg=-90.0 if k % 2 == 0 else 90.0)]  # fmt: skip
-        s_turns += [Segment("straight", duration_s=3 * MIN),
-                    Segment("turn", turn_deg=45.0 if n_s % 2 == 1 else -45.0),
-                    Segment("straight", duration_s=MIN)]  # fmt: skip
+            s_turns += [
+                Segment("straight", duration_s=3 * MIN),
+                Segment("turn", turn_deg=-90.0 if k % 2 == 0 else 90.0),
+            ]
+        s_turns += [
+            Segment("straight", duration_s=3 * MIN),
+            Segment("turn", turn_deg=45.0 if n_s % 2 == 1 else -45.0),
+            Segment("straight", duration_s=MIN),
+        ]
         for name, desc, body in (
             ("add_180_turns", "the longest straight leg cut in three by two 180° turns", cut3),
             ("heading_change_90", "a 90° heading change halfway along the longest leg", half),
@@ -96,11 +106,14 @@ def alternatives(plan: FlightPlan) -> list[tuple[str, str, FlightPlan]]:
             p = fit_duration(plan, [*segs[:i], *body, *segs[i + 1 :]], T)
             if p is not None:
                 out.append((name, desc, p))
-    laps = max(1, round(T / (2 * (7 * MIN + 120.0))))
-    track = [Segment("straight", duration_s=7 * MIN), Segment("turn", turn_deg=180.0)] * (2 * laps)
+    leg = min(7 * MIN, max(MIN, (T - 2 * t180) / 2 - MIN))
+    laps = max(1, round(T / (2 * (leg + t180))))
+    track = [Segment("straight", duration_s=leg), Segment("turn", turn_deg=180.0)] * (2 * laps)
     p = fit_duration(plan, [*track, Segment("straight", duration_s=MIN)], T)
     if p is not None:
-        out.insert(1, ("racetrack", "a racetrack of 7-min legs and 180° turns, same duration", p))
+        out.insert(
+            1, ("racetrack", "a racetrack of legs up to 7 min and 180° turns, same duration", p)
+        )
     return out
 
 
@@ -108,8 +121,10 @@ def alternatives(plan: FlightPlan) -> list[tuple[str, str, FlightPlan]]:
 ADDITIONS: dict[str, tuple[str, Callable[[float], list[Segment]]]] = {
     "racetrack": (
         "racetrack laps of 5-min legs after the plan",
-        lambda x: [Segment("straight", duration_s=5 * MIN), Segment("turn", turn_deg=180.0)]
-        * (2 * max(1, round(x / (2 * (5 * MIN + 120.0))))),
+        lambda x: (
+            [Segment("straight", duration_s=5 * MIN), Segment("turn", turn_deg=180.0)]
+            * (2 * max(1, round(x / (2 * (5 * MIN + 120.0)))))
+        ),
     ),
     "reversal": (
         "a 180° turn and a straight leg back",
@@ -148,7 +163,12 @@ def compare(
 ) -> list[Outcome]:
     """The plan's standard alternatives, evaluated."""
     return [
-        Outcome(n, d, duration_s(p), _evaluate(p, options, criteria, ins_class_si, probability, eval_rate_hz))
+        Outcome(
+            n,
+            d,
+            duration_s(p),
+            _evaluate(p, options, criteria, ins_class_si, probability, eval_rate_hz),
+        )
         for n, d, p in alternatives(plan)
     ]
 

@@ -77,7 +77,9 @@ def p_decided(sigma: float, sigma0: float, sigma_c: float, limit: float, k: floa
     return min(1.0, p_pass + p_fail)
 
 
-def prior_position_cov(setup: KalmanSetup, options: SmootherOptions, ins_class_si: Mapping[str, float]) -> np.ndarray:
+def prior_position_cov(
+    setup: KalmanSetup, options: SmootherOptions, ins_class_si: Mapping[str, float]
+) -> np.ndarray:
     """(n, 2, 2) north/east position-error covariance of an INS of the class without data:
     the model's Φ, Q_d from the prior with the class's bias σ [m²]."""
     p0 = np.diag(setup.P0).copy()
@@ -106,7 +108,9 @@ def _radial(
         return math.nan, 0.0, f"the flight is shorter than min_time ({c.min_time_s:g} s)"
     P_ne = P_ne_all[late]
     i = int(np.argmax((P_ne[:, 0, 0] + P_ne[:, 1, 1]) / t[late] ** 2))
-    sigma = float(np.percentile(np.linalg.norm(sigma_pos_ne_m[late], axis=1) / t[late], c.percentile))
+    sigma = float(
+        np.percentile(np.linalg.norm(sigma_pos_ne_m[late], axis=1) / t[late], c.percentile)
+    )
     rng = np.random.default_rng(12)
     L = np.linalg.cholesky(P_ne[i] + 1e-12 * np.eye(2))
     rate = np.linalg.norm(rng.standard_normal((RADIAL_DRAWS, 2)) @ L.T, axis=1) / t[late][i]
@@ -148,9 +152,17 @@ def predict_criteria(
                 if src is None:
                     out.append(
                         CriterionPrediction(
-                            name, c.key, math.nan, limit, unit, 0.0, False, math.nan, math.nan,
+                            name,
+                            c.key,
+                            math.nan,
+                            limit,
+                            unit,
+                            0.0,
+                            False,
+                            math.nan,
+                            math.nan,
                             "not estimated by the 3-D model",
-                        )  # fmt: skip
+                        )
                     )
                     continue
                 sig_si, obs = src.sigma, src.observability
@@ -162,8 +174,6 @@ def predict_criteria(
             sigma = to_unit(sig_si, unit) if math.isfinite(sig_si) else math.nan
             decidable = p >= probability
             out.append(
-                CriterionPrediction(
-                    name, c.key, sigma, limit, unit, p, decidable, obs, sc, why
-                )
+                CriterionPrediction(name, c.key, sigma, limit, unit, p, decidable, obs, sc, why)
             )
     return tuple(out)

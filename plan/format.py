@@ -97,7 +97,9 @@ def _check_keys(path: str, where: str, t: Mapping[str, Any], allowed: set[str]) 
 
 def _si(path: str, key: str, value: Any, dimension: str) -> float:
     if not isinstance(value, str):
-        raise _fail(path, key, f"expected a string '<number> <unit>' (unit required), got {value!r}")
+        raise _fail(
+            path, key, f"expected a string '<number> <unit>' (unit required), got {value!r}"
+        )
     try:
         q = parse_quantity(value)
     except UnitError as err:
@@ -127,33 +129,42 @@ def _table(path: str, key: str, value: Any) -> Mapping[str, Any]:
     return value
 
 
-def _turn_kw(path: str, where: str, leg: Mapping[str, Any]) -> dict[str, float | None]:
+def _turn_kw(path: str, where: str, leg: Mapping[str, Any]) -> tuple[float | None, float | None]:
     if "rate" in leg and "bank" in leg:
         raise _fail(path, f"{where}.bank", "give a turn's rate or its bank, not both")
     rate = bank = None
     if "rate" in leg:
-        rate = _positive(path, f"{where}.rate", _si(path, f"{where}.rate", leg["rate"], "angular_rate"))
+        rate = _positive(
+            path, f"{where}.rate", _si(path, f"{where}.rate", leg["rate"], "angular_rate")
+        )
         rate *= RAD_TO_DEG
     if "bank" in leg:
         bank = _si(path, f"{where}.bank", leg["bank"], "angle") * RAD_TO_DEG
         if not 0.0 < bank < 60.0:
             raise _fail(path, f"{where}.bank", f"must be in (0, 60) deg, got {bank:g} deg")
-    return {"turn_rate_deg_s": rate, "bank_deg": bank}
+    return rate, bank
 
 
 def _wrap_deg(x: float) -> float:
     return (x + 180.0) % 360.0 - 180.0
 
 
-def _leg(path: str, i: int, leg: Mapping[str, Any], heading_deg: float) -> tuple[list[Segment], float]:
+def _leg(
+    path: str, i: int, leg: Mapping[str, Any], heading_deg: float
+) -> tuple[list[Segment], float]:
     """The pieces of leg ``i`` and the heading after it [deg]."""
     where = f"leg[{i}]"
     kind = leg.get("type")
     if kind not in LEG_KEYS:
         raise _fail(path, f"{where}.type", f"expected one of {', '.join(LEG_KEYS)}, got {kind!r}")
     _check_keys(path, where, leg, LEG_KEYS[kind] | {"type"})
-    need = {"straight": ("duration",), "turn": ("angle",), "climb": ("altitude_change", "duration"),
-            "racetrack": ("laps", "leg"), "s_turns": ("count", "angle", "leg")}[kind]  # fmt: skip
+    need = {
+        "straight": ("duration",),
+        "turn": ("angle",),
+        "climb": ("altitude_change", "duration"),
+        "racetrack": ("laps", "leg"),
+        "s_turns": ("count", "angle", "leg"),
+    }[kind]
     for k in need:
         if k not in leg:
             raise _fail(path, f"{where}.{k}", "missing")
@@ -174,12 +185,16 @@ def _leg(path: str, i: int, leg: Mapping[str, Any], heading_deg: float) -> tuple
     if kind == "climb":
         dh = _si(path, f"{where}.altitude_change", leg["altitude_change"], "length")
         return [Segment("climb", duration_s=dur("duration"), climb_m=dh)], heading_deg
-    kw = _turn_kw(path, where, leg)
+    rate, bank = _turn_kw(path, where, leg)
     if kind == "turn":
         angle = _si(path, f"{where}.angle", leg["angle"], "angle") * RAD_TO_DEG
         if angle == 0.0 or abs(angle) > 720.0:
-            raise _fail(path, f"{where}.angle", f"must be non-zero and within ±720 deg, got {angle:g}")
-        return [Segment("turn", turn_deg=angle, **kw)], _wrap_deg(heading_deg + angle)
+            raise _fail(
+                path, f"{where}.angle", f"must be non-zero and within ±720 deg, got {angle:g}"
+            )
+        return [Segment("turn", turn_deg=angle, turn_rate_deg_s=rate, bank_deg=bank)], _wrap_deg(
+            heading_deg + angle
+        )
     leg_s = dur("leg")
     if kind == "racetrack":
         laps = _count(path, f"{where}.laps", leg["laps"])
@@ -190,20 +205,22 @@ def _leg(path: str, i: int, leg: Mapping[str, Any], heading_deg: float) -> tuple
         for _ in range(laps):
             for _ in range(2):
                 out.append(Segment("straight", duration_s=leg_s))
-                out.append(Segment("turn", turn_deg=sign * 180.0, **kw))
+                out.append(
+                    Segment("turn", turn_deg=sign * 180.0, turn_rate_deg_s=rate, bank_deg=bank)
+                )
         return out, heading_deg
     count = _count(path, f"{where}.count", leg["count"])
     angle = _si(path, f"{where}.angle", leg["angle"], "angle") * RAD_TO_DEG
     if not 0.0 < angle <= 180.0:
         raise _fail(path, f"{where}.angle", f"must be in (0, 180] deg, got {angle:g}")
-    out.append(Segment("turn", turn_deg=angle / 2.0, **kw))
+    out.append(Segment("turn", turn_deg=angle / 2.0, turn_rate_deg_s=rate, bank_deg=bank))
     sign = -1.0
     for _ in range(count):
         out.append(Segment("straight", duration_s=leg_s))
-        out.append(Segment("turn", turn_deg=sign * angle, **kw))
+        out.append(Segment("turn", turn_deg=sign * angle, turn_rate_deg_s=rate, bank_deg=bank))
         sign = -sign
     out.append(Segment("straight", duration_s=leg_s))
-    out.append(Segment("turn", turn_deg=sign * angle / 2.0, **kw))
+    out.append(Segment("turn", turn_deg=sign * angle / 2.0, turn_rate_deg_s=rate, bank_deg=bank))
     return out, heading_deg
 
 
@@ -243,10 +260,15 @@ def parse_plan(doc: Mapping[str, Any], path: str = "<plan>") -> FlightPlan:
     if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0.0 < rate <= 100.0:
         raise _fail(path, "reference.rate_hz", f"expected a number in (0, 100] Hz, got {rate!r}")
     sig = {}
-    for key, dim in (("sigma_horizontal", "length"), ("sigma_vertical", "length"),
-                     ("sigma_velocity", "speed")):  # fmt: skip
+    for key, dim in (
+        ("sigma_horizontal", "length"),
+        ("sigma_vertical", "length"),
+        ("sigma_velocity", "speed"),
+    ):
         if key in ref_t:
-            sig[key] = _positive(path, f"reference.{key}", _si(path, f"reference.{key}", ref_t[key], dim))
+            sig[key] = _positive(
+                path, f"reference.{key}", _si(path, f"reference.{key}", ref_t[key], dim)
+            )
     ref = Reference(
         float(rate),
         sig.get("sigma_horizontal", ref.sigma_h_m),
@@ -255,8 +277,10 @@ def parse_plan(doc: Mapping[str, Any], path: str = "<plan>") -> FlightPlan:
     )
     cls = _table(path, "ins_class", doc.get("ins_class", {}))
     _check_keys(path, "ins_class", cls, set(INS_CLASS_KEYS))
-    ins_class = {k: _positive(path, f"ins_class.{k}", _si(path, f"ins_class.{k}", v, INS_CLASS_KEYS[k]))
-                 for k, v in cls.items()}  # fmt: skip
+    ins_class = {
+        k: _positive(path, f"ins_class.{k}", _si(path, f"ins_class.{k}", v, INS_CLASS_KEYS[k]))
+        for k, v in cls.items()
+    }
     legs = doc.get("leg")
     if not isinstance(legs, list) or not legs:
         raise _fail(path, "leg", "the plan needs at least one [[leg]]")
@@ -265,7 +289,9 @@ def parse_plan(doc: Mapping[str, Any], path: str = "<plan>") -> FlightPlan:
     for i, leg in enumerate(legs):
         pieces, heading = _leg(path, i, _table(path, f"leg[{i}]", leg), heading)
         segments += pieces
-    return FlightPlan(path, name, reference=ref, ins_class_si=ins_class, segments=tuple(segments), **kw)
+    return FlightPlan(
+        path, name, reference=ref, ins_class_si=ins_class, segments=tuple(segments), **kw
+    )
 
 
 def load_plan(path: Path | str) -> FlightPlan:

@@ -22,6 +22,7 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import jinja2
@@ -65,7 +66,10 @@ def _outcome(o: Outcome) -> dict[str, Any]:
         "not_decidable": [c.criterion for c in crit if not c.decidable],
         "all_decidable": o.prediction.all_decidable,
         "criteria": {
-            c.criterion: {"sigma": _num(c.sigma), "decidable_probability": _num(c.decidable_probability)}
+            c.criterion: {
+                "sigma": _num(c.sigma),
+                "decidable_probability": _num(c.decidable_probability),
+            }
             for c in crit
         },
     }
@@ -80,16 +84,28 @@ def plan_dict(r: PlanResult) -> dict[str, Any]:
     return {
         "schema": SCHEMA,
         "navcert_version": r.version,
-        "plan": {"name": r.name, "path": r.path, "source": r.source, "duration_s": _num(p.duration_s),
-                 "n_epochs": p.n_epochs, "reference_rate_hz": r.reference_rate_hz},  # fmt: skip
+        "plan": {
+            "name": r.name,
+            "path": r.path,
+            "source": r.source,
+            "duration_s": _num(p.duration_s),
+            "n_epochs": p.n_epochs,
+            "reference_rate_hz": r.reference_rate_hz,
+        },
         "config": r.config,
         "criteria": [
             {
-                "criterion": c.criterion, "key": c.key, "sigma": _num(c.sigma), "limit": _num(c.limit),
-                "unit": c.unit, "decidable_probability": _num(c.decidable_probability),
-                "decidable": c.decidable, "observability": _num(c.observability),
-                "sigma_class": _num(c.sigma_class), "reason": c.reason,
-            }  # fmt: skip
+                "criterion": c.criterion,
+                "key": c.key,
+                "sigma": _num(c.sigma),
+                "limit": _num(c.limit),
+                "unit": c.unit,
+                "decidable_probability": _num(c.decidable_probability),
+                "decidable": c.decidable,
+                "observability": _num(c.observability),
+                "sigma_class": _num(c.sigma_class),
+                "reason": c.reason,
+            }
             for c in p.criteria
         ],
         "estimates": {
@@ -153,55 +169,7 @@ def _track_figure(p: Prediction) -> str:
     return _png(fig)
 
 
-TEMPLATE = """<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8">
-<meta name="generator" content="navcert {{ r.version }}">
-<title>navcert plan — {{ r.name }}</title>
-<style>
- body { font-family: system-ui, sans-serif; margin: 0 auto; max-width: 1000px; padding: 1em 2em;
-        color: #222; line-height: 1.4; }
- h2 { font-size: 1.25em; border-bottom: 1px solid #ccc; margin-top: 1.6em; }
- table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.9em; }
- th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; }
- th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
- .yes { color: #2e7d32; font-weight: bold; } .no { color: #c62828; font-weight: bold; }
- img { max-width: 100%; border: 1px solid #eee; }
-</style></head><body>
-<h1>Flight plan: {{ r.name }}</h1>
-<p id="summary">{{ summary }}</p>
-<p>Source: <code>{{ r.path }}</code> ({{ r.source }}); duration {{ num(p.duration_s / 60, 4) }} min;
-reference {{ num(r.reference_rate_hz, 3) }} Hz; confidence {{ r.config.confidence }} (k = {{ num(r.config.k, 4) }});
-decidable when decided with probability ≥ {{ r.config.probability }}.</p>
-<h2>Criteria</h2>
-<table id="criteria"><tr><th>criterion</th><th>predicted σ</th><th>limit</th><th>unit</th>
-<th>P(decided)</th><th>decidable</th><th>observability</th></tr>
-{% for c in p.criteria %}<tr><td>{{ c.criterion }}</td><td class="num">{{ num(c.sigma) }}</td>
-<td class="num">{{ num(c.limit) }}</td><td>{{ c.unit }}</td><td class="num">{{ num(c.decidable_probability, 3) }}</td>
-<td class="{{ 'yes' if c.decidable else 'no' }}">{{ 'yes' if c.decidable else 'no' }}</td>
-<td class="num">{{ num(c.observability, 3) }}</td></tr>
-{% endfor %}</table>
-<figure><img alt="sigma over time" src="data:image/png;base64,{{ sigma_png }}"></figure>
-<h2>Estimates</h2>
-<table id="estimates"><tr><th>estimate</th><th>predicted σ</th><th>unit</th><th>observability (posterior/prior)</th></tr>
-{% for n, e in p.estimates.items() %}<tr><td>{{ n }}</td><td class="num">{{ num(e.sigma) }}</td><td>{{ e.unit }}</td>
-<td class="num">{{ num(e.observability, 3) }}</td></tr>{% endfor %}</table>
-<h2>Confounds that remain</h2>
-{% if p.confounds %}<ul>{% for c in p.confounds %}<li><b>{{ c.a }}</b> ~ <b>{{ c.b }}</b>
-(ρ = {{ num(c.correlation, 3) }}): {{ c.explanation }}</li>{% endfor %}</ul>
-{% else %}<p>None: every pair the model watches is separated (|ρ| &lt; 0.8).</p>{% endif %}
-<h2>Ground track</h2>
-<figure><img alt="ground track" src="data:image/png;base64,{{ track_png }}"></figure>
-<h2>Alternatives and additions</h2>
-<table id="alternatives"><tr><th>pattern</th><th>duration [min]</th>
-{% for c in p.criteria %}<th>{{ c.criterion }}</th>{% endfor %}</tr>
-{% for o in rows %}<tr><td>{{ o.name }}<br><small>{{ o.description }}</small></td>
-<td class="num">{{ num(o.duration_s / 60, 4) }}</td>
-{% for c in o.prediction.criteria %}<td class="{{ 'yes' if c.decidable else 'no' }}">{{ num(c.decidable_probability, 2) }}</td>{% endfor %}</tr>
-{% endfor %}</table>
-<p>{{ addition_text }}</p>
-{% for n in r.notes %}<p><small>{{ n }}</small></p>{% endfor %}
-</body></html>
-"""
+TEMPLATE = "plan.html.j2"
 
 
 def _num_text(x: float | None, digits: int = 4) -> str:
@@ -222,7 +190,8 @@ def plan_html(r: PlanResult) -> str:
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
     own = Outcome("this plan", "as planned", r.prediction.duration_s, r.prediction)
     rows: Sequence[Outcome] = [own, *r.alternatives, *([r.addition] if r.addition else [])]
-    return env.from_string(TEMPLATE).render(
+    text = (Path(__file__).parent / TEMPLATE).read_text(encoding="utf-8")
+    return env.from_string(text).render(
         r=r,
         p=r.prediction,
         num=_num_text,
@@ -246,19 +215,23 @@ def summary_text(r: PlanResult) -> str:
     """The terminal summary: one line per criterion, the confounds, the advice."""
     p = r.prediction
     lines = [f"plan: {r.name} ({p.duration_s / 60:.1f} min, {p.n_epochs} epochs)", ""]
-    lines.append(f"{'criterion':<22}{'σ':>11}{'limit':>9}  {'unit':<7}{'P(decided)':>11}  decidable")
+    lines.append(
+        f"{'criterion':<22}{'σ':>11}{'limit':>9}  {'unit':<7}{'P(decided)':>11}  decidable"
+    )
     for c in p.criteria:
         lines.append(
             f"{c.criterion:<22}{_num_text(c.sigma, 3):>11}{_num_text(c.limit, 3):>9}  {c.unit:<7}"
             f"{_num_text(c.decidable_probability, 3):>11}  {'yes' if c.decidable else 'NO'}"
         )
-    for c in p.confounds:
-        lines.append(f"confounded: {c.a} ~ {c.b} (ρ = {c.correlation:+.3f})")
+    for cf in p.confounds:
+        lines.append(f"confounded: {cf.a} ~ {cf.b} (ρ = {cf.correlation:+.3f})")
     if r.alternatives:
         lines += ["", "alternatives of the same duration:"]
         for o in r.alternatives:
             nd = [c.criterion for c in o.prediction.criteria if not c.decidable]
-            lines.append(f"  {o.name:<20} {'all decidable' if not nd else 'not decidable: ' + ', '.join(nd)}")
+            lines.append(
+                f"  {o.name:<20} {'all decidable' if not nd else 'not decidable: ' + ', '.join(nd)}"
+            )
     if r.source == "plan":
         lines += ["", addition_text(r)]
     lines += ["", summary_line(r)]

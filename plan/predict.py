@@ -109,7 +109,9 @@ def covariance_run(pair: AlignedPair, options: SmootherOptions) -> CovarianceRun
     }
     for blk, pre in ((BG, "gyro"), (BA, "accel")):
         cov = C @ P[:, blk, blk] @ np.swapaxes(C, 1, 2)
-        names = ("gyro_drift_n", "gyro_drift_e") if pre == "gyro" else ("accel_bias_n", "accel_bias_e")
+        names = (
+            ("gyro_drift_n", "gyro_drift_e") if pre == "gyro" else ("accel_bias_n", "accel_bias_e")
+        )
         for a, name in enumerate(names):
             sig[name] = np.sqrt(cov[:, a, a])
         for a, ax in enumerate("xyz"):

@@ -25,9 +25,7 @@ from sim.profile import (
 )
 
 
-def turn_shape(
-    cfg: SimConfig, seg: Segment, speed_mps: float
-) -> tuple[float, float, float]:
+def turn_shape(cfg: SimConfig, seg: Segment, speed_mps: float) -> tuple[float, float, float]:
     """Bank [rad] (signed), ramp and hold time [s] of the turn ``seg`` at ``speed_mps``."""
     turn_rad = seg.turn_deg * DEG_TO_RAD
     if seg.bank_deg is not None:

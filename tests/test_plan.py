@@ -29,8 +29,11 @@ OPTIONS = SmootherOptions(vertical="loop")
         ({"leg": [{"type": "straight"}]}, "leg[0].duration", "missing"),
         ({"leg": [{"type": "straight", "duration": 60}]}, "leg[0].duration", "unit required"),
         ({"leg": [{"type": "straight", "duration": "60 m"}]}, "leg[0].duration", "expected time"),
-        ({"leg": [{"type": "turn", "angle": "90 deg", "rate": "1 deg/s", "bank": "20 deg"}]},
-         "leg[0].bank", "not both"),  # fmt: skip
+        (
+            {"leg": [{"type": "turn", "angle": "90 deg", "rate": "1 deg/s", "bank": "20 deg"}]},
+            "leg[0].bank",
+            "not both",
+        ),
         ({"start": {"altitude": "1 km", "sped": "1 m/s"}, "leg": []}, "start.sped", "unknown key"),
         ({"reference": {"rate_hz": 0}, "leg": []}, "reference.rate_hz", "(0, 100]"),
         ({"leg": [{"type": "racetrack", "laps": 0, "leg": "1 min"}]}, "leg[0].laps", "≥ 1"),
@@ -45,9 +48,13 @@ def test_plan_errors_name_file_and_key(doc: dict[str, object], key: str, why: st
 
 def test_shorthands_expand_and_keep_heading() -> None:
     fp = parse_plan(
-        {"leg": [{"type": "racetrack", "laps": 2, "leg": "2 min"},
-                 {"type": "s_turns", "count": 3, "angle": "90 deg", "leg": "1 min"},
-                 {"type": "straight", "heading": "90 deg", "duration": "1 min"}]},  # fmt: skip
+        {
+            "leg": [
+                {"type": "racetrack", "laps": 2, "leg": "2 min"},
+                {"type": "s_turns", "count": 3, "angle": "90 deg", "leg": "1 min"},
+                {"type": "straight", "heading": "90 deg", "duration": "1 min"},
+            ]
+        },
     )
     turns = [s.turn_deg for s in fp.segments if s.kind == "turn"]
     assert turns[:4] == [180.0] * 4  # two laps: two 180° turns each
@@ -64,7 +71,10 @@ def test_straight_north_drift_not_decidable_and_advice_decides_it() -> None:
     drift = [c for c in p.criteria if c.key == "gyro_drift"]
     assert len(drift) == 2
     assert all(c.sigma >= 0.008 and not c.decidable for c in drift)
-    assert {(c.a, c.b) for c in p.confounds} >= {("gyro_drift_e", "heading"), ("tilt_n", "accel_bias_e")}
+    assert {(c.a, c.b) for c in p.confounds} >= {
+        ("gyro_drift_e", "heading"),
+        ("tilt_n", "accel_bias_e"),
+    }
     add = shortest_addition(fp, OPTIONS, crit, cls, 0.9)
     assert add is not None and add.prediction.all_decidable
     assert all(c.decidable for c in add.prediction.criteria if c.key == "gyro_drift")

@@ -14,26 +14,51 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from navcert import __version__
 from navcert.pipeline import ProcessOptions, smoother_options
 
+if TYPE_CHECKING:
+    from plan.advice import Outcome
+
 PLAN_OUTPUTS = ("plan.json", "plan.html")
 
 
 @click.command(name="plan")
-@click.argument("plan_file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path), help="output folder")
-@click.option("--config", "config", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="acceptance-criteria file (default: navigation-grade INS)")  # fmt: skip
-@click.option("--from-log", "from_log", type=click.Path(exists=True, path_type=Path),
-              help="take the trajectory and the reference from a recorded flight")  # fmt: skip
-@click.option("--gnss", "gnss", type=click.Path(exists=True, path_type=Path),
-              help="the reference log of --from-log, when a separate recorder made it")  # fmt: skip
-@click.option("--probability", default=0.9, show_default=True, type=click.FloatRange(0.0, 1.0),
-              help="a criterion is decidable when its verdict is decided with this probability")  # fmt: skip
+@click.argument(
+    "plan_file", required=False, type=click.Path(exists=True, dir_okay=False, path_type=Path)
+)
+@click.option(
+    "--out", "out_dir", required=True, type=click.Path(path_type=Path), help="output folder"
+)
+@click.option(
+    "--config",
+    "config",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="acceptance-criteria file (default: navigation-grade INS)",
+)
+@click.option(
+    "--from-log",
+    "from_log",
+    type=click.Path(exists=True, path_type=Path),
+    help="take the trajectory and the reference from a recorded flight",
+)
+@click.option(
+    "--gnss",
+    "gnss",
+    type=click.Path(exists=True, path_type=Path),
+    help="the reference log of --from-log, when a separate recorder made it",
+)
+@click.option(
+    "--probability",
+    default=0.9,
+    show_default=True,
+    type=click.FloatRange(0.0, 1.0),
+    help="a criterion is decidable when its verdict is decided with this probability",
+)
 @click.option("--no-advice", is_flag=True, help="skip the alternatives and the addition search")
 @click.option("--quiet", is_flag=True, help="no summary on stdout")
 def plan(
@@ -69,7 +94,7 @@ def plan(
         "loop's gain uncertainty, which widens accel_bias_z, is not predicted) with the model "
         "fitting the flight (σ scale 1).",
     ]
-    alternatives: tuple = ()
+    alternatives: tuple[Outcome, ...] = ()
     addition = None
     if plan_file is not None:
         fp = load_plan(plan_file)
@@ -78,7 +103,9 @@ def plan(
         if not no_advice:
             alternatives = tuple(compare(fp, pri.options, criteria, pri.ins_class_si, probability))
             addition = shortest_addition(fp, pri.options, criteria, pri.ins_class_si, probability)
-            notes.append("Alternatives and additions are evaluated at 1 Hz (slightly conservative σ).")
+            notes.append(
+                "Alternatives and additions are evaluated at 1 Hz (slightly conservative σ)."
+            )
         name, path, source, rate = fp.name, str(plan_file), "plan", fp.reference.rate_hz
     else:
         assert from_log is not None
@@ -89,13 +116,19 @@ def plan(
         name, path, source, rate = from_log.name, str(from_log), "log", 1.0 / dt
         notes.append("Trajectory, reference epochs and accuracies from the logs; no alternatives.")
     cfg = {
-        "path": criteria.path, "sha256": criteria.sha256, "name": criteria.name,
-        "confidence": criteria.confidence, "k": criteria.k, "probability": probability,
+        "path": criteria.path,
+        "sha256": criteria.sha256,
+        "name": criteria.name,
+        "confidence": criteria.confidence,
+        "k": criteria.k,
+        "probability": probability,
         "ins_class": {k: float(v) for k, v in pri.ins_class_si.items()},
-        "vertical": options.vertical, "elapsed_s": round(time.perf_counter() - t0, 3),
-    }  # fmt: skip
-    result = PlanResult(name, path, source, rate, pred, alternatives, addition, cfg,
-                        tuple(notes), __version__)  # fmt: skip
+        "vertical": options.vertical,
+        "elapsed_s": round(time.perf_counter() - t0, 3),
+    }
+    result = PlanResult(
+        name, path, source, rate, pred, alternatives, addition, cfg, tuple(notes), __version__
+    )
     files = {"plan.json": plan_json_bytes(result), "plan.html": plan_html(result).encode("utf-8")}
     atomic_write_dir(out_dir, files, allowed_existing=PLAN_OUTPUTS)
     if not quiet:

@@ -235,8 +235,17 @@ def config_from_options(opt: dict[str, Any]) -> SimConfig:
         from plan.format import load_plan
         from plan.trajectory import sim_config
 
-        planned = ("profile", "duration_s", "start_lat_deg", "start_lon_deg", "start_heading_deg",
-                   "gnss_rate_hz", "gnss_sigma_h_m", "gnss_sigma_v_m", "gnss_sigma_vel_mps")  # fmt: skip
+        planned = (
+            "profile",
+            "duration_s",
+            "start_lat_deg",
+            "start_lon_deg",
+            "start_heading_deg",
+            "gnss_rate_hz",
+            "gnss_sigma_h_m",
+            "gnss_sigma_v_m",
+            "gnss_sigma_vel_mps",
+        )
         rest = {k: v for k, v in values.items() if k not in planned}
         cfg = sim_config(load_plan(opt["plan_file"]), **rest)
         return cfg.without_errors() if opt["perfect"] else cfg
