@@ -17,8 +17,10 @@ ALLOWED = {
     "report": {"ingest", "align", "estimate", "report"},
     "sim": {"ingest", "sim"},
     "fuzz": {"ingest", "sim", "fuzz"},
+    # pre-flight planning: above the stages and the simulator, below the command line
+    "plan": {"ingest", "align", "estimate", "report", "sim", "plan"},
 }
-PROJECT = {*ORDER, "sim", "navcert", "fuzz"}
+PROJECT = {*ORDER, "sim", "plan", "navcert", "fuzz"}
 
 
 def _imports(path: Path) -> set[str]:
