@@ -1,8 +1,9 @@
 """Benchmark: the ``3d`` smoother on a 3-hour flight with a 10 Hz reference (108 k epochs).
 
 Prints wall time and peak traced memory of ``estimate_3d`` (target < 20 s, < 2 GB) and, in the
-same run on the same KalmanSetup, the plain filterpy route (``KalmanFilter.predict/update`` per
-epoch + ``KalmanFilter.rts_smoother``) that navcert's own engine replaces, with the ratio.
+same run on the same KalmanSetup, the recursion's time per epoch with the compiled engine, the
+plain NumPy loop engine and the plain filterpy route (``KalmanFilter.predict/update`` per epoch
++ ``KalmanFilter.rts_smoother``), with the ratios.
 
     .venv/bin/python benchmarks/estimate.py                  # 3 h, 10 Hz, synthetic linear flight
     .venv/bin/python benchmarks/estimate.py --sim            # the simulator's racetrack + align
@@ -105,9 +106,20 @@ def main() -> None:
 
     setup, t_setup, _ = _measure(lambda: build_setup(prepare_inputs(pair, opts), opts), False)
     print(f"  of which model build (Φ, Q_d, H):           {t_setup:7.2f} s (CPU {_CPU[-1]:.2f} s)")
-    _, t_eng, _ = _measure(lambda: filter_smooth(setup), False)
+    filter_smooth(setup, keep_filtered=False)  # compile (or load the cached kernels) first
+    _, t_eng, _ = _measure(lambda: filter_smooth(setup, keep_filtered=False), False)
     cpu_eng = _CPU[-1]
-    print(f"  of which engine filter_smooth:              {t_eng:7.2f} s (CPU {cpu_eng:.2f} s)")
+    us = 1e6 / n
+    print(
+        f"  of which engine filter_smooth (compiled):   {t_eng:7.2f} s (CPU {cpu_eng:.2f} s, "
+        f"{cpu_eng * us:.1f} µs/epoch)"
+    )
+    _, t_np, _ = _measure(lambda: filter_smooth(setup, engine="numpy"), False)
+    cpu_np = _CPU[-1]
+    print(
+        f"  the same with the NumPy loop engine:        {t_np:7.2f} s (CPU {cpu_np:.2f} s, "
+        f"{cpu_np * us:.1f} µs/epoch): compiled {cpu_np / cpu_eng:.1f}x faster (CPU)"
+    )
 
     m = args.filterpy_epochs or n
     sub = KalmanSetup(
@@ -126,7 +138,7 @@ def main() -> None:
     scale = n / m
     print(
         f"plain filterpy predict/update + rts_smoother on {m} epochs: {t_fp:7.2f} s "
-        f"(CPU {_CPU[-1]:.2f} s)"
+        f"(CPU {_CPU[-1]:.2f} s, {cpu_fp * 1e6 / m:.1f} µs/epoch)"
         + (f" (x{scale:.1f} -> {t_fp * scale:.1f} s for all)" if m < n else "")
     )
     ours_sub = filter_smooth(sub)
