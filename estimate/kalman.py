@@ -438,3 +438,24 @@ def log_likelihood(
         P = IKH @ P @ np.swapaxes(IKH, 1, 2) + (K * Ri) @ np.swapaxes(K, 1, 2)
         P = 0.5 * (P + np.swapaxes(P, 1, 2))
     return ll
+
+
+def warm_up() -> None:
+    """Compile the engine's kernels (or load them from numba's cache) on a tiny model, so that a
+    first real run does not pay the compilation (~10-40 s, once per machine and kernel
+    version); ``setup.sh`` calls it."""
+    rng = np.random.default_rng(0)
+    n, k, m = 4, 2, 1
+    setup = KalmanSetup(
+        state_names=("a", "b"),
+        x0=np.zeros(k),
+        P0=np.eye(k),
+        Phi=np.broadcast_to(np.eye(k), (n, k, k)).copy(),
+        Qd=np.broadcast_to(0.1 * np.eye(k), (n, k, k)).copy(),
+        z=rng.standard_normal((n, m)),
+        H=np.ones((n, m, k)),
+        R=np.ones((n, m)),
+    )
+    filter_smooth(setup)
+    lean = filter_smooth(setup, keep_filtered=False)
+    smoothed_mean(lean, setup.Phi, np.eye(k))

@@ -138,3 +138,13 @@ def test_a_lean_run_gives_the_same_smoother_and_flight_means(seed: int) -> None:
         y_b, c_b = smoothed_mean(ref, setup.Phi, A)
         np.testing.assert_allclose(y_a, y_b, rtol=1e-10, atol=1e-14)
         np.testing.assert_allclose(c_a, c_b, rtol=1e-8, atol=1e-14 * np.abs(c_b).max())
+
+
+def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
+    """setup.sh's warm-up: afterwards the kernels a run calls have compiled signatures."""
+    from estimate import kalman_jit
+    from estimate.kalman import warm_up
+
+    warm_up()
+    for kernel in (kalman_jit.forward, kalman_jit.rts, kalman_jit.rts_lean, kalman_jit.mean_cross):
+        assert kernel.signatures, kernel
