@@ -104,6 +104,20 @@ def ins_columns(
         for src, dst in (("vx", "vel_n_mps"), ("vy", "vel_e_mps"), ("vz", "vel_d_mps")):
             cols[dst] = np.where(hit, lpn[src][j].astype(np.float64), cols[dst])
     if att is not None and len(att):
+        bad = ~np.isfinite(
+            np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
+        ).all(axis=1)
+        if bad.any():
+            warnings.append(
+                IngestWarning(
+                    WarningKind.DROPPED,
+                    f"ATTITUDE: {int(bad.sum())} of {len(att)} records have a NaN or infinite "
+                    "angle and were dropped (the attitude is interpolated across them)",
+                    path,
+                    index=int(np.flatnonzero(bad)[0]),
+                    count=int(bad.sum()),
+                )
+            )
         cols.update(_attitude_at(att, t_ns))
     return pd.DataFrame(cols), warnings
 

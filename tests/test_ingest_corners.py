@@ -51,3 +51,28 @@ def test_limits_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> No
     monkeypatch.setenv("NAVCERT_MAX_CHUNK_BYTES", "1000")
     with pytest.raises(DecompressionError):
         chunk_limit(1000, 8 << 20)
+
+
+def test_nan_attitude_samples_are_dropped_with_a_warning() -> None:
+    """ATTITUDE records with a NaN angle are no attitude: dropped with a DROPPED warning that
+    counts them and names the first, the attitude interpolated across them."""
+    import numpy as np
+
+    from ingest.errors import WarningKind
+    from ingest.tlog_streams import ins_columns
+
+    n = 20
+    t_ms = np.arange(n, dtype=np.uint32) * 100
+    gpi = np.zeros(n, dtype=[("time_boot_ms", "u4"), ("lat", "i4"), ("lon", "i4"),
+                             ("alt", "i4"), ("vx", "i2"), ("vy", "i2"), ("vz", "i2")])  # fmt: skip
+    gpi["time_boot_ms"], gpi["lat"], gpi["lon"], gpi["alt"] = t_ms, 500_000_000, 300_000_000, 1e6
+    names = ("time_boot_ms", "roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed")
+    att = np.zeros(n, dtype=[(f, "u4" if f == "time_boot_ms" else "f4") for f in names])
+    att["time_boot_ms"], att["yaw"] = t_ms, 0.5
+    att["roll"][[5, 6, 11]] = np.nan
+    frame, warns = ins_columns(gpi, att, None, "x.tlog")
+    dropped = [w for w in warns if w.kind == WarningKind.DROPPED]
+    assert len(dropped) == 1 and dropped[0].count == 3 and dropped[0].index == 5, warns
+    assert "ATTITUDE" in dropped[0].message
+    yaw = frame["yaw_rad"].to_numpy() if "yaw_rad" in frame else None
+    assert yaw is not None and np.allclose(yaw, 0.5, atol=1e-6), frame.columns
