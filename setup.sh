@@ -32,7 +32,7 @@ else
     .venv/bin/python -m pip install --quiet -e '.[dev]'
   fi
   echo "navcert: compiling the Kalman engine's kernels (once per machine) ..." >&2
-  .venv/bin/python -c "from estimate.kalman import warm_up; warm_up()"
+  .venv/bin/python -c "from estimate.kalman_jit import warm_up; warm_up()"
   echo "$WANT" > "$STAMP"
 fi
 if [ "$BROWSER" = 1 ] && ! command -v chromium >/dev/null 2>&1; then

@@ -22,6 +22,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from estimate.errors import EstimationError
+from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
+
 #: status codes of the kernels (0 = fine) -> what lost definiteness
 FAILURES = {
     1: "prior covariance P0 lost positive definiteness",
@@ -308,4 +311,78 @@ def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
     return cross
 
 
-__all__ = ["FAILURES", "forward", "mean_cross", "rts", "rts_lean"]
+def run_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRun:
+    """:func:`estimate.kalman.filter_smooth` with the compiled kernels (see there)."""
+    n, k, m = _check_setup(setup)
+    f64 = np.float64
+    Phi, Qd = np.ascontiguousarray(setup.Phi, f64), np.ascontiguousarray(setup.Qd, f64)
+    z, H = np.ascontiguousarray(setup.z, f64), np.ascontiguousarray(setup.H, f64)
+    R = np.ascontiguousarray(setup.R, f64)
+    x_pred, x_filt = np.empty((n, k)), np.empty((n, k))
+    P_pred, P_filt = np.empty((n, k, k)), np.empty((n, k, k))
+    innov = np.full((n, m), np.nan)
+    innov_var = np.full((n, m), np.nan)
+    nis = np.full(n, np.nan)
+    dof = np.zeros(n, dtype=np.int64)
+    rejected = np.zeros((n, m), dtype=bool)
+    status, epoch = forward(
+        Phi, Qd, z, H, R,
+        np.ascontiguousarray(setup.x0, f64), np.ascontiguousarray(setup.P0, f64),
+        float(setup.gate_sigma), REACQUIRE_AFTER,
+        x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
+    )  # fmt: skip
+    gain: np.ndarray | None = None
+    kept_filt: np.ndarray | None = P_filt
+    kept_pred: np.ndarray | None = P_pred
+    if status == 0 and keep_filtered:
+        x_smooth, P_smooth = np.empty((n, k)), np.empty((n, k, k))
+        status, epoch = rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth)
+    elif status == 0:
+        del P_pred, kept_pred
+        kept_pred = None
+        x_smooth, P_smooth, gain = x_filt.copy(), P_filt, np.empty((n, k, k))
+        kept_filt = None
+        status, epoch = rts_lean(x_smooth, P_smooth, x_pred, Phi, Qd, gain)
+    if status:
+        raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=epoch)
+    return KalmanRun(
+        state_names=tuple(setup.state_names),
+        x_filt=x_filt,
+        P_filt=kept_filt,
+        x_pred=x_pred,
+        P_pred=kept_pred,
+        x_smooth=x_smooth,
+        P_smooth=P_smooth,
+        innov=innov,
+        innov_var=innov_var,
+        nis=nis,
+        dof=dof,
+        rejected=rejected,
+        gain=gain,
+    )
+
+
+def warm_up() -> None:
+    """Compile the engine's kernels (or load them from numba's cache) on a tiny model, so that a
+    first real run does not pay the compilation (~10-40 s, once per machine and kernel
+    version); ``setup.sh`` calls it."""
+    from estimate.kalman import filter_smooth, smoothed_mean
+
+    rng = np.random.default_rng(0)
+    n, k, m = 4, 2, 1
+    setup = KalmanSetup(
+        state_names=("a", "b"),
+        x0=np.zeros(k),
+        P0=np.eye(k),
+        Phi=np.broadcast_to(np.eye(k), (n, k, k)).copy(),
+        Qd=np.broadcast_to(0.1 * np.eye(k), (n, k, k)).copy(),
+        z=rng.standard_normal((n, m)),
+        H=np.ones((n, m, k)),
+        R=np.ones((n, m)),
+    )
+    filter_smooth(setup)
+    lean = filter_smooth(setup, keep_filtered=False)
+    smoothed_mean(lean, setup.Phi, np.eye(k))
+
+
+__all__ = ["FAILURES", "forward", "mean_cross", "rts", "rts_lean", "run_compiled", "warm_up"]

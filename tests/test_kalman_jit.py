@@ -143,8 +143,7 @@ def test_a_lean_run_gives_the_same_smoother_and_flight_means(seed: int) -> None:
 def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
     """setup.sh's warm-up: afterwards the kernels a run calls have compiled signatures."""
     from estimate import kalman_jit
-    from estimate.kalman import warm_up
 
-    warm_up()
+    kalman_jit.warm_up()
     for kernel in (kalman_jit.forward, kalman_jit.rts, kalman_jit.rts_lean, kalman_jit.mean_cross):
         assert kernel.signatures, kernel
