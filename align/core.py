@@ -110,7 +110,17 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         if gconv.t_gps_ns is not None:
             gconv = replace(gconv, t_gps_ns=gconv.t_gps_ns[keep])
     ref, rejected, w3 = select_epochs(
-        gnss, t_ref, min_fix_type=opt.min_fix_type, max_sigma_h_m=opt.max_sigma_h_m, ins=ins
+        gnss,
+        t_ref,
+        min_fix_type=opt.min_fix_type,
+        max_sigma_h_m=opt.max_sigma_h_m,
+        ins=ins,
+        sigma_override=(
+            opt.reference_sigma_h_m,
+            opt.reference_sigma_v_m,
+            opt.reference_sigma_vel_mps,
+        ),
+        replace_stated=opt.reference_sigma_replace,
     )
     warns += w3
     if not ref.usable.any():

@@ -39,6 +39,11 @@ class AlignOptions:
     - ``recorder_link_allowance_s``: the same allowance when the INS reaches the reference's
       clock only through the recorder's stamps of both streams' records (the GNSS fix and
       the INS output travel to the recorder with different latencies): 250 ms.
+    - ``reference_sigma_h_m`` / ``reference_sigma_v_m`` / ``reference_sigma_vel_mps``: the
+      reference's 1σ (horizontal, vertical position; velocity per axis) to use where the log
+      states none, instead of the defaults by fix type (None: those defaults); with
+      ``reference_sigma_replace`` they replace the stated accuracies of every epoch (a
+      receiver whose stated accuracy is known to be wrong; the certified accuracy instead).
     """
 
     given_offset_s: float | None = None
@@ -57,3 +62,7 @@ class AlignOptions:
     nominal_clock: bool = True
     nominal_clock_allowance_s: float = 0.05
     recorder_link_allowance_s: float = 0.25
+    reference_sigma_h_m: float | None = None
+    reference_sigma_v_m: float | None = None
+    reference_sigma_vel_mps: float | None = None
+    reference_sigma_replace: bool = False

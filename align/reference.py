@@ -59,9 +59,15 @@ def select_epochs(
     min_fix_type: int,
     max_sigma_h_m: float,
     ins: Stream | None = None,
+    sigma_override: tuple[float | None, float | None, float | None] = (None, None, None),
+    replace_stated: bool = False,
 ) -> tuple[RefEpochs, dict[str, int], list[AlignWarning]]:
     """Classify each epoch of ``gnss`` (times ``t_gps_ns``, (m,) int64); ``ins``: the INS
-    stream whose quantisation joins the σ (None: the reference's alone)."""
+    stream whose quantisation joins the σ (None: the reference's alone).
+
+    ``sigma_override``: the user's 1σ (horizontal m, vertical m, velocity m/s; None: not
+    given) used where the log states none instead of the defaults by fix type, and, with
+    ``replace_stated``, for every epoch instead of the stated accuracy."""
     df = gnss.data
     m = len(df)
     warns: list[AlignWarning] = []
@@ -82,9 +88,14 @@ def select_epochs(
     defaults = np.array(
         [DEFAULT_SIGMAS.get(int(f), DEFAULT_SIGMAS[FIX_3D]) for f in np.clip(fix_i, 3, 6)]
     ).reshape(m, 3)
+    for j, s_user in enumerate(sigma_override):
+        if s_user is not None:
+            defaults[:, j] = s_user
 
     def col(name: str, j: int) -> tuple[np.ndarray, int]:
         v = df[name].to_numpy(np.float64) if name in df.columns else np.full(m, np.nan)
+        if replace_stated and sigma_override[j] is not None:
+            return defaults[:, j].copy(), 0
         bad = ~(np.isfinite(v) & (v > 0))
         return np.where(bad, defaults[:, j], v), int(bad.sum())
 
@@ -94,7 +105,7 @@ def select_epochs(
     if np.all(np.isnan(vel)):
         nvel = 0
     for name, k, j in (("horizontal", nh, 0), ("vertical", nv, 1), ("velocity", nvel, 2)):
-        if k:
+        if k and sigma_override[j] is None:
             warns.append(
                 AlignWarning(
                     AlignWarningKind.ASSUMED,

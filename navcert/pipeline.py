@@ -18,7 +18,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -42,23 +42,44 @@ class PipelineError(NavcertError):
 
 @dataclass(frozen=True, slots=True)
 class ProcessOptions:
-    """How to process a flight. Empty topic tuples (or None) keep the format defaults."""
+    """How to process a flight: the run configuration and the command line's overrides.
 
-    model: str = "auto"
+    ``config``: a resolved run configuration (:class:`navcert.config.RunConfig`; None: the
+    file ``process_flight`` is given, else the built-in one). Every other field but ``pdf``
+    overrides the configuration when not None, as the flag of the same name does: ``model``
+    (``--model``, ``[estimator] model``), ``offset_s`` [s] (``--offset``, ``[alignment]
+    given_offset_s``), ``lever_arm_b_m`` [m] body FRD (``--lever-arm``), ``ins_topics`` /
+    ``gnss_topics`` (``--ins-topic`` / ``--gnss-topic``, ``[roles]``; empty keeps the
+    configuration's), ``ins_kind`` (``--ins-kind``, ``[solution] kind``), ``vertical`` and
+    ``vertical_gains`` (k1 [1/s], k2 [1/s²], k3 [1/s³]) (``--vertical``, ``--vertical-gains``,
+    ``[vertical]``).
+    """
+
+    model: str | None = None
     offset_s: float | None = None  # user-given INS → reference clock offset [s]
-    lever_arm_b_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # INS → antenna, body FRD [m]
+    lever_arm_b_m: tuple[float, float, float] | None = None  # INS → antenna, body FRD [m]
     ins_topics: tuple[str, ...] | None = None
     gnss_topics: tuple[str, ...] | None = None
     pdf: bool = True
-    #: the user's statement of the INS solution kind (``--ins-kind``); wins over the criteria
-    #: file's ``[solution] kind``; None: judged (provenance, data)
     ins_kind: str | None = None
-    #: the INS's vertical channel (``--vertical``): wins over the criteria file's ``[vertical]
-    #: model``; None: the file's, else identified from the flight
     vertical: str | None = None
-    #: stated loop gains (k1 [1/s], k2 [1/s²], k3 [1/s³]) (``--vertical-gains``); None: the
-    #: file's, else none
     vertical_gains: tuple[float, float, float] | None = None
+    config: Any = None  # navcert.config.RunConfig | None (imported lazily)
+
+    def patch(self) -> dict[str, Any]:
+        """The overrides as a partial run configuration (:func:`navcert.config.flag_patch`)."""
+        from navcert.config import flag_patch
+
+        return flag_patch(
+            model=self.model,
+            offset_s=self.offset_s,
+            lever_arm_b_m=self.lever_arm_b_m,
+            ins_topics=self.ins_topics,
+            gnss_topics=self.gnss_topics,
+            ins_kind=self.ins_kind,
+            vertical=self.vertical,
+            vertical_gains=self.vertical_gains,
+        )
 
 
 @dataclass(frozen=True)
@@ -123,51 +144,37 @@ def process_flight(
     Raises NavcertError (ConfigError, IngestError, AlignmentError, EstimationError,
     ReportError, PipelineError) and then writes nothing.
     """
-    from report.criteria import load_criteria
-
-    if options.model not in MODELS:
-        raise NavcertError(f"unknown model {options.model!r}; choose one of {', '.join(MODELS)}")
-    if options.ins_kind is not None and options.ins_kind not in INS_KINDS:
-        raise NavcertError(
-            f"unknown INS kind {options.ins_kind!r}; choose one of {', '.join(INS_KINDS)}"
-        )
     timings: dict[str, float] = {}
-    criteria = load_criteria(config_path)
-    solution = criteria.solution
-    if options.ins_kind is not None:  # the command line wins over the criteria file
-        solution = replace(solution, stated=options.ins_kind, stated_by="--ins-kind")
-    smoother = smoother_options(criteria, options)
+    cfg = run_config(config_path, options)
+    criteria = cfg.criteria
     ins_path = Path(ins_path)
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
 
     with _stage("ingest", timings, progress):
         from ingest.registry import RoleOverrides, load_flight
 
-        ins_topics = tuple(options.ins_topics or ()) or None
-        gnss_topics = tuple(options.gnss_topics or ()) or None
+        roles = cfg.roles
         if two_files:
             log = load_flight(
                 ins_path,
                 gnss_path,
-                ins_roles=RoleOverrides(ins=ins_topics),
-                gnss_roles=RoleOverrides(gnss=gnss_topics),
+                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu),
+                gnss_roles=RoleOverrides(gnss=roles.gnss),
             )
             paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
         else:
-            log = load_flight(ins_path, ins_roles=RoleOverrides(ins=ins_topics, gnss=gnss_topics))
+            log = load_flight(ins_path, ins_roles=roles)
             paths = {"ins+gnss": ins_path}
 
     with _stage("align", timings, progress):
-        from align import AlignOptions, align
+        from align import align
 
-        lx, ly, lz = options.lever_arm_b_m
-        lever = (float(lx), float(ly), float(lz))
-        pair = align(log, AlignOptions(given_offset_s=options.offset_s, lever_arm_b_m=lever))
+        pair = align(log, cfg.alignment)
 
     with _stage("estimate", timings, progress):
         from estimate.smoother import run
 
-        est = run(pair, model=options.model, options=smoother, solution=solution)
+        est = run(pair, model=cfg.model, options=cfg.estimator, solution=criteria.solution)
 
     with _stage("report", timings, progress):
         from report.build import build_report, inputs_from_sources
@@ -184,6 +191,8 @@ def process_flight(
             inputs=inputs_from_sources(log.sources, _input_roles(paths, log.sources)),
             ingest_warnings=log.warnings,
             navcert_version=__version__,
+            run_config=cfg.document,
+            config_sha256=cfg.sha256,
         )
         outputs = write_outputs(report, out_dir, pdf=options.pdf)
         content = report_dict(report)
@@ -194,6 +203,22 @@ def process_flight(
         outputs=tuple(outputs),
         timings_s=timings,
     )
+
+
+def run_config(config_path: Path | str | None, options: ProcessOptions) -> Any:
+    """The resolved run configuration of a flight (a :class:`navcert.config.RunConfig`).
+
+    ``options.config`` (else the file ``config_path``, else the built-in configuration) with
+    the overrides of ``options`` on top. Raises ConfigError naming the file and the key.
+    """
+    from navcert.config import apply_patches, load_run_config
+
+    patches = [("command line", options.patch())]
+    if options.config is None:
+        return load_run_config(config_path, patches=patches)
+    if config_path is not None:
+        raise NavcertError("give either a configuration file or a resolved configuration")
+    return apply_patches(options.config, patches)
 
 
 def smoother_options(criteria: Any, options: ProcessOptions) -> Any:

@@ -12,6 +12,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from typing import Any
 
 import numpy as np
 
@@ -122,6 +123,11 @@ class Report:
     vertical: VerticalModel | None = None
     #: why the overall result is what it is (one sentence)
     overall_reason: str = ""
+    #: the resolved run configuration in its file's form (navcert.config.RunConfig.document;
+    #: empty: only the criteria are known) and the sha256 of its canonical JSON ("": the
+    #: criteria file's bytes stand for it)
+    run_config: Mapping[str, Any] = field(default_factory=dict)
+    config_sha256: str = ""
 
 
 def shown(e: SourceEstimate) -> ShownEstimate:
@@ -233,8 +239,13 @@ def build_report(
     inputs: Sequence[InputFile] = (),
     ingest_warnings: Sequence[IngestWarning] = (),
     navcert_version: str = "",
+    run_config: Mapping[str, Any] | None = None,
+    config_sha256: str = "",
 ) -> Report:
-    """Judge a flight: verdicts, ranking and traceability from the stages' results."""
+    """Judge a flight: verdicts, ranking and traceability from the stages' results.
+
+    ``run_config``/``config_sha256``: the resolved run configuration and its hash, recorded
+    in report.json's ``config.resolved`` and ``config_sha256``."""
     if len(pair) < 2:
         raise ReportError(f"aligned pair has {len(pair)} epoch(s); a report needs at least 2")
     runs = dict(by_model) or {headline.model: headline}
@@ -339,6 +350,8 @@ def build_report(
         fit_source=fit_source,
         vertical=headline.vertical,
         overall_reason=_overall_reason(verdicts, headline.solution, warnings),
+        run_config=dict(run_config or {}),
+        config_sha256=config_sha256,
     )
 
 

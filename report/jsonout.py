@@ -143,9 +143,10 @@ def report_dict(r: Report) -> dict[str, Any]:
             for i in r.inputs
         ],
         "navcert_version": r.navcert_version,
-        "config_sha256": r.criteria.sha256,
+        "config_sha256": r.config_sha256 or r.criteria.sha256,
         "config": {
             "path": r.criteria.path,
+            "file_sha256": r.criteria.sha256,
             "name": r.criteria.name,
             "confidence": r.criteria.confidence,
             "k_sigma": r.criteria.k,
@@ -154,6 +155,7 @@ def report_dict(r: Report) -> dict[str, Any]:
             "loop": r.criteria.loop.kind,
             "ins_kind": r.criteria.solution.stated,
             "solution_thresholds": r.criteria.solution.thresholds(),
+            "resolved": dict(r.run_config),
         },
         "flight": {
             "start_gps_s": r.flight_start_gps_s,

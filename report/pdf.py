@@ -258,7 +258,9 @@ def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
         _table(
             [["input", "role", "format", "sha256"]]
             + [[i.path, i.role, i.format, i.sha256] for i in r.inputs]
-            + [[r.criteria.path, "criteria", "toml", r.criteria.sha256]],
+            + [[r.criteria.path, "criteria", "toml", r.criteria.sha256]]
+            + [["resolved run configuration", "config", "json", r.config_sha256]]
+            * bool(r.config_sha256),
             small,
             [6.0 * cm, 1.6 * cm, 1.6 * cm, WIDTH - 9.2 * cm],
         ),

@@ -13,6 +13,10 @@ Two ways, in this order:
        ins_kind = "fused"              # optional: the INS solution kind, as --ins-kind
        vertical = "loop"               # optional: the INS's vertical channel, as --vertical
        vertical_gains = [0.0283, 4e-4, 0.0]  # optional: stated K1, K2, K3, as --vertical-gains
+       [flight.alignment]              # optional: any section of the run configuration,
+       lever_arm_b_m = [1.2, 0.0, -0.4]  # merged key by key over the batch's --config file
+       [flight.estimator]
+       gyro_bias_sigma0_deg_per_h = 0.05
 
    Paths must stay inside the archive (``..`` and links resolved) unless the batch is
    run with ``--allow-outside``.
@@ -30,8 +34,10 @@ from __future__ import annotations
 
 import re
 import tomllib
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ingest.errors import NavcertError
 from ingest.registry import detect_format
@@ -61,6 +67,9 @@ class FlightJob:
     vertical: str | None = None
     #: stated vertical-loop gains k1 [1/s], k2 [1/s²], k3 [1/s³] (``--vertical-gains``)
     vertical_gains: tuple[float, float, float] | None = None
+    #: the entry's own sections of the run configuration (``[flight.alignment]`` …), a patch
+    #: over the batch's configuration (navcert.config); empty: none
+    config: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def inputs(self) -> tuple[Path, ...]:
@@ -135,6 +144,7 @@ def _from_manifest(manifest: Path, root: Path, allow_outside: bool = False) -> l
             kind,
             vertical,
             gains,
+            _sections(entry, where),
         )
     return [jobs[k] for k in sorted(jobs)]
 
@@ -161,6 +171,29 @@ def _vertical(
             f"{where}: vertical_gains must be [k1, k2, k3] (1/s, 1/s², 1/s³, each ≥ 0), got {raw!r}"
         )
     return (None if model is None else str(model)), (gains[0], gains[1], gains[2])
+
+
+#: an entry's own keys (the rest are sections of the run configuration)
+ENTRY_KEYS = frozenset(
+    {"id", "ins", "gnss", "ins_topic", "gnss_topic", "ins_kind", "vertical", "vertical_gains"}
+)
+
+
+def _sections(entry: dict[str, object], where: str) -> dict[str, Any]:
+    """An entry's sections of the run configuration, checked (ConfigError naming the entry)."""
+    from navcert.config import check_patch
+    from navcert.config.run import TOP_KEYS
+
+    patch: dict[str, Any] = {}
+    for key, value in entry.items():
+        if key in ENTRY_KEYS:
+            continue
+        if key not in TOP_KEYS or key == "name":
+            allowed = sorted(ENTRY_KEYS | set(TOP_KEYS) - {"name"})
+            raise ManifestError(f"{where}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+        patch[key] = value
+    check_patch(where, patch)
+    return patch
 
 
 def _strip_suffix(rel: str) -> str:

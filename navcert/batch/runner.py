@@ -3,8 +3,10 @@
 Each flight is processed into a private staging folder ``RESULTS/.staging/…`` and moved into
 ``RESULTS/flights/<id>/`` only when complete, with its ``outcome.json`` (status, job key,
 the report summary); the catalog is then updated in one transaction. A flight is skipped when
-its job key — the sha256 of its input files, the configuration, the navcert version and the
-processing options — equals the key of its stored successful outcome. A run killed at any
+its job key — the sha256 of its input files, the hash of its resolved run configuration
+(report.json's ``config_sha256``: the ``--config`` file, the batch's flags, the entry's own
+settings in ``flights.toml``), the navcert version and the outputs asked for — equals the key
+of its stored successful outcome. A run killed at any
 moment (even ``kill -9``) leaves complete flight folders or none; the next run deletes stale
 staging folders, re-catalogues what is complete and processes the rest.
 """
@@ -46,9 +48,11 @@ class BatchOptions:
     """How to run a batch. ``scheduler`` = a Dask address (tcp://host:port) or None (local)."""
 
     workers: int = max(1, os.cpu_count() or 1)
+    #: the archive-wide run configuration file (None: the built-in configuration)
     config_path: Path | None = None
     scheduler: str | None = None
-    model: str = "auto"
+    #: the error model of every flight (None: the configuration's ``[estimator] model``)
+    model: str | None = None
     pdf: bool = True
     progress: bool = True
     #: the stated INS solution kind of every flight (a manifest entry's ``ins_kind`` wins)
@@ -59,6 +63,23 @@ class BatchOptions:
     vertical_gains: tuple[float, float, float] | None = None
     #: manifest paths may point outside the archive (default: refused)
     allow_outside: bool = False
+    #: every flight's INS → antenna lever arm [m], body FRD, and known clock offset [s]
+    #: (None: the configuration's; a manifest entry's ``[flight.alignment]`` wins)
+    lever_arm_b_m: tuple[float, float, float] | None = None
+    offset_s: float | None = None
+
+    def patch(self) -> dict[str, Any]:
+        """The batch's flags as a partial run configuration."""
+        from navcert.config import flag_patch
+
+        return flag_patch(
+            model=self.model,
+            offset_s=self.offset_s,
+            lever_arm_b_m=self.lever_arm_b_m,
+            ins_kind=self.ins_kind,
+            vertical=self.vertical,
+            vertical_gains=self.vertical_gains,
+        )
 
 
 @dataclass(slots=True)
@@ -91,32 +112,49 @@ def sha256_path(path: Path) -> str:
     return h.hexdigest()
 
 
-def config_sha256(config_path: Path | None) -> str:
-    """sha256 of the criteria file used (the packaged default when None), as report.json has."""
-    from report.criteria import default_criteria_path
+def job_patch(job: FlightJob) -> dict[str, Any]:
+    """A manifest entry's settings as a partial run configuration (its sections last)."""
+    from navcert.config import flag_patch, merge
 
-    return hashlib.sha256((config_path or default_criteria_path()).read_bytes()).hexdigest()
+    flags = flag_patch(
+        ins_topics=job.ins_topics,
+        gnss_topics=job.gnss_topics,
+        ins_kind=job.ins_kind,
+        vertical=job.vertical,
+        vertical_gains=job.vertical_gains,
+    )
+    return merge(flags, job.config)
 
 
-def job_key(job: FlightJob, options: BatchOptions) -> str:
-    """What makes a flight's result reusable: inputs, configuration, version, options."""
+def flight_config(job: FlightJob, options: BatchOptions) -> Any:
+    """A flight's resolved run configuration (a navcert.config.RunConfig): the ``--config``
+    file, then the batch's flags, then the manifest entry's own settings."""
+    from navcert.config import load_run_config
+
+    patches = [("batch options", options.patch()), (f"flight {job.flight_id!r}", job_patch(job))]
+    return load_run_config(options.config_path, patches=patches)
+
+
+def config_sha256(config_path: Path | None, options: BatchOptions | None = None) -> str:
+    """The hash of the resolved run configuration (the file, the packaged default when None,
+    with the batch's flags), as report.json's ``config_sha256`` has it."""
+    from navcert.config import load_run_config
+
+    patches = [("batch options", options.patch())] if options is not None else []
+    return str(load_run_config(config_path, patches=patches).sha256)
+
+
+def job_key(job: FlightJob, options: BatchOptions, config: Any = None) -> str:
+    """What makes a flight's result reusable: inputs, resolved configuration, version, pdf.
+
+    ``config``: the flight's resolved configuration (None: :func:`flight_config`)."""
+    cfg = config if config is not None else flight_config(job, options)
     parts = {
         "inputs": [sha256_path(p) if p.exists() else f"missing:{p}" for p in job.inputs],
-        "roles": [job.ins_topics, job.gnss_topics],
-        "config": config_sha256(options.config_path),
+        "config": cfg.sha256,
         "version": __version__,
-        "model": options.model,
         "pdf": options.pdf,
     }
-    kind = job.ins_kind or options.ins_kind
-    if kind is not None:  # (absent when not stated: keys of earlier runs stay valid)
-        parts["ins_kind"] = kind
-    vertical = job.vertical or options.vertical
-    if vertical is not None:
-        parts["vertical"] = vertical
-    gains = job.vertical_gains or options.vertical_gains
-    if gains is not None:
-        parts["vertical_gains"] = list(gains)
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 
@@ -129,10 +167,13 @@ def _write_json_atomic(path: Path, obj: Any) -> None:
     tmp.replace(path)
 
 
-def process_job(job: FlightJob, key: str, results: str, options: BatchOptions) -> dict[str, Any]:
+def process_job(
+    job: FlightJob, key: str, results: str, options: BatchOptions, config: Any = None
+) -> dict[str, Any]:
     """Process one flight into its staging folder and publish it. Runs in a worker process.
 
-    Never raises for a bad flight: the failure and its reason are the returned record.
+    ``config``: the flight's resolved run configuration (None: :func:`flight_config`). Never
+    raises for a bad flight: the failure and its reason are the returned record.
     """
     from navcert.pipeline import ProcessOptions, process_flight
 
@@ -145,25 +186,17 @@ def process_job(job: FlightJob, key: str, results: str, options: BatchOptions) -
         "job_key": key,
         "ins_path": str(job.ins),
         "gnss_path": str(job.gnss) if job.gnss else None,
-        "config_sha256": config_sha256(options.config_path),
+        "config_sha256": None,
         "navcert_version": __version__,
         "output_dir": str(final),
         "processed_utc": datetime.now(UTC).isoformat(),
     }
     t0 = time.perf_counter()
     try:
-        popts = ProcessOptions(
-            model=options.model,
-            pdf=options.pdf,
-            ins_topics=job.ins_topics,
-            gnss_topics=job.gnss_topics,
-            ins_kind=job.ins_kind or options.ins_kind,
-            vertical=job.vertical or options.vertical,
-            vertical_gains=job.vertical_gains or options.vertical_gains,
-        )
-        outcome = process_flight(
-            job.ins, job.gnss, stage / "out", config_path=options.config_path, options=popts
-        )
+        cfg = config if config is not None else flight_config(job, options)
+        record["config_sha256"] = cfg.sha256
+        popts = ProcessOptions(pdf=options.pdf, config=cfg)
+        outcome = process_flight(job.ins, job.gnss, stage / "out", options=popts)
         record.update(
             status="ok",
             exit_code=outcome.exit_code,
@@ -209,7 +242,13 @@ def load_outcome(results: Path, flight_id: str) -> dict[str, Any] | None:
 
 
 #: modules every worker needs, imported once in the fork server instead of once per worker
-WORKER_PRELOAD = ["navcert.pipeline", "navcert.batch.runner", "report.build", "estimate.smoother"]
+WORKER_PRELOAD = [
+    "navcert.pipeline",
+    "navcert.batch.runner",
+    "navcert.config",
+    "report.build",
+    "estimate.smoother",
+]
 #: one BLAS thread per worker: the workers are the parallelism
 SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -312,7 +351,7 @@ def run_batch(
     summary = BatchSummary(run_id=run_id, found=len(jobs))
     t0 = time.perf_counter()
     started = datetime.now(UTC)
-    cfg_sha = config_sha256(options.config_path)
+    cfg_sha = config_sha256(options.config_path, options)
     with open_catalog(results) as con:
         # the catalog is open by one batch at a time: a run still 'running' was killed
         con.execute(
@@ -334,7 +373,24 @@ def run_batch(
         todo: list[tuple[FlightJob, str]] = []
         done_count = 0
         for job in jobs:
-            key = job_key(job, options)
+            try:
+                key = job_key(job, options)
+            except NavcertError as err:  # its settings contradict the batch's: it fails alone
+                rec: dict[str, Any] = {
+                    "flight_id": job.flight_id,
+                    "job_key": "",
+                    "status": "failed",
+                    "error": str(err),
+                    "ins_path": str(job.ins),
+                    "run_id": run_id,
+                    "last_action": "failed",
+                }
+                upsert_flight(con, rec)
+                summary.failed[job.flight_id] = str(err)
+                done_count += 1
+                if on_record:
+                    on_record(rec, done_count, len(jobs))
+                continue
             old = load_outcome(results, job.flight_id)
             if old is not None and old.get("status") == "ok" and old.get("job_key") == key:
                 old.update(last_action="skipped", run_id=old.get("run_id", run_id))

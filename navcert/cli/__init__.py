@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "batch": "navcert.cli.batch_cmd:batch",
     "catalog": "navcert.cli.batch_cmd:catalog",
     "campaign": "navcert.cli.batch_cmd:campaign",
+    "config": "navcert.cli.config_cmd:config",
 }
 
 #: exit status for "could not decide / unusable input / error"

@@ -11,7 +11,7 @@ import click
 from navcert.batch.campaign import write_campaign
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch
-from navcert.cli.process_cmd import _gains
+from navcert.cli.process_cmd import _gains, _lever_arm
 from navcert.pipeline import VERTICAL_MODELS
 
 
@@ -28,7 +28,8 @@ from navcert.pipeline import VERTICAL_MODELS
     "--config",
     "config_path",
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
-    help="Acceptance criteria TOML (default: navigation grade).",
+    help="Run configuration TOML of the whole archive (criteria, estimator, alignment, …; "
+    "default: navigation grade, built-in settings). A flights.toml entry's own settings win.",
 )
 @click.option(
     "--workers",
@@ -42,7 +43,25 @@ from navcert.pipeline import VERTICAL_MODELS
     metavar="tcp://HOST:PORT",
     help="Run on an existing Dask distributed scheduler instead of local processes.",
 )
-@click.option("--model", type=click.Choice(["auto", "3d", "channel", "both"]), default="auto")
+@click.option(
+    "--model",
+    type=click.Choice(["auto", "3d", "channel", "both"]),
+    default=None,
+    help="Error model of every flight (default: [estimator] model, auto).",
+)
+@click.option(
+    "--offset",
+    type=float,
+    default=None,
+    help="Given INS → reference clock offset [s] of every flight ([alignment] given_offset_s).",
+)
+@click.option(
+    "--lever-arm",
+    callback=_lever_arm,
+    default=None,
+    help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD, of every flight (a manifest "
+    "entry's [flight.alignment] lever_arm_b_m wins).",
+)
 @click.option(
     "--ins-kind",
     type=click.Choice(["free", "corrected", "fused"]),
@@ -77,7 +96,9 @@ def batch(
     config_path: Path | None,
     workers: int | None,
     scheduler: str | None,
-    model: str,
+    model: str | None,
+    offset: float | None,
+    lever_arm: tuple[float, float, float] | None,
     ins_kind: str | None,
     vertical: str | None,
     vertical_gains: tuple[float, float, float] | None,
@@ -109,6 +130,8 @@ def batch(
         vertical=vertical,
         vertical_gains=vertical_gains,
         allow_outside=allow_outside,
+        lever_arm_b_m=lever_arm,
+        offset_s=offset,
     )
     bar = tqdm(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
 

@@ -18,9 +18,11 @@ from navcert.pipeline import (
 )
 
 
-def _lever_arm(ctx: click.Context, param: click.Parameter, value: str | None) -> tuple[float, ...]:
+def _lever_arm(
+    ctx: click.Context, param: click.Parameter, value: str | None
+) -> tuple[float, ...] | None:
     if value is None:
-        return (0.0, 0.0, 0.0)
+        return None  # the configuration's ([alignment] lever_arm_b_m)
     parts = value.split(",")
     try:
         xyz = tuple(float(p) for p in parts)
@@ -94,7 +96,9 @@ class _StageBar:
     "--config",
     type=click.Path(path_type=Path),
     default=None,
-    help="Acceptance criteria TOML (default: navigation-grade INS).",
+    help="Run configuration TOML: acceptance criteria, INS class, [estimator], [alignment], "
+    "[reference], [roles] (navcert config init writes one; a criteria file is one). Default: "
+    "navigation-grade INS, built-in settings. The flags below win over it.",
 )
 @click.option(
     "--out",
@@ -106,21 +110,21 @@ class _StageBar:
 @click.option(
     "--model",
     type=click.Choice(MODELS),
-    default="auto",
-    show_default=True,
-    help="Error model: auto picks 3d when the log has attitude.",
+    default=None,
+    help="Error model: auto (the default, [estimator] model) picks 3d when the log has attitude.",
 )
 @click.option(
     "--offset",
     type=float,
     default=None,
-    help="Given INS → reference clock offset [s] instead of estimating it.",
+    help="Given INS → reference clock offset [s] instead of estimating it ([alignment] "
+    "given_offset_s).",
 )
 @click.option(
     "--lever-arm",
     callback=_lever_arm,
     default=None,
-    help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD.",
+    help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD ([alignment] lever_arm_b_m).",
 )
 @click.option(
     "--ins-topic",
@@ -162,9 +166,9 @@ def process(
     gnss: Path | None,
     config: Path | None,
     out: Path,
-    model: str,
+    model: str | None,
     offset: float | None,
-    lever_arm: tuple[float, float, float],
+    lever_arm: tuple[float, float, float] | None,
     ins_topic: tuple[str, ...],
     gnss_topic: tuple[str, ...],
     ins_kind: str | None,
