@@ -10,11 +10,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from ingest import IngestWarning, SourceInfo
+
+if TYPE_CHECKING:  # pandas only in annotations: not imported at start-up
+    import pandas as pd
 
 
 class AlignWarningKind(StrEnum):

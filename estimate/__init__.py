@@ -5,23 +5,52 @@
 Imports only ``align`` and ``ingest``.
 """
 
-from estimate.errors import EstimationError, ModelError
-from estimate.ins3d import estimate_3d
-from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
-from estimate.options import SmootherOptions
-from estimate.result import (
-    Confound,
-    Consistency,
-    Estimate,
-    EstimateWarning,
-    EstimateWarningKind,
-    ModelFit,
-    SolutionJudgement,
-    SolutionKind,
-    SourceEstimate,
-    VerticalModel,
-)
-from estimate.smoother import EstimateSet, run
+from typing import TYPE_CHECKING
+
+from ingest.lazy import lazy_face
+
+if TYPE_CHECKING:
+    from estimate.errors import EstimationError, ModelError
+    from estimate.ins3d import estimate_3d
+    from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
+    from estimate.options import SmootherOptions
+    from estimate.result import (
+        Confound,
+        Consistency,
+        Estimate,
+        EstimateWarning,
+        EstimateWarningKind,
+        ModelFit,
+        SolutionJudgement,
+        SolutionKind,
+        SourceEstimate,
+        VerticalModel,
+    )
+    from estimate.smoother import EstimateSet, run
+
+#: public name -> the module that defines it (imported on first use: ingest.lazy)
+_WHERE = {
+    "EstimationError": "estimate.errors",
+    "ModelError": "estimate.errors",
+    "estimate_3d": "estimate.ins3d",
+    "KalmanRun": "estimate.kalman",
+    "KalmanSetup": "estimate.kalman",
+    "filter_smooth": "estimate.kalman",
+    "SmootherOptions": "estimate.options",
+    "Confound": "estimate.result",
+    "Consistency": "estimate.result",
+    "Estimate": "estimate.result",
+    "EstimateWarning": "estimate.result",
+    "EstimateWarningKind": "estimate.result",
+    "ModelFit": "estimate.result",
+    "SolutionJudgement": "estimate.result",
+    "SolutionKind": "estimate.result",
+    "SourceEstimate": "estimate.result",
+    "VerticalModel": "estimate.result",
+    "EstimateSet": "estimate.smoother",
+    "run": "estimate.smoother",
+}
+__getattr__, __dir__ = lazy_face("estimate", _WHERE, globals())
 
 __all__ = [
     "Confound",

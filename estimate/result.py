@@ -19,9 +19,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:  # pandas only in annotations: not imported at start-up
+    import pandas as pd
 
 
 class EstimateWarningKind(StrEnum):

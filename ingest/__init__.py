@@ -27,6 +27,8 @@ Public face: :func:`read_log`, :func:`load_flight`, :func:`detect_format`,
 :func:`write_log`, the record types and the error hierarchy.
 """
 
+from typing import TYPE_CHECKING
+
 from ingest.errors import (
     CorruptRecordError,
     EmptyLogError,
@@ -39,23 +41,56 @@ from ingest.errors import (
     UnsupportedFormatError,
     WarningKind,
 )
-from ingest.flightlog import (
-    AltitudeDatum,
-    ClockKind,
-    ClockLink,
-    FlightLog,
-    Role,
-    SourceInfo,
-    Stream,
-)
-from ingest.registry import (
-    FORMATS,
-    RoleOverrides,
-    detect_format,
-    load_flight,
-    read_log,
-    write_log,
-)
+from ingest.lazy import lazy_face
+
+if TYPE_CHECKING:
+    from ingest.errors import (
+        CorruptRecordError,
+        EmptyLogError,
+        IngestError,
+        IngestWarning,
+        MissingStreamError,
+        NavcertError,
+        RoleSelectionError,
+        UnhandledDamageError,
+        UnsupportedFormatError,
+        WarningKind,
+    )
+    from ingest.flightlog import (
+        AltitudeDatum,
+        ClockKind,
+        ClockLink,
+        FlightLog,
+        Role,
+        SourceInfo,
+        Stream,
+    )
+    from ingest.registry import (
+        FORMATS,
+        RoleOverrides,
+        detect_format,
+        load_flight,
+        read_log,
+        write_log,
+    )
+
+#: public name -> the module that defines it (imported on first use: ingest.lazy)
+_WHERE = {
+    "AltitudeDatum": "ingest.flightlog",
+    "ClockKind": "ingest.flightlog",
+    "ClockLink": "ingest.flightlog",
+    "FlightLog": "ingest.flightlog",
+    "Role": "ingest.flightlog",
+    "SourceInfo": "ingest.flightlog",
+    "Stream": "ingest.flightlog",
+    "FORMATS": "ingest.registry",
+    "RoleOverrides": "ingest.registry",
+    "detect_format": "ingest.registry",
+    "load_flight": "ingest.registry",
+    "read_log": "ingest.registry",
+    "write_log": "ingest.registry",
+}
+__getattr__, __dir__ = lazy_face("ingest", _WHERE, globals())
 
 __all__ = [
     "FORMATS",

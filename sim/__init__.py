@@ -28,12 +28,31 @@ by C_nb(INS) = (I − [φ×]) C_nb(true), so ``tilt_d_rad`` ≈ −(yaw_INS − 
 epochs (choose ``ins_rate_hz`` a multiple of ``gnss_rate_hz`` to have every reference epoch).
 """
 
-from sim.clock import ClockTruth
-from sim.config import SimConfig
-from sim.errors import SimConfigError, SimError
-from sim.flight import SimFlight, n_imu_steps, simulate
-from sim.truth import SimTruth
-from sim.write import write_flight
+from typing import TYPE_CHECKING
+
+from ingest.lazy import lazy_face
+
+if TYPE_CHECKING:
+    from sim.clock import ClockTruth
+    from sim.config import SimConfig
+    from sim.errors import SimConfigError, SimError
+    from sim.flight import SimFlight, n_imu_steps, simulate
+    from sim.truth import SimTruth
+    from sim.write import write_flight
+
+#: public name -> the module that defines it (imported on first use: ingest.lazy)
+_WHERE = {
+    "ClockTruth": "sim.clock",
+    "SimConfig": "sim.config",
+    "SimConfigError": "sim.errors",
+    "SimError": "sim.errors",
+    "SimFlight": "sim.flight",
+    "n_imu_steps": "sim.flight",
+    "simulate": "sim.flight",
+    "SimTruth": "sim.truth",
+    "write_flight": "sim.write",
+}
+__getattr__, __dir__ = lazy_face("sim", _WHERE, globals())
 
 __all__ = [
     "ClockTruth",

@@ -31,6 +31,9 @@ def test_a_process_run_does_not_import_scipy_signal() -> None:
     import subprocess
     import sys
 
-    code = "import align, estimate, report, sys; print('scipy.signal' in sys.modules)"
+    code = (  # the modules a process run imports (the packages themselves import lazily)
+        "import align.core, estimate.smoother, report.build, sys; "
+        "print('scipy.signal' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

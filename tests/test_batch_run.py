@@ -105,9 +105,15 @@ def test_batch_processes_skips_and_reruns(archive: Path, tmp_path: Path) -> None
     assert sorted(s2.skipped) == sorted(s1.processed) and not s2.processed
     assert all(v[2] in {"skipped", "failed"} for v in _flights(results).values())
 
-    cfg = tmp_path / "strict.toml"  # changed criteria: every flight's verdicts are redone
+    # a comment is no assumption: the resolved configuration, its hash and the key stay
     default = Path(__import__("report").__file__).parent / "default_criteria.toml"
-    cfg.write_text(default.read_text() + "\n# changed\n")
+    same = tmp_path / "same.toml"
+    same.write_text(default.read_text() + "\n# changed\n")
+    s_same = run_batch(archive, results, BatchOptions(workers=2, pdf=False, config_path=same))
+    assert sorted(s_same.skipped) == sorted(s1.processed) and not s_same.processed
+
+    cfg = tmp_path / "strict.toml"  # changed criteria: every flight's verdicts are redone
+    cfg.write_text(default.read_text().replace("confidence = 0.95", "confidence = 0.9"))
     s3 = run_batch(archive, results, BatchOptions(workers=2, pdf=False, config_path=cfg))
     assert sorted(s3.processed) == sorted(s1.processed)
     _, n = query(results, "SELECT count(*), count(DISTINCT flight_id) FROM flights")

@@ -30,6 +30,21 @@ COMMANDS: dict[str, str] = {
     "config": "navcert.cli.config_cmd:config",
 }
 
+#: command name -> its one-line summary for ``navcert --help`` (listing the commands imports
+#: none of their modules; tests/test_startup.py checks these against the commands' own help)
+SUMMARIES: dict[str, str] = {
+    "align": "Align an INS with its GNSS reference: INS − GNSS differences in NED.",
+    "batch": "Process every flight in ARCHIVE (a folder tree) in parallel, resumably.",
+    "campaign": "Write RESULTS/campaign.html: trends of the estimates across flights.",
+    "catalog": "Run one read-only query against the catalog of RESULTS.",
+    "config": "The run configuration: show the resolved one, write a commented default.",
+    "export": "Write FILE's canonical streams as Parquet (and CSV).",
+    "inspect": "Summarise each log FILE: format, duration, streams, chosen roles.",
+    "process": "Judge one flight's INS against a reference and write its report.",
+    "sensitivity": "Sensitivity of position and tilt to each INS error source.",
+    "simulate": "Simulate a flight and write its logs and truth files.",
+}
+
 #: exit status for "could not decide / unusable input / error"
 EXIT_ERROR = 2
 
@@ -38,7 +53,13 @@ class LazyGroup(click.Group):
     """A click group that imports each command's module on first use."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(name for name in COMMANDS if self._load(name) is not None)
+        return sorted(COMMANDS)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """The command list of ``--help`` from :data:`SUMMARIES`, without importing any."""
+        rows = [(name, SUMMARIES.get(name, "")) for name in self.list_commands(ctx)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         return self._load(cmd_name)

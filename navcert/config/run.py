@@ -26,16 +26,18 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from align.options import AlignOptions
 from estimate.options import SmootherOptions
-from ingest.registry import RoleOverrides
 from navcert.config.criteria_doc import criteria_document
 from navcert.config.schema import ALIGNMENT, ESTIMATOR, REFERENCE, ROLES, SECTIONS
 from navcert.config.values import fail, parse_section, render_section
 from report.criteria import Criteria, VerticalSpec, default_criteria_path, parse_criteria
 from report.errors import ConfigError
+
+if TYPE_CHECKING:  # ingest.registry is imported when a configuration is resolved
+    from ingest.registry import RoleOverrides
 
 #: the criteria file's top-level keys (report.criteria.parse_criteria)
 CRITERIA_KEYS = ("name", "decision", "ins_class", "loop", "criteria", "solution", "vertical")
@@ -143,6 +145,8 @@ def resolve(doc: Mapping[str, Any], name: str, file_sha256: str = "") -> RunConf
     est_fields = sections["estimator"]
     model = str(est_fields.pop("model", "auto"))
     estimator = _vertical_estimator(SmootherOptions(**est_fields), criteria.vertical)
+    from ingest.registry import RoleOverrides
+
     alignment = AlignOptions(**sections["alignment"], **sections["reference"])
     roles = RoleOverrides(**sections["roles"])
     document: dict[str, Any] = criteria_document(criteria, estimator)
