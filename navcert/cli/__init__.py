@@ -41,6 +41,7 @@ SUMMARIES: dict[str, str] = {
     "config": "The run configuration: show the resolved one, write a commented default.",
     "export": "Write FILE's canonical streams as Parquet (and CSV).",
     "inspect": "Summarise each log FILE: format, duration, streams, chosen roles.",
+    "plan": "Predict, before the flight, the σ of every estimate and criterion.",
     "process": "Judge one flight's INS against a reference and write its report.",
     "sensitivity": "Sensitivity of position and tilt to each INS error source.",
     "simulate": "Simulate a flight and write its logs and truth files.",
