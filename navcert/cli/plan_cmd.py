@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 import click
 
 from navcert import __version__
-from navcert.pipeline import ProcessOptions, smoother_options
 
 if TYPE_CHECKING:
     from plan.advice import Outcome
@@ -73,6 +72,7 @@ def plan(
 ) -> None:
     """Predict, before the flight, the σ of every estimate and criterion and whether each
     verdict will be decidable; compare standard alternatives and find the shortest addition."""
+    from navcert.config import load_run_config
     from plan.advice import compare, shortest_addition
     from plan.format import load_plan
     from plan.output import PlanResult, plan_html, plan_json_bytes, summary_text
@@ -80,15 +80,14 @@ def plan(
     from plan.priors import run_priors
     from plan.trajectory import nominal_pair, pair_from_log
     from report.atomic import atomic_write_dir
-    from report.criteria import load_criteria
 
     if (plan_file is None) == (from_log is None):
         raise click.UsageError("give a PLAN_FILE or --from-log FILE (one of the two)")
     if gnss is not None and from_log is None:
         raise click.UsageError("--gnss goes with --from-log")
     t0 = time.perf_counter()
-    criteria = load_criteria(config)
-    options = smoother_options(criteria, ProcessOptions())
+    run_config = load_run_config(config)  # a run configuration or a criteria-only file
+    criteria, options = run_config.criteria, run_config.estimator
     notes = [
         "σ are the estimator's (3-D model, the configuration's vertical channel; an identified "
         "loop's gain uncertainty, which widens accel_bias_z, is not predicted) with the model "
