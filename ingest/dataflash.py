@@ -71,6 +71,7 @@ from ingest.dataflash_fields import (
     INS_QUATERNION,
     METADATA,
     DecodedLog,
+    FieldTypeError,
 )
 from ingest.dataflash_layout import FMT_TYPE, HEADER
 from ingest.dataflash_messages import MARKER_PREFIX
@@ -177,6 +178,19 @@ def _guarded(
     that the message type always has (a damaged or foreign FMT record)."""
     try:
         return build()
+    except FieldTypeError as err:
+        field_name, msg = err.args[0], err.args[1]
+        tid = log.result.type_id(msg)
+        warns.append(
+            IngestWarning(
+                WarningKind.UNDECODABLE,
+                f"no {role} stream: the FMT record of {msg} gives the field {field_name!r} the "
+                "wrong type (text for a number or the reverse: a damaged FMT)",
+                str(log.path),
+                offset=log.result.formats[tid].offset if tid is not None else None,
+            )
+        )
+        return None
     except KeyError as err:
         what = err.args[0] if err.args else "?"
         wanted = set(names or ROLE_DEFAULTS[role])

@@ -128,7 +128,10 @@ class DecodedLog:
     def _texts(self) -> list[str]:
         if not self.has("MSG") or "Message" not in self.fields("MSG"):
             return []
-        texts = self.get("MSG", ["Message"])["Message"]
+        try:
+            texts = self.get("MSG", ["Message"])["Message"]
+        except FieldTypeError:  # a damaged FMT declares the text numeric: no messages
+            return []
         return [b.split(b"\0", 1)[0].decode("utf-8", "replace") for b in texts]
 
     def has(self, name: str) -> bool:
@@ -152,7 +155,20 @@ class DecodedLog:
             assert t is not None
             fmt = self.result.formats[t]
             cache.update(decode(self.buf, self.result.offsets[t], fmt, todo))
+        for f in want:  # a damaged FMT can give a field the other kind (text vs number)
+            if (cache[f].dtype.kind in "SU") != (f in TEXT_FIELDS):
+                raise FieldTypeError(f, name)
         return {f: cache[f] for f in dict.fromkeys(want)}
+
+
+#: fields that are text in every message type navcert reads (every other field is a number)
+TEXT_FIELDS = frozenset({"Message"})
+
+
+class FieldTypeError(KeyError):
+    """A message's FMT record gives a field the other kind (text for a number or the reverse):
+    a damaged or foreign FMT; ``args`` = (field, message name). A KeyError, so that a stream
+    built from it is dropped like one whose FMT lacks the field."""
 
 
 def boot_time(m: Mapping[str, np.ndarray], fields: tuple[tuple[str, int], ...]) -> np.ndarray:

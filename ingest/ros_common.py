@@ -14,6 +14,7 @@ error here: the FlightLog has no streams, its inventory lists every topic as ign
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -228,6 +229,18 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
     """Roles → decode → streams → FlightLog (see module doc)."""
     path = str(c.path)
     warnings = c.warnings  # the container may add to it while its messages are read
+    named = [t for t in c.topics if isinstance(t.topic, str) and isinstance(t.msgtype, str)]
+    if len(named) < len(c.topics):  # a damaged index or database row: a topic without a name
+        warnings.append(
+            IngestWarning(
+                WarningKind.UNDECODABLE,
+                f"{len(c.topics) - len(named)} topic(s) without a name or message type "
+                "ignored (a damaged topic table)",
+                path,
+                count=len(c.topics) - len(named),
+            )
+        )
+        c = dataclasses.replace(c, topics=named)
     plan = select_roles(c.path, c.topics, roles)
     data = _decode(c, plan.topics(), warnings)
     times = {t: topic_times(td, path, warnings) for t, td in data.items()}

@@ -44,6 +44,9 @@ from ingest.ros_fields import (
 BATCH = 4096
 
 
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
+
+
 class DecodeError(Exception):
     """One message could not be decoded; ``index`` is its position in the topic."""
 
@@ -123,7 +126,15 @@ class TopicDecoder:
         self._keep = [names.index(n) for n in kept_names(msgtype)]
 
     def add(self, raw: bytes | memoryview, t_recv_ns: int) -> None:
-        """Queue one serialised message received at ``t_recv_ns`` (int ns)."""
+        """Queue one serialised message received at ``t_recv_ns`` (int ns); a receive time
+        beyond int64 ns (a damaged record: after the year 2262) drops the message as
+        undecodable."""
+        if not _INT64_MIN <= t_recv_ns <= _INT64_MAX:
+            self.errors.append(
+                DecodeError(self._count, f"receive time {t_recv_ns} ns is beyond int64")
+            )
+            self._count += 1
+            return
         self._raws.append(bytes(raw))
         self._recv.append(t_recv_ns)
         if len(self._raws) >= BATCH:
