@@ -114,9 +114,12 @@ def _details(log: DecodedLog) -> dict[str, str]:
     """Vehicle, firmware, board and frame from VER and MSG records, where present."""
     d: dict[str, str] = {}
     if log.has("VER") and "FWS" in log.fields("VER"):
-        fws = log.get("VER", ["FWS"])["FWS"]
-        if len(fws):
-            d["firmware"] = fws[0].decode("utf-8", "replace")
+        try:
+            fws = log.get("VER", ["FWS"])["FWS"]
+            if len(fws):
+                d["firmware"] = fws[0].decode("utf-8", "replace")
+        except FieldTypeError:  # a damaged FMT: no firmware string
+            pass
     for text in log.messages:
         fw = _FIRMWARE_RE.match(text)
         if fw and "firmware" not in d:

@@ -161,8 +161,8 @@ class DecodedLog:
         return {f: cache[f] for f in dict.fromkeys(want)}
 
 
-#: fields that are text in every message type navcert reads (every other field is a number)
-TEXT_FIELDS = frozenset({"Message"})
+#: the text fields navcert reads (MSG.Message, VER.FWS); every other field it reads is a number
+TEXT_FIELDS = frozenset({"Message", "FWS"})
 
 
 class FieldTypeError(KeyError):
