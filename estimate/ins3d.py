@@ -296,11 +296,14 @@ def build_setup(
     n, k = inp.t_s.size, inp.n_states
     k0 = N_STATES
     ch = vertical if vertical is not None else fixed_channel(options, inp)
-    Phi = np.zeros((n, k, k))
-    Qd = np.zeros((n, k, k))
-    Phi[:] = np.eye(k)
+    Phi = np.empty((n, k, k))
+    Qd = np.empty((n, k, k))
+    Phi[0], Qd[0] = np.eye(k), 0.0
+    if k > k0:  # the clock states: random constants
+        Phi[1:, k0:, :], Phi[1:, :k0, k0:], Qd[1:, k0:, :], Qd[1:, :k0, k0:] = 0.0, 0.0, 0.0, 0.0
+        Phi[1:, k0:, k0:] = np.eye(k - k0)
     if n > 1:
-        Phi[1:, :k0, :k0], Qd[1:, :k0, :k0] = transitions(intervals(inp), options, ch)
+        transitions(intervals(inp), options, ch, out=(Phi[1:, :k0, :k0], Qd[1:, :k0, :k0]))
     meas = measurements(inp, options)
     z, H, x0, P0 = meas.z, meas.H, meas.x0, meas.P0
     R = meas.R

@@ -125,12 +125,19 @@ def base_system_matrices(iv: Intervals, lo: int = 0, hi: int | None = None) -> n
 
 
 def transitions(
-    iv: Intervals, options: SmootherOptions, vertical: VerticalChannel
+    iv: Intervals,
+    options: SmootherOptions,
+    vertical: VerticalChannel,
+    out: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Φ and Q_d (c, 16, 16) over the intervals, with the vertical channel ``vertical``."""
+    """Φ and Q_d (c, 16, 16) over the intervals, with the vertical channel ``vertical``;
+    ``out``: two (c, 16, 16) arrays (or views) to fill instead of new ones."""
     c = iv.dt_s.size
-    Phi = np.empty((c, N_STATES, N_STATES))
-    Qd = np.empty((c, N_STATES, N_STATES))
+    if out is None:
+        Phi = np.empty((c, N_STATES, N_STATES))
+        Qd = np.empty((c, N_STATES, N_STATES))
+    else:
+        Phi, Qd = out
     Q = noise(options)
     Qv = vertical_noise_density(vertical)
     for c0 in range(0, c, CHUNK):

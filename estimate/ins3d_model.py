@@ -337,19 +337,10 @@ def noise_density(
     return np.diag(q)
 
 
-def discretise(F: np.ndarray, Q: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Φ and Q_d (c, k, k) for constant F over intervals dt_s (c,) [s].
-
-    Third-order series Φ = I + F h + F²h²/2 + F³h³/6 and
-    Q_d = Q h + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6 on h = dt / 2^j ≤ MAX_SERIES_DT_S,
-    composed j times by squaring. For this model's spectrum (Schuler 1.2e-3 rad/s) the series
-    is exact to ~1e-6 relative at h = 1 s; the bias → velocity → position chain is exact.
-    """
-    c, k, _ = F.shape
-    j = np.zeros(c, dtype=np.int64)
-    long = dt_s > MAX_SERIES_DT_S
-    j[long] = np.ceil(np.log2(dt_s[long] / MAX_SERIES_DT_S)).astype(np.int64)
-    h = (dt_s / 2.0**j)[:, None, None]
+def _series_numpy(F: np.ndarray, Q: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The series of :func:`discretise` on h (c, 1, 1) [s], as batched dense products (the
+    reference of the compiled ``estimate.discretise_jit.series``)."""
+    k = F.shape[-1]
     Fh = F * h
     F2 = Fh @ Fh
     F3 = F2 @ Fh
@@ -359,6 +350,35 @@ def discretise(F: np.ndarray, Q: np.ndarray, dt_s: np.ndarray) -> tuple[np.ndarr
     FQFt = FQ @ np.swapaxes(Fh, 1, 2)
     F2Q = Fh @ FQ
     Qd = Qh + (FQ + np.swapaxes(FQ, 1, 2)) / 2.0 + (F2Q + np.swapaxes(F2Q, 1, 2) + 2 * FQFt) / 6.0
+    return Phi, Qd
+
+
+def discretise(
+    F: np.ndarray, Q: np.ndarray, dt_s: np.ndarray, *, compiled: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """Φ and Q_d (c, k, k) for constant F over intervals dt_s (c,) [s]; ``Q`` (k, k) or
+    (c, k, k) [continuous spectral density].
+
+    Third-order series Φ = I + F h + F²h²/2 + F³h³/6 and
+    Q_d = Q h + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6 on h = dt / 2^j ≤ MAX_SERIES_DT_S,
+    composed j times by squaring. For this model's spectrum (Schuler 1.2e-3 rad/s) the series
+    is exact to ~1e-6 relative at h = 1 s; the bias → velocity → position chain is exact.
+    ``compiled``: the numba kernel (``estimate.discretise_jit``, the sparse products of F;
+    default) or the batched NumPy products; the two agree to rounding.
+    """
+    c, k, _ = F.shape
+    j = np.zeros(c, dtype=np.int64)
+    long = dt_s > MAX_SERIES_DT_S
+    j[long] = np.ceil(np.log2(dt_s[long] / MAX_SERIES_DT_S)).astype(np.int64)
+    h = dt_s / 2.0**j
+    if compiled:
+        from estimate.discretise_jit import series
+
+        Phi, Qd = np.empty((c, k, k)), np.empty((c, k, k))
+        Q3 = np.ascontiguousarray(Q[None] if Q.ndim == 2 else Q, dtype=np.float64)
+        series(np.ascontiguousarray(F, dtype=np.float64), Q3, h.astype(np.float64), Phi, Qd)
+    else:
+        Phi, Qd = _series_numpy(F, Q, h[:, None, None])
     for level in range(int(j.max(initial=0))):
         sel = j > level
         P_, Q_ = Phi[sel], Qd[sel]

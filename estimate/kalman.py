@@ -77,7 +77,8 @@ class KalmanRun:
     ``x_pred``/``P_pred`` (n, k)/(n, k, k): before the update at each epoch (epoch 0: the prior);
     ``x_filt``/``P_filt``: after it; ``x_smooth``/``P_smooth``: RTS smoothed. ``gain`` (n, k, k):
     the smoother gains G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ (``G[n − 1]`` = 0) when the engine kept
-    them. A lean run (``filter_smooth(..., keep_filtered=False)``) keeps ``gain`` instead of
+    them (the compiled engine does; the NumPy loop does not). A lean run
+    (``filter_smooth(..., keep_filtered=False)``) keeps ``gain`` instead of
     ``P_pred`` and ``P_filt`` (both None): two (n, k, k) stacks fewer.
     ``innov`` (n, m): z − H x⁻, NaN where the component was missing; rejected components keep their
     innovation and are flagged in ``rejected`` (n, m) bool. ``innov_var`` (n, m): H P⁻ Hᵀ + R
@@ -194,8 +195,10 @@ def _filter_smooth_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRu
     kept_filt: np.ndarray | None = P_filt
     kept_pred: np.ndarray | None = P_pred
     if status == 0 and keep_filtered:
-        x_smooth, P_smooth = np.empty((n, k)), np.empty((n, k, k))
-        status, epoch = kalman_jit.rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth)
+        x_smooth, P_smooth, gain = np.empty((n, k)), np.empty((n, k, k)), np.empty((n, k, k))
+        status, epoch = kalman_jit.rts(
+            x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth, gain
+        )
     elif status == 0:
         del P_pred, kept_pred
         kept_pred = None
@@ -379,6 +382,30 @@ def smoothed_mean(
                 cross += U @ run.P_smooth[j] @ A3[j].T
     cov = (cov + cross + cross.T) / (n * n)
     return y_mean, 0.5 * (cov + cov.T)
+
+
+def propagate_covariance(
+    Phi: np.ndarray, Qd: np.ndarray, P0: np.ndarray, block: slice
+) -> np.ndarray:
+    """The covariance of a model run without any data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from
+    ``P0`` at epoch 0 (``Phi``/``Qd`` (n, k, k), index 0 ignored as in :class:`KalmanSetup`):
+    the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``kalman_jit.propagate``)."""
+    from estimate import kalman_jit
+
+    lo, hi, step = block.indices(P0.shape[0])
+    if step != 1 or hi <= lo:
+        raise EstimationError(f"propagate_covariance: block must be a contiguous slice, {block}")
+    out = np.empty((Phi.shape[0], hi - lo, hi - lo))
+    f64 = np.float64
+    kalman_jit.propagate(
+        np.ascontiguousarray(Phi, f64),
+        np.ascontiguousarray(Qd, f64),
+        np.ascontiguousarray(P0, f64),
+        lo,
+        hi,
+        out,
+    )
+    return out
 
 
 def log_likelihood(

@@ -235,15 +235,17 @@ def forward(
 
 @njit(cache=True, fastmath=False, nogil=True)
 def rts(
-    x_filt: Any, P_filt: Any, x_pred: Any, P_pred: Any, Phi: Any, xs: Any, Ps: Any
+    x_filt: Any, P_filt: Any, x_pred: Any, P_pred: Any, Phi: Any, xs: Any, Ps: Any, G: Any
 ) -> tuple[int, int]:  # pragma: no cover - compiled
-    """The RTS backward pass into ``xs``/``Ps`` (filled with the filtered values at the last
-    epoch by the caller); returns (status, epoch)."""
+    """The RTS backward pass into ``xs``/``Ps`` (the last epoch: the filtered values), the
+    smoother gains into ``G`` (n, k, k) (``G[n − 1]`` = 0; what ``smoothed_mean`` needs);
+    returns (status, epoch)."""
     n, k = x_filt.shape
     L = np.zeros((k, k))
     B = np.empty((k, k))
     xs[n - 1] = x_filt[n - 1]
     Ps[n - 1] = P_filt[n - 1]
+    G[n - 1] = 0.0
     for i in range(n - 2, -1, -1):
         Pp = P_pred[i + 1]
         if not _chol(Pp, L, k):
@@ -251,6 +253,7 @@ def rts(
         B[:, :] = Phi[i + 1] @ P_filt[i]
         _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
         C = B.T.copy()
+        G[i] = C
         xs[i] = x_filt[i] + C @ (xs[i + 1] - x_pred[i + 1])
         P = P_filt[i] + C @ (Ps[i + 1] - Pp) @ B
         _symmetrise(P)
@@ -293,6 +296,19 @@ def rts_lean(
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def propagate(Phi: Any, Qd: Any, P0: Any, lo: int, hi: int, out: Any) -> None:  # pragma: no cover
+    """Covariance propagation without data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from ``P0`` at
+    epoch 0 (Φ_0, Q_d,0 ignored), the block ``lo:hi`` of every P_i into ``out`` (n, b, b)."""
+    n = Phi.shape[0]
+    P = P0.copy()
+    out[0] = P[lo:hi, lo:hi]
+    for i in range(1, n):
+        F = Phi[i]
+        P = F @ P @ F.T + Qd[i]
+        out[i] = P[lo:hi, lo:hi]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
     """Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ of the smoothed states, (q, q): the cross-epoch terms
     of the covariance of a flight mean, with cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] (i < j).
@@ -308,4 +324,4 @@ def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
     return cross
 
 
-__all__ = ["FAILURES", "forward", "mean_cross", "rts", "rts_lean"]
+__all__ = ["FAILURES", "forward", "mean_cross", "propagate", "rts", "rts_lean"]

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.stats import norm
 
 from estimate.ins3d_model import BA, BG
-from estimate.kalman import KalmanSetup
+from estimate.kalman import KalmanSetup, propagate_covariance
 from estimate.options import SmootherOptions
 from estimate.result import Estimate
 from report.criteria import Criteria, Criterion
@@ -85,13 +85,7 @@ def prior_position_cov(
     p0 = np.diag(setup.P0).copy()
     p0[BG] = ins_class_si.get("gyro_drift", options.gyro_bias_sigma0_radps) ** 2
     p0[BA] = ins_class_si.get("accel_bias", options.accel_bias_sigma0_mps2) ** 2
-    P = np.diag(p0)
-    out = np.empty((setup.Phi.shape[0], 2, 2))
-    out[0] = P[0:2, 0:2]
-    for i in range(1, setup.Phi.shape[0]):
-        P = setup.Phi[i] @ P @ setup.Phi[i].T + setup.Qd[i]
-        out[i] = P[0:2, 0:2]
-    return out
+    return propagate_covariance(setup.Phi, setup.Qd, np.diag(p0), slice(0, 2))
 
 
 def _radial(

@@ -1,0 +1,81 @@
+"""Compiled kernel of the 3-D model's discretisation (numba): the third-order series of
+:func:`estimate.ins3d_model.discretise` epoch by epoch, skipping the zero entries of F.
+
+F of the 16-state model has ~50 non-zero entries of 256, so the batched dense products of the
+NumPy version (5 per epoch) spend most of their time multiplying zeros; here each product
+visits only the non-zero entries of its left factor. The same terms, summed in a different
+order: Φ and Q_d agree with the NumPy series to rounding (``tests/test_plan_speed.py``).
+Compiled once per machine (``cache=True``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _mul(A: Any, B: Any, out: Any) -> None:  # pragma: no cover - compiled
+    """out ← A B, visiting only the non-zero entries of A."""
+    k = A.shape[0]
+    out[:, :] = 0.0
+    for i in range(k):
+        for p in range(k):
+            a = A[i, p]
+            if a != 0.0:
+                for j in range(k):
+                    out[i, j] += a * B[p, j]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _mul_bt(A: Any, B: Any, out: Any) -> None:  # pragma: no cover - compiled
+    """out ← A Bᵀ, visiting only the non-zero entries of B."""
+    k = A.shape[0]
+    out[:, :] = 0.0
+    for j in range(k):
+        for p in range(k):
+            b = B[j, p]
+            if b != 0.0:
+                for i in range(k):
+                    out[i, j] += A[i, p] * b
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def series(F: Any, Q: Any, h: Any, Phi: Any, Qd: Any) -> None:  # pragma: no cover - compiled
+    """Φ = I + Fh + (Fh)²/2 + (Fh)³/6 and Q_d = Qh + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6
+    per epoch into ``Phi``/``Qd`` (c, k, k); ``F`` (c, k, k), ``Q`` (c, k, k) or (1, k, k) for
+    every epoch, ``h`` (c,) [s]. Q_d is not symmetrised here (the caller does)."""
+    c, k = F.shape[0], F.shape[1]
+    per_epoch = Q.shape[0] > 1
+    Fh = np.empty((k, k))
+    Qh = np.empty((k, k))
+    F2 = np.empty((k, k))
+    F3 = np.empty((k, k))
+    FQ = np.empty((k, k))
+    FQFt = np.empty((k, k))
+    F2Q = np.empty((k, k))
+    for e in range(c):
+        he = h[e]
+        qe = e if per_epoch else 0
+        for i in range(k):
+            for j in range(k):
+                Fh[i, j] = F[e, i, j] * he
+                Qh[i, j] = Q[qe, i, j] * he
+        _mul(Fh, Fh, F2)
+        _mul(Fh, F2, F3)  # F³ = F F² (sparse left factor)
+        _mul(Fh, Qh, FQ)
+        _mul_bt(FQ, Fh, FQFt)
+        _mul(Fh, FQ, F2Q)
+        for i in range(k):
+            for j in range(k):
+                Phi[e, i, j] = (1.0 if i == j else 0.0) + Fh[i, j] + F2[i, j] / 2.0 + F3[i, j] / 6.0
+                Qd[e, i, j] = (
+                    Qh[i, j]
+                    + (FQ[i, j] + FQ[j, i]) / 2.0
+                    + (F2Q[i, j] + F2Q[j, i] + 2 * FQFt[i, j]) / 6.0
+                )
+
+
+__all__ = ["series"]
