@@ -160,8 +160,14 @@ def compare(
     ins_class_si: Mapping[str, float],
     probability: float,
     eval_rate_hz: float = 1.0,
+    *,
+    with_plan: str | None = None,
 ) -> list[Outcome]:
-    """The plan's standard alternatives, evaluated."""
+    """The plan's standard alternatives, evaluated; ``with_plan``: also the plan itself first,
+    under that name (``navcert plan --from-log``: the straight leg equivalent to the log)."""
+    patterns = alternatives(plan)
+    if with_plan is not None:
+        patterns.insert(0, (with_plan, plan.name, plan))
     return [
         Outcome(
             n,
@@ -169,7 +175,7 @@ def compare(
             duration_s(p),
             _evaluate(p, options, criteria, ins_class_si, probability, eval_rate_hz),
         )
-        for n, d, p in alternatives(plan)
+        for n, d, p in patterns
     ]
 
 

@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from plan.advice import Outcome
 
 PLAN_OUTPUTS = ("plan.json", "plan.html")
+#: the alternatives' name of the straight leg equivalent to a log (``--from-log``)
+EQUIV = "straight_equivalent"
 
 
 @click.command(name="plan")
@@ -75,6 +77,7 @@ def plan(
     verdict will be decidable; compare standard alternatives and find the shortest addition."""
     from plan.advice import compare, shortest_addition
     from plan.format import load_plan
+    from plan.from_log import equivalent_plan
     from plan.output import PlanResult, plan_html, plan_json_bytes, summary_text
     from plan.predict import predict
     from plan.priors import run_priors
@@ -112,9 +115,24 @@ def plan(
         pri = run_priors(criteria, options)
         pair = pair_from_log(from_log, gnss, eval_rate_hz=None)
         pred = predict(pair, pri.options, criteria, pri.ins_class_si, probability)
-        dt = float((pair.t_gps_ns[-1] - pair.t_gps_ns[0]) / 1e9 / max(pair.t_gps_ns.size - 1, 1))
-        name, path, source, rate = from_log.name, str(from_log), "log", 1.0 / dt
-        notes.append("Trajectory, reference epochs and accuracies from the logs; no alternatives.")
+        eq, eq_notes = equivalent_plan(pair, from_log.name, str(from_log))
+        name, path, source, rate = from_log.name, str(from_log), "log", eq.reference.rate_hz
+        notes += [
+            "Trajectory, reference epochs and stated accuracies from the logs. The prediction is "
+            "for a free INS of the class flying this trajectory: the recorded INS solution's "
+            "own kind (free, corrected or GNSS-fused) is not judged here.",
+            *eq_notes,
+        ]
+        if not no_advice:
+            alternatives = tuple(
+                compare(eq, pri.options, criteria, pri.ins_class_si, probability, with_plan=EQUIV)
+            )
+            notes.append(
+                f"Alternatives of the same duration ({EQUIV}: {eq.name}, and the standard "
+                "patterns built from it) are simulated from the log's start at its median "
+                "ground speed and reference accuracy, evaluated at 1 Hz (slightly conservative "
+                "σ); no addition is searched after a recorded trajectory."
+            )
     cfg = {
         "path": criteria.path,
         "sha256": criteria.sha256,
