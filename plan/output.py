@@ -8,6 +8,9 @@ sha256, confidence, k, ``probability``: the probability a verdict must be decide
 ``unit``, ``decidable_probability``, ``decidable``, ``observability``, ``sigma_class``,
 ``reason``), ``estimates{name: {sigma, unit, observability}}`` (report.json's names and units),
 ``confounds[]`` (``a``, ``b``, ``correlation``, ``explanation``), ``correlations`` ("a~b" → ρ),
+``observability[]`` (report.json's table, ``estimate.observability``: ``estimate``,
+``observability``, ``weak``, ``confounds[]`` {``with``, ``correlation``, ``confounded``},
+``remedy``, ``patterns[]``),
 ``alternatives[]`` (``name``, ``description``, ``duration_s``, ``decidable[]``,
 ``not_decidable[]``, ``all_decidable``, ``criteria{name: {sigma, decidable_probability}}``),
 ``shortest_addition`` (the same plus ``added_duration_s``; null when none was found),
@@ -30,7 +33,9 @@ from matplotlib.figure import Figure
 
 from plan.advice import Outcome
 from plan.predict import Prediction, criterion_series
+from report.jsonout import observability_json
 from report.quantity import to_unit
+from report.sections import OBSERVABILITY_HEADER, observability_rows
 
 SCHEMA = "navcert.plan/1"
 MAX_POINTS = 1000
@@ -117,6 +122,7 @@ def plan_dict(r: PlanResult) -> dict[str, Any]:
             for c in p.confounds
         ],
         "correlations": {k: _num(v) for k, v in p.correlations.items()},
+        "observability": [observability_json(o) for o in p.observability],
         "alternatives": [_outcome(o) for o in r.alternatives],
         "shortest_addition": addition,
         "all_decidable": p.all_decidable,
@@ -200,7 +206,20 @@ def plan_html(r: PlanResult) -> str:
         track_png=_track_figure(r.prediction),
         rows=rows,
         addition_text=addition_text(r),
+        observability_header=OBSERVABILITY_HEADER,
+        observability_rows=observability_rows(r.prediction.observability, _predicted(r)),
     )
+
+
+def _predicted(r: PlanResult) -> dict[str, str]:
+    """Estimate name → its verdicts as predicted ("decidable (P = 0.97)" …)."""
+    out: dict[str, list[str]] = {}
+    for c in r.prediction.criteria:
+        word = "decidable" if c.decidable else "not decidable"
+        out.setdefault(c.criterion, []).append(
+            f"{word} (P = {_num_text(c.decidable_probability, 2)})"
+        )
+    return {k: ", ".join(v) for k, v in out.items()}
 
 
 def summary_line(r: PlanResult) -> str:

@@ -30,6 +30,7 @@ from estimate.ins3d_dynamics import fixed_channel
 from estimate.ins3d_model import ATT, BA, BG, HEADING
 from estimate.ins3d_report import pack_estimate
 from estimate.kalman import KalmanSetup, filter_smooth
+from estimate.observability import ObservabilityRow, observability_table
 from estimate.options import SmootherOptions
 from estimate.result import Estimate
 from plan.decide import CriterionPrediction, predict_criteria
@@ -77,6 +78,8 @@ class Prediction:
     sigma_t: Mapping[str, np.ndarray]
     track_ne_m: np.ndarray
     estimate: Estimate
+    #: per estimate: observability, main confounds, what would separate it (as the report's)
+    observability: tuple[ObservabilityRow, ...] = ()
 
     @property
     def all_decidable(self) -> bool:
@@ -162,6 +165,7 @@ def predict(
         sigma_t=sigma_t,
         track_ne_m=np.stack([north, east], -1),
         estimate=est,
+        observability=observability_table(est),
     )
 
 

@@ -16,6 +16,7 @@ from datetime import UTC, datetime
 import numpy as np
 
 from align.pair import AlignedPair, ClockRelation, Gap
+from estimate.observability import ObservabilityRow, observability_table
 from estimate.result import (
     Confound,
     Consistency,
@@ -122,6 +123,9 @@ class Report:
     vertical: VerticalModel | None = None
     #: why the overall result is what it is (one sentence)
     overall_reason: str = ""
+    #: per estimate: observability, main confounds, what would have separated it
+    #: (``estimate.observability``, the table ``navcert plan`` predicts)
+    observability: tuple[ObservabilityRow, ...] = ()
 
 
 def shown(e: SourceEstimate) -> ShownEstimate:
@@ -339,6 +343,7 @@ def build_report(
         fit_source=fit_source,
         vertical=headline.vertical,
         overall_reason=_overall_reason(verdicts, headline.solution, warnings),
+        observability=observability_table(headline),
     )
 
 

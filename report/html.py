@@ -16,7 +16,13 @@ import jinja2
 from ingest.units import RAD_TO_ARCSEC
 from report.build import Report
 from report.plots import Plot
-from report.sections import fit_rows, solution_rows, vertical_rows
+from report.sections import (
+    OBSERVABILITY_HEADER,
+    fit_rows,
+    observability_rows,
+    solution_rows,
+    vertical_rows,
+)
 
 TEMPLATE = "report.html.j2"
 
@@ -65,4 +71,14 @@ def render_html(r: Report, plots: Sequence[Plot]) -> str:
         solution_rows=solution_rows(r.solution),
         fit_rows=fit_rows(r.fit, r.fit_source) if r.fit is not None else [],
         vertical_rows=vertical_rows(r.vertical),
+        observability_header=OBSERVABILITY_HEADER,
+        observability_rows=observability_rows(r.observability, verdict_results(r)),
     )
+
+
+def verdict_results(r: Report) -> dict[str, str]:
+    """Estimate name → the results of the verdicts on it ("inconclusive", "pass, fail" …)."""
+    out: dict[str, list[str]] = {}
+    for v in r.verdicts:
+        out.setdefault(v.criterion, []).append(v.result)
+    return {k: ", ".join(v) for k, v in out.items()}

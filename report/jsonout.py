@@ -13,6 +13,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from estimate.observability import ObservabilityRow
 from estimate.result import ModelFit, SolutionJudgement, VerticalModel
 from ingest.units import RAD_TO_ARCSEC
 from report.build import Report, ShownEstimate
@@ -76,6 +77,24 @@ def _contribution(c: Contribution) -> dict[str, Any]:
         "rank_predicted": c.rank_predicted,
         "rank_observed": c.rank_observed,
     }
+
+
+def observability_json(o: ObservabilityRow) -> dict[str, Any]:
+    """One ``observability[]`` row of report.json (and plan.json), non-finite numbers null."""
+    row: dict[str, Any] = _clean(
+        {
+            "estimate": o.estimate,
+            "observability": o.observability,
+            "weak": o.weak,
+            "confounds": [
+                {"with": p.name, "correlation": p.correlation, "confounded": p.confounded}
+                for p in o.partners
+            ],
+            "remedy": o.remedy,
+            "patterns": list(o.patterns),
+        }
+    )
+    return row
 
 
 def _solution(s: SolutionJudgement | None) -> dict[str, Any] | None:
@@ -215,6 +234,7 @@ def report_dict(r: Report) -> dict[str, Any]:
             for c in r.confounds
         ],
         "residual_rms": dict(r.residual_rms),
+        "observability": [observability_json(o) for o in r.observability],
         "verdicts": [
             {
                 "criterion": v.criterion,

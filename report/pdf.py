@@ -29,9 +29,16 @@ from reportlab.platypus import (
 
 from ingest.units import RAD_TO_ARCSEC
 from report.build import Report
-from report.html import num
+from report.html import num, verdict_results
 from report.plots import Plot
-from report.sections import Rows, fit_rows, solution_rows, vertical_rows
+from report.sections import (
+    OBSERVABILITY_HEADER,
+    Rows,
+    fit_rows,
+    observability_rows,
+    solution_rows,
+    vertical_rows,
+)
 
 RESULT_COLOURS = {
     "pass": "#2e7d32",
@@ -213,6 +220,16 @@ def render_pdf(r: Report, plots: Sequence[Plot]) -> bytes:
                 small,
             )
         )
+    if r.observability:
+        story += [
+            Paragraph("Observability: why a verdict is inconclusive", ss["Heading3"]),
+            _table(
+                [list(OBSERVABILITY_HEADER)]
+                + [list(x) for x in observability_rows(r.observability, verdict_results(r))],
+                small,
+                widths=[2.6 * cm, 2.0 * cm, 2.2 * cm, 4.2 * cm, 6.0 * cm],
+            ),
+        ]
     story += [PageBreak(), Paragraph("Figures", h2)]
     for p in plots:
         img = Image(io.BytesIO(p.png))

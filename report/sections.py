@@ -1,5 +1,7 @@
 """The trust evidence a report shows before its verdicts: INS solution kind, model fit, vertical
-channel model. One place computes the rows, so the HTML and the PDF show the same numbers.
+channel model; and the observability table (``estimate.observability``: why a verdict is
+inconclusive and what would have decided it). One place computes the rows, so the HTML and the
+PDF show the same numbers.
 
 :func:`fit_of` is the :class:`~estimate.result.ModelFit` the verdicts use: the estimator's
 when it computed one, else one derived from the mean NIS (variance factor = mean NIS / dof,
@@ -12,8 +14,9 @@ by any small unmodelled effect).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
+from estimate.observability import ObservabilityRow, confounds_text
 from estimate.result import Estimate, ModelFit, SolutionJudgement, VerticalModel
 
 #: variance-factor tolerance of the fallback fit (as estimate.options' fit default, 1.5)
@@ -137,3 +140,29 @@ def vertical_rows(v: VerticalModel | None) -> Rows:
     if v.description:
         rows.append(("description", v.description))
     return rows
+
+
+OBSERVABILITY_HEADER = (
+    "estimate",
+    "verdict",
+    "observability (σ post/prior)",
+    "main confounds (ρ at the end)",
+    "what would have separated it",
+)
+
+
+def observability_rows(
+    rows: Sequence[ObservabilityRow], results: Mapping[str, str]
+) -> list[tuple[str, str, str, str, str]]:
+    """The observability table's rows for the HTML and the PDF; ``results``: estimate name →
+    its verdicts' results ("inconclusive", "pass" …; "" when not judged)."""
+    out = []
+    for r in rows:
+        obs = "—" if not math.isfinite(r.observability) else f"{r.observability:.3g}"
+        if r.weak:
+            obs += " (weak)"
+        remedy = r.remedy
+        if r.patterns:
+            remedy += f" [navcert plan: {', '.join(r.patterns)}]"
+        out.append((r.estimate, results.get(r.estimate, ""), obs, confounds_text(r), remedy))
+    return out
