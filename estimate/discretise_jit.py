@@ -43,10 +43,13 @@ def _mul_bt(A: Any, B: Any, out: Any) -> None:  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def series(F: Any, Q: Any, h: Any, Phi: Any, Qd: Any) -> None:  # pragma: no cover - compiled
+def series(
+    F: Any, Q: Any, h: Any, Phi: Any, Qd: Any, symmetrise: bool
+) -> None:  # pragma: no cover - compiled
     """Φ = I + Fh + (Fh)²/2 + (Fh)³/6 and Q_d = Qh + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6
     per epoch into ``Phi``/``Qd`` (c, k, k); ``F`` (c, k, k), ``Q`` (c, k, k) or (1, k, k) for
-    every epoch, ``h`` (c,) [s]. Q_d is not symmetrised here (the caller does)."""
+    every epoch, ``h`` (c,) [s]. ``symmetrise``: Q_d ← (Q_d + Q_dᵀ)/2 here (the caller's
+    0.5 (Q_d + Q_dᵀ), the same operations), else the caller does after composing."""
     c, k = F.shape[0], F.shape[1]
     per_epoch = Q.shape[0] > 1
     Fh = np.empty((k, k))
@@ -76,6 +79,12 @@ def series(F: Any, Q: Any, h: Any, Phi: Any, Qd: Any) -> None:  # pragma: no cov
                     + (FQ[i, j] + FQ[j, i]) / 2.0
                     + (F2Q[i, j] + F2Q[j, i] + 2 * FQFt[i, j]) / 6.0
                 )
+        if symmetrise:
+            for i in range(k):
+                for j in range(i + 1, k):
+                    v = 0.5 * (Qd[e, i, j] + Qd[e, j, i])
+                    Qd[e, i, j] = v
+                    Qd[e, j, i] = v
 
 
 __all__ = ["series"]

@@ -145,5 +145,12 @@ def transitions(
         on = iv.loop_on[c0:c1] if vertical.aid_psd_m2_s > 0.0 else None
         F = add_vertical(base_system_matrices(iv, c0, c1), vertical, on)
         Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
-        Phi[c0:c1], Qd[c0:c1] = discretise(F, Qc, iv.dt_s[c0:c1])
+        dst = (Phi[c0:c1], Qd[c0:c1])
+        got = discretise(F, Qc, iv.dt_s[c0:c1], out=dst if _contiguous(*dst) else None)
+        if got[0] is not dst[0]:
+            Phi[c0:c1], Qd[c0:c1] = got
     return Phi, Qd
+
+
+def _contiguous(*arrays: np.ndarray) -> bool:
+    return all(a.flags.c_contiguous and a.dtype == np.float64 for a in arrays)

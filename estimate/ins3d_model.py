@@ -354,10 +354,16 @@ def _series_numpy(F: np.ndarray, Q: np.ndarray, h: np.ndarray) -> tuple[np.ndarr
 
 
 def discretise(
-    F: np.ndarray, Q: np.ndarray, dt_s: np.ndarray, *, compiled: bool = True
+    F: np.ndarray,
+    Q: np.ndarray,
+    dt_s: np.ndarray,
+    *,
+    compiled: bool = True,
+    out: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Φ and Q_d (c, k, k) for constant F over intervals dt_s (c,) [s]; ``Q`` (k, k) or
-    (c, k, k) [continuous spectral density].
+    (c, k, k) [continuous spectral density]; ``out``: two C-contiguous (c, k, k) arrays the
+    compiled series may fill in place (returned then; otherwise new arrays are).
 
     Third-order series Φ = I + F h + F²h²/2 + F³h³/6 and
     Q_d = Q h + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6 on h = dt / 2^j ≤ MAX_SERIES_DT_S,
@@ -371,15 +377,22 @@ def discretise(
     long = dt_s > MAX_SERIES_DT_S
     j[long] = np.ceil(np.log2(dt_s[long] / MAX_SERIES_DT_S)).astype(np.int64)
     h = dt_s / 2.0**j
+    levels = int(j.max(initial=0))
     if compiled:
         from estimate.discretise_jit import series
 
-        Phi, Qd = np.empty((c, k, k)), np.empty((c, k, k))
+        if out is not None and levels == 0:
+            Phi, Qd = out  # filled in place, symmetrised by the kernel
+        else:
+            Phi, Qd = np.empty((c, k, k)), np.empty((c, k, k))
         Q3 = np.ascontiguousarray(Q[None] if Q.ndim == 2 else Q, dtype=np.float64)
-        series(np.ascontiguousarray(F, dtype=np.float64), Q3, h.astype(np.float64), Phi, Qd)
+        F64 = np.ascontiguousarray(F, dtype=np.float64)
+        series(F64, Q3, h.astype(np.float64), Phi, Qd, levels == 0)
+        if levels == 0:
+            return Phi, Qd
     else:
         Phi, Qd = _series_numpy(F, Q, h[:, None, None])
-    for level in range(int(j.max(initial=0))):
+    for level in range(levels):
         sel = j > level
         P_, Q_ = Phi[sel], Qd[sel]
         Qd[sel] = P_ @ Q_ @ np.swapaxes(P_, 1, 2) + Q_

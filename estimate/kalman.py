@@ -31,6 +31,7 @@ measures all three in one run.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -99,6 +100,9 @@ class KalmanRun:
     dof: np.ndarray
     rejected: np.ndarray
     gain: np.ndarray | None = None
+    #: the filtered covariance's block ``filtered_block`` (n, b, b), kept by a lean run asked
+    #: for it (``filter_smooth(..., filtered_block=slice(a, b))``); None otherwise
+    P_filt_block: np.ndarray | None = None
 
     @property
     def n_rejected(self) -> int:
@@ -154,7 +158,11 @@ ENGINES = ("compiled", "numpy")
 
 
 def filter_smooth(
-    setup: KalmanSetup, engine: str = "compiled", *, keep_filtered: bool = True
+    setup: KalmanSetup,
+    engine: str = "compiled",
+    *,
+    keep_filtered: bool = True,
+    filtered_block: slice | None = None,
 ) -> KalmanRun:
     """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc.
 
@@ -162,15 +170,23 @@ def filter_smooth(
     NumPy/LAPACK loop below); the two agree to rounding. ``keep_filtered=False`` (compiled
     engine): a lean run, the filtered covariances smoothed in place and the predicted ones not
     kept, the smoother gains kept instead (what :func:`smoothed_mean` needs): the same numbers
-    with two (n, k, k) stacks fewer."""
+    with two (n, k, k) stacks fewer. ``filtered_block``: also keep that block of the filtered
+    covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known at t from a lean run."""
     if engine == "compiled":
-        return _filter_smooth_compiled(setup, keep_filtered)
+        return _filter_smooth_compiled(setup, keep_filtered, filtered_block)
     if engine != "numpy":
         raise EstimationError(f"unknown Kalman engine {engine!r}; choose one of {ENGINES}")
-    return _filter_smooth_numpy(setup)
+    run = _filter_smooth_numpy(setup)
+    if filtered_block is not None:
+        assert run.P_filt is not None  # the NumPy loop keeps every stack
+        blk = run.P_filt[:, filtered_block, filtered_block].copy()
+        run = dataclasses.replace(run, P_filt_block=blk)
+    return run
 
 
-def _filter_smooth_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRun:
+def _filter_smooth_compiled(
+    setup: KalmanSetup, keep_filtered: bool, filtered_block: slice | None
+) -> KalmanRun:
     from estimate import kalman_jit
 
     n, k, m = _check_setup(setup)
@@ -192,6 +208,9 @@ def _filter_smooth_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRu
         x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
     )  # fmt: skip
     gain: np.ndarray | None = None
+    block: np.ndarray | None = None
+    if status == 0 and filtered_block is not None:
+        block = P_filt[:, filtered_block, filtered_block].copy()
     kept_filt: np.ndarray | None = P_filt
     kept_pred: np.ndarray | None = P_pred
     if status == 0 and keep_filtered:
@@ -221,6 +240,7 @@ def _filter_smooth_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRu
         dof=dof,
         rejected=rejected,
         gain=gain,
+        P_filt_block=block,
     )
 
 

@@ -86,6 +86,10 @@ class Prediction:
         return all(c.decidable for c in self.criteria)
 
 
+#: the states whose filtered covariance σ(t) needs: attitude (tilt, heading) to the biases
+FILTERED = slice(ATT.start, BA.stop)
+
+
 @dataclass(frozen=True)
 class CovarianceRun:
     """The estimator's run without data: the packed Estimate, the forward σ(t) of the named
@@ -101,17 +105,20 @@ def covariance_run(pair: AlignedPair, options: SmootherOptions) -> CovarianceRun
     """Run ``estimate``'s 3-D model over ``pair`` (zero differences) and pack it."""
     inp = prepare_inputs(pair, options, with_clock=False)
     setup = build_setup(inp, options, fixed_channel(options, inp))
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=True)
+    # a lean run (no predicted-covariance stack) that keeps the filtered attitude/bias block
+    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, filtered_block=FILTERED)
     est = pack_estimate(inp, setup, run, options)
-    P = run.P_filt  # σ(t) as known at t: the forward filter's covariance
-    assert P is not None  # kept (keep_filtered=True)
+    P = run.P_filt_block  # σ(t) as known at t: the forward filter's covariance
+    assert P is not None  # kept (filtered_block)
     C = inp.C_nb
+    o = FILTERED.start
     sig: dict[str, np.ndarray] = {
-        "tilt_n": np.sqrt(P[:, ATT.start, ATT.start]),
-        "tilt_e": np.sqrt(P[:, ATT.start + 1, ATT.start + 1]),
-        "heading": np.sqrt(P[:, HEADING, HEADING]),
+        "tilt_n": np.sqrt(P[:, ATT.start - o, ATT.start - o]),
+        "tilt_e": np.sqrt(P[:, ATT.start + 1 - o, ATT.start + 1 - o]),
+        "heading": np.sqrt(P[:, HEADING - o, HEADING - o]),
     }
-    for blk, pre in ((BG, "gyro"), (BA, "accel")):
+    for full, pre in ((BG, "gyro"), (BA, "accel")):
+        blk = slice(full.start - o, full.stop - o)
         cov = C @ P[:, blk, blk] @ np.swapaxes(C, 1, 2)
         names = (
             ("gyro_drift_n", "gyro_drift_e") if pre == "gyro" else ("accel_bias_n", "accel_bias_e")
