@@ -104,3 +104,16 @@ def test_predicted_sigma_same_with_kept_gains_as_numpy_engine() -> None:
         assert a.decidable_probability == pytest.approx(b.decidable_probability, abs=1e-9)
     for key, s in ref.sigma_t.items():
         np.testing.assert_allclose(fast.sigma_t[key], s, rtol=1e-9, err_msg=key)
+
+
+def test_lean_run_keeps_the_filtered_block_and_the_same_smoothed_covariance() -> None:
+    from estimate.kalman import filter_smooth
+
+    setup = _setup()
+    full = filter_smooth(setup, keep_filtered=True)
+    lean = filter_smooth(setup, keep_filtered=False, filtered_block=slice(6, 15))
+    assert full.P_filt is not None and lean.P_filt is None and lean.P_filt_block is not None
+    np.testing.assert_array_equal(lean.P_filt_block, full.P_filt[:, 6:15, 6:15])
+    np.testing.assert_allclose(lean.P_smooth, full.P_smooth, rtol=1e-9, atol=1e-30)
+    assert full.gain is not None and lean.gain is not None
+    np.testing.assert_allclose(lean.gain, full.gain, rtol=1e-9, atol=1e-15)
