@@ -11,9 +11,11 @@ sha256, confidence, k, ``probability``: the probability a verdict must be decide
 ``observability[]`` (report.json's table, ``estimate.observability``: ``estimate``,
 ``observability``, ``weak``, ``confounds[]`` {``with``, ``correlation``, ``confounded``},
 ``remedy``, ``patterns[]``),
-``alternatives[]`` (``name``, ``description``, ``duration_s``, ``decidable[]``,
+``alternatives[]`` (from a log: ``straight_equivalent``, the straight leg equivalent to it,
+first; ``plan.from_log``) (``name``, ``description``, ``duration_s``, ``decidable[]``,
 ``not_decidable[]``, ``all_decidable``, ``criteria{name: {sigma, decidable_probability}}``),
-``shortest_addition`` (the same plus ``added_duration_s``; null when none was found),
+``shortest_addition`` (the same plus ``added_duration_s``; null when none was found or the
+source is a log),
 ``all_decidable``, ``notes[]``. Numbers that are not finite are ``null``.
 """
 
@@ -194,7 +196,11 @@ def addition_text(r: PlanResult) -> str:
 
 def plan_html(r: PlanResult) -> str:
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
-    own = Outcome("this plan", "as planned", r.prediction.duration_s, r.prediction)
+    own = (
+        Outcome("this plan", "as planned", r.prediction.duration_s, r.prediction)
+        if r.source == "plan"
+        else Outcome("this flight", "as recorded", r.prediction.duration_s, r.prediction)
+    )
     rows: Sequence[Outcome] = [own, *r.alternatives, *([r.addition] if r.addition else [])]
     text = (Path(__file__).parent / TEMPLATE).read_text(encoding="utf-8")
     return env.from_string(text).render(
