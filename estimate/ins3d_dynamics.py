@@ -125,12 +125,19 @@ def base_system_matrices(iv: Intervals, lo: int = 0, hi: int | None = None) -> n
 
 
 def transitions(
-    iv: Intervals, options: SmootherOptions, vertical: VerticalChannel
+    iv: Intervals,
+    options: SmootherOptions,
+    vertical: VerticalChannel,
+    out: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Φ and Q_d (c, 16, 16) over the intervals, with the vertical channel ``vertical``."""
+    """Φ and Q_d (c, 16, 16) over the intervals, with the vertical channel ``vertical``;
+    ``out``: two (c, 16, 16) arrays (or views) to fill instead of new ones."""
     c = iv.dt_s.size
-    Phi = np.empty((c, N_STATES, N_STATES))
-    Qd = np.empty((c, N_STATES, N_STATES))
+    if out is None:
+        Phi = np.empty((c, N_STATES, N_STATES))
+        Qd = np.empty((c, N_STATES, N_STATES))
+    else:
+        Phi, Qd = out
     Q = noise(options)
     Qv = vertical_noise_density(vertical)
     for c0 in range(0, c, CHUNK):
@@ -138,5 +145,12 @@ def transitions(
         on = iv.loop_on[c0:c1] if vertical.aid_psd_m2_s > 0.0 else None
         F = add_vertical(base_system_matrices(iv, c0, c1), vertical, on)
         Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
-        Phi[c0:c1], Qd[c0:c1] = discretise(F, Qc, iv.dt_s[c0:c1])
+        dst = (Phi[c0:c1], Qd[c0:c1])
+        got = discretise(F, Qc, iv.dt_s[c0:c1], out=dst if _contiguous(*dst) else None)
+        if got[0] is not dst[0]:
+            Phi[c0:c1], Qd[c0:c1] = got
     return Phi, Qd
+
+
+def _contiguous(*arrays: np.ndarray) -> bool:
+    return all(a.flags.c_contiguous and a.dtype == np.float64 for a in arrays)

@@ -31,6 +31,7 @@ measures all three in one run.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -77,7 +78,8 @@ class KalmanRun:
     ``x_pred``/``P_pred`` (n, k)/(n, k, k): before the update at each epoch (epoch 0: the prior);
     ``x_filt``/``P_filt``: after it; ``x_smooth``/``P_smooth``: RTS smoothed. ``gain`` (n, k, k):
     the smoother gains G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ (``G[n − 1]`` = 0) when the engine kept
-    them. A lean run (``filter_smooth(..., keep_filtered=False)``) keeps ``gain`` instead of
+    them (the compiled engine does; the NumPy loop does not). A lean run
+    (``filter_smooth(..., keep_filtered=False)``) keeps ``gain`` instead of
     ``P_pred`` and ``P_filt`` (both None): two (n, k, k) stacks fewer.
     ``innov`` (n, m): z − H x⁻, NaN where the component was missing; rejected components keep their
     innovation and are flagged in ``rejected`` (n, m) bool. ``innov_var`` (n, m): H P⁻ Hᵀ + R
@@ -98,6 +100,9 @@ class KalmanRun:
     dof: np.ndarray
     rejected: np.ndarray
     gain: np.ndarray | None = None
+    #: the filtered covariance's block ``filtered_block`` (n, b, b), kept by a lean run asked
+    #: for it (``filter_smooth(..., filtered_block=slice(a, b))``); None otherwise
+    P_filt_block: np.ndarray | None = None
 
     @property
     def n_rejected(self) -> int:
@@ -153,7 +158,11 @@ ENGINES = ("compiled", "numpy")
 
 
 def filter_smooth(
-    setup: KalmanSetup, engine: str = "compiled", *, keep_filtered: bool = True
+    setup: KalmanSetup,
+    engine: str = "compiled",
+    *,
+    keep_filtered: bool = True,
+    filtered_block: slice | None = None,
 ) -> KalmanRun:
     """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc.
 
@@ -161,14 +170,20 @@ def filter_smooth(
     NumPy/LAPACK loop below); the two agree to rounding. ``keep_filtered=False`` (compiled
     engine): a lean run, the filtered covariances smoothed in place and the predicted ones not
     kept, the smoother gains kept instead (what :func:`smoothed_mean` needs): the same numbers
-    with two (n, k, k) stacks fewer."""
+    with two (n, k, k) stacks fewer. ``filtered_block``: also keep that block of the filtered
+    covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known at t from a lean run."""
     if engine == "compiled":
         from estimate.kalman_jit import run_compiled
 
-        return run_compiled(setup, keep_filtered)
+        return run_compiled(setup, keep_filtered, filtered_block)
     if engine != "numpy":
         raise EstimationError(f"unknown Kalman engine {engine!r}; choose one of {ENGINES}")
-    return _filter_smooth_numpy(setup)
+    run = _filter_smooth_numpy(setup)
+    if filtered_block is not None:
+        assert run.P_filt is not None  # the NumPy loop keeps every stack
+        blk = run.P_filt[:, filtered_block, filtered_block].copy()
+        run = dataclasses.replace(run, P_filt_block=blk)
+    return run
 
 
 def _filter_smooth_numpy(setup: KalmanSetup) -> KalmanRun:
@@ -329,6 +344,30 @@ def smoothed_mean(
                 cross += U @ run.P_smooth[j] @ A3[j].T
     cov = (cov + cross + cross.T) / (n * n)
     return y_mean, 0.5 * (cov + cov.T)
+
+
+def propagate_covariance(
+    Phi: np.ndarray, Qd: np.ndarray, P0: np.ndarray, block: slice
+) -> np.ndarray:
+    """The covariance of a model run without any data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from
+    ``P0`` at epoch 0 (``Phi``/``Qd`` (n, k, k), index 0 ignored as in :class:`KalmanSetup`):
+    the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``kalman_jit.propagate``)."""
+    from estimate import kalman_jit
+
+    lo, hi, step = block.indices(P0.shape[0])
+    if step != 1 or hi <= lo:
+        raise EstimationError(f"propagate_covariance: block must be a contiguous slice, {block}")
+    out = np.empty((Phi.shape[0], hi - lo, hi - lo))
+    f64 = np.float64
+    kalman_jit.propagate(
+        np.ascontiguousarray(Phi, f64),
+        np.ascontiguousarray(Qd, f64),
+        np.ascontiguousarray(P0, f64),
+        lo,
+        hi,
+        out,
+    )
+    return out
 
 
 def log_likelihood(

@@ -238,15 +238,17 @@ def forward(
 
 @njit(cache=True, fastmath=False, nogil=True)
 def rts(
-    x_filt: Any, P_filt: Any, x_pred: Any, P_pred: Any, Phi: Any, xs: Any, Ps: Any
+    x_filt: Any, P_filt: Any, x_pred: Any, P_pred: Any, Phi: Any, xs: Any, Ps: Any, G: Any
 ) -> tuple[int, int]:  # pragma: no cover - compiled
-    """The RTS backward pass into ``xs``/``Ps`` (filled with the filtered values at the last
-    epoch by the caller); returns (status, epoch)."""
+    """The RTS backward pass into ``xs``/``Ps`` (the last epoch: the filtered values), the
+    smoother gains into ``G`` (n, k, k) (``G[n − 1]`` = 0; what ``smoothed_mean`` needs);
+    returns (status, epoch)."""
     n, k = x_filt.shape
     L = np.zeros((k, k))
     B = np.empty((k, k))
     xs[n - 1] = x_filt[n - 1]
     Ps[n - 1] = P_filt[n - 1]
+    G[n - 1] = 0.0
     for i in range(n - 2, -1, -1):
         Pp = P_pred[i + 1]
         if not _chol(Pp, L, k):
@@ -254,6 +256,7 @@ def rts(
         B[:, :] = Phi[i + 1] @ P_filt[i]
         _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
         C = B.T.copy()
+        G[i] = C
         xs[i] = x_filt[i] + C @ (xs[i + 1] - x_pred[i + 1])
         P = P_filt[i] + C @ (Ps[i + 1] - Pp) @ B
         _symmetrise(P)
@@ -296,6 +299,19 @@ def rts_lean(
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def propagate(Phi: Any, Qd: Any, P0: Any, lo: int, hi: int, out: Any) -> None:  # pragma: no cover
+    """Covariance propagation without data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from ``P0`` at
+    epoch 0 (Φ_0, Q_d,0 ignored), the block ``lo:hi`` of every P_i into ``out`` (n, b, b)."""
+    n = Phi.shape[0]
+    P = P0.copy()
+    out[0] = P[lo:hi, lo:hi]
+    for i in range(1, n):
+        F = Phi[i]
+        P = F @ P @ F.T + Qd[i]
+        out[i] = P[lo:hi, lo:hi]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
     """Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ of the smoothed states, (q, q): the cross-epoch terms
     of the covariance of a flight mean, with cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] (i < j).
@@ -311,7 +327,9 @@ def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
     return cross
 
 
-def run_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRun:
+def run_compiled(
+    setup: KalmanSetup, keep_filtered: bool, filtered_block: slice | None = None
+) -> KalmanRun:
     """:func:`estimate.kalman.filter_smooth` with the compiled kernels (see there)."""
     n, k, m = _check_setup(setup)
     f64 = np.float64
@@ -332,11 +350,14 @@ def run_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRun:
         x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
     )  # fmt: skip
     gain: np.ndarray | None = None
+    block: np.ndarray | None = None
+    if status == 0 and filtered_block is not None:
+        block = P_filt[:, filtered_block, filtered_block].copy()
     kept_filt: np.ndarray | None = P_filt
     kept_pred: np.ndarray | None = P_pred
     if status == 0 and keep_filtered:
-        x_smooth, P_smooth = np.empty((n, k)), np.empty((n, k, k))
-        status, epoch = rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth)
+        x_smooth, P_smooth, gain = np.empty((n, k)), np.empty((n, k, k)), np.empty((n, k, k))
+        status, epoch = rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth, gain)
     elif status == 0:
         del P_pred, kept_pred
         kept_pred = None
@@ -359,6 +380,7 @@ def run_compiled(setup: KalmanSetup, keep_filtered: bool) -> KalmanRun:
         dof=dof,
         rejected=rejected,
         gain=gain,
+        P_filt_block=block,
     )
 
 
@@ -366,7 +388,8 @@ def warm_up() -> None:
     """Compile the engine's kernels (or load them from numba's cache) on a tiny model, so that a
     first real run does not pay the compilation (~10-40 s, once per machine and kernel
     version); ``setup.sh`` calls it."""
-    from estimate.kalman import filter_smooth, smoothed_mean
+    from estimate.ins3d_model import discretise
+    from estimate.kalman import filter_smooth, propagate_covariance, smoothed_mean
 
     rng = np.random.default_rng(0)
     n, k, m = 4, 2, 1
@@ -383,6 +406,11 @@ def warm_up() -> None:
     filter_smooth(setup)
     lean = filter_smooth(setup, keep_filtered=False)
     smoothed_mean(lean, setup.Phi, np.eye(k))
+    propagate_covariance(setup.Phi, setup.Qd, setup.P0, slice(0, k))
+    kk = 16  # the 3-D model's discretisation series (estimate.discretise_jit)
+    discretise(np.zeros((2, kk, kk)), np.eye(kk), np.array([0.1, 3.0]))
 
 
-__all__ = ["FAILURES", "forward", "mean_cross", "rts", "rts_lean", "run_compiled", "warm_up"]
+__all__ = [
+    "FAILURES", "forward", "mean_cross", "propagate", "rts", "rts_lean", "run_compiled", "warm_up"
+]  # fmt: skip

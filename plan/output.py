@@ -8,9 +8,14 @@ sha256, confidence, k, ``probability``: the probability a verdict must be decide
 ``unit``, ``decidable_probability``, ``decidable``, ``observability``, ``sigma_class``,
 ``reason``), ``estimates{name: {sigma, unit, observability}}`` (report.json's names and units),
 ``confounds[]`` (``a``, ``b``, ``correlation``, ``explanation``), ``correlations`` ("a~b" → ρ),
-``alternatives[]`` (``name``, ``description``, ``duration_s``, ``decidable[]``,
+``observability[]`` (report.json's table, ``estimate.observability``: ``estimate``,
+``observability``, ``weak``, ``confounds[]`` {``with``, ``correlation``, ``confounded``},
+``remedy``, ``patterns[]``),
+``alternatives[]`` (from a log: ``straight_equivalent``, the straight leg equivalent to it,
+first; ``plan.from_log``) (``name``, ``description``, ``duration_s``, ``decidable[]``,
 ``not_decidable[]``, ``all_decidable``, ``criteria{name: {sigma, decidable_probability}}``),
-``shortest_addition`` (the same plus ``added_duration_s``; null when none was found),
+``shortest_addition`` (the same plus ``added_duration_s``; null when none was found or the
+source is a log),
 ``all_decidable``, ``notes[]``. Numbers that are not finite are ``null``.
 """
 
@@ -30,7 +35,9 @@ from matplotlib.figure import Figure
 
 from plan.advice import Outcome
 from plan.predict import Prediction, criterion_series
+from report.jsonout import observability_json
 from report.quantity import to_unit
+from report.sections import OBSERVABILITY_HEADER, observability_rows
 
 SCHEMA = "navcert.plan/1"
 MAX_POINTS = 1000
@@ -117,6 +124,7 @@ def plan_dict(r: PlanResult) -> dict[str, Any]:
             for c in p.confounds
         ],
         "correlations": {k: _num(v) for k, v in p.correlations.items()},
+        "observability": [observability_json(o) for o in p.observability],
         "alternatives": [_outcome(o) for o in r.alternatives],
         "shortest_addition": addition,
         "all_decidable": p.all_decidable,
@@ -188,7 +196,11 @@ def addition_text(r: PlanResult) -> str:
 
 def plan_html(r: PlanResult) -> str:
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
-    own = Outcome("this plan", "as planned", r.prediction.duration_s, r.prediction)
+    own = (
+        Outcome("this plan", "as planned", r.prediction.duration_s, r.prediction)
+        if r.source == "plan"
+        else Outcome("this flight", "as recorded", r.prediction.duration_s, r.prediction)
+    )
     rows: Sequence[Outcome] = [own, *r.alternatives, *([r.addition] if r.addition else [])]
     text = (Path(__file__).parent / TEMPLATE).read_text(encoding="utf-8")
     return env.from_string(text).render(
@@ -200,7 +212,20 @@ def plan_html(r: PlanResult) -> str:
         track_png=_track_figure(r.prediction),
         rows=rows,
         addition_text=addition_text(r),
+        observability_header=OBSERVABILITY_HEADER,
+        observability_rows=observability_rows(r.prediction.observability, _predicted(r)),
     )
+
+
+def _predicted(r: PlanResult) -> dict[str, str]:
+    """Estimate name → its verdicts as predicted ("decidable (P = 0.97)" …)."""
+    out: dict[str, list[str]] = {}
+    for c in r.prediction.criteria:
+        word = "decidable" if c.decidable else "not decidable"
+        out.setdefault(c.criterion, []).append(
+            f"{word} (P = {_num_text(c.decidable_probability, 2)})"
+        )
+    return {k: ", ".join(v) for k, v in out.items()}
 
 
 def summary_line(r: PlanResult) -> str:

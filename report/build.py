@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from align.pair import AlignedPair, ClockRelation, Gap
+from estimate.observability import ObservabilityRow, observability_table
 from estimate.result import (
     Confound,
     Consistency,
@@ -128,6 +129,9 @@ class Report:
     #: criteria file's bytes stand for it)
     run_config: Mapping[str, Any] = field(default_factory=dict)
     config_sha256: str = ""
+    #: per estimate: observability, main confounds, what would have separated it
+    #: (``estimate.observability``, the table ``navcert plan`` predicts)
+    observability: tuple[ObservabilityRow, ...] = ()
 
 
 def shown(e: SourceEstimate) -> ShownEstimate:
@@ -352,6 +356,7 @@ def build_report(
         overall_reason=_overall_reason(verdicts, headline.solution, warnings),
         run_config=dict(run_config or {}),
         config_sha256=config_sha256,
+        observability=observability_table(headline),
     )
 
 

@@ -145,5 +145,8 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
     from estimate import kalman_jit
 
     kalman_jit.warm_up()
-    for kernel in (kalman_jit.forward, kalman_jit.rts, kalman_jit.rts_lean, kalman_jit.mean_cross):
+    from estimate import discretise_jit
+
+    kernels = (kalman_jit.forward, kalman_jit.rts, kalman_jit.rts_lean, kalman_jit.mean_cross)
+    for kernel in (*kernels, kalman_jit.propagate, discretise_jit.series):
         assert kernel.signatures, kernel
