@@ -19,7 +19,7 @@ import numpy as np
 from align.pair import AlignWarning, AlignWarningKind
 from align.timesys import GPS_EPOCH_UNIX_S, gps_ns_from_utc_ns
 from ingest import ClockKind, ClockLink, Stream
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 
 #: clocks that carry an absolute date (convertible to GPS without a link)
 ABSOLUTE = (ClockKind.GPS, ClockKind.UTC, ClockKind.ROS, ClockKind.RECORDER)

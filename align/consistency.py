@@ -21,7 +21,7 @@ from align.errors import AlignmentError
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.relation import AMBIGUOUS_RATIO, Timing, match_relation
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 
 if TYPE_CHECKING:
     from align.options import AlignOptions

@@ -40,7 +40,7 @@ from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
-from align.resample import C_from_quat, bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
+from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
 from align.streams import (
     FSP_COLS,
     RATE_COLS,
@@ -53,7 +53,8 @@ from align.streams import (
 from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
 from ingest import ClockKind, FlightLog, WarningKind
 from ingest.flightlog import T_GPS_NS
-from ingest.units import NS_PER_S
+from navbase import rotation
+from navbase.units import NS_PER_S
 
 #: fewer usable reference epochs than this in the overlap is an error
 MIN_EPOCHS = 10
@@ -187,7 +188,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     if q is not None:
         good = np.isfinite(q).all(axis=1)
         C_all = np.full((len(ins), 3, 3), np.nan)
-        C_all[good] = C_from_quat(q[good])
+        C_all[good] = rotation.to_dcm(q[good])
     if np.any(lever != 0):
         if C_all is None:
             raise AlignmentError(

@@ -13,7 +13,6 @@ are written under a temporary name and renamed into place.
 from __future__ import annotations
 
 import json
-import uuid
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +21,8 @@ import pandas as pd
 
 from align.pair import AlignedPair
 from align.timesys import iso_utc_from_gps_ns
-from ingest.units import NS_PER_S, RAD_TO_DEG
+from navbase.files import atomic_write
+from navbase.units import NS_PER_S, RAD_TO_DEG
 
 AXES = ("n", "e", "d")
 
@@ -122,21 +122,11 @@ def summary(pair: AlignedPair) -> dict[str, Any]:
     }
 
 
-def _atomic(path: Path, write: Any) -> None:
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        write(tmp)
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def export_parquet(pair: AlignedPair, path: Path | str) -> Path:
     """Write the per-epoch differences (:func:`to_frame`) to a Parquet file; returns its path."""
     path = Path(path)
     frame = to_frame(pair)
-    _atomic(path, lambda p: frame.to_parquet(p, index=False))
+    atomic_write(path, lambda p: frame.to_parquet(p, index=False))
     return path
 
 
@@ -147,5 +137,5 @@ def write_alignment(pair: AlignedPair, out_dir: Path | str) -> tuple[Path, Path]
     pq = export_parquet(pair, out / "differences.parquet")
     js = out / "alignment.json"
     text = json.dumps(summary(pair), indent=2, allow_nan=False)
-    _atomic(js, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+    atomic_write(js, lambda p: p.write_text(text + "\n", encoding="utf-8"))
     return pq, js

@@ -1,5 +1,7 @@
 """WGS-84 geodesy, vectorised: geodetic ↔ ECEF, NED rotations, local NED differences, lever arm.
 
+The radii of curvature are :mod:`navbase.earth`'s (re-exported here).
+
 Shapes: ``llh`` is (n, 3) = latitude [rad], longitude [rad], ellipsoidal height [m];
 ``xyz_e_m`` is (n, 3) ECEF [m]; ``C_en`` is (n, 3, 3) and rotates NED vectors into ECEF
 (``v_e = C_en @ v_n``). Differences are formed in ECEF and rotated into the NED frame at the
@@ -10,24 +12,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from ingest.units import WGS84_A_M, WGS84_E2
+from navbase.earth import WGS84_B_M, meridian_radius_m, prime_vertical_radius_m
+from navbase.units import WGS84_A_M, WGS84_E2
 
-#: semi-minor axis [m]
-WGS84_B_M = WGS84_A_M * np.sqrt(1.0 - WGS84_E2)
-
-
-def prime_vertical_radius_m(lat_rad: np.ndarray) -> np.ndarray:
-    """N(φ) = a / sqrt(1 − e² sin²φ) [m], same shape as ``lat_rad``."""
-    s = np.sin(lat_rad)
-    out: np.ndarray = WGS84_A_M / np.sqrt(1.0 - WGS84_E2 * s * s)
-    return out
-
-
-def meridian_radius_m(lat_rad: np.ndarray) -> np.ndarray:
-    """M(φ) = a (1 − e²) / (1 − e² sin²φ)^1.5 [m], same shape as ``lat_rad``."""
-    s = np.sin(lat_rad)
-    out: np.ndarray = WGS84_A_M * (1.0 - WGS84_E2) / (1.0 - WGS84_E2 * s * s) ** 1.5
-    return out
+__all__ = [
+    "WGS84_B_M",
+    "C_en_from_latlon",
+    "ecef_from_llh",
+    "ecef_from_ned_vec",
+    "lever_arm_offsets",
+    "llh_from_ecef",
+    "meridian_radius_m",
+    "ned_difference_m",
+    "ned_from_ecef_vec",
+    "prime_vertical_radius_m",
+]
 
 
 def ecef_from_llh(llh: np.ndarray) -> np.ndarray:
@@ -95,15 +94,6 @@ def ned_difference_m(llh_a: np.ndarray, llh_ref: np.ndarray) -> np.ndarray:
     """Position of ``a`` minus position of ``ref`` in the NED frame at ``ref``, (n, 3) [m]."""
     d_e = ecef_from_llh(llh_a) - ecef_from_llh(llh_ref)
     return ned_from_ecef_vec(C_en_from_latlon(llh_ref[:, 0], llh_ref[:, 1]), d_e)
-
-
-def skew(w: np.ndarray) -> np.ndarray:
-    """Cross-product matrices [w×], (n, 3, 3), of vectors ``w`` (n, 3)."""
-    s = np.zeros((w.shape[0], 3, 3))
-    s[:, 0, 1], s[:, 0, 2] = -w[:, 2], w[:, 1]
-    s[:, 1, 0], s[:, 1, 2] = w[:, 2], -w[:, 0]
-    s[:, 2, 0], s[:, 2, 1] = -w[:, 1], w[:, 0]
-    return s
 
 
 def lever_arm_offsets(

@@ -36,7 +36,7 @@ from align.clock import ABSOLUTE, Conversion, chain_sigma, link_path, map_along
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.timesys import gps_ns_from_utc_ns
 from ingest import ClockKind, ClockLink, Stream
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 
 if TYPE_CHECKING:
     from align.options import AlignOptions

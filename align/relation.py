@@ -27,7 +27,7 @@ from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.timesys import gps_range_text
 from ingest import ClockKind, ClockLink
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 
 if TYPE_CHECKING:
     from align.options import AlignOptions

@@ -17,6 +17,8 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from navbase import rotation
+
 Q_COLS = ("q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z")
 EULER_COLS = ("roll_rad", "pitch_rad", "yaw_rad")
 
@@ -84,22 +86,6 @@ def quat_nb(df: pd.DataFrame) -> np.ndarray | None:
     return None
 
 
-def C_from_quat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3) of unit quaternions (n, 4), scalar first (NaN stays NaN)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    C = np.empty((q.shape[0], 3, 3))
-    C[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    C[:, 0, 1] = 2 * (x * y - w * z)
-    C[:, 0, 2] = 2 * (x * z + w * y)
-    C[:, 1, 0] = 2 * (x * y + w * z)
-    C[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    C[:, 1, 2] = 2 * (y * z - w * x)
-    C[:, 2, 0] = 2 * (x * z - w * y)
-    C[:, 2, 1] = 2 * (y * z + w * x)
-    C[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return C
-
-
 def slerp_C_nb(q_nb: np.ndarray, b: Bracket) -> tuple[np.ndarray, np.ndarray]:
     """C_nb (m, 3, 3) by SLERP between the bracketing quaternions; also a finiteness mask (m,).
 
@@ -107,21 +93,10 @@ def slerp_C_nb(q_nb: np.ndarray, b: Bracket) -> tuple[np.ndarray, np.ndarray]:
     180° apart as 4-vectors, so q and −q give the same result and headings across ±180°
     interpolate correctly.
     """
-    qa, qb = q_nb[b.k], q_nb[b.k + 1].copy()
+    qa, qb = q_nb[b.k], q_nb[b.k + 1]
     good = np.isfinite(qa).all(axis=1) & np.isfinite(qb).all(axis=1)
-    dot = np.sum(qa * qb, axis=1)
-    qb[dot < 0] *= -1.0
-    dot = np.clip(np.abs(dot), 0.0, 1.0)
-    theta = np.arccos(dot)
-    sin_t = np.sin(theta)
-    f = b.frac
-    small = sin_t < 1e-9
-    safe = np.where(small, 1.0, sin_t)
-    wa = np.where(small, 1.0 - f, np.sin((1.0 - f) * theta) / safe)
-    wb = np.where(small, f, np.sin(f * theta) / safe)
-    q = wa[:, None] * qa + wb[:, None] * qb
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    C = C_from_quat(q)
+    q = rotation.slerp(qa, qb, b.frac)
+    C = rotation.to_dcm(q)
     C[~good] = np.nan
     return C, good
 

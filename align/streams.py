@@ -20,7 +20,7 @@ from align.geodesy import (
 from align.pair import AlignWarning, AlignWarningKind
 from ingest import Stream
 from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS, T_GPS_NS
-from ingest.units import DEG_TO_RAD
+from navbase.units import DEG_TO_RAD
 
 VEL_COLS = ("vel_n_mps", "vel_e_mps", "vel_d_mps")
 FSP_COLS = ("fsp_b_x_mps2", "fsp_b_y_mps2", "fsp_b_z_mps2")

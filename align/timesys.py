@@ -19,7 +19,7 @@ import calendar
 
 import numpy as np
 
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 
 #: POSIX seconds of the GPS epoch 1980-01-06T00:00:00 UTC (GPS − UTC was 0 then)
 GPS_EPOCH_UNIX_S = 315_964_800

@@ -40,7 +40,7 @@ from align.geodesy import (  # noqa: E402
 )
 from align.timesys import gps_ns_from_utc_fields, utc_ns_from_gps_ns  # noqa: E402
 from ingest import ClockKind, FlightLog, Role, SourceInfo, Stream  # noqa: E402
-from ingest.units import DEG_TO_RAD, G0_MPS2  # noqa: E402
+from navbase.units import DEG_TO_RAD, G0_MPS2  # noqa: E402
 
 V, LEG_S, RATE = 230.0, 480.0, 1.5 * DEG_TO_RAD
 OFFSET_S, DRIFT_PPM = 4.2, 7.0

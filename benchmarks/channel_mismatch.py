@@ -29,12 +29,11 @@ from estimate.channel_model import (
     continuous_F,
     discretise,
     fit_constants,
-    normal_gravity_mps2,
-    radii_m,
 )
 from estimate.loop import FREE_INERTIAL
 from estimate.options import SmootherOptions
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, DEG_TO_RAD
+from navbase.earth import gravity_linear_free_air_mps2, radii_plus_height_m
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, DEG_TO_RAD
 from sim import SimConfig, simulate
 
 SCALE = np.array([1.0, 0.1, 1e-4, 1e-7, 1e-3] * 2)
@@ -53,8 +52,8 @@ ERROR_SETS = {
 
 
 def fit_table(t_s: np.ndarray, z: np.ndarray, h: float) -> tuple[np.ndarray, float]:
-    R_n, R_e = radii_m(LAT, h)
-    F = continuous_F(R_n, R_e, normal_gravity_mps2(LAT, h), FREE_INERTIAL)
+    R_n, R_e = radii_plus_height_m(LAT, h)
+    F = continuous_F(R_n, R_e, gravity_linear_free_air_mps2(LAT, h), FREE_INERTIAL)
     Phi, _ = discretise(F, np.zeros((N_STATES, N_STATES)), t_s)
     H = np.zeros((t_s.size, 4, N_STATES))
     for j, state in enumerate(COMPONENT_STATE):
@@ -67,8 +66,8 @@ def fit_table(t_s: np.ndarray, z: np.ndarray, h: float) -> tuple[np.ndarray, flo
 
 
 def baseline(minutes: float, h: float) -> float:
-    R_n, R_e = radii_m(LAT, h)
-    F = continuous_F(R_n, R_e, normal_gravity_mps2(LAT, h), FREE_INERTIAL)
+    R_n, R_e = radii_plus_height_m(LAT, h)
+    F = continuous_F(R_n, R_e, gravity_linear_free_air_mps2(LAT, h), FREE_INERTIAL)
     t_s = np.arange(0.0, 60.0 * minutes, 10.0)
     x0 = np.zeros(N_STATES)
     x0[IDX["gyro_drift_n_radps"]] = 0.01 * DEG_PER_H_TO_RAD_PER_S

@@ -31,7 +31,7 @@ import pandas as pd
 from align import AlignmentError, AlignOptions, align
 from estimate.ins3d_model import earth_rates
 from ingest import read_log
-from ingest.units import DEG_TO_RAD, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
+from navbase.units import DEG_TO_RAD, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch
 from navcert.pipeline import ProcessOptions, process_flight

@@ -32,8 +32,6 @@ from estimate.channel_model import (
     continuous_Q,
     discretise,
     fit_constants,
-    normal_gravity_mps2,
-    radii_m,
     reference_noise_Q,
 )
 from estimate.errors import EstimationError
@@ -55,7 +53,8 @@ from estimate.result import (
     EstimateWarningKind,
     SourceEstimate,
 )
-from ingest.units import RAD_PER_S_TO_DEG_PER_H, WGS84_OMEGA_IE_RADPS
+from navbase.earth import gravity_linear_free_air_mps2, radii_plus_height_m
+from navbase.units import RAD_PER_S_TO_DEG_PER_H, WGS84_OMEGA_IE_RADPS
 
 #: |ρ| at or above which two estimates are reported as confounded (as the 3-D model)
 CONFOUND_RHO = 0.8
@@ -81,6 +80,12 @@ _PAIRS = (
     ("gyro_drift_e", "tilt_e"),
     ("gyro_drift_n", "tilt_n"),
 )
+
+
+def _radii_plus_height_m(lat_rad: float, h_m: float) -> tuple[float, float]:
+    """(R_M + h, R_N + h) [m] at one latitude [rad] and height [m], as Python floats."""
+    r_m, r_n = radii_plus_height_m(np.array(lat_rad), np.array(h_m))
+    return float(r_m), float(r_n)
 
 
 def _measurements(
@@ -152,8 +157,8 @@ def estimate_channel(
     ok = np.asarray(pair.valid, dtype=bool) & np.all(np.isfinite(pair.ins_llh), axis=1)
     llh = pair.ins_llh[ok] if ok.any() else pair.ins_llh
     lat, h = float(np.mean(llh[:, 0])), float(np.mean(llh[:, 2]))
-    R_north, R_east = radii_m(lat, h)
-    g = normal_gravity_mps2(lat, h)
+    R_north, R_east = _radii_plus_height_m(lat, h)
+    g = float(gravity_linear_free_air_mps2(np.array(lat), np.array(h)))
 
     F = continuous_F(R_north, R_east, g, gains)
     Qc = continuous_Q(
@@ -275,7 +280,7 @@ def _pack(
     # ε_N is ε_N + ω_E ψ and ε_E is ε_E − ω_N ψ: structurally confounded (ρ = −sign(c))
     vel = pair.ins_vel_ned_mps[np.isfinite(pair.ins_vel_ned_mps).all(axis=1)]
     v_n, v_e = (float(vel[:, 0].mean()), float(vel[:, 1].mean())) if vel.size else (0.0, 0.0)
-    R_north, R_east = radii_m(lat, h)
+    R_north, R_east = _radii_plus_height_m(lat, h)
     w_n = WGS84_OMEGA_IE_RADPS * math.cos(lat) + v_e / R_east
     w_e = -v_n / R_north
     for axis, c in (("n", w_e), ("e", -w_n)):

@@ -15,12 +15,13 @@ the coupling between channels (the paper's model; MODEL.md §5)::
     ε', b' = white noise (random walks; with zero noise: random constants)
 
 so the paper's tilt α is −φ_E in the north channel (ω_dr = ε_E) and +φ_N in the east channel
-(ω_dr = −ε_N); both produce the specific-force error −g α. Radii include the height.
+(ω_dr = −ε_N); both produce the specific-force error −g α. Radii include the height
+(:func:`navbase.earth.radii_plus_height_m`); gravity is the linear free-air model
+(:func:`navbase.earth.gravity_linear_free_air_mps2`).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,6 @@ import scipy.linalg
 
 from estimate.errors import EstimationError
 from estimate.loop import Gains
-from ingest.units import WGS84_A_M, WGS84_E2
 
 #: state vector: north channel block, then east channel block
 STATE_NAMES: tuple[str, ...] = (
@@ -51,20 +51,6 @@ NORTH, EAST = 0, 5
 #: measured components (INS − reference) and the state each observes
 COMPONENTS: tuple[str, ...] = ("dpos_n_m", "dpos_e_m", "dvel_n_mps", "dvel_e_mps")
 COMPONENT_STATE = (NORTH + S, EAST + S, NORTH + V, EAST + V)
-
-
-def radii_m(lat_rad: float, h_m: float) -> tuple[float, float]:
-    """WGS-84 meridian and prime-vertical radii of curvature plus height (R_M + h, R_N + h) [m]."""
-    s2 = math.sin(lat_rad) ** 2
-    d = 1.0 - WGS84_E2 * s2
-    return WGS84_A_M * (1.0 - WGS84_E2) / d**1.5 + h_m, WGS84_A_M / math.sqrt(d) + h_m
-
-
-def normal_gravity_mps2(lat_rad: float, h_m: float) -> float:
-    """WGS-84 normal gravity (Somigliana) with the first-order free-air term [m/s²]."""
-    s2 = math.sin(lat_rad) ** 2
-    g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / math.sqrt(1.0 - WGS84_E2 * s2)
-    return g0 - 3.086e-6 * h_m
 
 
 def continuous_F(R_north_m: float, R_east_m: float, g_mps2: float, gains: Gains) -> np.ndarray:

@@ -53,7 +53,7 @@ import numpy as np
 from estimate.kalman import KalmanRun, KalmanSetup
 from estimate.options import SmootherOptions
 from estimate.result import EstimateWarning, EstimateWarningKind, ModelFit
-from ingest.units import RAD_PER_S_TO_DEG_PER_H, UG_TO_MPS2
+from navbase.units import RAD_PER_S_TO_DEG_PER_H, UG_TO_MPS2
 
 #: a window with fewer measurement components than this share of the median window's is too
 #: thin (an outage) to be judged for structure; its factor is still reported

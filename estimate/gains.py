@@ -15,7 +15,7 @@ import numpy as np
 
 from estimate.errors import ModelError
 from estimate.loop import DEFAULT_PARAMS, Gains, LoopParams, characteristic_polynomial
-from ingest.units import S_PER_H
+from navbase.units import S_PER_H
 
 #: a velocity/tilt pair with a damping ratio below this is reported as barely damped
 BARELY_DAMPED_ZETA = 0.1

@@ -45,13 +45,13 @@ from estimate.ins3d_model import (
     VEL,
     VerticalChannel,
     llh_offset_m,
-    skew,
     specific_force_from_velocity,
 )
 from estimate.ins3d_report import pack_estimate
 from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
 from estimate.options import SmootherOptions
 from estimate.result import Estimate, EstimateWarning, EstimateWarningKind
+from navbase.rotation import skew
 
 if TYPE_CHECKING:
     from estimate.vertical import VerticalChoice

@@ -37,7 +37,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ingest.units import WGS84_A_M, WGS84_E2, WGS84_OMEGA_IE_RADPS
+from navbase.earth import (
+    curvilinear_offset_ned_m,
+    earth_rate_ned_radps,
+    gravity_first_order_mps2,
+    radii_m,
+    transport_rate_ned_radps,
+)
+from navbase.rotation import skew
+from navbase.units import WGS84_OMEGA_IE_RADPS
 
 STATE_NAMES: tuple[str, ...] = (
     "dpos_n_m",
@@ -143,54 +151,21 @@ def second_order_parameters(gains: tuple[float, float, float]) -> tuple[float, f
     return w, k1 / (2.0 * w)
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """[v×] for stacked vectors: (..., 3) -> (..., 3, 3)."""
-    z = np.zeros(v.shape[:-1])
-    x, y, w = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack(
-        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
-    )
-
-
-def radii_m(lat_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """WGS-84 meridian and prime-vertical radii of curvature (R_M, R_N) [m], shapes (n,)."""
-    s2 = np.sin(lat_rad) ** 2
-    d = 1.0 - WGS84_E2 * s2
-    return WGS84_A_M * (1.0 - WGS84_E2) / d**1.5, WGS84_A_M / np.sqrt(d)
-
-
-def gravity_mps2(lat_rad: np.ndarray, h_m: np.ndarray) -> np.ndarray:
-    """WGS-84 normal gravity (Somigliana) with the free-air height term [m/s²], (n,)."""
-    s2 = np.sin(lat_rad) ** 2
-    g0 = 9.7803253359 * (1.0 + 0.00193185265241 * s2) / np.sqrt(1.0 - WGS84_E2 * s2)
-    g: np.ndarray = g0 * (1.0 - 2.0 * h_m / WGS84_A_M)
-    return g
-
-
 def earth_rates(
     lat_rad: np.ndarray, h_m: np.ndarray, vel_ned_mps: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Earth rate ω_ie and transport rate ω_en in NED [rad/s], each (n, 3)."""
-    R_M, R_N = radii_m(lat_rad)
-    Rm, Rn = R_M + h_m, R_N + h_m
-    cl, sl = np.cos(lat_rad), np.sin(lat_rad)
-    w_ie = WGS84_OMEGA_IE_RADPS * np.stack([cl, np.zeros_like(cl), -sl], -1)
-    vn, ve = vel_ned_mps[:, 0], vel_ned_mps[:, 1]
-    w_en = np.stack([ve / Rn, -vn / Rm, -ve * sl / cl / Rn], -1)
-    return w_ie, w_en
+    return earth_rate_ned_radps(lat_rad), transport_rate_ned_radps(lat_rad, h_m, vel_ned_mps)
 
 
 def llh_offset_m(ins_llh: np.ndarray, ref_llh: np.ndarray) -> np.ndarray:
     """INS − reference position error in curvilinear NED metres at the reference, (n, 3).
 
-    δr = ((R_M + h) δL, (R_N + h) cos L δλ, −δh): the error the model propagates (and the
-    simulator's truth), not the tangent-plane chord, which differs by δr²/2R (0.1 m at 1 km).
+    Rows (lat [rad], lon [rad], h [m]); see :func:`navbase.earth.curvilinear_offset_ned_m`.
     """
-    lat, h = ref_llh[:, 0], ref_llh[:, 2]
-    R_M, R_N = radii_m(lat)
-    d = ins_llh - ref_llh
-    dlon = np.mod(d[:, 1] + np.pi, 2.0 * np.pi) - np.pi
-    return np.stack([(R_M + h) * d[:, 0], (R_N + h) * np.cos(lat) * dlon, -d[:, 2]], -1)
+    return curvilinear_offset_ned_m(
+        ins_llh[:, 0], ins_llh[:, 1], ins_llh[:, 2], ref_llh[:, 0], ref_llh[:, 1], ref_llh[:, 2]
+    )
 
 
 def specific_force_from_velocity(
@@ -211,7 +186,7 @@ def specific_force_from_velocity(
     v_m = 0.5 * (vel_ned_mps[1:] + vel_ned_mps[:-1])
     w_ie, w_en = earth_rates(lat_m, h_m, v_m)
     f[1:] = dv + np.cross(2.0 * w_ie + w_en, v_m)
-    f[1:, 2] -= gravity_mps2(lat_m, h_m)
+    f[1:, 2] -= gravity_first_order_mps2(lat_m, h_m)
     f[0] = f[1]
     return f
 
@@ -265,7 +240,7 @@ def system_matrix(
     # velocity
     V = skew(vel_ned_mps)
     F[:, VEL, POS] = V @ (2.0 * N_r + M_r)
-    g = gravity_mps2(lat_rad, h_m)
+    g = gravity_first_order_mps2(lat_rad, h_m)
     F[:, 5, 2] += 2.0 * g / np.sqrt(R_M * R_N)
     F[:, VEL, VEL] = -skew(2.0 * w_ie + w_en) + V @ M_v
     F[:, VEL, ATT] = skew(fsp_ned_mps2)

@@ -33,12 +33,11 @@ from estimate.ins3d_model import (
     STATE_NAMES,
     VEL,
     earth_rates,
-    gravity_mps2,
-    radii_m,
-    skew,
 )
 from estimate.options import SmootherOptions
-from ingest.units import DEG_TO_RAD
+from navbase.earth import gravity_first_order_mps2, radii_m
+from navbase.rotation import skew
+from navbase.units import DEG_TO_RAD
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,8 +106,8 @@ def linear_pair(
     w_ie, w_en = earth_rates(lat, h, vel)
     acc = speed_mps * psi_rate[:, None] * np.stack([-np.sin(psi), np.cos(psi), np.zeros(n)], -1)
     f_n = acc + np.cross(2.0 * w_ie + w_en, vel)
-    f_n[:, 2] -= gravity_mps2(lat, h)
-    roll = np.arctan2(speed_mps * psi_rate, gravity_mps2(lat, h))
+    f_n[:, 2] -= gravity_first_order_mps2(lat, h)
+    roll = np.arctan2(speed_mps * psi_rate, gravity_first_order_mps2(lat, h))
     cy, sy, cr, sr = np.cos(psi), np.sin(psi), np.cos(roll), np.sin(roll)
     C = np.zeros((n, 3, 3))  # C_nb = R_z(ψ) R_x(roll), pitch 0
     C[:, 0, 0], C[:, 0, 1], C[:, 0, 2] = cy, -sy * cr, sy * sr

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimate.errors import ModelError
-from ingest.units import PAPER_G_MPS2, PAPER_R_M, PAPER_V_MPS
+from navbase.units import PAPER_G_MPS2, PAPER_R_M, PAPER_V_MPS
 
 #: error sources of the model, in the column order of ``G``
 SOURCES: tuple[str, ...] = (

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ingest.units import (
+from navbase.units import (
     ARCSEC_TO_RAD,
     DEG_PER_H_TO_RAD_PER_S,
     DEG_PER_SQRT_H_TO_RAD_PER_SQRT_S,

@@ -72,7 +72,7 @@ from estimate.vertical_data import (
     gain_covariance,
 )
 from estimate.vertical_fit import MODEL_MARGIN, Track, optimise
-from ingest.units import UG_TO_MPS2
+from navbase.units import UG_TO_MPS2
 
 KINDS = ("identify", "loop", "free", "gnss_height", "baro")
 #: the parameters' bounds [ln units]: order 2 (ω0 [rad/s], ζ), order 3 (k1, k2, k3)

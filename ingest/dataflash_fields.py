@@ -16,7 +16,7 @@ from ingest.dataflash_layout import decode
 from ingest.dataflash_messages import MARKER_PREFIX
 from ingest.dataflash_scan import ScanResult
 from ingest.flightlog import AltitudeDatum, ClockKind
-from ingest.units import DEG_TO_RAD, NS_PER_MS, NS_PER_US
+from navbase.units import DEG_TO_RAD, NS_PER_MS, NS_PER_US
 
 
 @dataclass(frozen=True, slots=True)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ingest.dataflash_layout import FMT_TYPE, HEAD1, HEAD2, record_dtype
+from navbase import rotation
 
 MARKER_PREFIX = "navcert: "
 FIRMWARE_LINE = "navcert DataFlash writer"
@@ -103,27 +104,13 @@ MULTS = (("-", 0.0), ("?", 1.0), ("0", 1.0), ("B", 1e-2), ("C", 1e-3), ("F", 1e-
 
 
 def quat_from_euler(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """q_nb (n, 4) from roll, pitch, yaw (rad, each (n,))."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.stack(
-        (
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ),
-        axis=1,
-    )
+    """q_nb (n, 4) from roll, pitch, yaw (rad, each (n,)): :func:`navbase.rotation.from_euler`."""
+    return rotation.from_euler(yaw, pitch, roll)
 
 
 def euler_from_quat(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Roll, pitch, yaw (rad, (n,)) from q_nb (n, 4)."""
-    w, x, y, z = q.T
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    """Roll, pitch, yaw (rad, (n,)) from q_nb (n, 4): :func:`navbase.rotation.to_euler`."""
+    yaw, pitch, roll = rotation.to_euler(q)
     return roll, pitch, yaw
 
 

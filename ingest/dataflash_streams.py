@@ -59,7 +59,7 @@ from ingest.flightlog import (
     Role,
     Stream,
 )
-from ingest.units import DEG_TO_RAD, NS_PER_MS, NS_PER_S, S_PER_WEEK
+from navbase.units import DEG_TO_RAD, NS_PER_MS, NS_PER_S, S_PER_WEEK
 
 # ---- role resolution ------------------------------------------------------------------------
 

@@ -66,7 +66,7 @@ from ingest.dataflash_messages import (
 )
 from ingest.errors import IngestError
 from ingest.flightlog import T_GPS_NS, T_NS, ClockKind, FlightLog, Role, Stream
-from ingest.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG, S_PER_WEEK
+from navbase.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG, S_PER_WEEK
 
 #: canonical columns the reader returns per role from what this writer writes
 CARRIED = {

@@ -1,8 +1,9 @@
-"""The one exception hierarchy of navcert and the typed ingest warnings.
+"""The ingest errors and the typed ingest warnings.
 
-Every stage raises subclasses of :class:`NavcertError`; the command line prints the
-message (never a traceback) and exits non-zero. Messages are built from fields so that
-they always name the file and the place (byte offset or message index).
+:class:`NavcertError`, the root of the tree, lives in :mod:`navbase.errors` (re-exported
+here for callers of the old location). Every stage raises subclasses of it; the command line
+prints the message (never a traceback) and exits non-zero. Messages are built from fields so
+that they always name the file and the place (byte offset or message index).
 """
 
 from __future__ import annotations
@@ -11,9 +12,22 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
+from navbase.errors import NavcertError, escape_controls, one_line
 
-class NavcertError(Exception):
-    """Base of every error navcert raises on purpose."""
+__all__ = [
+    "CorruptRecordError",
+    "EmptyLogError",
+    "IngestError",
+    "IngestWarning",
+    "MissingStreamError",
+    "NavcertError",
+    "RoleSelectionError",
+    "UnhandledDamageError",
+    "UnsupportedFormatError",
+    "WarningKind",
+    "escape_controls",
+    "one_line",
+]
 
 
 class IngestError(NavcertError):
@@ -114,21 +128,3 @@ class UnhandledDamageError(IngestError):
             path,
             f"unexpected damage the reader does not handle ({self.error_type}: {one_line(err)})",
         )
-
-
-def one_line(err: BaseException | str, limit: int = 300) -> str:
-    """A library's (possibly multi-line) message folded into one line of at most ``limit``
-    characters, control characters escaped."""
-    text = " ".join(str(err).split())
-    return escape_controls(text if len(text) <= limit else text[: limit - 1] + "…")
-
-
-def escape_controls(text: str) -> str:
-    """``text`` with control characters (C0, DEL, C1) shown as escapes, so that a name from a
-    file cannot drive the terminal."""
-    if text.isprintable():
-        return text
-    return "".join(
-        c if c.isprintable() or c == " " else c.encode("unicode_escape").decode("ascii")
-        for c in text
-    )

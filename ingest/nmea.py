@@ -50,7 +50,7 @@ from ingest.flightlog import (
 from ingest.nmea_fields import DECODERS, SENTENCES
 from ingest.registry import RoleOverrides
 from ingest.text_common import NS_PER_DAY, check_gnss_only, read_text
-from ingest.units import NS_PER_MS, NS_PER_S
+from navbase.units import NS_PER_MS, NS_PER_S
 
 FORMAT = "nmea"
 SNIFF_BYTES = 4096

@@ -49,10 +49,7 @@ from ingest.ros_convert import (
     euler_to_quat_nb,
     flu_to_frd,
     quat_nb_to_euler,
-    quat_normalize,
     quat_ros_to_nb,
-    quat_slerp,
-    rotate,
 )
 from ingest.ros_decode import TopicData
 from ingest.ros_fields import (
@@ -67,6 +64,7 @@ from ingest.ros_fields import (
     TWIST_COV,
 )
 from ingest.ros_roles import RolePlan
+from navbase import rotation
 
 MAX_GAP_FACTOR = 2.5
 #: NavSatStatus.status → MAVLink GPS_FIX_TYPE numbering (see module doc)
@@ -152,8 +150,8 @@ def velocity_cols(td: TopicData) -> Cols:
         ned = enu_to_ned(td.cols(*_xyz(lin)))
         sig = _sigma_from_diag(td.cols(*TWIST_VAR)) if td.msgtype == TWIST_COV else None
     elif td.msgtype == ODOMETRY:
-        q_wxyz = quat_normalize(td.cols(*_xyz("pose.pose.orientation", "wxyz")))
-        ned = enu_to_ned(rotate(q_wxyz, td.cols(*_xyz("twist.twist.linear"))))
+        q_wxyz = rotation.normalize(td.cols(*_xyz("pose.pose.orientation", "wxyz")))
+        ned = enu_to_ned(rotation.rotate(q_wxyz, td.cols(*_xyz("twist.twist.linear"))))
         sig = _sigma_from_diag(td.cols(*TWIST_VAR))
     elif td.msgtype == J_GNSS_VEL:
         ned = td.cols(*[f"vel_ned_mps.{i}" for i in range(3)])
@@ -229,7 +227,7 @@ def solution_cols(td: TopicData) -> Cols:
     if has_q.any() or has_rpy.any():
         from_rpy = euler_to_quat_nb(np.nan_to_num(rpy))
         qq = np.where(has_q[:, None], q, np.where(has_rpy[:, None], from_rpy, np.nan))
-        att = quat_cols(quat_normalize(qq))
+        att = quat_cols(rotation.normalize(qq))
         for i, name in enumerate(("roll_rad", "pitch_rad", "yaw_rad")):
             att[name] = np.where(has_rpy, rpy[:, i], att[name])
         out.update(att)
@@ -286,7 +284,7 @@ def interp_onto(t_to: np.ndarray, t_from: np.ndarray, cols: Cols, quat: bool) ->
         out[k] = np.where(exact, c[j], np.where(inside, lin, np.nan))
     if quat and all(q in cols for q in qnames):
         q = np.stack([cols[q] for q in qnames], axis=1)
-        qi = quat_slerp(q[i0c], q[i1c], frac) if len(q) > 1 else np.full((n, 4), np.nan)
+        qi = rotation.slerp(q[i0c], q[i1c], frac) if len(q) > 1 else np.full((n, 4), np.nan)
         qi = np.where(exact[:, None], q[j], np.where(inside[:, None], qi, np.nan))
         out.update(quat_cols(qi))
     return out

@@ -14,7 +14,6 @@ error here: the FlightLog has no streams, its inventory lists every topic as ign
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +43,7 @@ from ingest.ros_assemble import (
 from ingest.ros_decode import DecodeError, TopicData, TopicDecoder
 from ingest.ros_fields import J_INS, NAVCERT_MSGS, NAVSATFIX, SUPPORTED_TYPES, Encoding
 from ingest.ros_roles import TopicInfo, describe_topics, select_roles
+from navbase.files import sha256_files
 
 #: topic of the navcert metadata message in ROS 1 bags (std_msgs/String, JSON text)
 META_TOPIC = "/navcert/metadata"
@@ -108,16 +108,6 @@ class Container:
     topic_stores: dict[str, Typestore] = field(default_factory=dict)
     #: topic -> publishing node where the container records it (ROS 1 ``callerid``)
     publishers: dict[str, str] = field(default_factory=dict)
-
-
-def sha256_of(files: Sequence[Path]) -> str:
-    """sha256 of one file, or of the files' bytes concatenated in the given order."""
-    h = hashlib.sha256()
-    for f in files:
-        with f.open("rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-    return h.hexdigest()
 
 
 def typestore_for(defs: Sequence[tuple[str, str]], ros_version: int) -> tuple[Typestore, list[str]]:
@@ -326,7 +316,7 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
         messages={t.topic: t.count for t in c.topics},
         roles=plan.role_topics(),
         ignored=ignored,
-        sha256=sha256_of(c.files),
+        sha256=sha256_files(c.files),
         details=details,
     )
     return FlightLog(ins, gnss, imu, (info,), (), tuple(warnings))

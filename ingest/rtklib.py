@@ -67,7 +67,7 @@ from ingest.text_common import (
     ecef_vel_to_ned,
     read_text,
 )
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 
 FORMAT = "rtklib"
 SNIFF_BYTES = 8192

@@ -86,7 +86,7 @@ from ingest.tlog_inventory import (
     other_systems_warning,
     scan_warnings,
 )
-from ingest.units import NS_PER_MS, NS_PER_US
+from navbase.units import NS_PER_MS, NS_PER_US
 
 FORMAT = "tlog"
 

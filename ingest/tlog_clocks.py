@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ingest.flightlog import ClockKind, FlightLog, Stream
-from ingest.units import NS_PER_US
+from navbase.units import NS_PER_US
 
 #: 2020-01-01T00:00:00Z: the recorder's start when no link relates the boot clock to UTC
 DEFAULT_EPOCH_US = 1_577_836_800_000_000

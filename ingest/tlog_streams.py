@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from ingest.errors import IngestWarning, WarningKind
 from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS
-from ingest.units import DEG_TO_RAD, G0_MPS2, NS_PER_MS, NS_PER_US
+from navbase.units import DEG_TO_RAD, G0_MPS2, NS_PER_MS, NS_PER_US
 
 DEGE7_TO_DEG = 1e-7
 MM_TO_M = 1e-3

@@ -65,7 +65,7 @@ from ingest.tlog_frames import (
     wire_dtype,
     x25_crc,
 )
-from ingest.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG
+from navbase.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG
 
 SYSID = 1
 COMPID = 1

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation, Slerp
 
-from ingest.units import NS_PER_US
+from navbase.units import NS_PER_US
 
 Columns = Mapping[str, np.ndarray]
 DEGE7_TO_DEG = 1e-7

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ingest.errors import NavcertError
+from navbase.errors import NavcertError
 from navcert import __version__
 
 STAGES = ("ingest", "align", "estimate", "report")

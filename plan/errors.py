@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ingest.errors import NavcertError
+from navbase.errors import NavcertError
 
 
 class PlanError(NavcertError):

@@ -23,10 +23,11 @@ import numpy as np
 import pandas as pd
 
 from align.pair import AlignedPair, ClockRelation
-from ingest.units import DEG_TO_RAD, NS_PER_S
+from navbase import rotation
+from navbase.units import DEG_TO_RAD, NS_PER_S
 from plan.errors import PlanError
 from plan.format import FlightPlan
-from sim import rotation, strapdown
+from sim import strapdown
 from sim.clock import utc_iso_to_gps_ns
 from sim.config import SimConfig
 from sim.errors import SimConfigError

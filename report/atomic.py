@@ -1,7 +1,7 @@
 """Atomic writes: a file is complete or absent; a directory of outputs is complete or absent.
 
-Files: written to a temporary file in the same directory, flushed and fsync'ed, then
-``os.replace``'d onto the final name (atomic on POSIX), and the directory fsync'ed.
+Files: :func:`navbase.files.atomic_write_bytes` (a temporary file beside it, fsync'ed, then
+renamed onto the final name, and the directory fsync'ed).
 
 Directories: every file is written into a hidden temporary sibling directory
 (``.<name>.tmp-…``); only when all are written and synced is it renamed onto the final name.
@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import contextlib
 import glob
-import os
 import shutil
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
+from navbase.files import atomic_write_bytes, fsync_dir, umask, write_synced
 from report.errors import ReportError
+
+__all__ = ["OUTPUT_NAMES", "atomic_write_bytes", "atomic_write_dir", "clean_leftovers"]
 
 #: names navcert writes into an output directory (an existing directory with only these is
 #: replaced; anything else there makes the write refuse)
@@ -46,42 +48,6 @@ def clean_leftovers(out_dir: Path) -> list[Path]:
         shutil.rmtree(p, ignore_errors=True)
         removed.append(p)
     return removed
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _write_synced(path: Path, data: bytes) -> None:
-    with path.open("wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-
-
-def atomic_write_bytes(path: Path | str, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        _write_synced(tmp_path, data)
-        tmp_path.replace(path)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
 
 
 def _check_replaceable(out_dir: Path, allowed: Iterable[str]) -> None:
@@ -127,16 +93,16 @@ def atomic_write_dir(
         raise ReportError(f"{parent}: cannot write here ({err.strerror})") from err
     old: Path | None = None
     try:
-        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it 0700; outputs are for sharing
+        tmp.chmod(0o777 & ~umask())  # mkdtemp makes it 0700; outputs are for sharing
         for name, data in files.items():
-            _write_synced(tmp / name, data)
-        _fsync_dir(tmp)
+            write_synced(tmp / name, data)
+        fsync_dir(tmp)
         if out_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=parent))
             old.rmdir()
             out_dir.replace(old)
         tmp.replace(out_dir)
-        _fsync_dir(parent)
+        fsync_dir(parent)
     except OSError as err:
         shutil.rmtree(tmp, ignore_errors=True)
         if old is not None and not out_dir.exists():

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import jinja2
 
-from ingest.units import RAD_TO_ARCSEC
+from navbase.units import RAD_TO_ARCSEC
 from report.build import Report
 from report.plots import Plot
 from report.sections import fit_rows, solution_rows, vertical_rows

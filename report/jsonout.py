@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from estimate.result import ModelFit, SolutionJudgement, VerticalModel
-from ingest.units import RAD_TO_ARCSEC
+from navbase.units import RAD_TO_ARCSEC
 from report.build import Report, ShownEstimate
 from report.ranking import Contribution
 

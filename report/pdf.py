@@ -27,7 +27,7 @@ from reportlab.platypus import (
     TableStyle,
 )
 
-from ingest.units import RAD_TO_ARCSEC
+from navbase.units import RAD_TO_ARCSEC
 from report.build import Report
 from report.html import num
 from report.plots import Plot

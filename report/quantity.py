@@ -13,7 +13,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from ingest.units import (
+from navbase.units import (
     ARCMIN_TO_RAD,
     ARCSEC_TO_RAD,
     DEG_PER_H_TO_RAD_PER_S,

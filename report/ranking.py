@@ -35,7 +35,7 @@ from estimate.model import (
     unit_responses,
 )
 from estimate.result import SourceEstimate
-from ingest.units import RAD_TO_ARCSEC
+from navbase.units import RAD_TO_ARCSEC
 from report.criteria import LoopSpec
 
 #: model source -> the smoother's estimates of it (one per horizontal channel)

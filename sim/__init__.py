@@ -15,8 +15,8 @@ or from the shell: ``navcert simulate --profile an148 --duration 20m --seed 1 --
 
 Frames and units follow :mod:`ingest` (NED, body FRD, ``C_nb`` body → NED, SI inside).
 
-Modules: :mod:`sim.config` (SimConfig), :mod:`sim.profile` (trajectories), :mod:`sim.earth`
-(WGS-84), :mod:`sim.rotation` (quaternions), :mod:`sim.strapdown` (the INS mechanization and
+Modules: :mod:`sim.config` (SimConfig), :mod:`sim.profile` (trajectories), :mod:`navbase.earth`
+(WGS-84), :mod:`navbase.rotation` (quaternions), :mod:`sim.strapdown` (the INS mechanization and
 its exact inverse), :mod:`sim.ins` (the INS run forward), :mod:`sim.imu` (sensor errors),
 :mod:`sim.gnss` (reference fixes), :mod:`sim.clock` (recorder clocks), :mod:`sim.truth`
 (truth tables), :mod:`sim.flight` (:func:`simulate`), :mod:`sim.write` (files),

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 from sim.errors import SimConfigError
 
 #: UNIX time of the GPS epoch 1980-01-06T00:00:00 [s]

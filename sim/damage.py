@@ -20,7 +20,7 @@ from ingest.tlog_frames import (
     wire_dtype,
     x25_crc,
 )
-from ingest.units import NS_PER_MS, NS_PER_S
+from navbase.units import NS_PER_MS, NS_PER_S
 from sim.errors import SimError
 
 #: messages whose ``time_boot_ms`` is the vehicle's boot clock (all but SYSTEM_TIME are data)

@@ -24,8 +24,9 @@ from ingest.flightlog import (
     SourceInfo,
     Stream,
 )
-from ingest.units import ARCSEC_TO_RAD, DEG_TO_RAD, MPS2_TO_UG, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
-from sim import earth, rotation, strapdown
+from navbase import earth, rotation
+from navbase.units import ARCSEC_TO_RAD, DEG_TO_RAD, MPS2_TO_UG, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
+from sim import strapdown
 from sim.clock import ClockTruth, utc_iso_to_gps_ns
 from sim.config import SimConfig
 from sim.fused import fuse
@@ -200,7 +201,7 @@ def _gains(cfg: SimConfig, lat0: float, alt: np.ndarray) -> tuple[float, float, 
     r_m, r_n = earth.radii_m(np.array(lat0))
     h = float(np.max(alt))
     radius = float(np.sqrt(r_m * r_n)) + h
-    g = float(earth.gravity_mps2(np.array(lat0), np.array(h)))
+    g = float(earth.gravity_second_order_mps2(np.array(lat0), np.array(h)))
     omega0 = cfg.omega0_radps if cfg.omega0_radps is not None else 0.01 * np.sqrt(g / radius)
     k1, k2, k3 = design_gains(omega0, radius, g)
     return (k1, k2, k3)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim import earth, rotation
+from navbase import earth, rotation
 from sim.gnss import GnssFixes
 from sim.ins import InsState
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim import earth, rotation
+from navbase import earth, rotation
 from sim.config import SimConfig
 from sim.imu import STREAM_GNSS, STREAM_SATS, rng_for
 

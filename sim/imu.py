@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, DEG_PER_SQRT_H_TO_RAD_PER_SQRT_S, UG_TO_MPS2
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, DEG_PER_SQRT_H_TO_RAD_PER_SQRT_S, UG_TO_MPS2
 from sim.config import SimConfig
 
 #: 1 °/h/√h in (rad/s)/√s

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim import earth, rotation
+from navbase import earth, rotation
+from navbase.units import WGS84_A_M, WGS84_E2, WGS84_F, WGS84_OMEGA_IE_RADPS
 
 PROGRESS_EVERY = 20_000
 
@@ -100,10 +101,10 @@ def run(
     vn, ve, vd = (float(x) for x in vel0_ned_mps)
     # constants and hoisted names
     sin, cos, sqrt = math.sin, math.cos, math.sqrt
-    a_m, e2, om = earth.A_M, earth.E2, earth.OMEGA_IE_RADPS
+    a_m, e2, om = WGS84_A_M, WGS84_E2, WGS84_OMEGA_IE_RADPS
     ge, kso = earth.GRAVITY_EQUATOR_MPS2, earth.SOMIGLIANA_K
-    fmf = 1.0 + earth.F + earth.WGS84_M
-    f2 = 2.0 * earth.F
+    fmf = 1.0 + WGS84_F + earth.WGS84_M
+    f2 = 2.0 * WGS84_F
     d_r, d_g = radius_error_m, gravity_error_mps2
     if vertical_gains is None:
         tau = baro_time_constant_s

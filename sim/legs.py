@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ingest.units import DEG_TO_RAD
+from navbase.units import DEG_TO_RAD
 from sim.config import Segment, SimConfig
 from sim.errors import SimConfigError
 from sim.profile import (

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ingest.units import DEG_TO_RAD
+from navbase.units import DEG_TO_RAD
 from sim.config import SimConfig
 from sim.errors import SimConfigError
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim import earth, rotation
+from navbase import earth, rotation
 
 DOWN = np.array([0.0, 0.0, 1.0])
 
@@ -58,7 +58,9 @@ def nav_rates(
     lat_rad: np.ndarray, alt_m: np.ndarray, vel_ned_mps: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """ω_ie and ω_en in NED [rad/s], each (n, 3), as the mechanization computes them."""
-    return earth.earth_rate_n(lat_rad), earth.transport_rate_n(lat_rad, alt_m, vel_ned_mps)
+    return earth.earth_rate_ned_radps(lat_rad), earth.transport_rate_ned_radps(
+        lat_rad, alt_m, vel_ned_mps
+    )
 
 
 def invert(
@@ -82,7 +84,7 @@ def invert(
         rotation.multiply(rotation.conjugate(q_k), rotation.conjugate(q_nav)), q_nb[1:]
     )
     dtheta = rotation.to_rotvec(q_b)
-    g = earth.gravity_mps2(lat_rad[:-1], alt_m[:-1])
+    g = earth.gravity_second_order_mps2(lat_rad[:-1], alt_m[:-1])
     v = vel_ned_mps
     cor = np.cross(2.0 * w_ie[:-1] + w_en[:-1], v[:-1])
     dv_n = v[1:] - v[:-1] - (g[:, None] * DOWN - cor) * dt_s

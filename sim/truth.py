@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sim import earth, rotation
+from navbase import earth, rotation
 from sim.clock import ClockTruth
 
 AXES_B = ("x", "y", "z")
@@ -66,7 +66,7 @@ def error_table(
     accel_bias_b: np.ndarray,
 ) -> pd.DataFrame:
     """The ``errors`` table (m rows) from INS and truth states at the same epochs."""
-    dpos = earth.ned_offset_m(*ins_llh, *true_llh)
+    dpos = earth.curvilinear_offset_ned_m(*ins_llh, *true_llh)
     dvel = ins_vel - true_vel
     tilt = -rotation.to_rotvec(rotation.multiply(ins_q, rotation.conjugate(true_q)))
     drift_n = rotation.rotate(true_q, gyro_bias_b)

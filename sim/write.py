@@ -47,7 +47,7 @@ import numpy as np
 
 from ingest.flightlog import ClockKind, ClockLink, FlightLog, Stream
 from ingest.registry import write_log
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 from sim.clock import UTC_TO_GPS_NS, ClockTruth
 from sim.errors import SimError
 from sim.flight import SimFlight

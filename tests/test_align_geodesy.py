@@ -15,7 +15,7 @@ from align.geodesy import (
     llh_from_ecef,
     ned_difference_m,
 )
-from ingest.units import DEG_TO_RAD, WGS84_A_M
+from navbase.units import DEG_TO_RAD, WGS84_A_M
 
 # (lat °, lon °, h m) → ECEF m: closed-form corner cases
 KNOWN = [

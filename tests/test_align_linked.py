@@ -20,7 +20,7 @@ import pytest
 from align import AlignmentError, AlignOptions, align
 from align.pair import AlignedPair, AlignWarningKind
 from ingest import ClockKind, FlightLog, read_log
-from ingest.units import NS_PER_S
+from navbase.units import NS_PER_S
 from sim import SimConfig, SimFlight, simulate, write_flight
 
 #: the autopilot's UTC is this far ahead of the receiver's (s): within the 50 ms allowance

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from align.geodesy import C_en_from_latlon, ecef_from_llh, ecef_from_ned_vec, llh_from_ecef
 from align.timesys import gps_ns_from_utc_fields, leaps_between_gps, utc_ns_from_gps_ns
 from ingest import ClockKind, ClockLink, FlightLog, Role, SourceInfo, Stream
-from ingest.units import DEG_TO_RAD, G0_MPS2
+from navbase.units import DEG_TO_RAD, G0_MPS2
 
 T_START_GPS_NS = gps_ns_from_utc_fields(2024, 5, 17, 9, 30, 0)
 

@@ -22,8 +22,6 @@ from estimate.channel_model import (
     continuous_F,
     continuous_Q,
     discretise,
-    normal_gravity_mps2,
-    radii_m,
     van_loan,
 )
 from estimate.errors import EstimationError
@@ -37,7 +35,8 @@ from estimate.model import (
 )
 from estimate.options import SmootherOptions
 from estimate.result import EstimateWarningKind
-from ingest.units import DEG_TO_RAD, NS_PER_S
+from navbase.earth import gravity_linear_free_air_mps2, radii_plus_height_m
+from navbase.units import DEG_TO_RAD, NS_PER_S
 
 LAT = 50.0 * DEG_TO_RAD
 H_M = 3000.0
@@ -56,8 +55,8 @@ def _truth(
     second, through the paper's K1, K2, K3.
     """
     K1, K2, K3 = gains.as_tuple()
-    R_n, R_e = radii_m(LAT, H_M)
-    g = normal_gravity_mps2(LAT, H_M)
+    R_n, R_e = radii_plus_height_m(LAT, H_M)
+    g = gravity_linear_free_air_mps2(LAT, H_M)
     sd = np.zeros(N_STATES)
     sd[[IDX["dpos_n_m"], IDX["dpos_e_m"]]] = 3.0
     sd[[IDX["dvel_n_mps"], IDX["dvel_e_mps"]]] = 0.05
@@ -136,7 +135,9 @@ def test_channel_blocks_match_the_paper_loop() -> None:
 
 
 def test_van_loan_matches_numerical_integral() -> None:
-    F = continuous_F(*radii_m(LAT, H_M), normal_gravity_mps2(LAT, H_M), design_gains(1e-3))
+    F = continuous_F(
+        *radii_plus_height_m(LAT, H_M), gravity_linear_free_air_mps2(LAT, H_M), design_gains(1e-3)
+    )
     Qc = continuous_Q(1e-4, 1e-5, 1e-9, 1e-6)
     dt = 2.0
     Phi, Qd = van_loan(F, Qc, dt)
@@ -230,7 +231,7 @@ def test_estimate_fields_filled(runs) -> None:
 def test_corrected_loop_with_gains() -> None:
     """An INS corrected with designed gains (ω0 = ω_s): the smoother with the same gains is
     consistent and finds the sources; the free-inertial model on the same data is not."""
-    gains = design_gains(schuler_rate(LoopParams(R_m=radii_m(LAT, H_M)[0])))
+    gains = design_gains(schuler_rate(LoopParams(R_m=radii_plus_height_m(LAT, H_M)[0])))
     rng = np.random.default_rng(77)
     truths = _truth(rng, 4, 1200.0, 10, OPT, gains=gains)
     pairs = [_pair(truth, rng, 0.5, 0.05) for truth in truths]

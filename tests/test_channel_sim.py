@@ -26,12 +26,11 @@ from estimate.channel_model import (
     continuous_F,
     discretise,
     fit_constants,
-    normal_gravity_mps2,
-    radii_m,
 )
 from estimate.loop import FREE_INERTIAL
 from estimate.options import SmootherOptions
-from ingest.units import DEG_TO_RAD, RAD_PER_S_TO_DEG_PER_H
+from navbase.earth import gravity_linear_free_air_mps2, radii_plus_height_m
+from navbase.units import DEG_TO_RAD, RAD_PER_S_TO_DEG_PER_H
 from sim import SimConfig, simulate
 
 pytestmark = pytest.mark.slow
@@ -42,8 +41,8 @@ SCALE = np.array([1.0, 0.1, 1e-4, 1e-7, 1e-3] * 2)  # typical size of each state
 
 def _fit_table(t_s: np.ndarray, z: np.ndarray, lat: float, h: float):
     """Least-squares fit of the noise-free channel model to exact errors z (n, 4)."""
-    R_n, R_e = radii_m(lat, h)
-    F = continuous_F(R_n, R_e, normal_gravity_mps2(lat, h), FREE_INERTIAL)
+    R_n, R_e = radii_plus_height_m(lat, h)
+    F = continuous_F(R_n, R_e, gravity_linear_free_air_mps2(lat, h), FREE_INERTIAL)
     Phi, _ = discretise(F, np.zeros((N_STATES, N_STATES)), t_s)
     H = np.zeros((t_s.size, 4, N_STATES))
     for j, state in enumerate(COMPONENT_STATE):
@@ -104,8 +103,8 @@ def test_channel_model_bias_on_a_straight_flight(flight, record_property) -> Non
 def test_control_fit_is_exact_on_its_own_model() -> None:
     """The same fit on noise-free errors propagated by the channel model itself leaves ~0."""
     lat, h = 50.0 * DEG_TO_RAD, 10_600.0
-    R_n, R_e = radii_m(lat, h)
-    F = continuous_F(R_n, R_e, normal_gravity_mps2(lat, h), FREE_INERTIAL)
+    R_n, R_e = radii_plus_height_m(lat, h)
+    F = continuous_F(R_n, R_e, gravity_linear_free_air_mps2(lat, h), FREE_INERTIAL)
     t_s = np.arange(0.0, 3600.0, 0.2)
     x0 = np.zeros(N_STATES)
     x0[IDX["gyro_drift_n_radps"]] = 0.01 * math.pi / 180 / 3600

@@ -22,7 +22,7 @@ from ingest import ClockKind, FlightLog, RoleOverrides, Stream, WarningKind, rea
 from ingest.dataflash_layout import decode, read_formats
 from ingest.dataflash_scan import open_buffer, scan
 from ingest.errors import RoleSelectionError
-from ingest.units import DEG_TO_RAD
+from navbase.units import DEG_TO_RAD
 
 LOG171 = "ardupilot_bin/dronekit_la_log171.bin"
 SPARK = "ardupilot_bin/spark404_dataflashlog_log.bin"

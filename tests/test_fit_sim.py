@@ -25,7 +25,7 @@ from estimate import Estimate, SmootherOptions, estimate_3d, run
 from estimate.result import EstimateWarningKind
 from ingest import FlightLog
 from ingest.registry import load_flight
-from ingest.units import DEG_TO_RAD
+from navbase.units import DEG_TO_RAD
 from sim import SimConfig, simulate
 from sim.write import write_flight
 

@@ -34,7 +34,7 @@ from estimate.model import (
     unit_responses,
     variance_budget,
 )
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
 
 P = LoopParams()
 WS = schuler_rate(P)

@@ -17,7 +17,7 @@ from estimate.model import (
     schuler_rate,
     step_response,
 )
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, RAD_TO_ARCSEC, UG_TO_MPS2
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, RAD_TO_ARCSEC, UG_TO_MPS2
 from navcert.cli import cli, main
 
 

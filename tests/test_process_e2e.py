@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from ingest.units import MPS2_TO_UG, RAD_PER_S_TO_DEG_PER_H, RAD_TO_ARCSEC
+from navbase.units import MPS2_TO_UG, RAD_PER_S_TO_DEG_PER_H, RAD_TO_ARCSEC
 from navcert.cli.process_cmd import process
 from navcert.pipeline import ProcessOptions, process_flight
 from report.jsonout import REQUIRED_KEYS

@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 
 from estimate.ins3d_model import earth_rates
-from ingest.units import DEG_TO_RAD, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
+from navbase.units import DEG_TO_RAD, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch
 from navcert.pipeline import ProcessOptions, process_flight

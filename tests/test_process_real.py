@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from ingest.errors import NavcertError
+from navbase.errors import NavcertError
 from navcert.pipeline import ProcessOptions, process_flight
 from report.jsonout import REQUIRED_KEYS
 

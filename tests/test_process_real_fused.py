@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from ingest import read_log
-from ingest.errors import NavcertError
+from navbase.errors import NavcertError
 from navcert.pipeline import ProcessOptions, process_flight
 
 pytestmark = pytest.mark.slow

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from ingest import read_log
-from ingest.units import MPS2_TO_UG, RAD_PER_S_TO_DEG_PER_H, RAD_TO_ARCSEC
+from navbase.units import MPS2_TO_UG, RAD_PER_S_TO_DEG_PER_H, RAD_TO_ARCSEC
 from navcert.pipeline import ProcessOptions, process_flight
 
 pytestmark = pytest.mark.slow

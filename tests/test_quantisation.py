@@ -16,7 +16,7 @@ from ingest.dataflash_layout import INTEGER_LSB
 from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS
 from ingest.registry import load_flight
 from ingest.tlog_streams import GLOBAL_POSITION_INT_RESOLUTION, ins_resolution
-from ingest.units import DEG_TO_RAD
+from navbase.units import DEG_TO_RAD
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "an148_20min"
 

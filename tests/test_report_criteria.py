@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ingest.units import ARCMIN_TO_RAD, DEG_PER_H_TO_RAD_PER_S, NMI_TO_M, UG_TO_MPS2
+from navbase.units import ARCMIN_TO_RAD, DEG_PER_H_TO_RAD_PER_S, NMI_TO_M, UG_TO_MPS2
 from report.criteria import default_criteria_path, load_criteria
 from report.errors import ConfigError
 from report.quantity import UnitError, parse_quantity

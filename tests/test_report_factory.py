@@ -24,7 +24,7 @@ from estimate.result import (
 )
 from ingest.errors import IngestWarning, WarningKind
 from ingest.flightlog import SourceInfo
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
 
 G = 9.81
 R = 6_370_000.0

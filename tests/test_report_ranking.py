@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from estimate.result import SourceEstimate
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
 from report.criteria import LoopSpec
 from report.ranking import rank_contributions
 

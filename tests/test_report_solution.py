@@ -14,7 +14,7 @@ import pytest
 from test_report_factory import make_estimate, make_pair, make_sources
 
 from estimate.result import ModelFit, SolutionJudgement, SolutionKind, VerticalModel
-from ingest.units import DEG_PER_H_TO_RAD_PER_S
+from navbase.units import DEG_PER_H_TO_RAD_PER_S
 from navcert.pipeline import summary_text
 from report.build import Report, build_report, inputs_from_sources
 from report.criteria import load_criteria, parse_criteria

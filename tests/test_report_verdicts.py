@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, NMI_TO_M
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, NMI_TO_M
 from report.criteria import parse_criteria
 from report.verdicts import (
     EXIT_CODES,

@@ -9,14 +9,14 @@ from ingest.ros_convert import (
     enu_to_ned,
     euler_to_quat_nb,
     flu_to_frd,
-    quat_mul,
     quat_nb_to_euler,
     quat_nb_to_ros,
     quat_ros_to_nb,
-    quat_slerp,
-    quat_to_dcm,
-    rotate,
 )
+from navbase.rotation import multiply as quat_mul
+from navbase.rotation import rotate
+from navbase.rotation import slerp as quat_slerp
+from navbase.rotation import to_dcm as quat_to_dcm
 
 S = np.sqrt(0.5)
 

@@ -9,7 +9,8 @@ import pytest
 
 from ingest import AltitudeDatum, ClockKind, NavcertError
 from ingest.flightlog import GNSS_REQUIRED, IMU_REQUIRED, INS_OPTIONAL, INS_REQUIRED
-from sim import SimConfig, SimConfigError, SimFlight, earth, simulate
+from navbase import earth
+from sim import SimConfig, SimConfigError, SimFlight, simulate
 from sim.clock import UTC_TO_GPS_NS
 
 SHORT = SimConfig(profile="racetrack", duration_s=900, imu_rate_hz=20, ins_rate_hz=10, seed=7)
@@ -74,7 +75,7 @@ def test_gnss_noise_matches_the_reported_accuracy() -> None:
     gnss = f.gnss_log.gnss
     assert gnss is not None
     traj = f.truth.trajectory.set_index("t_gps_ns").loc[gnss.data["t_gps_ns"]]
-    d = earth.ned_offset_m(
+    d = earth.curvilinear_offset_ned_m(
         np.radians(gnss.data["lat_deg"].to_numpy()),
         np.radians(gnss.data["lon_deg"].to_numpy()),
         gnss.data["alt_m"].to_numpy(),

@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ingest.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
-from sim import SimConfig, earth, simulate
+from navbase import earth
+from navbase.units import DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
+from sim import SimConfig, simulate
 
 LAT0 = np.deg2rad(50.0)
 CRUISE_M = 10_600.0
@@ -20,7 +21,7 @@ def _schuler() -> tuple[float, float, float]:
     """(R [m], g [m/s²], ω_s [rad/s]) at 50° N and cruise height, as the INS sees them."""
     r_m, r_n = earth.radii_m(np.array(LAT0))
     radius = float(np.sqrt(r_m * r_n)) + CRUISE_M
-    g = float(earth.gravity_mps2(np.array(LAT0), np.array(CRUISE_M)))
+    g = float(earth.gravity_second_order_mps2(np.array(LAT0), np.array(CRUISE_M)))
     return radius, g, float(np.sqrt(g / radius))
 
 
@@ -186,7 +187,7 @@ def test_corrected_mode_with_lever_arm_is_exact_without_errors() -> None:
 
 def test_truth_imu_holds_earth_rate_gravity_and_transport_rate() -> None:
     """Stationary: rate_b = C_bn ω_ie, f_b = C_bn (0, 0, −g). Level cruise north: + transport."""
-    from sim import rotation
+    from navbase import rotation
 
     cfg = SimConfig(profile="an148", duration_s=900, imu_rate_hz=20, ins_rate_hz=20)
     traj = simulate(cfg.without_errors()).truth.trajectory
@@ -194,11 +195,11 @@ def test_truth_imu_holds_earth_rate_gravity_and_transport_rate() -> None:
     lat = np.radians(still["lat_deg"].to_numpy())
     alt = still["alt_m"].to_numpy()
     q = still[["q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z"]].to_numpy()
-    w_b = rotation.rotate(rotation.conjugate(q), earth.earth_rate_n(lat))
+    w_b = rotation.rotate(rotation.conjugate(q), earth.earth_rate_ned_radps(lat))
     rate = still[["rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps"]].to_numpy()
     assert np.abs(rate - w_b).max() < 1e-12
     g_n = np.zeros((len(lat), 3))
-    g_n[:, 2] = -earth.gravity_mps2(lat, alt)
+    g_n[:, 2] = -earth.gravity_second_order_mps2(lat, alt)
     fsp = still[["fsp_b_x_mps2", "fsp_b_y_mps2", "fsp_b_z_mps2"]].to_numpy()
     assert np.abs(fsp - rotation.rotate(rotation.conjugate(q), g_n)).max() < 1e-9
 
@@ -206,7 +207,7 @@ def test_truth_imu_holds_earth_rate_gravity_and_transport_rate() -> None:
     prev, row = cruise.iloc[999], cruise.iloc[1000]  # row's rate: the step from prev to row
     lat1, alt1 = np.radians(prev["lat_deg"]), prev["alt_m"]
     r_m, _ = earth.radii_m(np.array(lat1))
-    w_n = earth.earth_rate_n(np.array(lat1)) + np.array([0.0, -230.0 / (r_m + alt1), 0.0])
+    w_n = earth.earth_rate_ned_radps(np.array(lat1)) + np.array([0.0, -230.0 / (r_m + alt1), 0.0])
     q1 = prev[["q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z"]].to_numpy(np.float64)
     expect = rotation.rotate(rotation.conjugate(q1), w_n)
     got = row[["rate_b_x_radps", "rate_b_y_radps", "rate_b_z_radps"]].to_numpy(np.float64)

@@ -23,7 +23,7 @@ from estimate.ins3d import prepare_inputs, run_3d
 from estimate.ins3d_model import earth_rates
 from estimate.ins3d_synth import LinearFlight, linear_pair
 from estimate.result import Estimate, EstimateWarningKind
-from ingest.units import RAD_PER_S_TO_DEG_PER_H
+from navbase.units import RAD_PER_S_TO_DEG_PER_H
 
 TRUTH_COL = {
     "tilt_n_final": "tilt_n_rad",

@@ -17,7 +17,7 @@ from align import AlignOptions, align
 from estimate import Estimate, SmootherOptions, estimate_3d, run
 from estimate.ins3d import run_3d
 from estimate.ins3d_model import earth_rates
-from ingest.units import (
+from navbase.units import (
     ARCSEC_TO_RAD,
     DEG_PER_H_TO_RAD_PER_S,
     DEG_TO_RAD,

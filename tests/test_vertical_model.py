@@ -31,7 +31,7 @@ from estimate.kalman import log_likelihood
 from estimate.vertical import identify, resolve_vertical
 from estimate.vertical_data import block_size, decimate
 from estimate.vertical_fit import quadratic, tr_step
-from ingest.units import UG_TO_MPS2
+from navbase.units import UG_TO_MPS2
 
 
 def test_gains_and_poles_of_the_loop_families() -> None:

@@ -23,7 +23,7 @@ import pytest
 
 from align import AlignOptions, align
 from estimate import Estimate, SmootherOptions, estimate_3d
-from ingest.units import RAD_TO_ARCSEC
+from navbase.units import RAD_TO_ARCSEC
 from sim import SimConfig, simulate
 
 BODY = [f"{s}_bias_{a}" for s in ("gyro", "accel") for a in "xyz"]
@@ -207,7 +207,7 @@ def test_noise_free_flights_are_reproduced_by_the_model(fields: dict[str, Any]) 
     loop, in the simulator's or in the model's, shows here far above σ."""
     import dataclasses
 
-    from ingest.units import ARCSEC_TO_RAD, DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
+    from navbase.units import ARCSEC_TO_RAD, DEG_PER_H_TO_RAD_PER_S, UG_TO_MPS2
 
     quiet = {
         "gnss_noise": False, "angle_random_walk_deg_per_sqrt_h": 0.0,

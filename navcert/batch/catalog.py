@@ -32,7 +32,7 @@ from typing import Any
 
 import duckdb
 
-from ingest.errors import NavcertError, one_line
+from navbase.errors import NavcertError, one_line
 
 CATALOG_NAME = "catalog.duckdb"
 

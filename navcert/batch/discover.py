@@ -39,8 +39,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ingest.errors import NavcertError
 from ingest.registry import detect_format
+from navbase.errors import NavcertError
 
 MANIFEST_NAME = "flights.toml"
 INS_KINDS = ("free", "corrected", "fused")

@@ -6,7 +6,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from urllib.parse import quote, unquote
 
-from ingest.errors import NavcertError
+from navbase.errors import NavcertError
 from navcert.batch.discover import FlightJob
 
 #: longest flight folder name [characters] (file systems allow 255 bytes)

@@ -29,7 +29,8 @@ from multiprocessing.context import BaseContext
 from pathlib import Path
 from typing import Any
 
-from ingest.errors import NavcertError
+from navbase.errors import NavcertError
+from navbase.files import atomic_write_text, sha256_path
 from navcert import __version__
 from navcert.batch.catalog import open_catalog, upsert_flight
 from navcert.batch.discover import FlightJob, discover
@@ -99,19 +100,6 @@ class BatchSummary:
         return 1 if self.failed else 0
 
 
-def sha256_path(path: Path) -> str:
-    """sha256 of a file, or of a folder's files (relative names and contents, sorted)."""
-    h = hashlib.sha256()
-    files = [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())
-    for f in files:
-        if path.is_dir():
-            h.update(f.relative_to(path).as_posix().encode() + b"\0")
-        with f.open("rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-    return h.hexdigest()
-
-
 def job_patch(job: FlightJob) -> dict[str, Any]:
     """A manifest entry's settings as a partial run configuration (its sections last)."""
     from navcert.config import flag_patch, merge
@@ -159,12 +147,7 @@ def job_key(job: FlightJob, options: BatchOptions, config: Any = None) -> str:
 
 
 def _write_json_atomic(path: Path, obj: Any) -> None:
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    with tmp.open("w", encoding="utf-8") as fh:
-        json.dump(obj, fh, indent=2, default=str)
-        fh.flush()
-        os.fsync(fh.fileno())
-    tmp.replace(path)
+    atomic_write_text(path, json.dumps(obj, indent=2, default=str))
 
 
 def process_job(

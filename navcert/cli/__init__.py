@@ -13,7 +13,7 @@ from typing import Any
 
 import click
 
-from ingest.errors import NavcertError, one_line
+from navbase.errors import NavcertError, one_line
 from navcert import __version__
 
 #: command name -> "module:attribute" of its click command

@@ -10,9 +10,7 @@ copies with ``--csv``; each file is written under a temporary name and renamed i
 from __future__ import annotations
 
 import json
-import os
 import sys
-import uuid
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -23,6 +21,7 @@ import pandas as pd
 
 from ingest import FlightLog, NavcertError, Role, RoleOverrides, Stream, read_log
 from ingest.errors import escape_controls, one_line
+from navbase.files import atomic_write
 from navcert.cli import EXIT_ERROR
 
 
@@ -200,17 +199,6 @@ def _jsonable(x: Any) -> Any:
     return str(x)
 
 
-def _atomic(path: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(tmp)`` for a temporary name beside ``path``, then rename it into place."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        write(tmp)
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _parquet_writer(df: pd.DataFrame) -> Callable[[Path], None]:
     def write(tmp: Path) -> None:
         df.to_parquet(tmp, index=False)
@@ -235,11 +223,11 @@ def export_log(log: FlightLog, path: Path, out: Path, csv: bool = False) -> list
             continue
         df = s.data
         target = out / f"{role}.parquet"
-        _atomic(target, _parquet_writer(df))
+        atomic_write(target, _parquet_writer(df))
         written.append(target)
         if csv:
             target = out / f"{role}.csv"
-            _atomic(target, _csv_writer(df))
+            atomic_write(target, _csv_writer(df))
             written.append(target)
     if log.clock_links:
         links = pd.concat(
@@ -250,7 +238,7 @@ def export_log(log: FlightLog, path: Path, out: Path, csv: bool = False) -> list
             ignore_index=True,
         )
         target = out / "clock_links.parquet"
-        _atomic(target, _parquet_writer(links))
+        atomic_write(target, _parquet_writer(links))
         written.append(target)
     summary = summarise(log, path)
     for i, lk in enumerate(summary["clock_links"]):
@@ -261,7 +249,7 @@ def export_log(log: FlightLog, path: Path, out: Path, csv: bool = False) -> list
     def write_json(tmp: Path) -> None:
         tmp.write_text(text + "\n", encoding="utf-8")
 
-    _atomic(target, write_json)
+    atomic_write(target, write_json)
     written.append(target)
     return written
 

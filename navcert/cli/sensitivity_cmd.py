@@ -35,7 +35,7 @@ from estimate.model import (
     unit_responses,
     variance_budget,
 )
-from ingest.units import (
+from navbase.units import (
     ARCSEC_TO_RAD,
     DEG_PER_H_TO_RAD_PER_S,
     PAPER_G_MPS2,

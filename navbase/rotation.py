@@ -1,7 +1,12 @@
 """Vectorised unit-quaternion algebra (scalar first ``(w, x, y, z)``), shapes (..., 4).
 
 ``q_nb`` represents ``C_nb`` (body FRD → NED): ``v_n = rotate(q_nb, v_b)``. Euler angles are
-the aerospace 3-2-1 sequence (yaw, pitch, roll), radians.
+the aerospace 3-2-1 sequence (yaw about D, then pitch, then roll), radians; ``C_nb =
+Rz(yaw) Ry(pitch) Rx(roll)``, which is scipy's ``Rotation.from_euler("ZYX", [yaw, pitch,
+roll])``. The closed forms here agree with scipy's ``Rotation`` to rounding (tests/
+test_navbase_rotation.py checks it) and are kept because they run on plain (..., 4) arrays in
+the hot loops (the strapdown integrator, per-epoch attitude of every reader) without building
+``Rotation`` objects; :func:`slerp` is the SLERP of scipy's ``Slerp`` for one pair per row.
 """
 
 from __future__ import annotations
@@ -11,6 +16,8 @@ import numpy as np
 
 def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product p ⊗ q, shapes (..., 4) broadcast."""
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
     pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack(
@@ -95,7 +102,8 @@ def to_euler(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def to_dcm(q: np.ndarray) -> np.ndarray:
-    """Direction cosine matrix (..., 3, 3) of q (..., 4)."""
+    """Direction cosine matrix (..., 3, 3) of unit quaternions q (..., 4) (NaN stays NaN)."""
+    q = np.asarray(q, dtype=np.float64)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack(
         [
@@ -104,6 +112,26 @@ def to_dcm(q: np.ndarray) -> np.ndarray:
             np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
         ],
         axis=-2,
+    )
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions with non-negative scalar part, shape (..., 4); zero rows become NaN."""
+    q = np.asarray(q, dtype=np.float64)
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(norm > 0, q / norm, np.nan)
+    sign = np.where(out[..., :1] < 0, -1.0, 1.0)
+    return np.asarray(out * sign)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrices [v×] of stacked vectors: (..., 3) → (..., 3, 3)."""
+    v = np.asarray(v, dtype=np.float64)
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(
+        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
     )
 
 
@@ -135,3 +163,25 @@ def cumulative_product(q: np.ndarray, block: int = 512) -> np.ndarray:
     out[1:] = full
     out /= np.linalg.norm(out, axis=-1, keepdims=True)
     return out
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, frac: np.ndarray) -> np.ndarray:
+    """Spherical interpolation between unit quaternions, (n, 4), (n, 4), (n,) → (n, 4).
+
+    Takes the shorter arc (q and −q are the same rotation); falls back to normalised linear
+    interpolation when the two are within 1e-6 rad of each other (an error below 1e-18).
+    The result is normalised with a non-negative scalar part; NaN rows stay NaN.
+    """
+    q0 = np.asarray(q0, dtype=np.float64)
+    q1 = np.asarray(q1, dtype=np.float64)
+    t = np.asarray(frac, dtype=np.float64)[..., None]
+    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.abs(dot)
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    small = theta < 1e-6
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sin_t = np.sin(theta)
+        w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / sin_t)
+        w1 = np.where(small, t, np.sin(t * theta) / sin_t)
+    return normalize(w0 * q0 + w1 * q1)
