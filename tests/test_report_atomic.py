@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+import navbase.files
 import report.atomic as atomic
 from report.atomic import atomic_write_bytes, atomic_write_dir
 from report.errors import ReportError
@@ -35,7 +36,7 @@ def test_exception_mid_write_leaves_old_file(
         path.write_bytes(data[:3])
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(atomic, "_write_synced", boom)
+    monkeypatch.setattr(navbase.files, "write_synced", boom)
     with pytest.raises(OSError):
         atomic_write_bytes(p, b"new content")
     assert p.read_bytes() == b"old"
@@ -45,7 +46,7 @@ def test_exception_mid_write_leaves_old_file(
 def test_dir_all_or_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = tmp_path / "out"
     calls = []
-    real = atomic._write_synced
+    real = atomic.write_synced
 
     def third_fails(path: Path, data: bytes) -> None:
         calls.append(path.name)
@@ -54,7 +55,7 @@ def test_dir_all_or_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> 
             raise OSError(28, "No space left on device")
         real(path, data)
 
-    monkeypatch.setattr(atomic, "_write_synced", third_fails)
+    monkeypatch.setattr(atomic, "write_synced", third_fails)
     files = {"report.json": b"{}", "estimate.parquet": b"PAR1", "report.html": b"<html>" * 100}
     with pytest.raises(ReportError, match="writing the outputs failed"):
         atomic_write_dir(out, files)
@@ -84,7 +85,7 @@ def test_killed_process_leaves_no_output_dir(tmp_path: Path) -> None:
         f"""
         import os
         import report.atomic as atomic
-        real = atomic._write_synced
+        real = atomic.write_synced
         n = []
         def dying(path, data):
             n.append(path)
@@ -93,7 +94,7 @@ def test_killed_process_leaves_no_output_dir(tmp_path: Path) -> None:
                     fh.write(data[: len(data) // 2])
                 os._exit(9)
             real(path, data)
-        atomic._write_synced = dying
+        atomic.write_synced = dying
         files = {{"report.json": b"{{}}", "report.html": b"x" * 100000}}
         atomic.atomic_write_dir({str(out)!r}, files)
         """
