@@ -15,7 +15,7 @@ from typing import Any
 
 from estimate.observability import ObservabilityRow
 from estimate.result import ModelFit, SolutionJudgement, VerticalModel
-from ingest.units import RAD_TO_ARCSEC
+from navbase.units import RAD_TO_ARCSEC
 from report.build import Report, ShownEstimate
 from report.ranking import Contribution
 
