@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from plan.errors import PlanError
-from report.quantity import SI_UNIT, UnitError, parse_quantity
+from report.quantity import UnitError, quantity_of
 from sim.config import Segment
 
 LEG_KEYS: dict[str, set[str]] = {
@@ -96,19 +96,10 @@ def _check_keys(path: str, where: str, t: Mapping[str, Any], allowed: set[str]) 
 
 
 def _si(path: str, key: str, value: Any, dimension: str) -> float:
-    if not isinstance(value, str):
-        raise _fail(
-            path, key, f"expected a string '<number> <unit>' (unit required), got {value!r}"
-        )
     try:
-        q = parse_quantity(value)
+        return quantity_of(value, dimension).si
     except UnitError as err:
         raise _fail(path, key, str(err)) from None
-    if q.dimension != dimension:
-        raise _fail(
-            path, key, f"{value!r} is {q.dimension}, expected {dimension} ({SI_UNIT[dimension]})"
-        )
-    return q.si
 
 
 def _positive(path: str, key: str, x: float) -> float:

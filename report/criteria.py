@@ -49,7 +49,7 @@ from typing import Any
 from estimate.result import SolutionKind
 from estimate.solution import SolutionOptions
 from report.errors import ConfigError
-from report.quantity import SI_UNIT, Quantity, UnitError, parse_quantity
+from report.quantity import Quantity, UnitError, quantity_of
 
 DEFAULT_NAME = "default_criteria.toml"
 
@@ -205,22 +205,10 @@ def _fail(path: str, key: str, why: str) -> ConfigError:
 
 
 def _quantity(path: str, key: str, value: Any, dimension: str) -> Quantity:
-    if not isinstance(value, str):
-        raise _fail(
-            path, key, f"expected a string '<number> <unit>' (the unit is required), got {value!r}"
-        )
     try:
-        q = parse_quantity(value)
+        return quantity_of(value, dimension)
     except UnitError as err:
         raise _fail(path, key, str(err)) from None
-    if q.dimension != dimension:
-        raise _fail(
-            path,
-            key,
-            f"{value!r} has dimension {q.dimension}, expected {dimension} "
-            f"(SI unit {SI_UNIT[dimension]})",
-        )
-    return q
 
 
 def _check_keys(path: str, where: str, table: Mapping[str, Any], allowed: set[str]) -> None:

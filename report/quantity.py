@@ -108,6 +108,22 @@ def parse_quantity(text: str) -> Quantity:
     return Quantity(si=number * factor, dimension=dimension, given=text.strip())
 
 
+def quantity_of(value: object, dimension: str) -> Quantity:
+    """A configuration value ``'<number> <unit>'`` of ``dimension``, or :class:`UnitError` with
+    a message for the user (not a string, an unknown unit, another dimension)."""
+    if not isinstance(value, str):
+        raise UnitError(
+            f"expected a string '<number> <unit>' (the unit is required), got {value!r}"
+        )
+    q = parse_quantity(value)
+    if q.dimension != dimension:
+        raise UnitError(
+            f"{value!r} has dimension {q.dimension}, expected {dimension} "
+            f"(SI unit {SI_UNIT[dimension]})"
+        )
+    return q
+
+
 def to_unit(value_si: float, unit: str) -> float:
     """Convert an SI value to ``unit`` (one of :data:`UNITS`)."""
     return value_si / UNITS[unit][1]
