@@ -27,7 +27,7 @@ OPTIONS = SmootherOptions(vertical="loop")
         ({"leg": []}, "leg", "at least one"),
         ({"leg": [{"type": "loop"}]}, "leg[0].type", "expected one of"),
         ({"leg": [{"type": "straight"}]}, "leg[0].duration", "missing"),
-        ({"leg": [{"type": "straight", "duration": 60}]}, "leg[0].duration", "the unit is required"),
+        ({"leg": [{"type": "straight", "duration": 60}]}, "leg[0].duration", "unit is required"),
         ({"leg": [{"type": "straight", "duration": "60 m"}]}, "leg[0].duration", "expected time"),
         (
             {"leg": [{"type": "turn", "angle": "90 deg", "rate": "1 deg/s", "bank": "20 deg"}]},
