@@ -60,7 +60,7 @@ def test_help_summaries_match_the_commands() -> None:
 
 
 def test_fork_server_preloads_what_workers_need() -> None:
-    from navcert.batch.runner import WORKER_PRELOAD
+    from navcert.batch.executors import WORKER_PRELOAD
 
     assert {"navcert.pipeline", "report.build", "estimate.smoother"} <= set(WORKER_PRELOAD)
     loaded = _imported(

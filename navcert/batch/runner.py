@@ -20,12 +20,9 @@ import shutil
 import time
 import traceback
 import uuid
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
-from multiprocessing import get_context
-from multiprocessing.context import BaseContext
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +31,7 @@ from navbase.files import atomic_write_text, sha256_path
 from navcert import __version__
 from navcert.batch.catalog import open_catalog, upsert_flight
 from navcert.batch.discover import FlightJob, discover
+from navcert.batch.executors import iter_dask, iter_local
 from navcert.batch.names import BatchError, check_names, flight_id_of, safe_name
 
 STAGING = ".staging"
@@ -224,94 +222,6 @@ def load_outcome(results: Path, flight_id: str) -> dict[str, Any] | None:
     return data
 
 
-#: modules every worker needs, imported once in the fork server instead of once per worker
-WORKER_PRELOAD = [
-    "navcert.pipeline",
-    "navcert.batch.runner",
-    "navcert.config",
-    "report.build",
-    "estimate.smoother",
-]
-#: one BLAS thread per worker: the workers are the parallelism
-SINGLE_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def _pool_context() -> BaseContext:
-    """A fork-server context: workers start from a clean, pre-imported server process.
-
-    Never a plain fork of this process (it holds a DuckDB connection and threads); spawn
-    would re-import the whole pipeline in every worker.
-    """
-    for var in SINGLE_THREAD_ENV:
-        os.environ.setdefault(var, "1")  # inherited by the fork server when it starts
-    ctx = get_context("forkserver")
-    ctx.set_forkserver_preload(WORKER_PRELOAD)
-    return ctx
-
-
-def _iter_local(
-    todo: list[tuple[FlightJob, str]], results: Path, options: BatchOptions
-) -> Iterator[dict[str, Any]]:
-    if options.workers <= 1:
-        for job, key in todo:
-            yield process_job(job, key, str(results), options)
-        return
-    with ProcessPoolExecutor(max_workers=options.workers, mp_context=_pool_context()) as pool:
-        pending: set[Future[dict[str, Any]]] = {
-            pool.submit(process_job, job, key, str(results), options) for job, key in todo
-        }
-        jobs_of = dict(zip(pending, todo, strict=False))
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                try:
-                    yield fut.result()
-                except Exception as err:  # the worker process itself died
-                    job, key = jobs_of[fut]
-                    yield {
-                        "flight_id": job.flight_id,
-                        "job_key": key,
-                        "status": "failed",
-                        "error": f"worker process died: {err}",
-                        "ins_path": str(job.ins),
-                    }
-
-
-def _iter_dask(
-    todo: list[tuple[FlightJob, str]], results: Path, options: BatchOptions
-) -> Iterator[dict[str, Any]]:
-    from distributed import Client, as_completed
-
-    assert options.scheduler is not None
-    with Client(options.scheduler, timeout="30s") as client:  # type: ignore[no-untyped-call]
-        futures = [
-            client.submit(
-                process_job,
-                job,
-                key,
-                str(results),
-                options,
-                pure=False,
-                retries=3,
-                key=f"navcert-{safe_name(job.flight_id)}-{key[:12]}",
-            )
-            for job, key in todo
-        ]
-        jobs_of = {f.key: jk for f, jk in zip(futures, todo, strict=True)}
-        for fut in as_completed(futures):  # type: ignore[no-untyped-call]
-            try:
-                yield fut.result()
-            except Exception as err:  # retries exhausted (e.g. every worker died)
-                job, key = jobs_of[fut.key]
-                yield {
-                    "flight_id": job.flight_id,
-                    "job_key": key,
-                    "status": "failed",
-                    "error": f"dask task failed: {type(err).__name__}: {err}",
-                    "ins_path": str(job.ins),
-                }
-
-
 def run_batch(
     archive: Path,
     results: Path,
@@ -386,9 +296,9 @@ def run_batch(
             else:
                 todo.append((job, key))
         stream: Iterable[dict[str, Any]] = (
-            _iter_dask(todo, results, options)
+            iter_dask(process_job, todo, results, options)
             if options.scheduler
-            else _iter_local(todo, results, options)
+            else iter_local(process_job, todo, results, options)
         )
         for rec in stream:
             rec["run_id"] = run_id
