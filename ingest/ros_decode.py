@@ -127,12 +127,16 @@ class TopicDecoder:
 
     def add(self, raw: bytes | memoryview, t_recv_ns: int) -> None:
         """Queue one serialised message received at ``t_recv_ns`` (int ns); a receive time
-        beyond int64 ns (a damaged record: after the year 2262) drops the message as
-        undecodable."""
-        if not _INT64_MIN <= t_recv_ns <= _INT64_MAX:
-            self.errors.append(
-                DecodeError(self._count, f"receive time {t_recv_ns} ns is beyond int64")
-            )
+        that is not an integer, or beyond int64 ns (after the year 2262), is a damaged record:
+        the message is dropped as undecodable."""
+        if not isinstance(t_recv_ns, int | np.integer):  # a damaged row: e.g. a blob
+            why = f"receive time is a {type(t_recv_ns).__name__}, not an integer"
+        elif not _INT64_MIN <= t_recv_ns <= _INT64_MAX:
+            why = f"receive time {t_recv_ns} ns is beyond int64"
+        else:
+            why = ""
+        if why:
+            self.errors.append(DecodeError(self._count, why))
             self._count += 1
             return
         self._raws.append(bytes(raw))
