@@ -67,6 +67,44 @@ def _trajectory(
     return np.cumsum(rate * dt), rate
 
 
+def zero_difference_pair(
+    t_ns: np.ndarray,
+    llh: np.ndarray,
+    vel: np.ndarray,
+    C: np.ndarray,
+    fsp_b: np.ndarray | None,
+    sig_p: np.ndarray,
+    sig_v: np.ndarray,
+    valid: np.ndarray,
+    lever_arm_b_m: np.ndarray | None = None,
+) -> AlignedPair:
+    """An AlignedPair on one trajectory with zero INS − reference differences (one shared
+    clock): ``t_ns`` (n,) GPS ns, ``llh`` (n, 3) [rad, rad, m], ``vel`` (n, 3) NED m/s, ``C``
+    (n, 3, 3) C_nb, ``fsp_b`` (n, 3) m/s² or None, ``sig_p``/``sig_v`` (n, 3) reference 1σ
+    [m, m/s], ``valid`` (n,) bool, lever arm (3,) m body FRD (None: zero). The estimator's
+    covariances do not depend on the differences, so this is what a covariance-only run needs
+    (``navcert plan``) and the frame a synthetic flight fills in (:func:`linear_pair`)."""
+    n = t_ns.size
+    return AlignedPair(
+        t_gps_ns=t_ns,
+        valid=valid,
+        ins_llh=llh,
+        ref_llh=llh,
+        ins_vel_ned_mps=vel,
+        ref_vel_ned_mps=vel,
+        dpos_ned_m=np.zeros((n, 3)),
+        dvel_ned_mps=np.zeros((n, 3)),
+        sigma_pos_ned_m=sig_p,
+        sigma_vel_ned_mps=sig_v,
+        C_nb=C,
+        fsp_b_mps2=fsp_b,
+        rate_b_radps=None,
+        clock=ClockRelation(0.0, 0.0, 0.0, 0.0, int(t_ns[n // 2]), "shared_clock"),
+        lever_arm_b_m=lever_arm_b_m if lever_arm_b_m is not None else np.zeros(3),
+        ins_full=pd.DataFrame({"t_gps_ns": t_ns}),
+    )
+
+
 def linear_pair(
     profile: str = "straight",
     duration_s: float = 600.0,
@@ -121,24 +159,7 @@ def linear_pair(
     t0_ns = 1_400_000_000 * 1_000_000_000
     t_ns = t0_ns + np.round(t_s * 1e9).astype(np.int64)
     llh = np.stack([lat, lon, h], -1)
-    pair = AlignedPair(
-        t_gps_ns=t_ns,
-        valid=np.ones(n, dtype=bool),
-        ins_llh=llh,
-        ref_llh=llh,
-        ins_vel_ned_mps=vel,
-        ref_vel_ned_mps=vel,
-        dpos_ned_m=np.zeros((n, 3)),
-        dvel_ned_mps=np.zeros((n, 3)),
-        sigma_pos_ned_m=sig_p,
-        sigma_vel_ned_mps=sig_v,
-        C_nb=C,
-        fsp_b_mps2=f_b,
-        rate_b_radps=None,
-        clock=ClockRelation(0.0, 0.0, 0.0, 0.0, int(t_ns[n // 2]), "shared_clock"),
-        lever_arm_b_m=lever,
-        ins_full=pd.DataFrame({"t_gps_ns": t_ns}),
-    )
+    pair = zero_difference_pair(t_ns, llh, vel, C, f_b, sig_p, sig_v, np.ones(n, dtype=bool), lever)
     # the estimator's own discretisation of the same model: Φ[i], Q_d[i] for (i−1, i]
     setup = build_setup(prepare_inputs(pair, opts), opts)
     sd0 = np.zeros(N_STATES)

@@ -43,19 +43,7 @@ from ingest.errors import (
 )
 from ingest.lazy import lazy_face
 
-if TYPE_CHECKING:
-    from ingest.errors import (
-        CorruptRecordError,
-        EmptyLogError,
-        IngestError,
-        IngestWarning,
-        MissingStreamError,
-        NavcertError,
-        RoleSelectionError,
-        UnhandledDamageError,
-        UnsupportedFormatError,
-        WarningKind,
-    )
+if TYPE_CHECKING:  # (the errors are imported eagerly above)
     from ingest.flightlog import (
         AltitudeDatum,
         ClockKind,

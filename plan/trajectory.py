@@ -20,9 +20,9 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
-from align.pair import AlignedPair, ClockRelation
+from align.pair import AlignedPair
+from estimate.ins3d_synth import zero_difference_pair
 from navbase import rotation
 from navbase.units import DEG_TO_RAD, NS_PER_S
 from plan.errors import PlanError
@@ -91,39 +91,8 @@ def nominal_pair(plan: FlightPlan, eval_rate_hz: float | None = None) -> Aligned
     llh = np.stack([lat, lon, alt], -1)
     sig_p = np.tile([ref.sigma_h_m, ref.sigma_h_m, ref.sigma_v_m], (n, 1)) * scale
     sig_v = np.full((n, 3), ref.sigma_vel_mps * scale)
-    return _pair(t_ns, llh, kin.vel_ned_mps, C, None, sig_p, sig_v, np.ones(n, dtype=bool))
-
-
-def _pair(
-    t_ns: np.ndarray,
-    llh: np.ndarray,
-    vel: np.ndarray,
-    C: np.ndarray,
-    fsp_b: np.ndarray | None,
-    sig_p: np.ndarray,
-    sig_v: np.ndarray,
-    valid: np.ndarray,
-    lever_arm_b_m: np.ndarray | None = None,
-) -> AlignedPair:
-    n = t_ns.size
-    return AlignedPair(
-        t_gps_ns=t_ns,
-        valid=valid,
-        ins_llh=llh,
-        ref_llh=llh,
-        ins_vel_ned_mps=vel,
-        ref_vel_ned_mps=vel,
-        dpos_ned_m=np.zeros((n, 3)),
-        dvel_ned_mps=np.zeros((n, 3)),
-        sigma_pos_ned_m=sig_p,
-        sigma_vel_ned_mps=sig_v,
-        C_nb=C,
-        fsp_b_mps2=fsp_b,
-        rate_b_radps=None,
-        clock=ClockRelation(0.0, 0.0, 0.0, 0.0, int(t_ns[n // 2]), "shared_clock"),
-        lever_arm_b_m=lever_arm_b_m if lever_arm_b_m is not None else np.zeros(3),
-        ins_full=pd.DataFrame({"t_gps_ns": t_ns}),
-    )
+    valid = np.ones(n, dtype=bool)
+    return zero_difference_pair(t_ns, llh, kin.vel_ned_mps, C, None, sig_p, sig_v, valid)
 
 
 def pair_from_log(
@@ -152,7 +121,7 @@ def pair_from_log(
     vel = np.where(ref_v[:, None], pair.ref_vel_ned_mps, pair.ins_vel_ned_mps)[idx]
     vel = np.nan_to_num(vel)
     fsp = pair.fsp_b_mps2[idx] if pair.fsp_b_mps2 is not None else None
-    return _pair(
+    return zero_difference_pair(
         pair.t_gps_ns[idx],
         _filled(pair.ref_llh, ok)[idx],
         vel,
