@@ -179,9 +179,18 @@ def estimate_channel(
         H[:, j, state] = 1.0
     setup = KalmanSetup(STATE_NAMES, x0, P0, Phi, Qd, z_used, H, np.nan_to_num(R, nan=1.0),
                         options.gate_sigma)  # fmt: skip
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False)
+    A = _mean_rows()
+    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=A)
     residual = _residuals(setup, run, z, R, H)
-    return _pack(pair, options, gains, setup, run, residual, lat, h, n_bad_sigma)
+    return _pack(pair, options, gains, setup, run, residual, lat, h, n_bad_sigma, A)
+
+
+def _mean_rows() -> np.ndarray:
+    """A (q, k): the states whose flight means are the sources (``_MEAN_SOURCES``)."""
+    A = np.zeros((len(_MEAN_SOURCES), N_STATES))
+    for q, (state, _unit) in enumerate(_MEAN_SOURCES.values()):
+        A[q, IDX[state]] = 1.0
+    return A
 
 
 def _residuals(
@@ -206,6 +215,7 @@ def _residuals(
 def _pack(
     pair: AlignedPair, options: SmootherOptions, gains: Gains, setup: KalmanSetup,
     run: KalmanRun, residual: dict[str, float], lat: float, h: float, n_bad_sigma: int,
+    A: np.ndarray,
 ) -> Estimate:  # fmt: skip
     t_s = pair.t_s
     T = float(t_s[-1] - t_s[0])
@@ -217,10 +227,7 @@ def _pack(
         data[f"sigma_{name}"] = sig_s[:, j]
     states = pd.DataFrame(data)
 
-    # flight means of the drifts and biases, with their exact smoothed σ
-    A = np.zeros((len(_MEAN_SOURCES), N_STATES))
-    for q, (state, _unit) in enumerate(_MEAN_SOURCES.values()):
-        A[q, IDX[state]] = 1.0
+    # flight means of the drifts and biases (rows A), with their exact smoothed σ
     y, cov = smoothed_mean(run, setup.Phi, A)
     drift0 = math.hypot(options.gyro_bias_sigma0_radps,
                         options.gyro_bias_rw_radps_per_sqrt_s * math.sqrt(T / 3))  # fmt: skip

@@ -47,7 +47,7 @@ from estimate.ins3d_model import (
     llh_offset_m,
     specific_force_from_velocity,
 )
-from estimate.ins3d_report import pack_estimate
+from estimate.ins3d_report import mean_rows, pack_estimate
 from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
 from estimate.options import SmootherOptions
 from estimate.result import Estimate, EstimateWarning, EstimateWarningKind
@@ -332,12 +332,15 @@ def run_3d(
 def _run(
     pair: AlignedPair, options: SmootherOptions, clock_states: bool, *, keep_filtered: bool
 ) -> tuple[Inputs3d, KalmanSetup, KalmanRun, VerticalChoice]:
+    """A lean run (``keep_filtered=False``) sums the flight means' cross terms on the way
+    (``mean_rows``: what :func:`pack_estimate` asks for), keeping no smoother gains."""
     from estimate.vertical import resolve_vertical  # vertical builds on this module
 
     inp = prepare_inputs(pair, options, with_clock=clock_states)
     choice = resolve_vertical(inp, options)
     setup = build_setup(inp, options, choice.channel)
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=keep_filtered)
+    rows = None if keep_filtered else mean_rows(inp)[1]
+    run = filter_smooth(setup, options.kalman_engine, keep_filtered=keep_filtered, mean_rows=rows)
     return inp, setup, run, choice
 
 

@@ -102,21 +102,26 @@ def _states_frame(inp: Inputs3d, run: KalmanRun) -> pd.DataFrame:
     return pd.DataFrame(data)
 
 
-def _mean_rows(inp: Inputs3d) -> tuple[list[str], np.ndarray]:
-    """Names and A (n, q, k) of the flight-mean quantities (body, nav, determined)."""
+#: the flight-mean quantities of :func:`mean_rows`, in its row order (body, nav, determined)
+MEAN_NAMES: tuple[str, ...] = (
+    *(f"gyro_bias_{ax}" for ax in "xyz"),
+    *(f"accel_bias_{ax}" for ax in "xyz"),
+    "gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e",
+    "gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate",
+)  # fmt: skip
+
+
+def mean_rows(inp: Inputs3d) -> tuple[tuple[str, ...], np.ndarray]:
+    """:data:`MEAN_NAMES` and A (n, q, k) of those flight-mean quantities."""
     n = inp.t_s.size
-    names: list[str] = []
-    A = np.zeros((n, 12, inp.n_states))
-    for a, ax in enumerate("xyz"):
+    A = np.zeros((n, len(MEAN_NAMES), inp.n_states))
+    for a in range(3):
         A[:, a, BG.start + a] = 1.0
         A[:, 3 + a, BA.start + a] = 1.0
-        names.append(f"gyro_bias_{ax}")
-    names += [f"accel_bias_{ax}" for ax in "xyz"]
     A[:, 6, BG] = inp.C_nb[:, 0]
     A[:, 7, BG] = inp.C_nb[:, 1]
     A[:, 8, BA] = inp.C_nb[:, 0]
     A[:, 9, BA] = inp.C_nb[:, 1]
-    names += ["gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e"]
     w_ie, w_en = earth_rates(inp.lat_rad, inp.h_m, inp.vel_ned_mps)
     w_in = w_ie + w_en
     # φ̇_N ∋ −(b_N + ω_E ψ), φ̇_E ∋ −(b_E − ω_N ψ): the combinations the data determine
@@ -124,8 +129,7 @@ def _mean_rows(inp: Inputs3d) -> tuple[list[str], np.ndarray]:
     A[:, 10, HEADING] = w_in[:, 1]
     A[:, 11, BG] = inp.C_nb[:, 1]
     A[:, 11, HEADING] = -w_in[:, 0]
-    names += ["gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate"]
-    return names, A
+    return MEAN_NAMES, A
 
 
 def heading_rate_coefficients(inp: Inputs3d) -> np.ndarray:
@@ -146,7 +150,8 @@ def pack_estimate(
     ``vertical``: the vertical-channel model used (``estimate.vertical``)."""
     T = float(inp.t_s[-1])
     warnings = list(inp.warnings)
-    names, A = _mean_rows(inp)
+    # the rows the smoother summed the cross terms of (a lean run), else built here
+    names, A = (MEAN_NAMES, run.mean_rows) if run.mean_rows is not None else mean_rows(inp)
     y, cov = smoothed_mean(run, setup.Phi, A)
     sig = np.sqrt(np.diag(cov))
     bg0 = math.sqrt(

@@ -103,6 +103,11 @@ class KalmanRun:
     #: the filtered covariance's block ``filtered_block`` (n, b, b), kept by a lean run asked
     #: for it (``filter_smooth(..., filtered_block=slice(a, b))``); None otherwise
     P_filt_block: np.ndarray | None = None
+    #: a lean run given ``mean_rows`` A (n, q, k) or (q, k): those rows and the cross-epoch
+    #: term Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ (q, q) of their flight mean, summed by the smoother
+    #: (:func:`smoothed_mean` uses it for these rows; no gains are kept then)
+    mean_rows: np.ndarray | None = None
+    mean_cross: np.ndarray | None = None
 
     @property
     def n_rejected(self) -> int:
@@ -163,6 +168,7 @@ def filter_smooth(
     *,
     keep_filtered: bool = True,
     filtered_block: slice | None = None,
+    mean_rows: np.ndarray | None = None,
 ) -> KalmanRun:
     """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc.
 
@@ -171,11 +177,14 @@ def filter_smooth(
     engine): a lean run, the filtered covariances smoothed in place and the predicted ones not
     kept, the smoother gains kept instead (what :func:`smoothed_mean` needs): the same numbers
     with two (n, k, k) stacks fewer. ``filtered_block``: also keep that block of the filtered
-    covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known at t from a lean run."""
+    covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known at t from a lean run.
+    ``mean_rows`` A (n, q, k) or (q, k), with a lean compiled run: the rows of the flight mean
+    the caller will ask :func:`smoothed_mean` for; the smoother sums its cross-epoch terms on
+    the way and keeps no gains (one (n, k, k) stack fewer again); ignored otherwise."""
     if engine == "compiled":
         from estimate.kalman_jit import run_compiled
 
-        return run_compiled(setup, keep_filtered, filtered_block)
+        return run_compiled(setup, keep_filtered, filtered_block, mean_rows)
     if engine != "numpy":
         raise EstimationError(f"unknown Kalman engine {engine!r}; choose one of {ENGINES}")
     run = _filter_smooth_numpy(setup)
@@ -310,8 +319,9 @@ def smoothed_mean(
 
     ``A`` (n, q, k) or (q, k); returns ``y_mean`` (q,) and ``cov`` (q, q), including the
     correlation of the smoothed states across epochs: cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] for
-    i < j, with G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ the RTS gains (``run.gain`` when the run kept
-    them, else recomputed here in chunks of ``chunk`` epochs).
+    i < j, with G_i = P_f[i] Φ[i+1]ᵀ P_p[i+1]⁻¹ the RTS gains (the cross terms the smoother
+    summed, ``run.mean_cross``, when ``A`` is the run's ``mean_rows``; ``run.gain`` when the
+    run kept them, else recomputed here in chunks of ``chunk`` epochs).
     """
     from estimate import kalman_jit
 
@@ -324,11 +334,16 @@ def smoothed_mean(
         a3 = A3[c0 : c0 + chunk]
         cov += np.einsum("nqk,nrk->qr", a3 @ run.P_smooth[c0 : c0 + chunk], a3)
     A_k = np.ascontiguousarray(A[None] if A.ndim == 2 else A, dtype=np.float64)
-    if run.gain is not None:
+    if run.mean_cross is not None and run.mean_rows is A:
+        cross = run.mean_cross
+    elif run.gain is not None:
         cross = kalman_jit.mean_cross(A_k, run.gain, run.P_smooth)
     else:  # the gains recomputed from the kept covariances, in chunks (U carried across)
         if run.P_pred is None or run.P_filt is None:
-            raise EstimationError("smoothed_mean needs the run's gains or its P_pred and P_filt")
+            raise EstimationError(
+                "smoothed_mean needs the run's gains or its P_pred and P_filt (a lean run given "
+                "mean_rows serves those rows only)"
+            )
         U = np.zeros((q, k))
         cross = np.zeros((q, q))
         for c0 in range(0, n - 1, chunk):

@@ -104,8 +104,10 @@ def forward(
     dof: Any,
     rejected: Any,
 ) -> tuple[int, int]:  # pragma: no cover - compiled
-    """The forward filter over all epochs into the output arrays; returns (status, epoch)."""
+    """The forward filter over all epochs into the output arrays; returns (status, epoch).
+    ``P_pred`` (n, k, k), or (1, k, k) not to keep the predicted covariances (a lean run)."""
     n, m = z.shape
+    keep_pred = P_pred.shape[0] == n
     k = x0.shape[0]
     x = x0.copy()
     P = 0.5 * (P0 + P0.T)
@@ -131,7 +133,7 @@ def forward(
             P = F @ P @ F.T + Qd[i]
             _symmetrise(P)
         x_pred[i] = x
-        P_pred[i] = P
+        P_pred[i if keep_pred else 0] = P
         a = 0
         for j in range(m):
             if math.isfinite(z[i, j]):
@@ -268,16 +270,25 @@ def rts(
 
 @njit(cache=True, fastmath=False, nogil=True)
 def rts_lean(
-    x: Any, P: Any, x_pred: Any, Phi: Any, Qd: Any, G: Any
+    x: Any, P: Any, x_pred: Any, Phi: Any, Qd: Any, G: Any, A: Any, cross: Any
 ) -> tuple[int, int]:  # pragma: no cover - compiled
     """The RTS pass in place: ``x``/``P`` hold the filtered states on entry and the smoothed
     ones on return; the predicted covariances are recomputed from the filtered ones exactly as
     the forward pass made them (the same operations on the same operands), so they need not be
-    kept; ``G`` (n, k, k) receives the smoother gains (``G[n − 1]`` = 0). (status, epoch)."""
+    kept. ``G`` (n, k, k) receives the smoother gains (``G[n − 1]`` = 0), or (1, k, k): not
+    kept. ``A`` (n, q, k) or (1, q, k) (q may be 0): rows of a flight mean whose cross-epoch
+    covariance term Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ is summed into ``cross`` (q, q) on the way,
+    as :func:`mean_cross` sums it from kept gains, by the backward recursion
+    W_i = G_i (P_s[i+1] A_{i+1}ᵀ + W_{i+1}), cross = Σ_i A_i W_i. (status, epoch)."""
     n, k = x.shape
+    keep_gain = G.shape[0] == n
+    q = A.shape[1]
+    per_epoch = A.shape[0] > 1
     L = np.zeros((k, k))
     B = np.empty((k, k))
-    G[n - 1] = 0.0
+    W = np.zeros((k, q))
+    cross[:, :] = 0.0
+    G[G.shape[0] - 1] = 0.0
     for i in range(n - 2, -1, -1):
         F = Phi[i + 1]
         Pf = P[i].copy()  # still the filtered covariance: P[i] is overwritten below
@@ -288,7 +299,11 @@ def rts_lean(
         B[:, :] = F @ Pf
         _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
         C = B.T.copy()
-        G[i] = C
+        if keep_gain:
+            G[i] = C
+        if q > 0:  # P[i + 1] is already the smoothed covariance
+            W = C @ (P[i + 1] @ np.ascontiguousarray(A[i + 1 if per_epoch else 0].T) + W)
+            cross += A[i if per_epoch else 0] @ W
         x[i] = x[i] + C @ (x[i + 1] - x_pred[i + 1])
         Ps = Pf + C @ (P[i + 1] - Pp) @ B
         _symmetrise(Ps)
@@ -328,16 +343,21 @@ def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
 
 
 def run_compiled(
-    setup: KalmanSetup, keep_filtered: bool, filtered_block: slice | None = None
+    setup: KalmanSetup,
+    keep_filtered: bool,
+    filtered_block: slice | None = None,
+    mean_rows: np.ndarray | None = None,
 ) -> KalmanRun:
     """:func:`estimate.kalman.filter_smooth` with the compiled kernels (see there)."""
     n, k, m = _check_setup(setup)
+    lean = not keep_filtered
     f64 = np.float64
     Phi, Qd = np.ascontiguousarray(setup.Phi, f64), np.ascontiguousarray(setup.Qd, f64)
     z, H = np.ascontiguousarray(setup.z, f64), np.ascontiguousarray(setup.H, f64)
     R = np.ascontiguousarray(setup.R, f64)
     x_pred, x_filt = np.empty((n, k)), np.empty((n, k))
-    P_pred, P_filt = np.empty((n, k, k)), np.empty((n, k, k))
+    # a lean run keeps no predicted covariance (its smoother recomputes each one)
+    P_pred, P_filt = np.empty((1 if lean else n, k, k)), np.empty((n, k, k))
     innov = np.full((n, m), np.nan)
     innov_var = np.full((n, m), np.nan)
     nis = np.full(n, np.nan)
@@ -350,6 +370,7 @@ def run_compiled(
         x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
     )  # fmt: skip
     gain: np.ndarray | None = None
+    cross: np.ndarray | None = None
     block: np.ndarray | None = None
     if status == 0 and filtered_block is not None:
         block = P_filt[:, filtered_block, filtered_block].copy()
@@ -359,11 +380,25 @@ def run_compiled(
         x_smooth, P_smooth, gain = np.empty((n, k)), np.empty((n, k, k)), np.empty((n, k, k))
         status, epoch = rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth, gain)
     elif status == 0:
-        del P_pred, kept_pred
-        kept_pred = None
-        x_smooth, P_smooth, gain = x_filt.copy(), P_filt, np.empty((n, k, k))
-        kept_filt = None
-        status, epoch = rts_lean(x_smooth, P_smooth, x_pred, Phi, Qd, gain)
+        kept_pred = kept_filt = None
+        x_smooth, P_smooth = x_filt.copy(), P_filt
+        if mean_rows is None:  # the gains kept for smoothed_mean
+            gain, A = np.empty((n, k, k)), np.zeros((1, 0, k))
+        else:  # the flight mean's cross terms summed on the way: no gains kept
+            A = np.ascontiguousarray(mean_rows[None] if mean_rows.ndim == 2 else mean_rows, f64)
+        cross = np.zeros((A.shape[1], A.shape[1]))
+        status, epoch = rts_lean(
+            x_smooth,
+            P_smooth,
+            x_pred,
+            Phi,
+            Qd,
+            gain if gain is not None else np.empty((1, k, k)),
+            A,
+            cross,
+        )
+        if mean_rows is None:
+            cross = None
     if status:
         raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=epoch)
     return KalmanRun(
@@ -381,6 +416,8 @@ def run_compiled(
         rejected=rejected,
         gain=gain,
         P_filt_block=block,
+        mean_rows=mean_rows if cross is not None else None,
+        mean_cross=cross,
     )
 
 
@@ -406,6 +443,8 @@ def warm_up() -> None:
     filter_smooth(setup)
     lean = filter_smooth(setup, keep_filtered=False)
     smoothed_mean(lean, setup.Phi, np.eye(k))
+    rows = np.eye(k)
+    smoothed_mean(filter_smooth(setup, keep_filtered=False, mean_rows=rows), setup.Phi, rows)
     propagate_covariance(setup.Phi, setup.Qd, setup.P0, slice(0, k))
     kk = 16  # the 3-D model's discretisation series (estimate.discretise_jit)
     discretise(np.zeros((2, kk, kk)), np.eye(kk), np.array([0.1, 3.0]))

@@ -241,8 +241,9 @@ def flight_sources(
     their covariance (15, 15), SI (flight means with the exact smoothed covariance of the
     mean, the final attitude with its own; the two groups taken as uncorrelated)."""
     setup = decimated_setup(dec, options, ch)
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False)
-    y, cov = smoothed_mean(run, setup.Phi, mean_rows(dec))
+    A = mean_rows(dec)
+    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=A)
+    y, cov = smoothed_mean(run, setup.Phi, A)
     q = y.size
     C = np.zeros((q + 3, q + 3))
     C[:q, :q] = cov

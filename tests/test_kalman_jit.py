@@ -138,6 +138,15 @@ def test_a_lean_run_gives_the_same_smoother_and_flight_means(seed: int) -> None:
         y_b, c_b = smoothed_mean(ref, setup.Phi, A)
         np.testing.assert_allclose(y_a, y_b, rtol=1e-10, atol=1e-14)
         np.testing.assert_allclose(c_a, c_b, rtol=1e-8, atol=1e-14 * np.abs(c_b).max())
+        # the rows given up front: the smoother sums the cross terms and keeps no gains
+        summed = filter_smooth(setup, keep_filtered=False, mean_rows=A)
+        assert summed.gain is None and summed.mean_cross is not None
+        np.testing.assert_array_equal(summed.P_smooth, full.P_smooth)
+        y_c, c_c = smoothed_mean(summed, setup.Phi, A)
+        np.testing.assert_allclose(y_c, y_b, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(c_c, c_b, rtol=1e-8, atol=1e-14 * np.abs(c_b).max())
+        with pytest.raises(EstimationError, match="mean_rows serves those rows only"):
+            smoothed_mean(summed, setup.Phi, A.copy())
 
 
 def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
