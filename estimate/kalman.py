@@ -393,6 +393,7 @@ def log_likelihood(
     z: np.ndarray,
     H: np.ndarray,
     R: np.ndarray,
+    engine: str = "compiled",
 ) -> np.ndarray:
     """Innovation log-likelihood ln p(z₁ … zₙ) of ``b`` linear-Gaussian models at once.
 
@@ -402,7 +403,23 @@ def log_likelihood(
     candidate model is judged on every measurement; a gate would let a wrong model discard the
     data that refute it), Joseph-form updates. Returns (b,): Σᵢ −½ (νᵢᵀ Sᵢ⁻¹ νᵢ + ln det 2πSᵢ).
     Raises :class:`EstimationError` when an innovation covariance is not positive definite.
+    ``engine``: ``"compiled"`` (``estimate.kalman_jit.log_likelihood``, the default) or
+    ``"numpy"`` (the batched loop below, the reference it is tested against).
     """
+    if engine == "compiled":
+        from estimate import kalman_jit
+
+        f64 = np.float64
+        out = np.zeros(Phi.shape[0])
+        c = [np.ascontiguousarray(a, f64) for a in (Phi, Qd, x0, P0, z, H, R)]
+        status, epoch = kalman_jit.log_likelihood(c[0], c[1], c[2], c[3], c[4], c[5], c[6], out)
+        if status:
+            raise EstimationError(
+                "innovation covariance lost positive definiteness (likelihood)", epoch=epoch
+            )
+        return out
+    if engine != "numpy":
+        raise EstimationError(f"unknown Kalman engine {engine!r}; choose one of {ENGINES}")
     b, n, k, _ = Phi.shape
     avail = np.isfinite(z)
     x = np.broadcast_to(np.asarray(x0, dtype=np.float64), (b, k)).copy()

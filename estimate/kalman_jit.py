@@ -84,6 +84,38 @@ def _symmetrise(P: Any) -> None:  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _joseph_update(
+    x: Any, P: Any, B: Any, nu: Any, Hs: Any, Rs: Any, a: int, K: Any, IKH: Any
+) -> Any:  # pragma: no cover - compiled
+    """The measurement update of ``a`` components: ``B`` holds [S⁻¹ H P | S⁻¹ ν] (a, k + 1),
+    ``Hs`` (a, k) and ``Rs`` (a,) the accepted rows and their variances; x += K ν in place and
+    the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) returned; ``K`` (k, m),
+    ``IKH`` (k, k) are work space."""
+    k = x.shape[0]
+    for q in range(k):
+        for r in range(a):
+            K[q, r] = B[r, q]
+    for q in range(k):
+        t = 0.0
+        for r in range(a):
+            t += K[q, r] * nu[r]
+        x[q] += t
+    for q in range(k):
+        for p in range(k):
+            t = 0.0
+            for r in range(a):
+                t += K[q, r] * Hs[r, p]
+            IKH[q, p] = (1.0 if q == p else 0.0) - t
+    KR = np.empty((k, a))
+    for q in range(k):
+        for r in range(a):
+            KR[q, r] = K[q, r] * Rs[r]
+    P = IKH @ P @ IKH.T + KR @ np.ascontiguousarray(K[:, :a]).T
+    _symmetrise(P)
+    return P
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def forward(
     Phi: Any,
     Qd: Any,
@@ -211,26 +243,7 @@ def forward(
                     t += nu[r] * B[r, k]
                 nis[i] = t
                 dof[i] = a
-                for q in range(k):
-                    for r in range(a):
-                        K[q, r] = B[r, q]
-                for q in range(k):
-                    t = 0.0
-                    for r in range(a):
-                        t += K[q, r] * nu[r]
-                    x[q] += t
-                for q in range(k):
-                    for p in range(k):
-                        t = 0.0
-                        for r in range(a):
-                            t += K[q, r] * Hs[r, p]
-                        IKH[q, p] = (1.0 if q == p else 0.0) - t
-                KR = np.empty((k, a))
-                for q in range(k):
-                    for r in range(a):
-                        KR[q, r] = K[q, r] * Rs[r]
-                P = IKH @ P @ IKH.T + KR @ np.ascontiguousarray(K[:, :a]).T
-                _symmetrise(P)
+                P = _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH)
         if not _chol(P, L, k):
             return 4, i
         x_filt[i] = x
@@ -310,6 +323,79 @@ def rts_lean(
         if not _chol(Ps, L, k):
             return 6, i
         P[i] = Ps
+    return 0, 0
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def log_likelihood(
+    Phi: Any, Qd: Any, x0: Any, P0: Any, z: Any, H: Any, R: Any, ll: Any
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """:func:`estimate.kalman.log_likelihood` compiled: the innovation log-likelihood of each
+    of the ``b`` models (``Phi``/``Qd`` (b, n, k, k)) into ``ll`` (b,); no gate, Joseph-form
+    updates, the same operations per model as the NumPy reference. (status, epoch)."""
+    b, n, k = Phi.shape[0], Phi.shape[1], Phi.shape[2]
+    m = z.shape[1]
+    log_2pi = math.log(2.0 * math.pi)
+    L = np.zeros((m, m))
+    idx = np.empty(m, dtype=np.int64)
+    nu = np.empty(m)
+    Hs = np.empty((m, k))
+    Rs = np.empty(m)
+    S = np.empty((m, m))
+    PHt = np.empty((k, m))
+    B = np.empty((m, k + 1))
+    K = np.empty((k, m))
+    IKH = np.empty((k, k))
+    for c in range(b):
+        x = x0.copy()
+        P = 0.5 * (P0 + P0.T)
+        total = 0.0
+        for i in range(n):
+            if i > 0:
+                F = Phi[c, i]
+                x = F @ x
+                P = F @ P @ F.T + Qd[c, i]
+            a = 0
+            for j in range(m):
+                if math.isfinite(z[i, j]):
+                    idx[a] = j
+                    a += 1
+            if a == 0:
+                continue
+            for r in range(a):
+                j = idx[r]
+                Rs[r] = R[i, j]
+                t = z[i, j]
+                for q in range(k):
+                    Hs[r, q] = H[i, j, q]
+                    t -= H[i, j, q] * x[q]
+                nu[r] = t
+            for q in range(k):
+                for r in range(a):
+                    t = 0.0
+                    for p in range(k):
+                        t += P[q, p] * Hs[r, p]
+                    PHt[q, r] = t
+            for r in range(a):
+                for cc in range(a):
+                    t = 0.0
+                    for p in range(k):
+                        t += Hs[r, p] * PHt[p, cc]
+                    S[r, cc] = t
+                S[r, r] += Rs[r]
+            if not _chol(S, L, a):
+                return 3, i
+            for r in range(a):
+                for q in range(k):
+                    B[r, q] = PHt[q, r]
+                B[r, k] = nu[r]
+            _chol_solve(L, a, B, k + 1)
+            t = 0.0
+            for r in range(a):
+                t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])
+            total -= 0.5 * (t + a * log_2pi)
+            P = _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH)
+        ll[c] = total
     return 0, 0
 
 
@@ -427,6 +513,7 @@ def warm_up() -> None:
     version); ``setup.sh`` calls it."""
     from estimate.ins3d_model import discretise
     from estimate.kalman import filter_smooth, propagate_covariance, smoothed_mean
+    from estimate.kalman import log_likelihood as log_likelihood_of
 
     rng = np.random.default_rng(0)
     n, k, m = 4, 2, 1
@@ -446,10 +533,13 @@ def warm_up() -> None:
     rows = np.eye(k)
     smoothed_mean(filter_smooth(setup, keep_filtered=False, mean_rows=rows), setup.Phi, rows)
     propagate_covariance(setup.Phi, setup.Qd, setup.P0, slice(0, k))
+    log_likelihood_of(setup.Phi[None], setup.Qd[None], setup.x0, setup.P0, setup.z, setup.H,
+                      setup.R)  # fmt: skip
     kk = 16  # the 3-D model's discretisation series (estimate.discretise_jit)
     discretise(np.zeros((2, kk, kk)), np.eye(kk), np.array([0.1, 3.0]))
 
 
 __all__ = [
-    "FAILURES", "forward", "mean_cross", "propagate", "rts", "rts_lean", "run_compiled", "warm_up"
+    "FAILURES", "forward", "log_likelihood", "mean_cross", "propagate", "rts", "rts_lean",
+    "run_compiled", "warm_up",
 ]  # fmt: skip

@@ -243,7 +243,7 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
     def evaluate(cands: Sequence[tuple[int, np.ndarray]]) -> np.ndarray:
         chans = [_channel(o, th, psd if o else 0.0) for o, th in cands]
         Phi, Qd = candidate_transitions(dec, options, chans)
-        return log_likelihood(Phi, Qd, dec.x0, dec.P0, dec.z, dec.H, dec.R)
+        return log_likelihood(Phi, Qd, dec.x0, dec.P0, dec.z, dec.H, dec.R, options.kalman_engine)
 
     grid = _grid(options)
     L_grid, tracks = optimise(evaluate, grid, BOUNDS, penalty)

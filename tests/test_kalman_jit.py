@@ -156,6 +156,12 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
     kalman_jit.warm_up()
     from estimate import discretise_jit
 
-    kernels = (kalman_jit.forward, kalman_jit.rts, kalman_jit.rts_lean, kalman_jit.mean_cross)
+    kernels = (
+        kalman_jit.forward,
+        kalman_jit.rts,
+        kalman_jit.rts_lean,
+        kalman_jit.mean_cross,
+        kalman_jit.log_likelihood,
+    )
     for kernel in (*kernels, kalman_jit.propagate, discretise_jit.series):
         assert kernel.signatures, kernel

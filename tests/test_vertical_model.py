@@ -100,7 +100,8 @@ def _plain_log_likelihood(
     return ll
 
 
-def test_batched_log_likelihood_equals_the_plain_filter() -> None:
+@pytest.mark.parametrize("engine", ["compiled", "numpy"])
+def test_batched_log_likelihood_equals_the_plain_filter(engine: str) -> None:
     rng = np.random.default_rng(3)
     n, k, m = 60, 4, 2
     H = np.broadcast_to(np.eye(m, k), (n, m, k)).copy()
@@ -114,9 +115,29 @@ def test_batched_log_likelihood_equals_the_plain_filter() -> None:
         Phi = np.broadcast_to(np.eye(k) + a * np.eye(k, k, 1), (n, k, k)).copy()
         Phis.append(Phi)
         Qds.append(np.broadcast_to(a * np.eye(k), (n, k, k)).copy())
-    ll = log_likelihood(np.stack(Phis), np.stack(Qds), x0, P0, z, H, R)
+    ll = log_likelihood(np.stack(Phis), np.stack(Qds), x0, P0, z, H, R, engine)
     want = [_plain_log_likelihood(P, Q, x0, P0, z, H, R) for P, Q in zip(Phis, Qds, strict=True)]
     np.testing.assert_allclose(ll, want, rtol=1e-10)
+
+
+def test_compiled_log_likelihood_equals_the_numpy_one_on_a_16_state_flight() -> None:
+    """The identification's own problem (the decimated 3-D model of a simulated flight, every
+    candidate of the first grid): the compiled kernel gives the NumPy reference's values to
+    rounding, and the same refusal when an innovation covariance is not positive definite."""
+    from estimate.vertical import _channel, _grid
+    from estimate.vertical_data import candidate_transitions
+
+    opts = SmootherOptions(vertical_identify_epochs=150)
+    dec = decimate(prepare_inputs(_second_order_pair(0.02, 0.7, 4, 20.0), opts), opts)  # type: ignore[arg-type]
+    chans = [_channel(o, th, 0.0) for o, th in _grid(opts)]
+    Phi, Qd = candidate_transitions(dec, opts, chans)
+    args = (Phi, Qd, dec.x0, dec.P0, dec.z, dec.H, dec.R)
+    fast, ref = log_likelihood(*args, "compiled"), log_likelihood(*args, "numpy")
+    np.testing.assert_allclose(fast, ref, rtol=1e-9)
+    bad_R = -np.abs(dec.R) * 1e6
+    for engine in ("compiled", "numpy"):
+        with pytest.raises(EstimationError, match="lost positive definiteness"):
+            log_likelihood(Phi[:2], Qd[:2], dec.x0, dec.P0, dec.z, dec.H, bad_R, engine)
 
 
 def test_trust_region_step_and_quadratic_fit() -> None:
