@@ -87,4 +87,24 @@ def series(
                     Qd[e, j, i] = v
 
 
-__all__ = ["series"]
+@njit(cache=True, fastmath=False, nogil=True)
+def compose(Phi: Any, Qd: Any, j: Any) -> None:  # pragma: no cover - compiled
+    """Square each epoch's step ``j[e]`` times in place: Q_d ← Φ Q_d Φᵀ + Q_d, Φ ← Φ Φ (the
+    series on dt / 2^j composed back to dt), then Q_d ← (Q_d + Q_dᵀ)/2; ``Phi``/``Qd``
+    (c, k, k), ``j`` (c,) int."""
+    c, k = Phi.shape[0], Phi.shape[1]
+    for e in range(c):
+        if j[e] == 0:
+            continue
+        P = Phi[e].copy()
+        Q = Qd[e].copy()
+        for _ in range(j[e]):
+            Q = P @ Q @ P.T + Q
+            P = P @ P
+        Phi[e] = P
+        for a in range(k):
+            for b in range(k):
+                Qd[e, a, b] = 0.5 * (Q[a, b] + Q[b, a])
+
+
+__all__ = ["compose", "series"]

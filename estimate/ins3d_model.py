@@ -354,19 +354,19 @@ def discretise(
     h = dt_s / 2.0**j
     levels = int(j.max(initial=0))
     if compiled:
-        from estimate.discretise_jit import series
+        from estimate.discretise_jit import compose, series
 
-        if out is not None and levels == 0:
-            Phi, Qd = out  # filled in place, symmetrised by the kernel
+        if out is not None:
+            Phi, Qd = out  # filled in place, symmetrised by the kernels
         else:
             Phi, Qd = np.empty((c, k, k)), np.empty((c, k, k))
         Q3 = np.ascontiguousarray(Q[None] if Q.ndim == 2 else Q, dtype=np.float64)
         F64 = np.ascontiguousarray(F, dtype=np.float64)
         series(F64, Q3, h.astype(np.float64), Phi, Qd, levels == 0)
-        if levels == 0:
-            return Phi, Qd
-    else:
-        Phi, Qd = _series_numpy(F, Q, h[:, None, None])
+        if levels:
+            compose(Phi, Qd, j)
+        return Phi, Qd
+    Phi, Qd = _series_numpy(F, Q, h[:, None, None])
     for level in range(levels):
         sel = j > level
         P_, Q_ = Phi[sel], Qd[sel]

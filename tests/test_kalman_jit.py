@@ -163,5 +163,5 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
         kalman_jit.mean_cross,
         kalman_jit.log_likelihood,
     )
-    for kernel in (*kernels, kalman_jit.propagate, discretise_jit.series):
+    for kernel in (*kernels, kalman_jit.propagate, discretise_jit.series, discretise_jit.compose):
         assert kernel.signatures, kernel
