@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
-from scipy.stats import chi2
+from scipy.special import chdtri  # (not scipy.stats: ~0.7 s of imports per process)
 
 from estimate.kalman import KalmanRun
 from estimate.result import Consistency
@@ -26,8 +26,9 @@ def chi2_band_of_mean(dof_total: int, n_terms: int, p: float = 0.95) -> tuple[fl
     """
     if n_terms < 1 or dof_total < 1:
         return (math.nan, math.nan)
-    lo = float(chi2.ppf(0.5 * (1.0 - p), dof_total)) / n_terms
-    hi = float(chi2.ppf(0.5 * (1.0 + p), dof_total)) / n_terms
+    # the χ² quantile at q is the inverse survival function at 1 − q
+    lo = float(chdtri(dof_total, 0.5 * (1.0 + p))) / n_terms
+    hi = float(chdtri(dof_total, 0.5 * (1.0 - p))) / n_terms
     return lo, hi
 
 

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import norm
+from scipy.special import ndtr  # the normal CDF (not scipy.stats: ~0.7 s of imports)
 
 from estimate.ins3d_model import BA, BG
 from estimate.kalman import KalmanSetup, propagate_covariance
@@ -72,8 +72,8 @@ def p_decided(sigma: float, sigma0: float, sigma_c: float, limit: float, k: floa
     lo, hi = limit - k * sigma, limit + k * sigma
     if s <= 0.0:
         return 1.0 if lo >= 0.0 else 0.0
-    p_pass = 2.0 * float(norm.cdf(lo / s)) - 1.0 if lo > 0.0 else 0.0
-    p_fail = 2.0 * float(norm.sf(hi / s))
+    p_pass = 2.0 * float(ndtr(lo / s)) - 1.0 if lo > 0.0 else 0.0
+    p_fail = 2.0 * float(ndtr(-hi / s))
     return min(1.0, p_pass + p_fail)
 
 
