@@ -137,21 +137,30 @@ def gated_counts(run: KalmanRun) -> tuple[int, int]:
     return rejected, rejected + int(run.dof.sum())
 
 
-def random_walk_states(setup: KalmanSetup) -> dict[int, np.ndarray]:
+def transition_summary(Phi: np.ndarray, Qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of transitions ``Phi``/``Qd`` (c, k, k): the diagonal of Q_d (c, k), and which rows of Φ
+    are the unit row at every one of them (k,) bool (to ``_UNIT_ROW_TOL``)."""
+    c, k, _ = Phi.shape
+    qd = np.einsum("ckk->ck", Qd).copy()
+    dev = np.abs(Phi - np.eye(k)).max(axis=(0, 2)) if c else np.zeros(k)
+    return qd, dev <= _UNIT_ROW_TOL
+
+
+def random_walk_states(setup: KalmanSetup, run: KalmanRun | None = None) -> dict[int, np.ndarray]:
     """State index -> cumulative process variance (n,) (0 at epoch 0) of every hidden
     random-walk state: Φ's row is the unit row at every epoch, Q_d adds variance, and no
     measurement sees the state directly (H's column is 0: the innovations already test the
-    measured ones)."""
-    n, k, _ = setup.Phi.shape
+    measured ones). A streamed ``run`` carries what this needs of its transitions."""
+    n, k = setup.z.shape[0], len(setup.state_names)
+    if run is not None and run.transition_summary is not None:
+        qd, unit = run.transition_summary
+    else:
+        qd, unit = transition_summary(setup.Phi[1:], setup.Qd[1:])
     out: dict[int, np.ndarray] = {}
     seen = np.any(setup.H != 0.0, axis=(0, 1))
     for j in range(k):
-        q = setup.Qd[1:, j, j]
-        if n < 2 or seen[j] or not np.any(q > 0.0):
-            continue
-        row = setup.Phi[1:, j, :].copy()
-        row[:, j] -= 1.0
-        if np.max(np.abs(row)) > _UNIT_ROW_TOL:
+        q = qd[:, j]
+        if n < 2 or seen[j] or not np.any(q > 0.0) or not unit[j]:
             continue
         out[j] = np.concatenate(([0.0], np.cumsum(np.clip(q, 0.0, None))))
     return out
@@ -187,7 +196,7 @@ def excursions(setup: KalmanSetup, run: KalmanRun, t_s: np.ndarray) -> dict[str,
     """State name -> its :class:`Excursion`, for every random-walk state of ``setup``."""
     return {
         run.state_names[j]: excursion(run.x_smooth[:, j], cum, t_s)
-        for j, cum in random_walk_states(setup).items()
+        for j, cum in random_walk_states(setup, run).items()
     }
 
 

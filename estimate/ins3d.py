@@ -32,7 +32,7 @@ from estimate.ins3d_clock import (
     initial_covariance,
     velocity_rate_mps2,
 )
-from estimate.ins3d_dynamics import fixed_channel, intervals, transitions
+from estimate.ins3d_dynamics import fixed_channel, interval_slice, intervals, transitions
 from estimate.ins3d_model import (
     ATT,
     BA,
@@ -320,6 +320,42 @@ def build_setup(
     )
 
 
+def streamed_setup(
+    inp: Inputs3d, options: SmootherOptions, vertical: VerticalChannel
+) -> KalmanSetup:
+    """:func:`build_setup`'s model with Φ and Q_d made chunk by chunk on demand
+    (``KalmanSetup.transitions``, :mod:`estimate.kalman_stream`): the same matrices, epoch for
+    epoch, never held for the whole flight."""
+    k, k0 = inp.n_states, N_STATES
+    iv = intervals(inp)
+
+    def make(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        Phi, Qd = np.zeros((hi - lo, k, k)), np.zeros((hi - lo, k, k))
+        Phi[:, k0:, k0:] = np.eye(k - k0)  # the clock states: random constants
+        a = max(lo, 1)  # epoch 0: identity, no noise (not a transition)
+        if lo == 0:
+            Phi[0] = np.eye(k)
+        if hi > a:
+            phi, qd = transitions(interval_slice(iv, a - 1, hi - 1), options, vertical)
+            Phi[a - lo :, :k0, :k0], Qd[a - lo :, :k0, :k0] = phi, qd
+        return Phi, Qd
+
+    meas = measurements(inp, options)
+    empty = np.zeros((0, k, k))
+    return KalmanSetup(
+        state_names=inp.state_names,
+        x0=meas.x0,
+        P0=meas.P0,
+        Phi=empty,
+        Qd=empty,
+        z=meas.z,
+        H=meas.H,
+        R=np.where(np.isfinite(meas.z), meas.R, 1.0),
+        gate_sigma=options.gate_sigma,
+        transitions=make,
+    )
+
+
 def run_3d(
     pair: AlignedPair, options: SmootherOptions, *, clock_states: bool = True
 ) -> tuple[Inputs3d, KalmanSetup, KalmanRun]:
@@ -332,15 +368,23 @@ def run_3d(
 def _run(
     pair: AlignedPair, options: SmootherOptions, clock_states: bool, *, keep_filtered: bool
 ) -> tuple[Inputs3d, KalmanSetup, KalmanRun, VerticalChoice]:
-    """A lean run (``keep_filtered=False``) sums the flight means' cross terms on the way
-    (``mean_rows``: what :func:`pack_estimate` asks for), keeping no smoother gains."""
+    """A lean run (``keep_filtered=False``, compiled engine) is streamed: it keeps neither Φ,
+    Q_d nor the smoother gains, and sums the flight means :func:`pack_estimate` reports on the
+    way (``KalmanRun.flight_mean``)."""
     from estimate.vertical import resolve_vertical  # vertical builds on this module
 
     inp = prepare_inputs(pair, options, with_clock=clock_states)
     choice = resolve_vertical(inp, options)
-    setup = build_setup(inp, options, choice.channel)
-    rows = None if keep_filtered else mean_rows(inp)[1]
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=keep_filtered, mean_rows=rows)
+    if keep_filtered or options.kalman_engine != "compiled":
+        setup = build_setup(inp, options, choice.channel)
+        run = filter_smooth(setup, options.kalman_engine, keep_filtered=keep_filtered)
+    else:  # lean: Φ, Q_d and the flight-mean rows made chunk by chunk, never held whole
+        setup = streamed_setup(inp, options, choice.channel)
+
+        def rows(lo: int, hi: int) -> np.ndarray:
+            return mean_rows(inp, lo, hi)[1]
+
+        run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=rows)
     return inp, setup, run, choice
 
 

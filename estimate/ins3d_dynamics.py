@@ -53,6 +53,11 @@ class Intervals:
     loop_on: np.ndarray
 
 
+def interval_slice(iv: Intervals, lo: int, hi: int) -> Intervals:
+    """Intervals ``lo:hi`` of ``iv`` (views)."""
+    return Intervals(*(getattr(iv, f.name)[lo:hi] for f in dataclasses.fields(Intervals)))
+
+
 #: a reference interval longer than this many median intervals opens a GNSS-height loop
 LOOP_OPEN_AFTER_INTERVALS = 2.5
 

@@ -111,23 +111,27 @@ MEAN_NAMES: tuple[str, ...] = (
 )  # fmt: skip
 
 
-def mean_rows(inp: Inputs3d) -> tuple[tuple[str, ...], np.ndarray]:
-    """:data:`MEAN_NAMES` and A (n, q, k) of those flight-mean quantities."""
-    n = inp.t_s.size
-    A = np.zeros((n, len(MEAN_NAMES), inp.n_states))
+def mean_rows(
+    inp: Inputs3d, lo: int = 0, hi: int | None = None
+) -> tuple[tuple[str, ...], np.ndarray]:
+    """:data:`MEAN_NAMES` and A (hi − lo, q, k) of those flight-mean quantities at epochs
+    ``lo:hi`` (default all)."""
+    s = slice(lo, inp.t_s.size if hi is None else hi)
+    C, lat, h, vel = inp.C_nb[s], inp.lat_rad[s], inp.h_m[s], inp.vel_ned_mps[s]
+    A = np.zeros((C.shape[0], len(MEAN_NAMES), inp.n_states))
     for a in range(3):
         A[:, a, BG.start + a] = 1.0
         A[:, 3 + a, BA.start + a] = 1.0
-    A[:, 6, BG] = inp.C_nb[:, 0]
-    A[:, 7, BG] = inp.C_nb[:, 1]
-    A[:, 8, BA] = inp.C_nb[:, 0]
-    A[:, 9, BA] = inp.C_nb[:, 1]
-    w_ie, w_en = earth_rates(inp.lat_rad, inp.h_m, inp.vel_ned_mps)
+    A[:, 6, BG] = C[:, 0]
+    A[:, 7, BG] = C[:, 1]
+    A[:, 8, BA] = C[:, 0]
+    A[:, 9, BA] = C[:, 1]
+    w_ie, w_en = earth_rates(lat, h, vel)
     w_in = w_ie + w_en
     # φ̇_N ∋ −(b_N + ω_E ψ), φ̇_E ∋ −(b_E − ω_N ψ): the combinations the data determine
-    A[:, 10, BG] = inp.C_nb[:, 0]
+    A[:, 10, BG] = C[:, 0]
     A[:, 10, HEADING] = w_in[:, 1]
-    A[:, 11, BG] = inp.C_nb[:, 1]
+    A[:, 11, BG] = C[:, 1]
     A[:, 11, HEADING] = -w_in[:, 0]
     return MEAN_NAMES, A
 
@@ -150,9 +154,8 @@ def pack_estimate(
     ``vertical``: the vertical-channel model used (``estimate.vertical``)."""
     T = float(inp.t_s[-1])
     warnings = list(inp.warnings)
-    # the rows the smoother summed the cross terms of (a lean run), else built here
-    names, A = (MEAN_NAMES, run.mean_rows) if run.mean_rows is not None else mean_rows(inp)
-    y, cov = smoothed_mean(run, setup.Phi, A)
+    names = MEAN_NAMES  # summed by a streamed run on its way back, else here
+    y, cov = run.flight_mean or smoothed_mean(run, setup.Phi, mean_rows(inp)[1])
     sig = np.sqrt(np.diag(cov))
     bg0 = math.sqrt(
         options.gyro_bias_sigma0_radps**2 + options.gyro_bias_rw_radps_per_sqrt_s**2 * T / 3

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,7 +58,10 @@ class KalmanSetup:
     ``Qd`` (n, k, k) with ``Phi[i]`` propagating epoch ``i − 1`` to ``i`` (index 0 ignored);
     ``z`` (n, m) measurements, NaN where a component is missing; ``H`` (n, m, k); ``R`` (n, m)
     measurement noise variances (must be > 0 wherever ``z`` is finite); ``gate_sigma``: innovation
-    gate in σ per component (``math.inf`` disables it).
+    gate in σ per component (``math.inf`` disables it). ``transitions``: Φ and Q_d made on
+    demand instead, ``transitions(lo, hi)`` → (hi − lo, k, k) each for epochs lo … hi − 1
+    (``Phi``/``Qd`` then (0, k, k)): a streamed setup, run lean by the compiled engine chunk by
+    chunk (:mod:`estimate.kalman_stream`) so that no (n, k, k) stack of them is ever held.
     """
 
     state_names: tuple[str, ...]
@@ -69,6 +73,7 @@ class KalmanSetup:
     H: np.ndarray
     R: np.ndarray
     gate_sigma: float = 5.0
+    transitions: Callable[[int, int], tuple[np.ndarray, np.ndarray]] | None = None
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,11 @@ class KalmanRun:
     #: (:func:`smoothed_mean` uses it for these rows; no gains are kept then)
     mean_rows: np.ndarray | None = None
     mean_cross: np.ndarray | None = None
+    #: a streamed run (:mod:`estimate.kalman_stream`): the flight mean of its rows, (y (q,),
+    #: cov (q, q)), and of its transitions what the fit tests need: the diagonal of Q_d
+    #: (n − 1, k) over epochs 1 … n − 1 and which rows of Φ are unit rows at every epoch (k,)
+    flight_mean: tuple[np.ndarray, np.ndarray] | None = None
+    transition_summary: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def n_rejected(self) -> int:
@@ -127,7 +137,8 @@ def _check_setup(s: KalmanSetup) -> tuple[int, int, int]:
     n, m = s.z.shape
     if n < 1:
         raise EstimationError("Kalman setup: no epochs")
-    expected = {"Phi": (n, k, k), "Qd": (n, k, k), "H": (n, m, k), "R": (n, m)}
+    nt = 0 if s.transitions is not None else n  # a streamed setup holds no Φ, Q_d
+    expected = {"Phi": (nt, k, k), "Qd": (nt, k, k), "H": (n, m, k), "R": (n, m)}
     for name, shape in expected.items():
         got = getattr(s, name).shape
         if got != shape:
@@ -168,7 +179,7 @@ def filter_smooth(
     *,
     keep_filtered: bool = True,
     filtered_block: slice | None = None,
-    mean_rows: np.ndarray | None = None,
+    mean_rows: np.ndarray | Callable[[int, int], np.ndarray] | None = None,
 ) -> KalmanRun:
     """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc.
 
@@ -178,13 +189,24 @@ def filter_smooth(
     kept, the smoother gains kept instead (what :func:`smoothed_mean` needs): the same numbers
     with two (n, k, k) stacks fewer. ``filtered_block``: also keep that block of the filtered
     covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known at t from a lean run.
-    ``mean_rows`` A (n, q, k) or (q, k), with a lean compiled run: the rows of the flight mean
+    ``mean_rows`` A (n, q, k) or (q, k) (or a function of (lo, hi) giving A's epochs lo … hi − 1,
+    what a streamed setup needs), with a lean compiled run: the rows of the flight mean
     the caller will ask :func:`smoothed_mean` for; the smoother sums its cross-epoch terms on
     the way and keeps no gains (one (n, k, k) stack fewer again); ignored otherwise."""
+    if setup.transitions is not None:
+        if engine != "compiled" or keep_filtered or isinstance(mean_rows, np.ndarray):
+            raise EstimationError(
+                "a streamed Kalman setup runs lean on the compiled engine, its flight-mean rows "
+                "given as a function of (lo, hi)"
+            )
+        from estimate.kalman_stream import run_streamed
+
+        return run_streamed(setup, filtered_block, mean_rows)
     if engine == "compiled":
         from estimate.kalman_jit import run_compiled
 
-        return run_compiled(setup, keep_filtered, filtered_block, mean_rows)
+        rows = mean_rows(0, setup.z.shape[0]) if callable(mean_rows) else mean_rows
+        return run_compiled(setup, keep_filtered, filtered_block, rows)
     if engine != "numpy":
         raise EstimationError(f"unknown Kalman engine {engine!r}; choose one of {ENGINES}")
     run = _filter_smooth_numpy(setup)
@@ -323,7 +345,7 @@ def smoothed_mean(
     summed, ``run.mean_cross``, when ``A`` is the run's ``mean_rows``; ``run.gain`` when the
     run kept them, else recomputed here in chunks of ``chunk`` epochs).
     """
-    from estimate import kalman_jit
+    from estimate import covariance_jit
 
     n, k = run.x_smooth.shape
     A3 = np.broadcast_to(A, (n, *A.shape[-2:])) if A.ndim == 2 else A
@@ -337,7 +359,7 @@ def smoothed_mean(
     if run.mean_cross is not None and run.mean_rows is A:
         cross = run.mean_cross
     elif run.gain is not None:
-        cross = kalman_jit.mean_cross(A_k, run.gain, run.P_smooth)
+        cross = covariance_jit.mean_cross(A_k, run.gain, run.P_smooth)
     else:  # the gains recomputed from the kept covariances, in chunks (U carried across)
         if run.P_pred is None or run.P_filt is None:
             raise EstimationError(
@@ -366,15 +388,15 @@ def propagate_covariance(
 ) -> np.ndarray:
     """The covariance of a model run without any data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from
     ``P0`` at epoch 0 (``Phi``/``Qd`` (n, k, k), index 0 ignored as in :class:`KalmanSetup`):
-    the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``kalman_jit.propagate``)."""
-    from estimate import kalman_jit
+    the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``covariance_jit.propagate``)."""
+    from estimate import covariance_jit
 
     lo, hi, step = block.indices(P0.shape[0])
     if step != 1 or hi <= lo:
         raise EstimationError(f"propagate_covariance: block must be a contiguous slice, {block}")
     out = np.empty((Phi.shape[0], hi - lo, hi - lo))
     f64 = np.float64
-    kalman_jit.propagate(
+    covariance_jit.propagate(
         np.ascontiguousarray(Phi, f64),
         np.ascontiguousarray(Qd, f64),
         np.ascontiguousarray(P0, f64),
@@ -403,16 +425,16 @@ def log_likelihood(
     candidate model is judged on every measurement; a gate would let a wrong model discard the
     data that refute it), Joseph-form updates. Returns (b,): Σᵢ −½ (νᵢᵀ Sᵢ⁻¹ νᵢ + ln det 2πSᵢ).
     Raises :class:`EstimationError` when an innovation covariance is not positive definite.
-    ``engine``: ``"compiled"`` (``estimate.kalman_jit.log_likelihood``, the default) or
+    ``engine``: ``"compiled"`` (``estimate.covariance_jit.log_likelihood``, the default) or
     ``"numpy"`` (the batched loop below, the reference it is tested against).
     """
     if engine == "compiled":
-        from estimate import kalman_jit
+        from estimate import covariance_jit
 
         f64 = np.float64
         out = np.zeros(Phi.shape[0])
         c = [np.ascontiguousarray(a, f64) for a in (Phi, Qd, x0, P0, z, H, R)]
-        status, epoch = kalman_jit.log_likelihood(c[0], c[1], c[2], c[3], c[4], c[5], c[6], out)
+        status, epoch = covariance_jit.log_likelihood(c[0], c[1], c[2], c[3], c[4], c[5], c[6], out)
         if status:
             raise EstimationError(
                 "innovation covariance lost positive definiteness (likelihood)", epoch=epoch

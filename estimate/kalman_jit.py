@@ -23,6 +23,10 @@ import numpy as np
 from numba import njit
 
 from estimate.errors import EstimationError
+from estimate.jit_linalg import chol as _chol
+from estimate.jit_linalg import chol_solve as _chol_solve
+from estimate.jit_linalg import joseph_update as _joseph_update
+from estimate.jit_linalg import symmetrise as _symmetrise
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
 
 #: status codes of the kernels (0 = fine) -> what lost definiteness
@@ -37,85 +41,6 @@ FAILURES = {
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _chol(A: Any, L: Any, a: int) -> bool:  # pragma: no cover - compiled
-    """Lower Cholesky factor of A[:a, :a] into L[:a, :a]; False when not positive definite."""
-    for j in range(a):
-        s = A[j, j]
-        for p in range(j):
-            s -= L[j, p] * L[j, p]
-        if not s > 0.0:
-            return False
-        d = math.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, a):
-            t = A[i, j]
-            for p in range(j):
-                t -= L[i, p] * L[j, p]
-            L[i, j] = t / d
-        for i in range(j):
-            L[i, j] = 0.0
-    return True
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def _chol_solve(L: Any, a: int, B: Any, c: int) -> None:  # pragma: no cover - compiled
-    """B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place (forward then back substitution)."""
-    for col in range(c):
-        for i in range(a):
-            t = B[i, col]
-            for p in range(i):
-                t -= L[i, p] * B[p, col]
-            B[i, col] = t / L[i, i]
-        for i in range(a - 1, -1, -1):
-            t = B[i, col]
-            for p in range(i + 1, a):
-                t -= L[p, i] * B[p, col]
-            B[i, col] = t / L[i, i]
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def _symmetrise(P: Any) -> None:  # pragma: no cover - compiled
-    k = P.shape[0]
-    for i in range(k):
-        for j in range(i + 1, k):
-            v = 0.5 * (P[i, j] + P[j, i])
-            P[i, j] = v
-            P[j, i] = v
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def _joseph_update(
-    x: Any, P: Any, B: Any, nu: Any, Hs: Any, Rs: Any, a: int, K: Any, IKH: Any
-) -> Any:  # pragma: no cover - compiled
-    """The measurement update of ``a`` components: ``B`` holds [S⁻¹ H P | S⁻¹ ν] (a, k + 1),
-    ``Hs`` (a, k) and ``Rs`` (a,) the accepted rows and their variances; x += K ν in place and
-    the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) returned; ``K`` (k, m),
-    ``IKH`` (k, k) are work space."""
-    k = x.shape[0]
-    for q in range(k):
-        for r in range(a):
-            K[q, r] = B[r, q]
-    for q in range(k):
-        t = 0.0
-        for r in range(a):
-            t += K[q, r] * nu[r]
-        x[q] += t
-    for q in range(k):
-        for p in range(k):
-            t = 0.0
-            for r in range(a):
-                t += K[q, r] * Hs[r, p]
-            IKH[q, p] = (1.0 if q == p else 0.0) - t
-    KR = np.empty((k, a))
-    for q in range(k):
-        for r in range(a):
-            KR[q, r] = K[q, r] * Rs[r]
-    P = IKH @ P @ IKH.T + KR @ np.ascontiguousarray(K[:, :a]).T
-    _symmetrise(P)
-    return P
-
-
-@njit(cache=True, fastmath=False, nogil=True)
 def forward(
     Phi: Any,
     Qd: Any,
@@ -126,6 +51,8 @@ def forward(
     P0: Any,
     gate: float,
     reacquire_after: int,
+    predict_first: bool,
+    streak: Any,
     x_pred: Any,
     P_pred: Any,
     x_filt: Any,
@@ -137,7 +64,10 @@ def forward(
     rejected: Any,
 ) -> tuple[int, int]:  # pragma: no cover - compiled
     """The forward filter over all epochs into the output arrays; returns (status, epoch).
-    ``P_pred`` (n, k, k), or (1, k, k) not to keep the predicted covariances (a lean run)."""
+    ``P_pred`` (n, k, k), or (1, k, k) not to keep the predicted covariances (a lean run).
+    ``predict_first``: epoch 0 of these arrays is predicted from ``x0``/``P0`` with ``Phi[0]``
+    (a later chunk of a streamed run; else ``x0``/``P0`` are epoch 0's prior). ``streak`` (m,)
+    int: consecutive gate refusals per component, carried from chunk to chunk (in/out)."""
     n, m = z.shape
     keep_pred = P_pred.shape[0] == n
     k = x0.shape[0]
@@ -146,7 +76,6 @@ def forward(
     L = np.zeros((max(k, m), max(k, m)))
     if not _chol(P, L, k):
         return 1, 0
-    streak = np.zeros(m, dtype=np.int64)
     idx = np.empty(m, dtype=np.int64)
     nu = np.empty(m)
     sd = np.empty(m)
@@ -159,7 +88,7 @@ def forward(
     IKH = np.empty((k, k))
     Rs = np.empty(m)
     for i in range(n):
-        if i > 0:
+        if i > 0 or predict_first:
             F = Phi[i]
             x = F @ x
             P = F @ P @ F.T + Qd[i]
@@ -283,7 +212,7 @@ def rts(
 
 @njit(cache=True, fastmath=False, nogil=True)
 def rts_lean(
-    x: Any, P: Any, x_pred: Any, Phi: Any, Qd: Any, G: Any, A: Any, cross: Any
+    x: Any, P: Any, x_pred: Any, Phi: Any, Qd: Any, G: Any, A: Any, W: Any, cross: Any
 ) -> tuple[int, int]:  # pragma: no cover - compiled
     """The RTS pass in place: ``x``/``P`` hold the filtered states on entry and the smoothed
     ones on return; the predicted covariances are recomputed from the filtered ones exactly as
@@ -292,15 +221,15 @@ def rts_lean(
     kept. ``A`` (n, q, k) or (1, q, k) (q may be 0): rows of a flight mean whose cross-epoch
     covariance term Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ is summed into ``cross`` (q, q) on the way,
     as :func:`mean_cross` sums it from kept gains, by the backward recursion
-    W_i = G_i (P_s[i+1] A_{i+1}ᵀ + W_{i+1}), cross = Σ_i A_i W_i. (status, epoch)."""
+    W_i = G_i (P_s[i+1] A_{i+1}ᵀ + W_{i+1}), cross = Σ_i A_i W_i; ``W`` (k, q) and ``cross``
+    are carried in and out (zero at the last epoch), so that a run can be smoothed chunk by
+    chunk backwards, each chunk's last epoch the next one's first. (status, epoch)."""
     n, k = x.shape
     keep_gain = G.shape[0] == n
     q = A.shape[1]
     per_epoch = A.shape[0] > 1
     L = np.zeros((k, k))
     B = np.empty((k, k))
-    W = np.zeros((k, q))
-    cross[:, :] = 0.0
     G[G.shape[0] - 1] = 0.0
     for i in range(n - 2, -1, -1):
         F = Phi[i + 1]
@@ -315,7 +244,7 @@ def rts_lean(
         if keep_gain:
             G[i] = C
         if q > 0:  # P[i + 1] is already the smoothed covariance
-            W = C @ (P[i + 1] @ np.ascontiguousarray(A[i + 1 if per_epoch else 0].T) + W)
+            W[:, :] = C @ (P[i + 1] @ np.ascontiguousarray(A[i + 1 if per_epoch else 0].T) + W)
             cross += A[i if per_epoch else 0] @ W
         x[i] = x[i] + C @ (x[i + 1] - x_pred[i + 1])
         Ps = Pf + C @ (P[i + 1] - Pp) @ B
@@ -324,108 +253,6 @@ def rts_lean(
             return 6, i
         P[i] = Ps
     return 0, 0
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def log_likelihood(
-    Phi: Any, Qd: Any, x0: Any, P0: Any, z: Any, H: Any, R: Any, ll: Any
-) -> tuple[int, int]:  # pragma: no cover - compiled
-    """:func:`estimate.kalman.log_likelihood` compiled: the innovation log-likelihood of each
-    of the ``b`` models (``Phi``/``Qd`` (b, n, k, k)) into ``ll`` (b,); no gate, Joseph-form
-    updates, the same operations per model as the NumPy reference. (status, epoch)."""
-    b, n, k = Phi.shape[0], Phi.shape[1], Phi.shape[2]
-    m = z.shape[1]
-    log_2pi = math.log(2.0 * math.pi)
-    L = np.zeros((m, m))
-    idx = np.empty(m, dtype=np.int64)
-    nu = np.empty(m)
-    Hs = np.empty((m, k))
-    Rs = np.empty(m)
-    S = np.empty((m, m))
-    PHt = np.empty((k, m))
-    B = np.empty((m, k + 1))
-    K = np.empty((k, m))
-    IKH = np.empty((k, k))
-    for c in range(b):
-        x = x0.copy()
-        P = 0.5 * (P0 + P0.T)
-        total = 0.0
-        for i in range(n):
-            if i > 0:
-                F = Phi[c, i]
-                x = F @ x
-                P = F @ P @ F.T + Qd[c, i]
-            a = 0
-            for j in range(m):
-                if math.isfinite(z[i, j]):
-                    idx[a] = j
-                    a += 1
-            if a == 0:
-                continue
-            for r in range(a):
-                j = idx[r]
-                Rs[r] = R[i, j]
-                t = z[i, j]
-                for q in range(k):
-                    Hs[r, q] = H[i, j, q]
-                    t -= H[i, j, q] * x[q]
-                nu[r] = t
-            for q in range(k):
-                for r in range(a):
-                    t = 0.0
-                    for p in range(k):
-                        t += P[q, p] * Hs[r, p]
-                    PHt[q, r] = t
-            for r in range(a):
-                for cc in range(a):
-                    t = 0.0
-                    for p in range(k):
-                        t += Hs[r, p] * PHt[p, cc]
-                    S[r, cc] = t
-                S[r, r] += Rs[r]
-            if not _chol(S, L, a):
-                return 3, i
-            for r in range(a):
-                for q in range(k):
-                    B[r, q] = PHt[q, r]
-                B[r, k] = nu[r]
-            _chol_solve(L, a, B, k + 1)
-            t = 0.0
-            for r in range(a):
-                t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])
-            total -= 0.5 * (t + a * log_2pi)
-            P = _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH)
-        ll[c] = total
-    return 0, 0
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def propagate(Phi: Any, Qd: Any, P0: Any, lo: int, hi: int, out: Any) -> None:  # pragma: no cover
-    """Covariance propagation without data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from ``P0`` at
-    epoch 0 (Φ_0, Q_d,0 ignored), the block ``lo:hi`` of every P_i into ``out`` (n, b, b)."""
-    n = Phi.shape[0]
-    P = P0.copy()
-    out[0] = P[lo:hi, lo:hi]
-    for i in range(1, n):
-        F = Phi[i]
-        P = F @ P @ F.T + Qd[i]
-        out[i] = P[lo:hi, lo:hi]
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
-    """Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ of the smoothed states, (q, q): the cross-epoch terms
-    of the covariance of a flight mean, with cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] (i < j).
-    ``A`` (n, q, k), or (1, q, k) for every epoch; ``G`` and ``Ps`` (n, k, k)."""
-    n, k = Ps.shape[0], Ps.shape[1]
-    q = A.shape[1]
-    per_epoch = A.shape[0] > 1  # A (n, q, k), or (1, q, k) for every epoch
-    U = np.zeros((q, k))
-    cross = np.zeros((q, q))
-    for j in range(1, n):
-        U = (U + A[j - 1 if per_epoch else 0]) @ G[j - 1]
-        cross += U @ Ps[j] @ A[j if per_epoch else 0].T
-    return cross
 
 
 def run_compiled(
@@ -452,7 +279,7 @@ def run_compiled(
     status, epoch = forward(
         Phi, Qd, z, H, R,
         np.ascontiguousarray(setup.x0, f64), np.ascontiguousarray(setup.P0, f64),
-        float(setup.gate_sigma), REACQUIRE_AFTER,
+        float(setup.gate_sigma), REACQUIRE_AFTER, False, np.zeros(m, dtype=np.int64),
         x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
     )  # fmt: skip
     gain: np.ndarray | None = None
@@ -473,16 +300,9 @@ def run_compiled(
         else:  # the flight mean's cross terms summed on the way: no gains kept
             A = np.ascontiguousarray(mean_rows[None] if mean_rows.ndim == 2 else mean_rows, f64)
         cross = np.zeros((A.shape[1], A.shape[1]))
-        status, epoch = rts_lean(
-            x_smooth,
-            P_smooth,
-            x_pred,
-            Phi,
-            Qd,
-            gain if gain is not None else np.empty((1, k, k)),
-            A,
-            cross,
-        )
+        G = gain if gain is not None else np.empty((1, k, k))
+        W = np.zeros((k, A.shape[1]))
+        status, epoch = rts_lean(x_smooth, P_smooth, x_pred, Phi, Qd, G, A, W, cross)
         if mean_rows is None:
             cross = None
     if status:
@@ -540,6 +360,5 @@ def warm_up() -> None:
 
 
 __all__ = [
-    "FAILURES", "forward", "log_likelihood", "mean_cross", "propagate", "rts", "rts_lean",
-    "run_compiled", "warm_up",
+    "FAILURES", "forward", "rts", "rts_lean", "run_compiled", "warm_up",
 ]  # fmt: skip

@@ -154,14 +154,15 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
     from estimate import kalman_jit
 
     kalman_jit.warm_up()
-    from estimate import discretise_jit
+    from estimate import covariance_jit, discretise_jit
 
     kernels = (
         kalman_jit.forward,
         kalman_jit.rts,
         kalman_jit.rts_lean,
-        kalman_jit.mean_cross,
-        kalman_jit.log_likelihood,
+        covariance_jit.mean_cross,
+        covariance_jit.log_likelihood,
+        covariance_jit.propagate,
     )
-    for kernel in (*kernels, kalman_jit.propagate, discretise_jit.series, discretise_jit.compose):
+    for kernel in (*kernels, discretise_jit.series, discretise_jit.compose):
         assert kernel.signatures, kernel

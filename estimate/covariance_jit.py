@@ -1,0 +1,122 @@
+"""Compiled covariance kernels beside the filter (numba): the batched innovation likelihood of
+candidate models (the vertical loop's identification), covariance propagation without data
+(the planning tool) and the cross-epoch terms of a flight mean from kept smoother gains.
+Same conventions as :mod:`estimate.kalman_jit` (status codes, ``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from estimate.jit_linalg import chol as _chol
+from estimate.jit_linalg import chol_solve as _chol_solve
+from estimate.jit_linalg import joseph_update as _joseph_update
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def log_likelihood(
+    Phi: Any, Qd: Any, x0: Any, P0: Any, z: Any, H: Any, R: Any, ll: Any
+) -> tuple[int, int]:  # pragma: no cover - compiled
+    """:func:`estimate.kalman.log_likelihood` compiled: the innovation log-likelihood of each
+    of the ``b`` models (``Phi``/``Qd`` (b, n, k, k)) into ``ll`` (b,); no gate, Joseph-form
+    updates, the same operations per model as the NumPy reference. (status, epoch)."""
+    b, n, k = Phi.shape[0], Phi.shape[1], Phi.shape[2]
+    m = z.shape[1]
+    log_2pi = math.log(2.0 * math.pi)
+    L = np.zeros((m, m))
+    idx = np.empty(m, dtype=np.int64)
+    nu = np.empty(m)
+    Hs = np.empty((m, k))
+    Rs = np.empty(m)
+    S = np.empty((m, m))
+    PHt = np.empty((k, m))
+    B = np.empty((m, k + 1))
+    K = np.empty((k, m))
+    IKH = np.empty((k, k))
+    for c in range(b):
+        x = x0.copy()
+        P = 0.5 * (P0 + P0.T)
+        total = 0.0
+        for i in range(n):
+            if i > 0:
+                F = Phi[c, i]
+                x = F @ x
+                P = F @ P @ F.T + Qd[c, i]
+            a = 0
+            for j in range(m):
+                if math.isfinite(z[i, j]):
+                    idx[a] = j
+                    a += 1
+            if a == 0:
+                continue
+            for r in range(a):
+                j = idx[r]
+                Rs[r] = R[i, j]
+                t = z[i, j]
+                for q in range(k):
+                    Hs[r, q] = H[i, j, q]
+                    t -= H[i, j, q] * x[q]
+                nu[r] = t
+            for q in range(k):
+                for r in range(a):
+                    t = 0.0
+                    for p in range(k):
+                        t += P[q, p] * Hs[r, p]
+                    PHt[q, r] = t
+            for r in range(a):
+                for cc in range(a):
+                    t = 0.0
+                    for p in range(k):
+                        t += Hs[r, p] * PHt[p, cc]
+                    S[r, cc] = t
+                S[r, r] += Rs[r]
+            if not _chol(S, L, a):
+                return 3, i
+            for r in range(a):
+                for q in range(k):
+                    B[r, q] = PHt[q, r]
+                B[r, k] = nu[r]
+            _chol_solve(L, a, B, k + 1)
+            t = 0.0
+            for r in range(a):
+                t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])
+            total -= 0.5 * (t + a * log_2pi)
+            P = _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH)
+        ll[c] = total
+    return 0, 0
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def propagate(Phi: Any, Qd: Any, P0: Any, lo: int, hi: int, out: Any) -> None:  # pragma: no cover
+    """Covariance propagation without data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from ``P0`` at
+    epoch 0 (Φ_0, Q_d,0 ignored), the block ``lo:hi`` of every P_i into ``out`` (n, b, b)."""
+    n = Phi.shape[0]
+    P = P0.copy()
+    out[0] = P[lo:hi, lo:hi]
+    for i in range(1, n):
+        F = Phi[i]
+        P = F @ P @ F.T + Qd[i]
+        out[i] = P[lo:hi, lo:hi]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
+    """Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ of the smoothed states, (q, q): the cross-epoch terms
+    of the covariance of a flight mean, with cov(x_i, x_j) = G_i ⋯ G_{j−1} P_s[j] (i < j).
+    ``A`` (n, q, k), or (1, q, k) for every epoch; ``G`` and ``Ps`` (n, k, k)."""
+    n, k = Ps.shape[0], Ps.shape[1]
+    q = A.shape[1]
+    per_epoch = A.shape[0] > 1  # A (n, q, k), or (1, q, k) for every epoch
+    U = np.zeros((q, k))
+    cross = np.zeros((q, q))
+    for j in range(1, n):
+        U = (U + A[j - 1 if per_epoch else 0]) @ G[j - 1]
+        cross += U @ Ps[j] @ A[j if per_epoch else 0].T
+    return cross
+
+
+__all__ = ["log_likelihood", "mean_cross", "propagate"]

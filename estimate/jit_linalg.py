@@ -1,0 +1,95 @@
+"""Small dense linear algebra for the compiled kernels (numba): Cholesky factor and solve of a
+leading block, symmetrisation, the Joseph-form measurement update. Written out because the
+kernels call them per epoch on 16×16 matrices, where a LAPACK call costs more in overhead than
+the arithmetic; shared by :mod:`estimate.kalman_jit` and :mod:`estimate.covariance_jit`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def chol(A: Any, L: Any, a: int) -> bool:  # pragma: no cover - compiled
+    """Lower Cholesky factor of A[:a, :a] into L[:a, :a]; False when not positive definite."""
+    for j in range(a):
+        s = A[j, j]
+        for p in range(j):
+            s -= L[j, p] * L[j, p]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, a):
+            t = A[i, j]
+            for p in range(j):
+                t -= L[i, p] * L[j, p]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def chol_solve(L: Any, a: int, B: Any, c: int) -> None:  # pragma: no cover - compiled
+    """B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place (forward then back substitution)."""
+    for col in range(c):
+        for i in range(a):
+            t = B[i, col]
+            for p in range(i):
+                t -= L[i, p] * B[p, col]
+            B[i, col] = t / L[i, i]
+        for i in range(a - 1, -1, -1):
+            t = B[i, col]
+            for p in range(i + 1, a):
+                t -= L[p, i] * B[p, col]
+            B[i, col] = t / L[i, i]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def symmetrise(P: Any) -> None:  # pragma: no cover - compiled
+    k = P.shape[0]
+    for i in range(k):
+        for j in range(i + 1, k):
+            v = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = v
+            P[j, i] = v
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def joseph_update(
+    x: Any, P: Any, B: Any, nu: Any, Hs: Any, Rs: Any, a: int, K: Any, IKH: Any
+) -> Any:  # pragma: no cover - compiled
+    """The measurement update of ``a`` components: ``B`` holds [S⁻¹ H P | S⁻¹ ν] (a, k + 1),
+    ``Hs`` (a, k) and ``Rs`` (a,) the accepted rows and their variances; x += K ν in place and
+    the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) returned; ``K`` (k, m),
+    ``IKH`` (k, k) are work space."""
+    k = x.shape[0]
+    for q in range(k):
+        for r in range(a):
+            K[q, r] = B[r, q]
+    for q in range(k):
+        t = 0.0
+        for r in range(a):
+            t += K[q, r] * nu[r]
+        x[q] += t
+    for q in range(k):
+        for p in range(k):
+            t = 0.0
+            for r in range(a):
+                t += K[q, r] * Hs[r, p]
+            IKH[q, p] = (1.0 if q == p else 0.0) - t
+    KR = np.empty((k, a))
+    for q in range(k):
+        for r in range(a):
+            KR[q, r] = K[q, r] * Rs[r]
+    P = IKH @ P @ IKH.T + KR @ np.ascontiguousarray(K[:, :a]).T
+    symmetrise(P)
+    return P
+
+
+__all__ = ["chol", "chol_solve", "joseph_update", "symmetrise"]

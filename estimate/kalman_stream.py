@@ -1,0 +1,150 @@
+"""A lean Kalman run whose transition matrices are made chunk by chunk and never held whole.
+
+For a long flight the per-epoch Φ and Q_d are the largest arrays of the estimate (two
+(n, k, k) stacks: 2 × 370 MB for 16 states over a 10-hour flight at 5 Hz), yet each is used
+twice only, once forward and once backward. A streamed :class:`~estimate.kalman.KalmanSetup`
+gives a function ``transitions(lo, hi)`` instead; this module runs the compiled kernels of
+:mod:`estimate.kalman_jit` over chunks of :data:`CHUNK` epochs, making each chunk's Φ and Q_d
+once on the way forward and once on the way back (the forward state, the gate's refusal streaks
+and the backward recursion of the flight mean's cross terms carried across the chunk
+boundaries). The kernels perform the same operations on the same operands as on stored arrays,
+so a streamed run gives the stored lean run's numbers (``tests/test_kalman_stream.py``); it
+costs one more making of Φ and Q_d and keeps, per epoch, only the states, the filtered →
+smoothed covariance, and the small arrays the report and the fit tests read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from estimate.errors import EstimationError
+from estimate.fit import transition_summary
+from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
+from estimate.kalman_jit import FAILURES, forward, rts_lean
+
+#: epochs per chunk: Φ and Q_d of a chunk are 2 × 16.8 MB for 16 states
+CHUNK = 8192
+
+
+def run_streamed(
+    setup: KalmanSetup,
+    filtered_block: slice | None,
+    mean_rows: Callable[[int, int], np.ndarray] | None,
+    chunk: int = CHUNK,
+) -> KalmanRun:
+    """The lean run of a streamed ``setup`` (see :func:`estimate.kalman.filter_smooth`).
+
+    ``mean_rows(lo, hi)``: A (hi − lo, q, k) of the flight-mean rows at epochs lo … hi − 1;
+    their mean and its exact smoothed covariance land in ``KalmanRun.flight_mean``.
+    """
+    n, k, m = _check_setup(setup)
+    make = setup.transitions
+    if make is None:
+        raise EstimationError("run_streamed needs a setup with transitions")
+    f64 = np.float64
+    z, H = np.ascontiguousarray(setup.z, f64), np.ascontiguousarray(setup.H, f64)
+    R = np.ascontiguousarray(setup.R, f64)
+    x_pred, x_filt = np.empty((n, k)), np.empty((n, k))
+    P = np.empty((n, k, k))  # filtered, then smoothed in place
+    innov, innov_var = np.full((n, m), np.nan), np.full((n, m), np.nan)
+    nis, dof = np.full(n, np.nan), np.zeros(n, dtype=np.int64)
+    rejected = np.zeros((n, m), dtype=bool)
+    streak = np.zeros(m, dtype=np.int64)
+    no_pred = np.empty((1, k, k))
+    qd_diag = np.zeros((max(n - 1, 0), k))
+    unit = np.ones(k, dtype=bool)
+    x, Pc = np.ascontiguousarray(setup.x0, f64), np.ascontiguousarray(setup.P0, f64)
+    for c0 in range(0, n, chunk):
+        c1 = min(c0 + chunk, n)
+        Phi, Qd = _made(make, c0, c1, k)
+        first = 1 if c0 == 0 else 0  # epoch 0's Φ, Q_d are not a transition
+        if c1 - c0 > first:
+            qd, un = transition_summary(Phi[first:], Qd[first:])
+            qd_diag[c0 + first - 1 : c1 - 1] = qd
+            unit &= un
+        s = slice(c0, c1)
+        status, epoch = forward(
+            Phi, Qd, z[s], H[s], R[s], x, Pc, float(setup.gate_sigma), REACQUIRE_AFTER, c0 > 0,
+            streak, x_pred[s], no_pred, x_filt[s], P[s], innov[s], innov_var[s], nis[s],
+            dof[s], rejected[s],
+        )  # fmt: skip
+        if status:
+            raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=c0 + epoch)
+        x, Pc = x_filt[c1 - 1].copy(), P[c1 - 1].copy()
+    block = P[:, filtered_block, filtered_block].copy() if filtered_block is not None else None
+    x_s = x_filt.copy()
+    mean = _smooth_backward(make, mean_rows, x_s, P, x_pred, chunk)
+    return KalmanRun(
+        state_names=tuple(setup.state_names),
+        x_filt=x_filt,
+        P_filt=None,
+        x_pred=x_pred,
+        P_pred=None,
+        x_smooth=x_s,
+        P_smooth=P,
+        innov=innov,
+        innov_var=innov_var,
+        nis=nis,
+        dof=dof,
+        rejected=rejected,
+        P_filt_block=block,
+        flight_mean=mean,
+        transition_summary=(qd_diag, unit),
+    )
+
+
+def _made(
+    make: Callable[[int, int], tuple[np.ndarray, np.ndarray]], lo: int, hi: int, k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    Phi, Qd = make(lo, hi)
+    if Phi.shape != (hi - lo, k, k) or Qd.shape != (hi - lo, k, k):
+        raise EstimationError(
+            f"streamed transitions({lo}, {hi}) gave Φ {Phi.shape}, Q_d {Qd.shape}; expected "
+            f"{(hi - lo, k, k)}"
+        )
+    if not (np.all(np.isfinite(Phi)) and np.all(np.isfinite(Qd))):
+        raise EstimationError("Kalman setup: Phi or Qd contains NaN or infinity", epoch=lo)
+    f64 = np.float64
+    return np.ascontiguousarray(Phi, f64), np.ascontiguousarray(Qd, f64)
+
+
+def _smooth_backward(
+    make: Callable[[int, int], tuple[np.ndarray, np.ndarray]],
+    mean_rows: Callable[[int, int], np.ndarray] | None,
+    x: np.ndarray,
+    P: np.ndarray,
+    x_pred: np.ndarray,
+    chunk: int,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The RTS pass in place over chunks [lo, hi] backwards (each chunk's first epoch the next
+    one's last); returns the flight mean (y, cov) of ``mean_rows``, or None without them."""
+    n, k = x.shape
+    rows = mean_rows if mean_rows is not None else (lambda lo, hi: np.zeros((hi - lo, 0, k)))
+    A_last = np.ascontiguousarray(rows(n - 1, n), np.float64)
+    q = A_last.shape[1]
+    W, cross = np.zeros((k, q)), np.zeros((q, q))
+    y_sum = A_last[0] @ x[n - 1]
+    apa = A_last[0] @ P[n - 1] @ A_last[0].T
+    no_gain = np.empty((1, k, k))
+    hi = n - 1
+    while hi > 0:
+        lo = max(0, hi - chunk)
+        Phi, Qd = _made(make, lo, hi + 1, k)
+        A = np.ascontiguousarray(rows(lo, hi + 1), np.float64)
+        s = slice(lo, hi + 1)
+        status, epoch = rts_lean(x[s], P[s], x_pred[s], Phi, Qd, no_gain, A, W, cross)
+        if status:
+            raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=lo + epoch)
+        a = A[:-1]  # epochs lo … hi − 1, smoothed now
+        y_sum += np.einsum("nqk,nk->q", a, x[lo:hi])
+        apa += np.einsum("nqk,nrk->qr", a @ P[lo:hi], a)
+        hi = lo
+    if mean_rows is None:
+        return None
+    cov = (apa + cross + cross.T) / (n * n)
+    return y_sum / n, 0.5 * (cov + cov.T)
+
+
+__all__ = ["CHUNK", "run_streamed"]

@@ -1,0 +1,97 @@
+"""The streamed lean run (``estimate.kalman_stream``: Φ and Q_d made chunk by chunk, never held
+whole) gives the stored lean run's numbers, whatever the chunk size: the gate's refusal streaks,
+the forward state and the backward recursion of the flight mean cross the chunk boundaries."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from estimate import SmootherOptions
+from estimate.errors import EstimationError
+from estimate.fit import random_walk_states
+from estimate.ins3d import _run, build_setup, prepare_inputs, streamed_setup
+from estimate.ins3d_dynamics import fixed_channel
+from estimate.ins3d_report import mean_rows
+from estimate.ins3d_synth import linear_pair
+from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
+from estimate.kalman_stream import run_streamed
+from tests.test_kalman_jit import damaged_system
+
+
+def _streamed(setup: KalmanSetup) -> KalmanSetup:
+    Phi, Qd = setup.Phi, setup.Qd
+
+    def make(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        return Phi[lo:hi].copy(), Qd[lo:hi].copy()
+
+    empty = np.zeros((0, *Phi.shape[1:]))
+    return dataclasses.replace(setup, Phi=empty, Qd=empty, transitions=make)
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 64, 10_000])
+def test_streamed_run_equals_the_stored_lean_run(chunk: int) -> None:
+    setup = damaged_system(np.random.default_rng(5), n=300, k=8, m=4)
+    A = np.random.default_rng(6).standard_normal((300, 3, 8))
+    lean = filter_smooth(setup, keep_filtered=False, mean_rows=A)
+    assert lean.n_rejected > 0  # the gate worked (and its streaks cross chunk boundaries)
+
+    def rows(lo: int, hi: int) -> np.ndarray:
+        return A[lo:hi]
+
+    run = run_streamed(_streamed(setup), slice(0, 2), rows, chunk=chunk)
+    for name in ("x_filt", "x_pred", "x_smooth", "P_smooth", "innov", "nis", "rejected"):
+        np.testing.assert_array_equal(getattr(run, name), getattr(lean, name), err_msg=name)
+    assert run.P_filt_block is not None
+    assert run.flight_mean is not None
+    y, cov = run.flight_mean
+    y_ref, cov_ref = smoothed_mean(lean, setup.Phi, A)
+    np.testing.assert_allclose(y, y_ref, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(cov, cov_ref, rtol=1e-10, atol=1e-14 * np.abs(cov_ref).max())
+
+
+def test_a_streamed_setup_is_refused_where_it_cannot_run() -> None:
+    setup = _streamed(damaged_system(np.random.default_rng(1), n=20, k=3, m=2))
+    for kwargs in ({"engine": "numpy", "keep_filtered": False}, {"keep_filtered": True}):
+        with pytest.raises(EstimationError, match="streamed Kalman setup"):
+            filter_smooth(setup, **kwargs)  # type: ignore[arg-type]
+
+    def bad(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((hi - lo + 1, 3, 3)), np.zeros((hi - lo, 3, 3))
+
+    with pytest.raises(EstimationError, match=r"transitions\(0, "):
+        filter_smooth(dataclasses.replace(setup, transitions=bad), keep_filtered=False)
+
+
+def test_the_3d_model_streamed_equals_it_stored() -> None:
+    """The 16-state model of a simulated racetrack (clock states on): the streamed transitions
+    are build_setup's, epoch for epoch; the streamed estimate's run, flight means and
+    random-walk summary equal the stored lean run's."""
+    pair = linear_pair("racetrack", duration_s=1200.0, rate_hz=2.0, seed=3, leg_s=300.0).pair
+    opts = SmootherOptions(vertical="loop")
+    inp = prepare_inputs(pair, opts, with_clock=True)
+    ch = fixed_channel(opts, inp)
+    stored, streamed = build_setup(inp, opts, ch), streamed_setup(inp, opts, ch)
+    assert streamed.transitions is not None and streamed.Phi.shape[0] == 0
+    n = inp.t_s.size
+    Phi, Qd = streamed.transitions(0, n)
+    np.testing.assert_array_equal(Phi, stored.Phi)
+    np.testing.assert_array_equal(Qd, stored.Qd)
+    part = streamed.transitions(100, 357)
+    np.testing.assert_array_equal(part[0], stored.Phi[100:357])
+
+    _, A = mean_rows(inp)
+    lean = filter_smooth(stored, keep_filtered=False, mean_rows=A)
+    _, setup, run, _ = _run(pair, opts, True, keep_filtered=False)
+    assert setup.transitions is not None and run.flight_mean is not None
+    np.testing.assert_array_equal(run.x_smooth, lean.x_smooth)
+    np.testing.assert_array_equal(run.P_smooth, lean.P_smooth)
+    y_ref, cov_ref = smoothed_mean(lean, stored.Phi, A)
+    np.testing.assert_allclose(run.flight_mean[0], y_ref, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(run.flight_mean[1], cov_ref, rtol=1e-10, atol=1e-30)
+    walks, walks_ref = random_walk_states(setup, run), random_walk_states(stored)
+    assert walks.keys() == walks_ref.keys() and walks
+    for j, cum in walks.items():
+        np.testing.assert_array_equal(cum, walks_ref[j])
