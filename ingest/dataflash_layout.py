@@ -212,17 +212,27 @@ def decode(
         raise ValueError(f"{fmt.name}: {fmt.problem}")
     wanted = set(fields) if fields is not None else None
     layout: Mapping[str, tuple[Any, ...]] = fmt.dtype.fields or {}
+    cols = [
+        (ch, col)
+        for ch, col in zip(fmt.format, fmt.columns, strict=True)
+        if (wanted is None or col in wanted) and col in layout
+    ]  # not asked for, or a duplicated / empty column name: left out
+    n = len(offsets)
+    # several fields: the whole records gathered once (one pass over the file's bytes, then
+    # strided field views); one field: only its bytes
+    records = gather(buf, offsets, fmt.dtype.itemsize).view(fmt.dtype) if len(cols) > 1 else None
     out: dict[str, np.ndarray] = {}
-    for ch, col in zip(fmt.format, fmt.columns, strict=True):
-        if (wanted is not None and col not in wanted) or col not in layout:
-            continue  # not asked for, or a duplicated / empty column name
+    for ch, col in cols:
         dt, at = layout[col][0], layout[col][1]
-        raw = gather(buf, offsets + at, dt.itemsize).view(dt).reshape((len(offsets), *dt.shape))
+        if records is not None:
+            raw = records[col].reshape((n, *dt.shape))
+        else:
+            raw = gather(buf, offsets + at, dt.itemsize).view(dt).reshape((n, *dt.shape))
         mult = FORMAT_CHARS[ch][1]
         if mult is not None:  # divide by 1/mult, as pymavlink does (more exact than ×mult)
             out[col] = raw.astype(np.float64) / (1.0 / mult)
         elif raw.dtype.kind == "f":
             out[col] = raw.astype(np.float64)
         else:
-            out[col] = raw
+            out[col] = np.ascontiguousarray(raw)
     return out
