@@ -94,19 +94,25 @@ class FlightOutcome:
 
 
 @contextmanager
-def _stage(name: str, timings: dict[str, float], progress: Progress | None) -> Iterator[None]:
+def _stage(
+    name: str, timings: dict[str, float], progress: Progress | None, label: str
+) -> Iterator[None]:
+    """Time stage ``name``; its errors name the flight's file(s) ``label`` first (ingest's and
+    align's already do; the estimator's and internal errors get it here)."""
     if progress is not None:
         progress(name, "start")
     t0 = time.perf_counter()
     try:
         yield
-    except NavcertError:
+    except NavcertError as err:
+        if name == "estimate" and not str(err).startswith(label):
+            err.args = (f"{label}: {err}",)
         raise
     except Exception as err:
         if os.environ.get("NAVCERT_DEBUG"):
             raise
         raise PipelineError(
-            f"internal error in the {name} stage: {type(err).__name__}: {err} "
+            f"{label}: internal error in the {name} stage: {type(err).__name__}: {err} "
             "(set NAVCERT_DEBUG=1 for the traceback, and please report it)"
         ) from err
     timings[name] = time.perf_counter() - t0
@@ -149,8 +155,9 @@ def process_flight(
     criteria = cfg.criteria
     ins_path = Path(ins_path)
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
+    label = f"{ins_path} + {gnss_path}" if two_files else str(ins_path)
 
-    with _stage("ingest", timings, progress):
+    with _stage("ingest", timings, progress, label):
         from ingest.registry import RoleOverrides, load_flight
 
         roles = cfg.roles
@@ -166,19 +173,19 @@ def process_flight(
             log = load_flight(ins_path, ins_roles=roles)
             paths = {"ins+gnss": ins_path}
 
-    with _stage("align", timings, progress):
+    with _stage("align", timings, progress, label):
         from align import align
 
         pair = align(log, cfg.alignment)
         sources, ingest_warnings = log.sources, log.warnings
         del log  # what the report needs of it is kept; the streams go (pair holds its part)
 
-    with _stage("estimate", timings, progress):
+    with _stage("estimate", timings, progress, label):
         from estimate.smoother import run
 
         est = run(pair, model=cfg.model, options=cfg.estimator, solution=criteria.solution)
 
-    with _stage("report", timings, progress):
+    with _stage("report", timings, progress, label):
         from report.build import build_report, inputs_from_sources
         from report.jsonout import report_dict
         from report.outputs import write_outputs

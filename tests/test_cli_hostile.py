@@ -63,3 +63,37 @@ def test_broken_metadata_yaml_is_one_line_naming_the_file(
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"navcert: error: {bag / 'metadata.yaml'}")
+
+
+@pytest.mark.parametrize(
+    ("raised", "says"),
+    [
+        ("estimation", "innovation covariance lost positive definiteness at epoch 7"),
+        ("bug", "internal error in the estimate stage: ZeroDivisionError: boom"),
+    ],
+)
+def test_an_estimator_error_line_starts_with_the_file(
+    raised: str, says: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    """Every error line starts with the file it concerns, the estimator's too (it does not know
+    the file: the pipeline names it), and nothing is written."""
+    import estimate.smoother
+    from estimate.errors import EstimationError
+
+    def failing(*_a: object, **_k: object) -> None:
+        if raised == "estimation":
+            raise EstimationError("innovation covariance lost positive definiteness", epoch=7)
+        raise ZeroDivisionError("boom")
+
+    monkeypatch.setattr(estimate.smoother, "run", failing)
+    sample = str(SAMPLE)
+    with pytest.raises(SystemExit) as exit_:
+        main(["process", "--ins", sample, "--out", str(tmp_path / "out"), "--no-pdf"])
+    assert exit_.value.code == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1].split("\r")[-1].strip()
+    assert line == f"navcert: error: {sample}: {says}" + (
+        "" if raised == "estimation" else
+        " (set NAVCERT_DEBUG=1 for the traceback, and please report it)"
+    )  # fmt: skip
+    assert not (tmp_path / "out").exists()
