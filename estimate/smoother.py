@@ -16,7 +16,9 @@ Usage::
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 from align.pair import AlignedPair
@@ -82,19 +84,29 @@ def run(
         raise EstimationError(f"model {model!r} needs estimate.channel, which is not available")
 
     by_model: dict[str, Estimate] = {}
-    if model in ("3d", "both") or (model == "auto" and can_3d):
-        by_model["3d"] = estimate_3d(pair, opts)
     notes: list[str] = []
-    if channel is not None and model in ("channel", "both", "auto"):
-        if model == "auto" and "3d" in by_model:
+    run_3d = model in ("3d", "both") or (model == "auto" and can_3d)
+    run_channel = channel is not None and model in ("channel", "both", "auto")
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        # the two models share nothing: the channel model runs in a second thread (the
+        # compiled kernels and NumPy's large operations release the GIL) while the 3-D runs
+        beside = (
+            pool.submit(channel, pair, opts)
+            if run_3d and run_channel and channel is not None and (os.cpu_count() or 1) > 1
+            else None
+        )
+        if run_3d:
+            by_model["3d"] = estimate_3d(pair, opts)
+        if run_channel and channel is not None:
             try:
-                by_model["channel"] = channel(pair, opts)
-            except EstimationError as err:  # the headline stands; say why the comparison is absent
+                by_model["channel"] = beside.result() if beside is not None else channel(pair, opts)
+            except EstimationError as err:
+                if not (model == "auto" and "3d" in by_model):
+                    raise
+                # the headline stands; say why the comparison is absent
                 notes.append(f"the channel model could not run beside it: {err}")
-        else:
-            by_model["channel"] = channel(pair, opts)
-    elif model == "auto" and channel is None:
-        notes.append("the channel model (estimate.channel) is not available")
+        elif model == "auto" and channel is None:
+            notes.append("the channel model (estimate.channel) is not available")
     if not by_model:
         raise EstimationError(
             "no smoother can run on this pair: it has no attitude for the 3d model and the "
