@@ -31,7 +31,7 @@ import pandas as pd
 from pymavlink.DFReader import DFReader_binary
 
 from ingest import ClockKind, FlightLog, Role, Stream, read_log, write_log
-from ingest.dataflash_scan import open_buffer, scan
+from ingest.ardupilot.scan import open_buffer, scan
 
 IMU_HZ, INS_HZ, GNSS_HZ = 100, 10, 5
 MSGS_PER_S = IMU_HZ + 4 * INS_HZ + 2 * GNSS_HZ  # IMU; XKF1+XKQ+POS+NCF1; GPS+GPA

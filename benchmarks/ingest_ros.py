@@ -4,7 +4,7 @@ Run on demand (not in CI)::
 
     .venv/bin/python benchmarks/ingest_ros.py [--messages 1000000] [--storage sqlite3|mcap]
 
-Writes a bag with :func:`ingest.ros2.write` (IMU at 100 Hz, INS at 2 Hz on three topics,
+Writes a bag with :func:`ingest.ros.bag2.write` (IMU at 100 Hz, INS at 2 Hz on three topics,
 GNSS at 1 Hz on two topics), then, each in a fresh subprocess so that peak memory (max
 RSS) is comparable, (a) ``ingest.read_log`` on it and (b) the baseline: rosbags'
 ``AnyReader`` iterating every message and deserialising it (``reader.deserialize``), doing
@@ -34,7 +34,7 @@ IMU_HZ, INS_HZ, GNSS_HZ = 100, 2, 1
 def synth(n_messages: int) -> object:
     """A FlightLog with about ``n_messages`` ROS messages once written."""
     from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role, Stream
-    from ingest.ros_convert import euler_to_quat_nb
+    from ingest.ros.convert import euler_to_quat_nb
 
     per_s = IMU_HZ + 3 * INS_HZ + 2 * GNSS_HZ
     dur_s = n_messages // per_s
@@ -103,8 +103,8 @@ def _child(mode: str, path: str, arg: str) -> None:
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    from ingest import ros2
     from ingest.registry import read_log
+    from ingest.ros.write import bag2 as ros2
 
     rss0 = _peak_rss_mib()
     t, c0 = time.perf_counter(), time.process_time()
@@ -162,7 +162,7 @@ def main() -> None:
     n = ours["messages"]
     print(f"bag: {n:,.0f} messages, {size:.0f} MiB, storage {args.storage}")
     print(
-        f"write (ingest.ros2.write): {w['seconds']:.1f} s, {n / w['seconds']:,.0f} msg/s, "
+        f"write (ingest.ros.bag2.write): {w['seconds']:.1f} s, {n / w['seconds']:,.0f} msg/s, "
         f"{w['rss_mib'] - w['rss_before_mib']:.0f} MiB above the in-memory FlightLog"
     )
     print(f"{'':25s}{'msg/s':>10s}{'wall s':>8s}{'CPU s':>7s}{'peak RSS':>10s}{'imports':>10s}")

@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pyulog import ULog
 
 from ingest import read_log
-from ingest.ulog import GNSS_TOPICS, IMU_TOPICS, INS_TOPICS
+from ingest.px4.ulog import GNSS_TOPICS, IMU_TOPICS, INS_TOPICS
 
 REPO = Path(__file__).resolve().parents[1]
 LOGS = Path(os.environ.get("NAVCERT_REAL_LOGS", REPO.parent / "shared" / "real_logs"))

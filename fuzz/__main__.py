@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     import ingest.registry as reg
 
     for fmt in formats:  # import every reader before forking
-        reg._module(fmt)
+        reg._reader(fmt)
     table: dict[str, Counter[str]] = {}
     peaks: dict[str, tuple[int, float]] = {}
     sigs: dict[tuple[str, str, str], list[Mutant]] = defaultdict(list)

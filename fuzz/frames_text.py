@@ -53,7 +53,7 @@ def df_heads(buf: bytes) -> list[int]:
 # ---- tlog ------------------------------------------------------------------------------------
 def _tlog_frames(buf: bytes) -> list[tuple[int, int, int]]:
     """``(record offset, record length, msgid)`` of the records the reader's scan finds."""
-    from ingest.tlog_frames import scan
+    from ingest.mavlink.frames import scan
 
     sc = scan(buf)
     ends = [int(o) for o in sc.offset[1:]] + [len(buf)]
@@ -68,7 +68,7 @@ def _recrc(frame: bytearray) -> bytearray:
     """``frame`` (timestamp + MAVLink frame) with its CRC recomputed."""
     from pymavlink.generator.mavcrc import x25crc
 
-    from ingest.tlog_frames import message_class
+    from ingest.mavlink.frames import message_class
 
     v2 = frame[8] == 0xFD
     hdr = 10 if v2 else 6

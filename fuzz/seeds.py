@@ -49,7 +49,11 @@ def _flight_log(fmt: str) -> FlightLog:
 
 
 def _writers() -> list[tuple[str, str, str, Callable[[FlightLog, Path], None]]]:
-    from ingest import dataflash, mcapfile, ros1, ros2, tlog
+    from ingest.ardupilot.write import dataflash
+    from ingest.mavlink.write import tlog
+    from ingest.ros.write import bag1 as ros1
+    from ingest.ros.write import bag2 as ros2
+    from ingest.ros.write import mcapfile
 
     def mcap_with(comp: str) -> Callable[[FlightLog, Path], None]:
         return lambda log, path: mcapfile.write(

@@ -10,7 +10,7 @@ Frames
     scalar first ``(w, x, y, z)`` and represent the same rotation. Euler angles are the
     aerospace 3-2-1 sequence (yaw about z, then pitch about y, then roll about x).
     ROS data (REP-103/REP-145: ENU navigation frame, FLU body frame) are converted to
-    NED/FRD in one place, :mod:`ingest.ros_convert`.
+    NED/FRD in one place, :mod:`ingest.ros.convert`.
 Units
     SI inside: m, m/s, m/s², rad, rad/s; latitude/longitude in degrees (``lat_deg``,
     ``lon_deg``) because that is how every log stores them. The unit and frame are in every
@@ -53,14 +53,8 @@ if TYPE_CHECKING:  # (the errors are imported eagerly above)
         SourceInfo,
         Stream,
     )
-    from ingest.registry import (
-        FORMATS,
-        RoleOverrides,
-        detect_format,
-        load_flight,
-        read_log,
-        write_log,
-    )
+    from ingest.registry import FORMATS, detect_format, load_flight, read_log, write_log
+    from ingest.roles import RoleOverrides
 
 #: public name -> the module that defines it (imported on first use: ingest.lazy)
 _WHERE = {
@@ -72,7 +66,7 @@ _WHERE = {
     "SourceInfo": "ingest.flightlog",
     "Stream": "ingest.flightlog",
     "FORMATS": "ingest.registry",
-    "RoleOverrides": "ingest.registry",
+    "RoleOverrides": "ingest.roles",
     "detect_format": "ingest.registry",
     "load_flight": "ingest.registry",
     "read_log": "ingest.registry",

@@ -1,57 +1,55 @@
 """One façade over the per-format readers and writers; formats recognised by content.
 
-Each format lives in one module that exposes the :class:`FormatModule` interface:
-``FORMAT`` (its name), ``sniff(path, head) -> bool``, ``read(path, roles) -> FlightLog``
-and ``write(log, path) -> None``. The table :data:`FORMAT_MODULES` names them; modules are
-imported on first use so that reading a ``.bin`` never imports the ROS stack.
+Each format has a reader module (:class:`Reader`: ``FORMAT``, ``sniff(path, head) -> bool``
+and ``read(path, roles) -> FlightLog``) in its family's subpackage, and, unless it is
+read-only, a writer module (:class:`Writer`: ``write(log, path) -> None``) in that
+family's ``write`` subpackage. The tables :data:`READERS` and :data:`WRITERS` name them;
+modules are imported on first use, so that reading a ``.bin`` never imports the ROS stack
+and reading never imports a writer. Readers take :class:`~ingest.roles.RoleOverrides` from
+the leaf module :mod:`ingest.roles` and never import this one.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, cast
 
 from ingest.errors import EmptyLogError, IngestError, UnhandledDamageError, UnsupportedFormatError
-from ingest.flightlog import FlightLog, Role
+from ingest.flightlog import FlightLog
+from ingest.roles import RoleOverrides
 
-#: format name -> module implementing it. Order is the sniffing order.
-FORMAT_MODULES: dict[str, str] = {
-    "dataflash": "ingest.dataflash",
-    "tlog": "ingest.tlog",
-    "ros1": "ingest.ros1",
-    "ros2": "ingest.ros2",
-    "mcap": "ingest.mcapfile",
-    "ulog": "ingest.ulog",
-    "rtklib": "ingest.rtklib",
-    "nmea": "ingest.nmea",
+#: format name -> module reading it. Order is the sniffing order.
+READERS: dict[str, str] = {
+    "dataflash": "ingest.ardupilot.dataflash",
+    "tlog": "ingest.mavlink.tlog",
+    "ros1": "ingest.ros.bag1",
+    "ros2": "ingest.ros.bag2",
+    "mcap": "ingest.ros.mcapfile",
+    "ulog": "ingest.px4.ulog",
+    "rtklib": "ingest.text.rtklib",
+    "nmea": "ingest.text.nmea",
 }
-FORMATS = tuple(FORMAT_MODULES)
+#: format name -> module writing it; a format without one is read-only
+WRITERS: dict[str, str] = {
+    "dataflash": "ingest.ardupilot.write.dataflash",
+    "tlog": "ingest.mavlink.write.tlog",
+    "ros1": "ingest.ros.write.bag1",
+    "ros2": "ingest.ros.write.bag2",
+    "mcap": "ingest.ros.write.mcapfile",
+    "rtklib": "ingest.text.write.rtklib",
+    "nmea": "ingest.text.write.nmea",
+}
+#: why a read-only format has no writer
+READ_ONLY = {"ulog": "writing PX4 ULog is not supported (read-only format)"}
+FORMATS = tuple(READERS)
 
 HEAD_BYTES = 64
 
 
-@dataclass(frozen=True, slots=True)
-class RoleOverrides:
-    """User choices of which messages/topics feed each role; ``None`` keeps the format default.
-
-    For DataFlash/tlog the names are message types (``"XKF1"``, ``"GPS2_RAW"``); for ROS and
-    MCAP they are topics (``"/fix"``). Several names may form one role (a ROS INS assembled
-    from a NavSatFix, an Odometry and an Imu topic).
-    """
-
-    ins: tuple[str, ...] | None = None
-    gnss: tuple[str, ...] | None = None
-    imu: tuple[str, ...] | None = None
-
-    def for_role(self, role: Role) -> tuple[str, ...] | None:
-        return {Role.INS: self.ins, Role.GNSS: self.gnss, Role.IMU: self.imu}[role]
-
-
-class FormatModule(Protocol):
-    """What each format module provides (see module docstring)."""
+class Reader(Protocol):
+    """What each reader module provides (see module docstring)."""
 
     FORMAT: str
 
@@ -59,17 +57,31 @@ class FormatModule(Protocol):
 
     def read(self, path: Path, roles: RoleOverrides) -> FlightLog: ...
 
+
+class Writer(Protocol):
+    """What each writer module provides (see module docstring)."""
+
     def write(self, log: FlightLog, path: Path) -> None: ...
 
 
-def _module(fmt: str) -> FormatModule:
+def _unknown(fmt: str) -> UnsupportedFormatError:
+    return UnsupportedFormatError(fmt, f"unknown format name; choose one of {', '.join(FORMATS)}")
+
+
+def _reader(fmt: str) -> Reader:
     try:
-        name = FORMAT_MODULES[fmt]
+        name = READERS[fmt]
     except KeyError:
-        raise UnsupportedFormatError(
-            fmt, f"unknown format name; choose one of {', '.join(FORMATS)}"
-        ) from None
-    return cast(FormatModule, importlib.import_module(name))
+        raise _unknown(fmt) from None
+    return cast(Reader, importlib.import_module(name))
+
+
+def _writer(fmt: str) -> Writer | None:
+    """The writer module of ``fmt``; None for a read-only format."""
+    if fmt not in READERS:
+        raise _unknown(fmt)
+    name = WRITERS.get(fmt)
+    return None if name is None else cast(Writer, importlib.import_module(name))
 
 
 def _head(path: Path) -> bytes:
@@ -88,7 +100,7 @@ def detect_format(path: Path | str) -> str:
         raise EmptyLogError(path, "file is empty (0 bytes)")
     head = _head(path)
     for fmt in FORMATS:
-        if _module(fmt).sniff(path, head):
+        if _reader(fmt).sniff(path, head):
             return fmt
     # (the file's bytes are not quoted: an error message may end in a catalog or a log)
     raise UnsupportedFormatError(
@@ -109,7 +121,7 @@ def read_log(
     path = Path(path)
     fmt = fmt or detect_format(path)
     try:
-        return _module(fmt).read(path, roles or RoleOverrides())
+        return _reader(fmt).read(path, roles or RoleOverrides())
     except (IngestError, KeyboardInterrupt):
         raise
     except (MemoryError, RecursionError, Exception) as err:
@@ -132,8 +144,17 @@ def load_flight(
 
 def write_log(log: FlightLog, path: Path | str, fmt: str) -> None:
     """Write ``log``'s streams to ``path`` in format ``fmt`` (its reader reads it back)."""
-    _module(fmt).write(log, Path(path))
+    writer(fmt)(log, Path(path))
 
 
 def writer(fmt: str) -> Callable[[FlightLog, Path], None]:
-    return _module(fmt).write
+    """The ``write(log, path)`` of format ``fmt`` (for a read-only format, one that raises
+    :class:`UnsupportedFormatError` naming the path)."""
+    module = _writer(fmt)
+    if module is not None:
+        return module.write
+
+    def read_only(log: FlightLog, path: Path) -> None:
+        raise UnsupportedFormatError(path, READ_ONLY[fmt])
+
+    return read_only

@@ -151,7 +151,7 @@ def process_flight(
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
 
     with _stage("ingest", timings, progress):
-        from ingest.registry import RoleOverrides, load_flight
+        from ingest import RoleOverrides, load_flight
 
         roles = cfg.roles
         if two_files:

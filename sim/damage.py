@@ -3,14 +3,14 @@ pipeline's tests): cut short, hit by bursts of garbage, or with a vehicle clock 
 
 Each function takes the bytes of a file and returns the damaged bytes; nothing is random
 except through the given seed. :func:`boot_clock_jump` is specific to MAVLink 2 tlogs (as
-:mod:`ingest.tlog_write` writes them); the others work on any format.
+:mod:`ingest.mavlink.write.tlog` writes them); the others work on any format.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ingest.tlog_frames import (
+from ingest.mavlink.frames import (
     HDR_V2,
     MAGIC_V2,
     TS_BYTES,

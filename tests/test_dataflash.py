@@ -19,8 +19,8 @@ import pytest
 from pymavlink.DFReader import DFReader_binary
 
 from ingest import ClockKind, FlightLog, RoleOverrides, Stream, WarningKind, read_log
-from ingest.dataflash_layout import decode, read_formats
-from ingest.dataflash_scan import open_buffer, scan
+from ingest.ardupilot.layout import decode, read_formats
+from ingest.ardupilot.scan import open_buffer, scan
 from ingest.errors import RoleSelectionError
 from navbase.units import DEG_TO_RAD
 

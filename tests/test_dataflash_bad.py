@@ -19,15 +19,22 @@ from ingest import (
     Stream,
     UnsupportedFormatError,
     WarningKind,
-    dataflash,
     read_log,
     write_log,
 )
-from ingest.dataflash_fields import interp_at
-from ingest.dataflash_layout import FMT_LEN
-from ingest.dataflash_messages import GPS_DEF, POS_DEF, XKF1_DEF, MessageDef, encode, encode_fmt
-from ingest.dataflash_scan import open_buffer, scan
-from ingest.registry import RoleOverrides
+from ingest.ardupilot import dataflash
+from ingest.ardupilot.fields import interp_at
+from ingest.ardupilot.layout import FMT_LEN
+from ingest.ardupilot.scan import open_buffer, scan
+from ingest.ardupilot.write.records import (
+    GPS_DEF,
+    POS_DEF,
+    XKF1_DEF,
+    MessageDef,
+    encode,
+    encode_fmt,
+)
+from ingest.roles import RoleOverrides
 
 
 def _imu(t_ns: np.ndarray) -> pd.DataFrame:

@@ -25,7 +25,7 @@ from ingest import (
     read_log,
     write_log,
 )
-from ingest.dataflash_messages import euler_from_quat, quat_from_euler
+from ingest.ardupilot.write.records import euler_from_quat, quat_from_euler
 
 T0_BOOT_NS = 12_345_678_901  # boot clock, ~12 s after power-up
 T0_GPS_NS = 1_400_000_000_123_000_000  # GPS time (2024)

@@ -10,7 +10,7 @@ import pytest
 
 from ingest import RoleOverrides, RoleSelectionError, read_log
 from ingest.decompress import DecompressionError, chunk_limit, decompress
-from ingest.ros_assemble import interp_onto
+from ingest.ros.assemble import interp_onto
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs" / "an148_20min"
 
@@ -59,7 +59,7 @@ def test_nan_attitude_samples_are_dropped_with_a_warning() -> None:
     import numpy as np
 
     from ingest.errors import WarningKind
-    from ingest.tlog_streams import ins_columns
+    from ingest.mavlink.streams import ins_columns
 
     n = 20
     t_ms = np.arange(n, dtype=np.uint32) * 100

@@ -10,11 +10,11 @@ import pytest
 from mcap.writer import Writer
 from test_ros_synth import synth_log
 
-from ingest import mcapfile
 from ingest.errors import CorruptRecordError, WarningKind
 from ingest.flightlog import AltitudeDatum, ClockKind
-from ingest.mcap_schema import SCHEMAS, schema_bytes
 from ingest.registry import read_log
+from ingest.ros.write import mcapfile
+from ingest.ros.write.json_schema import SCHEMAS, schema_bytes
 
 
 def test_truncated_mcap_keeps_complete_chunks(tmp_path: Path) -> None:
@@ -114,9 +114,9 @@ def test_foreign_json_location_fix(tmp_path: Path) -> None:
 
 def test_ros1_encoded_mcap(tmp_path: Path) -> None:
     """ROS 1 messages in MCAP (profile ros1, schema ros1msg) decode like a ROS 1 bag."""
-    from ingest.ros_common import navcert_typestore
-    from ingest.ros_encode import ros_topics
-    from ingest.ros_write import merged
+    from ingest.ros.typestore import navcert_typestore
+    from ingest.ros.write.encode import ros_topics
+    from ingest.ros.write.merge import merged
 
     log = synth_log(40)
     store = navcert_typestore(1)

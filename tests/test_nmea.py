@@ -11,8 +11,8 @@ import pytest
 
 from ingest import ClockKind, MissingStreamError, WarningKind, detect_format, read_log
 from ingest.flightlog import AltitudeDatum
-from ingest.nmea import checksum
-from ingest.nmea_write import write
+from ingest.text.nmea_fields import checksum
+from ingest.text.write.nmea import write
 
 #: 2024-03-01T23:59:59Z in UNIX s (the last second before the roll-over)
 T_2359 = 1709337599

@@ -12,10 +12,10 @@ import pytest
 
 from align.streams import quantisation_variance
 from ingest import ClockKind, Role, Stream
-from ingest.dataflash_layout import INTEGER_LSB
+from ingest.ardupilot.layout import INTEGER_LSB
 from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS
+from ingest.mavlink.streams import GLOBAL_POSITION_INT_RESOLUTION, ins_resolution
 from ingest.registry import load_flight
-from ingest.tlog_streams import GLOBAL_POSITION_INT_RESOLUTION, ins_resolution
 from navbase.units import DEG_TO_RAD
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "an148_20min"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ingest.ros_convert import (
+from ingest.ros.convert import (
     enu_to_ned,
     euler_to_quat_nb,
     flu_to_frd,

@@ -10,13 +10,10 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 from test_ros_synth import synth_log
 
-from ingest import ros2
 from ingest.errors import WarningKind
 from ingest.registry import read_log
-from ingest.ros_common import navcert_typestore
-from ingest.ros_decode import TopicDecoder
-from ingest.ros_encode import ros_topics
-from ingest.ros_fields import (
+from ingest.ros.decode import TopicDecoder
+from ingest.ros.fields import (
     BULK_TYPES,
     GNSS_STATUS,
     IMU,
@@ -27,7 +24,10 @@ from ingest.ros_fields import (
     flat_names,
     kept_names,
 )
-from ingest.ros_layout import encode_bulk
+from ingest.ros.typestore import navcert_typestore
+from ingest.ros.write import bag2 as ros2
+from ingest.ros.write.encode import ros_topics
+from ingest.ros.write.layout import encode_bulk
 
 TOPIC_OF = {
     GNSS_STATUS: "/gnss/status",
@@ -140,7 +140,8 @@ def test_bulk_blocks_join_seamlessly(tmp_path: Path, monkeypatch: pytest.MonkeyP
     """Small bulk blocks: every message still equals rosbags' view (ROS 1 seq included)."""
     from rosbags.highlevel import AnyReader
 
-    from ingest import ros1, ros_write
+    from ingest.ros.write import bag1 as ros1
+    from ingest.ros.write import merge as ros_write
 
     monkeypatch.setattr(ros_write, "BULK_BLOCK", 7)
     log = synth_log(30)

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from test_ros_synth import synth_log
 
-from ingest import ros1
 from ingest.errors import (
     CorruptRecordError,
     MissingStreamError,
@@ -18,7 +17,8 @@ from ingest.errors import (
 )
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role
 from ingest.registry import detect_format, read_log
-from ingest.ros_common import require
+from ingest.ros.container import require
+from ingest.ros.write import bag1 as ros1
 
 BAG = "ros1_bag/robot_localization_test1.bag"
 
@@ -237,7 +237,7 @@ def test_bag_cut_inside_its_first_chunk_is_an_error(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_damaged_ros2_storage_names_the_file(tmp_path: Path, storage: str) -> None:
-    from ingest import ros2
+    from ingest.ros.write import bag2 as ros2
 
     bag = tmp_path / "bag"
     ros2.write(synth_log(100), bag, storage=storage)  # type: ignore[arg-type]

@@ -11,10 +11,12 @@ import pandas as pd
 import pytest
 from test_ros_synth import synth_log
 
-from ingest import mcapfile, ros1, ros2
+from ingest import RoleOverrides, detect_format, read_log, write_log
 from ingest.errors import IngestError, RoleSelectionError
 from ingest.flightlog import FlightLog
-from ingest.registry import RoleOverrides, detect_format, read_log, write_log
+from ingest.ros.write import bag1 as ros1
+from ingest.ros.write import bag2 as ros2
+from ingest.ros.write import mcapfile
 
 Writer = Callable[[FlightLog, Path], None]
 WRITERS: dict[str, tuple[str, str, Writer]] = {
@@ -34,7 +36,7 @@ TOL = {
     "sigma_vel_mps": 1e-12,
 }
 QUAT_TOL = 1e-15 * 4
-#: NavSatStatus cannot carry every MAVLink fix type (see ingest.ros_assemble)
+#: NavSatStatus cannot carry every MAVLink fix type (see ingest.ros.assemble)
 FIX_READ_BACK = {0: 1, 1: 1, 2: 3, 3: 3, 4: 4, 5: 5, 6: 5}
 
 
@@ -97,7 +99,7 @@ def test_round_trip_with_a_stream_absent(missing: str, log: FlightLog, tmp_path:
 
 
 def test_navsatfix_alone_quantises_fix_type(log: FlightLog, tmp_path: Path) -> None:
-    """Without /gnss/status, NavSatStatus carries only 4 fix classes (ingest.ros_assemble)."""
+    """Without /gnss/status, NavSatStatus carries only 4 fix classes (ingest.ros.assemble)."""
     ros2.write(log, tmp_path / "bag")
     back = read_log(tmp_path / "bag", RoleOverrides(gnss=("/gnss/fix", "/gnss/velocity")))
     assert back.gnss is not None and log.gnss is not None

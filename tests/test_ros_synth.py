@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role, Stream
-from ingest.ros_convert import euler_to_quat_nb
+from ingest.ros.convert import euler_to_quat_nb
 
 T0_NS = 1_700_000_000_000_000_000
 

@@ -11,7 +11,7 @@ import pytest
 
 from ingest import ClockKind, IngestError, WarningKind, detect_format, read_log
 from ingest.flightlog import AltitudeDatum, FlightLog
-from ingest.rtklib_write import write
+from ingest.text.write.rtklib import write
 
 LEGEND = "Q=1:fix,2:float,3:sbas,4:dgps,5:single,6:ppp,ns=# of satellites"
 LLH_TITLE = (

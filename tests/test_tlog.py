@@ -27,10 +27,10 @@ from ingest import (
     Stream,
     WarningKind,
     read_log,
-    tlog,
     write_log,
 )
 from ingest.flightlog import AltitudeDatum
+from ingest.mavlink import tlog
 
 T0_BOOT_NS = 120_000_000_000  # 120 s after boot
 UTC0_NS = 1_700_000_000_000_000_000  # 2023-11-14 UTC
@@ -308,7 +308,7 @@ def _written(tmp_path: Path) -> tuple[Path, bytes, FlightLog]:
 
 
 def _record_offsets(data: bytes, msgname: str) -> list[int]:
-    from ingest.tlog_frames import message_id, scan
+    from ingest.mavlink.frames import message_id, scan
 
     sc = scan(data)
     return [int(o) for o in sc.offset[sc.msgid == message_id(msgname)]]
@@ -316,7 +316,7 @@ def _record_offsets(data: bytes, msgname: str) -> list[int]:
 
 def test_truncated_last_record(tmp_path: Path) -> None:
     path, data, _ = _written(tmp_path)
-    from ingest.tlog_frames import message_name, scan
+    from ingest.mavlink.frames import message_name, scan
 
     sc = scan(data)
     last, last_type = int(sc.offset[-1]), message_name(int(sc.msgid[-1]))
@@ -590,7 +590,7 @@ def test_all_records_of_a_role_bad(tmp_path: Path) -> None:
 def test_scan_recovers_every_record_around_garbage(junk: list[tuple[int, bytes]], v1: bool) -> None:
     """Records packed by pymavlink with random garbage between them: all are found again,
     and each garbage region is reported where it starts."""
-    from ingest.tlog_frames import message_name, scan
+    from ingest.mavlink.frames import message_name, scan
 
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     msgs = []

@@ -11,7 +11,9 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from scipy.spatial.transform import Rotation
 
-from ingest import ClockKind, WarningKind, detect_format, read_log, tlog
+from ingest import ClockKind, WarningKind, detect_format, read_log
+from ingest.mavlink import tlog
+from ingest.mavlink.write import tlog as tlog_write
 
 VTOL = "mavlink_tlog/uavlogviewer_vtol_sitl.tlog"
 FSBATT = "mavlink_tlog/dronekit_la_fs-batt.tlog"
@@ -252,7 +254,7 @@ def test_fs_batt_gnss_never_fixed(real_logs: Path, tmp_path: Path) -> None:
 def test_real_log_round_trips_through_writer(real_logs: Path, tmp_path: Path) -> None:
     log = read_log(real_logs / VTOL, fmt="tlog")
     out = tmp_path / "vtol_rt.tlog"
-    tlog.write(log, out)
+    tlog_write.write(log, out)
     back = read_log(out)
     for role in ("ins", "gnss", "imu"):
         a, b = getattr(log, role), getattr(back, role)

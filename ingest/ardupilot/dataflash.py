@@ -1,9 +1,9 @@
 """ArduPilot DataFlash (.bin) logs: reader and writer (format module ``"dataflash"``).
 
-Modules: :mod:`~ingest.dataflash_layout` (FMT table, bulk decoding), :mod:`~ingest.
-dataflash_scan` (record index, garbage and truncation), :mod:`~ingest.dataflash_fields`
-(declarative vendor → canonical tables), :mod:`~ingest.dataflash_streams` (the streams),
-:mod:`~ingest.dataflash_messages` and :mod:`~ingest.dataflash_write` (the writer).
+Modules: :mod:`~ingest.ardupilot.layout` (FMT table, bulk decoding), :mod:`~ingest.
+dataflash_scan` (record index, garbage and truncation), :mod:`~ingest.ardupilot.fields`
+(declarative vendor → canonical tables), :mod:`~ingest.ardupilot.streams` (the streams),
+:mod:`~ingest.ardupilot.write.records` and :mod:`~ingest.ardupilot.write.dataflash` (the writer).
 
 Reading (:func:`read`)
     * INS: the EKF solution, the first of ``XKF1 > NKF1 > EKF1 > AHR2 > ATT`` with records
@@ -38,13 +38,13 @@ Reading (:func:`read`)
     no GPS time. ``t_gps_ns`` is int64 when every record has GPS time, else the pandas
     nullable ``Int64`` with ``<NA>`` where the week is 0. Files written by navcert carry
     ``navcert:`` MSG markers that restore the original clock kind, clock id, time origin,
-    altitude datum and absent columns (:mod:`ingest.dataflash_write`).
+    altitude datum and absent columns (:mod:`ingest.ardupilot.write.dataflash`).
 
     Inventory: message counts of every type on the record chain; ``duration_s`` is the span
     of the leading time field of the messages used for the streams (boot-time PARM/FMT and
     one-off EV/ORGN records do not count); details from VER/MSG (firmware, vehicle, frame).
 
-Writing (:func:`write`, in :mod:`ingest.dataflash_write`)
+Writing (:func:`write`, in :mod:`ingest.ardupilot.write.dataflash`)
     A modern-layout log (FMT, FMTU/UNIT/MULT, MSG, GPS+GPA, XKF1+XKQ+POS(+NCF1), IMU). See
     that module for the clock mapping and the quantisation of each field.
 """
@@ -59,7 +59,7 @@ from pathlib import Path
 from typing import TypeVar
 
 from ingest import provenance
-from ingest.dataflash_fields import (
+from ingest.ardupilot.fields import (
     EKF2_PRIMARY,
     EKF2_SECOND_CORE,
     GNSS_ACCURACY,
@@ -73,20 +73,18 @@ from ingest.dataflash_fields import (
     DecodedLog,
     FieldTypeError,
 )
-from ingest.dataflash_layout import FMT_TYPE, HEADER
-from ingest.dataflash_messages import MARKER_PREFIX
-from ingest.dataflash_scan import ScanResult, open_buffer, scan
-from ingest.dataflash_streams import gnss_stream, imu_stream, ins_stream, resolve_names
-from ingest.dataflash_write import write
+from ingest.ardupilot.layout import FMT_TYPE, HEADER
+from ingest.ardupilot.scan import ScanResult, open_buffer, scan
+from ingest.ardupilot.streams import gnss_stream, imu_stream, ins_stream, resolve_names
 from ingest.errors import IngestWarning, WarningKind
 from ingest.flightlog import (
     FlightLog,
     Role,
     SourceInfo,
 )
-from ingest.registry import RoleOverrides
+from ingest.roles import RoleOverrides
 
-__all__ = ["FORMAT", "read", "sniff", "write"]
+__all__ = ["FORMAT", "read", "sniff"]
 
 FORMAT = "dataflash"
 _FIRMWARE_RE = re.compile(r"^((?:Ardu|APM:)\w+)\s+V\S+")
@@ -102,7 +100,7 @@ def sniff(path: Path, head: bytes) -> bool:
 
 def _fmt_after_junk(path: Path) -> bool:
     """A valid FMT record within the first 4 KiB, after bytes that are not records."""
-    from ingest.dataflash_start import START_WINDOW, first_fmt_offset
+    from ingest.ardupilot.start import START_WINDOW, first_fmt_offset
 
     if path.is_dir():
         return False
@@ -126,7 +124,7 @@ def _details(log: DecodedLog) -> dict[str, str]:
             d["firmware"] = text
         if text.startswith("Frame:"):
             d["frame"] = text.split(":", 1)[1].strip()
-        if text.startswith(MARKER_PREFIX):
+        if text.startswith(provenance.MARKER_PREFIX):
             d["writer"] = "navcert"
     fw = _FIRMWARE_RE.match(d.get("firmware", ""))
     if fw:

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ingest.dataflash_layout import decode
-from ingest.dataflash_messages import MARKER_PREFIX
-from ingest.dataflash_scan import ScanResult
+from ingest.ardupilot.layout import decode
+from ingest.ardupilot.scan import ScanResult
 from ingest.flightlog import AltitudeDatum, ClockKind
+from ingest.provenance import MARKER_PREFIX
 from navbase.units import DEG_TO_RAD, NS_PER_MS, NS_PER_US
 
 
@@ -41,7 +41,7 @@ QUATERNION = (
     Field("Q3", "q_nb_y"),
     Field("Q4", "q_nb_z"),
 )
-#: navcert's NCF1 (written by :mod:`ingest.dataflash_write`): INS specific force and rate
+#: navcert's NCF1 (written by :mod:`ingest.ardupilot.write.dataflash`): INS specific force and rate
 INS_INERTIAL = (
     Field("FX", "fsp_b_x_mps2"),
     Field("FY", "fsp_b_y_mps2"),

@@ -156,7 +156,7 @@ def read_formats(path: Path, buf: np.ndarray) -> tuple[list[MessageFormat], list
     """Every plausible FMT record, in offset order, and the ``"offset:reason"`` of the others.
 
     Candidates are all ``A3 95 80`` positions; a chance one inside a payload may pass the
-    checks, which is why :func:`ingest.dataflash_scan.scan` keeps only those on the chain.
+    checks, which is why :func:`ingest.ardupilot.scan.scan` keeps only those on the chain.
     """
     found: list[MessageFormat] = []
     problems: list[str] = []

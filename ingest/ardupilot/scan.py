@@ -3,7 +3,7 @@
 The file is memory-mapped and scanned in chunks (no Python object per record):
 
 1. every ``A3 95 80`` position is tried as a FMT record and validated
-   (:func:`ingest.dataflash_layout.read_formats`);
+   (:func:`ingest.ardupilot.layout.read_formats`);
 2. the record chain is followed from the first record: each record's successor is at
    ``offset + length[type]``. Within a chunk the chain is found by pointer doubling over the
    candidate header positions. When a successor is not a header, the bytes up to the next
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ingest.dataflash_layout import (
+from ingest.ardupilot.layout import (
     CHUNK_BYTES,
     FMT_COLUMNS,
     FMT_FORMAT,
@@ -42,7 +42,7 @@ from ingest.dataflash_layout import (
     read_formats,
     record_dtype,
 )
-from ingest.dataflash_start import first_fmt_offset
+from ingest.ardupilot.start import first_fmt_offset
 from ingest.errors import (
     CorruptRecordError,
     EmptyLogError,
@@ -185,7 +185,7 @@ class _Scanner:
         tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
         kept: dict[int, list[np.ndarray]] = {t: [] for t in keep_ids}
         pos = start
-        if start > 0:  # bytes before the first FMT record (ingest.dataflash_start)
+        if start > 0:  # bytes before the first FMT record (ingest.ardupilot.start)
             self._garbage(0, start, "at the start of the file, before the first FMT record")
         end = 0
         margin = 300  # > longest record (255 + header)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ingest.dataflash_layout import FMT_LEN, FMT_TYPE, HEADER, parse_fmt
+from ingest.ardupilot.layout import FMT_LEN, FMT_TYPE, HEADER, parse_fmt
 
 #: the first FMT record is looked for in this many leading bytes
 START_WINDOW = 4096

@@ -1,7 +1,7 @@
 """Building the INS, GNSS and IMU streams of a DataFlash log from its decoded messages.
 
-The message choices, field tables and time rules are in :mod:`ingest.dataflash_fields`; the
-behaviour is described in :mod:`ingest.dataflash`.
+The message choices, field tables and time rules are in :mod:`ingest.ardupilot.fields`; the
+behaviour is described in :mod:`ingest.ardupilot.dataflash`.
 """
 
 from __future__ import annotations
@@ -9,8 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ingest.cleanup import finalize_stream
-from ingest.dataflash_fields import (
+from ingest.ardupilot.fields import (
     BOOT_TIME,
     DCM_POSITION,
     EKF2_PRIMARY,
@@ -47,6 +46,7 @@ from ingest.dataflash_fields import (
     to_columns,
     wrap_pi,
 )
+from ingest.cleanup import finalize_stream
 from ingest.errors import IngestWarning, MissingStreamError, RoleSelectionError, WarningKind
 from ingest.flightlog import (
     RES_COURSE_DEG,
@@ -349,7 +349,7 @@ def imu_stream(
 
 def resolution_of(log: DecodedLog, name: str, table: tuple[Field, ...]) -> dict[str, float]:
     """Stream.resolution of the columns ``table`` maps from integer fields of ``name``: LSB ×
-    the field's scale (``ingest.dataflash_layout.INTEGER_LSB``), under the canonical column."""
+    the field's scale (``ingest.ardupilot.layout.INTEGER_LSB``), under the canonical column."""
     t = log.result.type_id(name)
     if t is None:
         return {}

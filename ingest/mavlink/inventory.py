@@ -1,4 +1,4 @@
-"""Inventory and warnings of a tlog scan (helpers of :mod:`ingest.tlog`)."""
+"""Inventory and warnings of a tlog scan (helpers of :mod:`ingest.mavlink.tlog`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import re
 import numpy as np
 
 from ingest.errors import IngestWarning, WarningKind
-from ingest.tlog_frames import Decoded, Scan, dialect, message_name
+from ingest.mavlink.frames import Decoded, Scan, dialect, message_name
 
 #: messages present in tlogs that are deliberately not used, with the reason
 NOT_USED = {

@@ -1,6 +1,6 @@
-"""MAVLink messages → canonical stream columns (the field tables of :mod:`ingest.tlog`).
+"""MAVLink messages → canonical stream columns (the field tables of :mod:`ingest.mavlink.tlog`).
 
-Each builder takes decoded wire-layout arrays (see :mod:`ingest.tlog_frames`) and returns a
+Each builder takes decoded wire-layout arrays (see :mod:`ingest.mavlink.frames`) and returns a
 DataFrame of canonical columns plus the warnings it raised. Vendor scales are applied here
 and nowhere else: ``degE7`` × 1e-7 → deg, mm × 1e-3 → m, cm/s × 1e-2 → m/s, cdeg × 1e-2 →
 deg, mG × 1e-3 × g0 → m/s², mrad/s × 1e-3 → rad/s.

@@ -5,7 +5,7 @@ Recognised by content (:func:`sniff`), so a tlog named ``.log`` is read too.
 
 Reading (:func:`read`)
     One pass over the frame headers counts every message type; only the messages needed are
-    decoded, in bulk with numpy (:mod:`ingest.tlog_frames`), and their CRCs checked. Bad
+    decoded, in bulk with numpy (:mod:`ingest.mavlink.frames`), and their CRCs checked. Bad
     CRC → record skipped, one ``CRC`` warning (count, first offset). Garbage between records
     → resynchronised, one ``GARBAGE`` warning. A cut-off last record → ``TRUNCATED``.
     Recorder timestamps that step back → ``NON_MONOTONIC`` (data times are not affected).
@@ -15,7 +15,7 @@ Roles (defaults; ``RoleOverrides`` names message types)
     INS  = GLOBAL_POSITION_INT (lat/lon/alt MSL; ``relative_alt`` ignored) + ATTITUDE (Euler
            angles → also ``q_nb``; body rates) + LOCAL_POSITION_NED (float velocity, used
            where its ``time_boot_ms`` equals GLOBAL_POSITION_INT's). Rows are at the
-           GLOBAL_POSITION_INT times; see :func:`ingest.tlog_streams.ins_columns`.
+           GLOBAL_POSITION_INT times; see :func:`ingest.mavlink.streams.ins_columns`.
     GNSS = GPS_RAW_INT (or GPS2_RAW): fix_type, lat/lon/alt (MSL), vel/cog → vel_n/vel_e
            (no vertical velocity in the message), eph/100 → ``hdop``, MAVLink 2 extensions
            h_acc/v_acc/vel_acc (mm, mm, mm/s) → ``sigma_h_m``/``sigma_v_m``/``sigma_vel_mps``,
@@ -39,8 +39,8 @@ Clocks
     receiver UTC → recorder from the GNSS records' own ``time_usec`` and record timestamps
     (the fix's arrival at the recorder: latency included).
 
-Writing (:func:`write`, in :mod:`ingest.tlog_write`) produces MAVLink 2 frames that this reader
-and pymavlink read back.
+The writer (:mod:`ingest.mavlink.write.tlog`) produces MAVLink 2 frames that this reader and
+pymavlink read back.
 """
 
 from __future__ import annotations
@@ -68,8 +68,7 @@ from ingest.flightlog import (
     SourceInfo,
     Stream,
 )
-from ingest.registry import RoleOverrides
-from ingest.tlog_frames import (
+from ingest.mavlink.frames import (
     RECORD_START,
     Decoded,
     Scan,
@@ -78,7 +77,7 @@ from ingest.tlog_frames import (
     scan,
     valid_start,
 )
-from ingest.tlog_inventory import (
+from ingest.mavlink.inventory import (
     NOT_USED,
     counts_by_type,
     crc_warning,
@@ -86,12 +85,13 @@ from ingest.tlog_inventory import (
     other_systems_warning,
     scan_warnings,
 )
+from ingest.roles import RoleOverrides
 from navbase.units import NS_PER_MS, NS_PER_US
 
 FORMAT = "tlog"
 
 INS_MESSAGES = ("GLOBAL_POSITION_INT", "ATTITUDE", "LOCAL_POSITION_NED")
-#: IMU messages usable for the IMU role, in order of preference (see ingest.tlog_streams)
+#: IMU messages usable for the IMU role, in order of preference (see ingest.mavlink.streams)
 IMU_MESSAGES = ("HIGHRES_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3")
 GNSS_MESSAGES = ("GPS_RAW_INT", "GPS2_RAW")
 NAV_MESSAGES = (*INS_MESSAGES, *GNSS_MESSAGES, *IMU_MESSAGES)
@@ -119,16 +119,9 @@ def sniff(path: Path, head: bytes) -> bool:
     return False
 
 
-def write(log: FlightLog, path: Path) -> None:
-    """Write ``log`` as a MAVLink 2 tlog (see :mod:`ingest.tlog_write`)."""
-    from ingest.tlog_write import write as write_tlog  # scipy/pymap3d only when writing
-
-    write_tlog(log, path)
-
-
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a tlog into a :class:`FlightLog` (see the module docstring for every choice)."""
-    from ingest.tlog_streams import (  # scipy: lazily
+    from ingest.mavlink.streams import (  # scipy: lazily
         GPS_RAW_INT_RESOLUTION,
         gnss_columns,
         imu_columns,
@@ -331,7 +324,7 @@ def _clock_links(
 
 def _gnss_recorder_link(gps: Decoded, sc: Scan, gnss_id: str, rec_id: str) -> tuple[ClockLink, ...]:
     """Receiver UTC → recorder: each GNSS record's UNIX ``time_usec`` and its record stamp."""
-    from ingest.tlog_streams import UNIX_US_MIN
+    from ingest.mavlink.streams import UNIX_US_MIN
 
     tu = gps.values["time_usec"].astype(np.int64)
     ok = tu >= UNIX_US_MIN

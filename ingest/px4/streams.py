@@ -1,4 +1,4 @@
-"""PX4 ULog topics → canonical stream columns (the field tables of :mod:`ingest.ulog`).
+"""PX4 ULog topics → canonical stream columns (the field tables of :mod:`ingest.px4.ulog`).
 
 Each builder takes pyulog's decoded columns (``ULog.Data.data``: one numpy array per field,
 arrays as ``name[i]``) and returns a DataFrame. Vendor scales are applied here only: old

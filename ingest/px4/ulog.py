@@ -3,7 +3,7 @@
 Recognised by content: the ULog magic ``ULog\\x01\\x12\\x35``. Decoded by pyulog (the PX4
 project's own reader; numpy arrays per field, in bulk), asking only for the topics used.
 
-Roles (defaults; ``RoleOverrides`` names topics; field tables in :mod:`ingest.ulog_streams`)
+Roles (defaults; ``RoleOverrides`` names topics; field tables in :mod:`ingest.px4.streams`)
     INS  = ``vehicle_global_position`` (rows; lat/lon, AMSL ``alt``) + ``vehicle_local_position``
            (velocity NED) + ``vehicle_attitude`` (quaternion) + ``vehicle_angular_velocity``
            (body rates), the latter interpolated onto the global-position times. PX4's EKF2
@@ -40,7 +40,6 @@ from ingest.errors import (
     CorruptRecordError,
     IngestWarning,
     RoleSelectionError,
-    UnsupportedFormatError,
     WarningKind,
 )
 from ingest.flightlog import (
@@ -52,7 +51,7 @@ from ingest.flightlog import (
     SourceInfo,
     Stream,
 )
-from ingest.registry import RoleOverrides
+from ingest.roles import RoleOverrides
 
 FORMAT = "ulog"
 MAGIC = b"ULog\x01\x12\x35"
@@ -70,11 +69,6 @@ ALLOWED = {Role.INS: INS_TOPICS, Role.GNSS: GNSS_TOPICS, Role.IMU: IMU_TOPICS}
 def sniff(path: Path, head: bytes) -> bool:
     """True when the file starts with the ULog magic bytes."""
     return not path.is_dir() and head.startswith(MAGIC)
-
-
-def write(log: FlightLog, path: Path) -> None:
-    """ULog is read-only in navcert (PX4 writes it; no writer exists here)."""
-    raise UnsupportedFormatError(path, "writing PX4 ULog is not supported (read-only format)")
 
 
 def _choose(roles: RoleOverrides, present: set[str], path: Path) -> dict[Role, tuple[str, ...]]:
@@ -122,7 +116,7 @@ def _open(path: Path, topics: list[str] | None) -> Any:
 
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a ULog into a :class:`FlightLog` (see the module docstring)."""
-    from ingest.ulog_streams import gnss_columns, imu_columns, ins_columns, utc_link
+    from ingest.px4.streams import gnss_columns, imu_columns, ins_columns, utc_link
 
     spath = str(path)
     raw = path.read_bytes()

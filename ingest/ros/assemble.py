@@ -1,42 +1,27 @@
 """Turn decoded ROS / MCAP topics into canonical INS, GNSS and IMU streams (NED/FRD).
 
-Field rules (frame conversions are :mod:`ingest.ros_convert`'s):
+Each chosen topic becomes columns by the field rules of :mod:`ingest.ros.columns` (frame
+conversions: :mod:`ingest.ros.convert`); this module puts them on common epochs and makes
+the streams (:func:`assemble_streams`).
 
-* ``NavSatFix``: latitude/longitude (deg), altitude (m above the WGS-84 ellipsoid, per the
-  message definition). ``status`` → ``fix_type``: NO_FIX(−1) → 1, FIX(0) → 3 (3-D),
-  SBAS_FIX(1) → 4 (DGPS), GBAS_FIX(2) → 5 (RTK float: ROS does not tell float from fixed,
-  so the weaker is assumed; a ``navcert_msgs/GnssStatus`` topic, as navcert writes, gives
-  the exact fix_type, num_sats and hdop, and a ``sensor_msgs/TimeReference`` topic the
-  ``t_gps_ns``). When ``position_covariance_type`` > 0 (covariance in ENU, m²):
-  ``sigma_h_m = sqrt((C_ee + C_nn) / 2)`` (per-axis RMS) and ``sigma_v_m = sqrt(C_uu)``;
-  NaN otherwise.
-* ``Imu``: orientation (FLU → ENU) → ``q_nb`` and 3-2-1 roll/pitch/yaw; angular velocity
-  FLU → FRD ``rate_b_*`` / ``gyro_b_*``; linear acceleration (the accelerometer's specific
-  force, +g up at rest) FLU → FRD ``fsp_b_*`` / ``accel_b_*``. A covariance whose first
-  element is −1 (REP-145: "not provided"), or an all-zero quaternion, makes that quantity
-  NaN.
-* ``TwistStamped`` / ``TwistWithCovarianceStamped``: ``twist.linear`` is taken as the
-  velocity in ENU (REP-103 world frame) → NED. ``sigma_vel_mps`` = sqrt(mean of the three
-  linear variances) when they are positive.
-* ``Odometry``: ``twist`` is in the child (body) frame and ``pose`` in the parent frame
-  (``header.frame_id``, e.g. ``odom``). Velocity = R(pose orientation) · twist.linear, i.e.
-  in the parent frame, which is *assumed ENU* (REP-103/REP-105); a warning says so, because
-  a wheel-odometry ``odom`` frame is not geo-referenced. σ from the trace of the linear twist
-  covariance (invariant under the rotation).
-* Time: header stamp (ClockKind.ROS, UNIX-like) or, where a stamp is zero, the container's
-  receive time (a warning counts them).
+Time: header stamp (ClockKind.ROS, UNIX-like) or, where a stamp is zero, the container's
+receive time (a warning counts them). The navcert metadata (:mod:`ingest.ros.meta`)
+restores the clock and altitude datum of files navcert wrote.
 
 INS assembly: the INS epochs are those of its position topic (else attitude, else velocity
 topic); the other topics are interpolated onto them — linearly for vectors, slerp for
 quaternions — only between two samples at most :data:`MAX_GAP_FACTOR` × that topic's median
 step apart (an exact time match is always taken); elsewhere the values are NaN. The GNSS
-velocity is put on the GNSS position epochs in the same way.
+velocity is put on the GNSS position epochs in the same way; its fix type, satellites and
+HDOP (a GnssStatus topic) are the nearest message's, its ``t_gps_ns`` comes from a
+TimeReference topic (:func:`gps_time_onto`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -44,38 +29,28 @@ import pandas as pd
 from ingest.cleanup import finalize_stream
 from ingest.errors import IngestWarning, WarningKind
 from ingest.flightlog import AltitudeDatum, ClockKind, Role, Stream
-from ingest.ros_convert import (
-    enu_to_ned,
-    euler_to_quat_nb,
-    flu_to_frd,
-    quat_nb_to_euler,
-    quat_ros_to_nb,
+from ingest.ros.columns import (
+    Cols,
+    attitude_cols,
+    gps_ns,
+    imu_cols,
+    int_if_whole,
+    position_cols,
+    quat_cols,
+    solution_cols,
+    velocity_cols,
 )
-from ingest.ros_decode import TopicData
-from ingest.ros_fields import (
-    IMU,
-    J_GNSS_VEL,
-    J_IMU,
-    J_INS,
-    J_LOCATION_FIX,
-    NAVSATFIX,
-    ODOMETRY,
-    TWIST,
-    TWIST_COV,
-)
-from ingest.ros_roles import RolePlan
+from ingest.ros.decode import TopicData
+from ingest.ros.fields import J_INS, NAVSATFIX
+from ingest.ros.meta import stream_meta
+from ingest.ros.roles import RolePlan
 from navbase import rotation
 
 MAX_GAP_FACTOR = 2.5
-#: NavSatStatus.status → MAVLink GPS_FIX_TYPE numbering (see module doc)
-STATUS_TO_FIX = {-1: 1, 0: 3, 1: 4, 2: 5}
+#: altitude datum of each position type by its definition (navcert metadata overrides it)
+DATUM_OF_TYPE = {NAVSATFIX: AltitudeDatum.ELLIPSOID, J_INS: AltitudeDatum.ELLIPSOID}
 
-Cols = dict[str, np.ndarray]
-TWIST_VAR = [f"twist.covariance.{i}" for i in (0, 7, 14)]
-
-
-def _xyz(prefix: str, axes: str = "xyz") -> list[str]:
-    return [f"{prefix}.{a}" for a in axes]
+Streams = tuple[Stream | None, Stream | None, Stream | None]
 
 
 def topic_times(td: TopicData, path: str, warnings: list[IngestWarning]) -> np.ndarray:
@@ -95,149 +70,6 @@ def topic_times(td: TopicData, path: str, warnings: list[IngestWarning]) -> np.n
             )
         )
     return t
-
-
-def _sigma_from_diag(var: np.ndarray) -> np.ndarray:
-    """sqrt(mean of the rows' variances) where all are positive and finite, else NaN."""
-    ok = np.all(np.isfinite(var) & (var > 0), axis=1)
-    with np.errstate(invalid="ignore"):
-        return np.where(ok, np.sqrt(np.mean(var, axis=1)), np.nan)
-
-
-def position_cols(td: TopicData) -> Cols:
-    """NavSatFix / LocationFix → lat_deg, lon_deg, alt_m, fix_type, sigma_h_m, sigma_v_m."""
-    if td.msgtype == NAVSATFIX:
-        status = td.col("status.status").astype(np.int64)
-        fix = np.array([STATUS_TO_FIX.get(int(s), 0) for s in status], dtype=np.int64)
-        lat, lon, alt = td.col("latitude"), td.col("longitude"), td.col("altitude")
-        cov = td.cols(*[f"position_covariance.{i}" for i in (0, 4, 8)])
-        ctype = td.col("position_covariance_type")
-    elif td.msgtype == J_LOCATION_FIX:
-        lat, lon, alt = td.col("latitude"), td.col("longitude"), td.col("altitude")
-        cov = td.cols(*[f"position_covariance.{i}" for i in (0, 4, 8)])
-        ctype = td.col("position_covariance_type")
-        given = td.col("fix_type")
-        default = np.where(np.isfinite(lat) & np.isfinite(lon), 3, 0)
-        fix = np.where(np.isfinite(given), given, default).astype(np.int64)
-    else:
-        raise ValueError(td.msgtype)
-    known = np.nan_to_num(ctype) > 0
-    with np.errstate(invalid="ignore"):
-        sh = np.where(known, np.sqrt((cov[:, 0] + cov[:, 1]) / 2.0), np.nan)
-        sv = np.where(known, np.sqrt(cov[:, 2]), np.nan)
-    out: Cols = {
-        "lat_deg": lat,
-        "lon_deg": lon,
-        "alt_m": alt,
-        "fix_type": fix,
-        "sigma_h_m": sh,
-        "sigma_v_m": sv,
-    }
-    if td.msgtype == J_LOCATION_FIX:  # navcert extensions, where present
-        for k in ("num_sats", "hdop"):
-            if np.isfinite(td.col(k)).any():
-                out[k] = int_if_whole(td.col(k)) if k == "num_sats" else td.col(k)
-        t_gps = _gps_ns(td.col("gps_time.sec"), td.col("gps_time.nsec"))
-        if t_gps is not None:
-            out["t_gps_ns"] = t_gps
-    return out
-
-
-def velocity_cols(td: TopicData) -> Cols:
-    """Twist*/Odometry/GnssVelocity → vel_{n,e,d}_mps and sigma_vel_mps."""
-    if td.msgtype in (TWIST, TWIST_COV):
-        lin = "twist.linear" if td.msgtype == TWIST else "twist.twist.linear"
-        ned = enu_to_ned(td.cols(*_xyz(lin)))
-        sig = _sigma_from_diag(td.cols(*TWIST_VAR)) if td.msgtype == TWIST_COV else None
-    elif td.msgtype == ODOMETRY:
-        q_wxyz = rotation.normalize(td.cols(*_xyz("pose.pose.orientation", "wxyz")))
-        ned = enu_to_ned(rotation.rotate(q_wxyz, td.cols(*_xyz("twist.twist.linear"))))
-        sig = _sigma_from_diag(td.cols(*TWIST_VAR))
-    elif td.msgtype == J_GNSS_VEL:
-        ned = td.cols(*[f"vel_ned_mps.{i}" for i in range(3)])
-        sig = td.col("sigma_vel_mps")
-    else:
-        raise ValueError(td.msgtype)
-    out = {"vel_n_mps": ned[:, 0], "vel_e_mps": ned[:, 1], "vel_d_mps": ned[:, 2]}
-    if sig is not None:
-        out["sigma_vel_mps"] = sig
-    return out
-
-
-def _provided(cov0: np.ndarray) -> np.ndarray:
-    return np.asarray(cov0 != -1.0)
-
-
-def attitude_cols(td: TopicData) -> Cols:
-    """Imu → q_nb_*, roll/pitch/yaw_rad, rate_b_*_radps, fsp_b_*_mps2 (NaN where absent)."""
-    q = td.cols(*_xyz("orientation", "wxyz"))
-    q_ok = _provided(td.col("orientation_covariance.0")) & (np.linalg.norm(q, axis=1) > 0)
-    q_nb = np.where(q_ok[:, None], quat_ros_to_nb(np.where(q_ok[:, None], q, 1.0)), np.nan)
-    rate_ok = _provided(td.col("angular_velocity_covariance.0"))[:, None]
-    rate = np.where(rate_ok, flu_to_frd(td.cols(*_xyz("angular_velocity"))), np.nan)
-    fsp_ok = _provided(td.col("linear_acceleration_covariance.0"))[:, None]
-    fsp = np.where(fsp_ok, flu_to_frd(td.cols(*_xyz("linear_acceleration"))), np.nan)
-    out = quat_cols(q_nb)
-    for i, ax in enumerate("xyz"):
-        out[f"rate_b_{ax}_radps"] = rate[:, i]
-        out[f"fsp_b_{ax}_mps2"] = fsp[:, i]
-    return out
-
-
-def quat_cols(q_nb: np.ndarray) -> Cols:
-    """q_nb (n, 4) → q_nb_* and roll/pitch/yaw_rad columns."""
-    rpy = quat_nb_to_euler(q_nb)
-    out = {f"q_nb_{c}": q_nb[:, i] for i, c in enumerate("wxyz")}
-    out.update(roll_rad=rpy[:, 0], pitch_rad=rpy[:, 1], yaw_rad=rpy[:, 2])
-    return out
-
-
-def imu_cols(td: TopicData) -> Cols:
-    """Imu / navcert.Imu → gyro_b_*_radps, accel_b_*_mps2 (FRD)."""
-    if td.msgtype == IMU:
-        rate_ok = _provided(td.col("angular_velocity_covariance.0"))[:, None]
-        gyro = np.where(rate_ok, flu_to_frd(td.cols(*_xyz("angular_velocity"))), np.nan)
-        acc_ok = _provided(td.col("linear_acceleration_covariance.0"))[:, None]
-        acc = np.where(acc_ok, flu_to_frd(td.cols(*_xyz("linear_acceleration"))), np.nan)
-        return {
-            **{f"gyro_b_{ax}_radps": gyro[:, i] for i, ax in enumerate("xyz")},
-            **{f"accel_b_{ax}_mps2": acc[:, i] for i, ax in enumerate("xyz")},
-        }
-    if td.msgtype == J_IMU:
-        return {
-            **{f"gyro_b_{ax}_radps": td.col(f"gyro_b_radps.{i}") for i, ax in enumerate("xyz")},
-            **{f"accel_b_{ax}_mps2": td.col(f"accel_b_mps2.{i}") for i, ax in enumerate("xyz")},
-        }
-    raise ValueError(td.msgtype)
-
-
-def solution_cols(td: TopicData) -> Cols:
-    """navcert.InsSolution → canonical INS columns.
-
-    ``q_nb`` from ``q_nb_wxyz``, else from ``rpy_rad``; roll/pitch/yaw as given where given,
-    else from ``q_nb``.
-    """
-    out: Cols = {c: td.col(c) for c in ("lat_deg", "lon_deg", "alt_m")}
-    for i, c in enumerate("ned"):
-        out[f"vel_{c}_mps"] = td.col(f"vel_ned_mps.{i}")
-    q = td.cols(*[f"q_nb_wxyz.{i}" for i in range(4)])
-    rpy = td.cols(*[f"rpy_rad.{i}" for i in range(3)])
-    has_q = np.isfinite(q).all(axis=1)
-    has_rpy = np.isfinite(rpy).all(axis=1)
-    if has_q.any() or has_rpy.any():
-        from_rpy = euler_to_quat_nb(np.nan_to_num(rpy))
-        qq = np.where(has_q[:, None], q, np.where(has_rpy[:, None], from_rpy, np.nan))
-        att = quat_cols(rotation.normalize(qq))
-        for i, name in enumerate(("roll_rad", "pitch_rad", "yaw_rad")):
-            att[name] = np.where(has_rpy, rpy[:, i], att[name])
-        out.update(att)
-    for i, ax in enumerate("xyz"):
-        out[f"fsp_b_{ax}_mps2"] = td.col(f"fsp_b_mps2.{i}")
-        out[f"rate_b_{ax}_radps"] = td.col(f"rate_b_radps.{i}")
-    t_gps = _gps_ns(td.col("gps_time.sec"), td.col("gps_time.nsec"))
-    if t_gps is not None:
-        out["t_gps_ns"] = t_gps
-    return out
 
 
 def median_step(t_ns: np.ndarray) -> float:
@@ -290,20 +122,13 @@ def interp_onto(t_to: np.ndarray, t_from: np.ndarray, cols: Cols, quat: bool) ->
     return out
 
 
-def _gps_ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray | None:
-    """int64 ns from float sec/nsec columns (exact below 2**53 s), None if any is missing."""
-    if len(sec) == 0 or not (np.isfinite(sec).all() and np.isfinite(nsec).all()):
-        return None
-    return np.asarray(sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64))
-
-
 def gps_time_onto(t_to: np.ndarray, td: TopicData, t_from: np.ndarray) -> np.ndarray | None:
     """``t_gps_ns`` (int64) at ``t_to`` from a TimeReference topic stamped ``t_from``.
 
     The offset t_gps − t is taken at exact stamp matches and interpolated linearly (as
     :func:`interp_onto`) elsewhere; None unless every epoch gets a value.
     """
-    t_gps = _gps_ns(td.col("time_ref.sec"), td.col("time_ref.nanosec"))
+    t_gps = gps_ns(td.col("time_ref.sec"), td.col("time_ref.nanosec"))
     if t_gps is None:
         return None
     off = t_gps - t_from
@@ -330,11 +155,6 @@ def status_onto(t_to: np.ndarray, td: TopicData, t_from: np.ndarray) -> Cols:
         out[k] = np.where(ok, td.col(k)[j], np.nan)
     out["num_sats"] = np.where(out["num_sats"] < 0, np.nan, out["num_sats"])
     return out
-
-
-def int_if_whole(col: np.ndarray) -> np.ndarray:
-    """int64 when every value is finite, else the float column (NaN = absent)."""
-    return col.astype(np.int64) if np.isfinite(col).all() else col
 
 
 def make_stream(
@@ -398,3 +218,91 @@ def assemble_ins(
             out[c] = np.full(len(t0), np.nan)
     source = "+".join(dict.fromkeys(p[0] for p in order))
     return t0, out, source
+
+
+def assemble_streams(
+    plan: RolePlan,
+    data: Mapping[str, TopicData],
+    path: str,
+    meta: Mapping[str, Any] | None,
+    warnings: list[IngestWarning],
+) -> Streams:
+    """The INS, GNSS and IMU streams (None where the plan has no topic with data) from the
+    decoded topics of ``plan``; ``meta`` is the file's navcert metadata, if any."""
+    times = {t: topic_times(td, path, warnings) for t, td in data.items()}
+    datum_of = {t: DATUM_OF_TYPE.get(td.msgtype, AltitudeDatum.UNKNOWN) for t, td in data.items()}
+    ins = _ins_stream(plan, data, times, datum_of, path, meta, warnings)
+    gnss = imu = None
+    if plan.gnss_pos and len(times[plan.gnss_pos]):
+        t0 = times[plan.gnss_pos]
+        cols = {"t_ns": t0, **position_cols(data[plan.gnss_pos])}
+        source = plan.gnss_pos
+        if plan.gnss_vel:
+            vel = velocity_cols(data[plan.gnss_vel])
+            cols.update(interp_onto(t0, times[plan.gnss_vel], vel, quat=False))
+            source += "+" + plan.gnss_vel
+        if plan.gnss_status:
+            st = status_onto(t0, data[plan.gnss_status], times[plan.gnss_status])
+            got_fix = np.isfinite(st["fix_type"])
+            cols["fix_type"] = np.where(got_fix, st["fix_type"], cols["fix_type"]).astype(np.int64)
+            for k in ("num_sats", "hdop"):
+                if np.isfinite(st[k]).any():
+                    cols[k] = int_if_whole(st[k]) if k == "num_sats" else st[k]
+            source += "+" + plan.gnss_status
+        if plan.gnss_time:
+            t_gps = gps_time_onto(t0, data[plan.gnss_time], times[plan.gnss_time])
+            if t_gps is not None:
+                cols["t_gps_ns"] = t_gps
+                source += "+" + plan.gnss_time
+        clock, cid, datum = stream_meta(meta, path, Role.GNSS, datum_of[plan.gnss_pos])
+        gnss = make_stream(Role.GNSS, cols, path, source, clock, cid, datum, warnings)
+    if plan.imu and len(times[plan.imu]):
+        cols = {"t_ns": times[plan.imu], **imu_cols(data[plan.imu])}
+        clock, cid, _ = stream_meta(meta, path, Role.IMU, AltitudeDatum.UNKNOWN)
+        imu = make_stream(
+            Role.IMU, cols, path, plan.imu, clock, cid, AltitudeDatum.UNKNOWN, warnings
+        )
+    return ins, gnss, imu
+
+
+def _ins_stream(
+    plan: RolePlan,
+    data: Mapping[str, TopicData],
+    times: Mapping[str, np.ndarray],
+    datum_of: Mapping[str, AltitudeDatum],
+    path: str,
+    meta: Mapping[str, Any] | None,
+    warnings: list[IngestWarning],
+) -> Stream | None:
+    got = assemble_ins(plan, data, times)
+    if got is None:
+        return None
+    t0, cols, source = got
+    datum = datum_of.get(plan.ins_pos or "", AltitudeDatum.UNKNOWN)
+    clock, cid, datum = stream_meta(meta, path, Role.INS, datum)
+    if not np.isfinite(cols["lat_deg"]).any():
+        warnings.append(
+            IngestWarning(
+                WarningKind.OTHER,
+                f"INS ({source}) has no position topic: lat/lon/alt are NaN "
+                "(name one with --ins-topic, or RoleOverrides(ins=...) from Python)",
+                path,
+            )
+        )
+    if plan.ins_vel and data[plan.ins_vel].msgtype == "nav_msgs/msg/Odometry":
+        frame = data[plan.ins_vel].frame_id or "?"
+        warnings.append(
+            IngestWarning(
+                WarningKind.OTHER,
+                f"INS velocity from Odometry {plan.ins_vel}: pose orientation × twist, in "
+                f"frame {frame!r}, assumed ENU (REP-103); wrong if that frame is not "
+                "geo-referenced (e.g. wheel odometry)",
+                path,
+            )
+        )
+    if plan.ins_time:
+        t_gps = gps_time_onto(t0, data[plan.ins_time], times[plan.ins_time])
+        if t_gps is not None:
+            cols["t_gps_ns"] = t_gps
+            source += "+" + plan.ins_time
+    return make_stream(Role.INS, cols, path, source, clock, cid, datum, warnings)

@@ -1,16 +1,16 @@
-"""ROS 1 bags (format 2.0, magic ``#ROSBAG V2.0\\n``), read and written through rosbags.
+"""ROS 1 bags (format 2.0, magic ``#ROSBAG V2.0\\n``), read through rosbags.
 
 Message definitions stored in the bag's connection records are used to decode (bundled
 Noetic definitions as fallback); decoding, roles and conversions are shared with ROS 2 and
-MCAP (:mod:`ingest.ros_common`). A bag whose index is missing (recording interrupted) is
-read by scanning its chunks (:mod:`ingest.ros1_recover`): every complete chunk is kept and
+MCAP (:mod:`ingest.ros.container`). A bag whose index is missing (recording interrupted) is
+read by scanning its chunks (:mod:`ingest.ros.bag1_recover`): every complete chunk is kept and
 a ``TRUNCATED`` warning gives the byte offset where the data stops; when nothing can be
 recovered, the error names the file and the offset (``rosbag reindex`` repairs such bags).
 The navcert metadata message sits in the first chunk and is recovered with it.
 
-The writer produces an uncompressed bag with the topics of :mod:`ingest.ros_encode` and
-one ``/navcert/metadata`` ``std_msgs/String`` message (JSON: clocks, altitude datum) that
-the reader uses to restore the streams' clocks.
+navcert's writer (:mod:`ingest.ros.write.bag1`) adds one ``/navcert/metadata``
+``std_msgs/String`` message (JSON: clocks, altitude datum) that the reader uses to restore
+the streams' clocks (:mod:`ingest.ros.meta`).
 """
 
 from __future__ import annotations
@@ -18,30 +18,25 @@ from __future__ import annotations
 import struct
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-from rosbags.rosbag1 import Reader, ReaderError, Writer
-from rosbags.typesys.store import Typestore
+from rosbags.rosbag1 import Reader, ReaderError
 
 from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind, one_line
 from ingest.flightlog import FlightLog
-from ingest.registry import RoleOverrides
-from ingest.ros1_chunks import bound_chunks, tolerant_messages
-from ingest.ros1_recover import RECORD_ERRORS, Recovered, scan
-from ingest.ros_common import (
-    META_TOPIC,
+from ingest.roles import RoleOverrides
+from ingest.ros.bag1_chunks import bound_chunks, tolerant_messages
+from ingest.ros.bag1_recover import RECORD_ERRORS, Recovered, scan
+from ingest.ros.container import (
     Container,
-    MessageIter,
-    meta_json,
-    navcert_typestore,
-    parse_meta,
+    bag_container,
+    connection_rows,
     read_container,
-    typestore_for,
+    reader_duration_s,
+    span_s,
 )
-from ingest.ros_encode import navcert_metadata, ros_topics
-from ingest.ros_fields import STRING, Encoding
-from ingest.ros_roles import TopicInfo
-from ingest.ros_write import check_target, merged
+from ingest.ros.fields import STRING
+from ingest.ros.meta import META_TOPIC, parse_meta
 
 FORMAT = "ros1"
 MAGIC = b"#ROSBAG V2.0\n"
@@ -111,46 +106,32 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
 
 def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
     conns = reader.connections
-    topics: dict[str, TopicInfo] = {}
-    for c in conns:
-        prev = topics.get(c.topic)
-        topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (prev.count if prev else 0))
-    store, skipped = typestore_for([(c.msgtype, c.msgdef.data) for c in conns], ros_version=1)
-
     warnings: list[IngestWarning] = []
-    messages = tolerant_messages(path, reader, conns, warnings)
-    meta = _meta(messages, topics, store)
-    details = {"storage": "rosbag1", "serialization": "ros1", "ros_distro": "ros1"}
-    publishers = {c.topic: str(getattr(c.ext, "callerid", "") or "") for c in conns}
-    if skipped:
-        details["definitions_not_parsed"] = ", ".join(skipped)
-    encodings: dict[str, Encoding] = dict.fromkeys(topics, "ros1")
-    dur = reader.duration / 1e9 if reader.message_count else 0.0
-    container = Container(
+    container = bag_container(
         path,
         FORMAT,
-        [path],
-        list(topics.values()),
-        encodings,
-        store,
-        messages,
-        details,
-        warnings,
-        meta,
-        dur,
+        connection_rows(reader),
+        [(c.msgtype, c.msgdef.data) for c in conns],
+        tolerant_messages(path, reader, conns, warnings),
+        ros_version=1,
+        details={"storage": "rosbag1", "serialization": "ros1", "ros_distro": "ros1"},
+        warnings=warnings,
+        duration_s=reader_duration_s(reader),
     )
+    container.meta = _meta(container)
+    publishers = {c.topic: str(getattr(c.ext, "callerid", "") or "") for c in conns}
     container.publishers = {t: p for t, p in publishers.items() if p}
     return read_container(container, roles)
 
 
-def _meta(messages: MessageIter, topics: dict[str, TopicInfo], store: Typestore) -> Any:
+def _meta(c: Container) -> Any:
     """The navcert metadata of the bag's ``/navcert/metadata`` message, or None."""
-    info = topics.get(META_TOPIC)
-    if info is None or info.msgtype != STRING:
+    info = next((t for t in c.topics if t.topic == META_TOPIC), None)
+    if info is None or info.msgtype != STRING or c.typestore is None:
         return None
-    for _, _, raw in messages({META_TOPIC}):
+    for _, _, raw in c.messages({META_TOPIC}):
         try:
-            return parse_meta(getattr(store.deserialize_ros1(bytes(raw), STRING), "data", ""))
+            return parse_meta(getattr(c.typestore.deserialize_ros1(bytes(raw), STRING), "data", ""))
         except Exception:  # rosbags raises several types on damaged bytes
             return None
     return None
@@ -164,22 +145,15 @@ def _read_unindexed(path: Path, roles: RoleOverrides, where: tuple[int, str]) ->
         pass
     if not rec.counts:
         return None
-    topics: dict[str, TopicInfo] = {}
     conns_of: dict[str, set[int]] = {}
     for cid, c in rec.connections.items():
-        prev = topics.get(c.topic)
-        n = rec.counts.get(cid, 0) + (prev.count if prev else 0)
-        topics[c.topic] = TopicInfo(c.topic, c.msgtype, n)
         conns_of.setdefault(c.topic, set()).add(cid)
-    defs = [(c.msgtype, c.msgdef) for c in rec.connections.values() if c.msgdef]
-    store, skipped = typestore_for(defs, ros_version=1)
 
     def messages(wanted: set[str]) -> Iterator[tuple[str, int, bytes | memoryview]]:
         ids = {cid for t in wanted for cid in conns_of.get(t, set())}
         for cid, t, raw in scan(path, Recovered(), wanted=ids):
             yield rec.connections[cid].topic, t, raw
 
-    meta = _meta(messages, topics, store)
     bad = [
         IngestWarning(
             WarningKind.CRC,
@@ -189,63 +163,26 @@ def _read_unindexed(path: Path, roles: RoleOverrides, where: tuple[int, str]) ->
         )
         for off, why in rec.bad_chunks
     ]
-    warning = IngestWarning(
-        WarningKind.TRUNCATED,
-        f"ROS 1 bag without index ({where[1]}): {sum(rec.counts.values())} messages "
-        f"recovered from its complete chunks; the data after the last one is lost "
-        f"({rec.stop_reason})",
-        str(path),
-        offset=rec.stop_offset,
-    )
-    details = {"storage": "rosbag1 (unindexed, recovered)", "serialization": "ros1"}
-    if skipped:
-        details["definitions_not_parsed"] = ", ".join(skipped)
-    dur = (rec.t_max - rec.t_min) / 1e9 if rec.t_min is not None and rec.t_max is not None else 0.0
-    encodings: dict[str, Encoding] = dict.fromkeys(topics, "ros1")
-    container = Container(
+    container = bag_container(
         path,
         FORMAT,
-        [path],
-        list(topics.values()),
-        encodings,
-        store,
+        [(c.topic, c.msgtype, rec.counts.get(cid, 0)) for cid, c in rec.connections.items()],
+        [(c.msgtype, c.msgdef) for c in rec.connections.values() if c.msgdef],
         messages,
-        details,
-        [*bad, warning],
-        meta,
-        dur,
+        ros_version=1,
+        details={"storage": "rosbag1 (unindexed, recovered)", "serialization": "ros1"},
+        duration_s=span_s(rec.t_min, rec.t_max),
     )
+    container.meta = _meta(container)
+    container.warnings = [
+        *bad,
+        IngestWarning(
+            WarningKind.TRUNCATED,
+            f"ROS 1 bag without index ({where[1]}): {sum(rec.counts.values())} messages "
+            f"recovered from its complete chunks; the data after the last one is lost "
+            f"({rec.stop_reason})",
+            str(path),
+            offset=rec.stop_offset,
+        ),
+    ]
     return read_container(container, roles)
-
-
-def write(
-    log: FlightLog,
-    path: Path,
-    *,
-    compression: Literal["none", "bz2", "lz4"] = "none",
-    chunk_bytes: int = 1 << 20,
-) -> None:
-    """Write ``log`` as a ROS 1 bag at ``path`` (which must not exist).
-
-    ``chunk_bytes`` (uncompressed) bounds what an interrupted recording loses.
-    """
-    path = Path(path)
-    check_target(log, path)
-    store = navcert_typestore(1)
-    topics = ros_topics(log)
-    writer = Writer(path)
-    writer.chunk_threshold = chunk_bytes
-    if compression != "none":
-        fmt = {"bz2": Writer.CompressionFormat.BZ2, "lz4": Writer.CompressionFormat.LZ4}
-        writer.set_compression(fmt[compression])
-    writer.open()
-    try:
-        conns = [writer.add_connection(t.topic, t.msgtype, typestore=store) for t in topics]
-        meta_conn = writer.add_connection(META_TOPIC, STRING, typestore=store)
-        t_first = min(int(t.t_ns[0]) for t in topics if len(t.t_ns)) if topics else 0
-        text = store.types[STRING](data=meta_json(navcert_metadata(log)))
-        writer.write(meta_conn, max(t_first, 0), store.serialize_ros1(text, STRING))
-        for t, k, raw in merged(topics, store, store.serialize_ros1, "ros1"):
-            writer.write(conns[k], t, raw)
-    finally:
-        writer.close()

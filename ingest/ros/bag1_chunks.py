@@ -24,7 +24,7 @@ from typing import Any
 
 from ingest.decompress import DecompressionError, chunk_limit, decompress
 from ingest.errors import IngestWarning, WarningKind, one_line
-from ingest.ros1_recover import header_fields
+from ingest.ros.bag1_recover import header_fields
 
 #: what rosbags and the decompressors raise on damaged bytes
 READ_ERRORS: tuple[type[BaseException], ...] = (

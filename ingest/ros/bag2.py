@@ -4,46 +4,37 @@ Recognised (``sniff``) as: a directory holding ``metadata.yaml`` or ``.db3``/``.
 files, or a single ``.db3`` file (``SQLite format 3\\0``). A directory of ``.mcap`` files
 without ``metadata.yaml`` is refused with a message telling the user to open the ``.mcap``
 files directly (each is then format ``mcap``); a single ``.mcap`` file is format ``mcap``.
-``metadata.yaml`` is checked first (:mod:`ingest.ros2_meta`: field types; only CDR
+``metadata.yaml`` is checked first (:mod:`ingest.ros.bag2_meta`: field types; only CDR
 serialisation). Any exception of rosbags or its storage plugins while opening is an
 :class:`~ingest.errors.IngestError` naming the damaged storage file (and, for MCAP, the
 offset).
 
 Reading goes through ``rosbags.rosbag2.Reader``; decoding, roles and conversions are shared
-with ROS 1 and MCAP (:mod:`ingest.ros_common`). Writing (:func:`write`) produces a rosbag2
-version-9 bag with the topics of :mod:`ingest.ros_encode` and the navcert metadata in
-``custom_data``.
+with ROS 1 and MCAP (:mod:`ingest.ros.container`). navcert's writer
+(:mod:`ingest.ros.write.bag2`) stores its metadata in ``custom_data`` (:mod:`ingest.ros.meta`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
 
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import Reader
 
 from ingest.errors import CorruptRecordError, IngestError, one_line
 from ingest.flightlog import FlightLog
-from ingest.registry import RoleOverrides
-from ingest.ros2_meta import check_metadata
-from ingest.ros_common import (
-    META_KEY,
-    Container,
+from ingest.roles import RoleOverrides
+from ingest.ros.bag2_meta import check_metadata
+from ingest.ros.container import (
+    bag_container,
     connection_messages,
-    meta_json,
-    navcert_typestore,
-    parse_meta,
+    connection_rows,
     read_container,
-    typestore_for,
+    reader_duration_s,
 )
-from ingest.ros_encode import navcert_metadata, ros_topics
-from ingest.ros_fields import Encoding
-from ingest.ros_roles import TopicInfo
-from ingest.ros_write import check_target, merged
+from ingest.ros.meta import META_KEY, parse_meta
 
 FORMAT = "ros2"
 SQLITE_MAGIC = b"SQLite format 3\x00"
-Storage = Literal["sqlite3", "mcap"]
 
 
 def sniff(path: Path, head: bytes) -> bool:
@@ -60,7 +51,7 @@ def _open_error(path: Path, err: Exception) -> IngestError:
     files = sorted(path.iterdir()) if path.is_dir() else [path]
     for f in files:
         if f.suffix == ".mcap":
-            from ingest.mcapfile import damage_info
+            from ingest.ros.mcapfile import damage_info
 
             try:
                 info = damage_info(f)
@@ -102,14 +93,9 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
 
 def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
     conns = reader.connections
-    topics: dict[str, TopicInfo] = {}
-    for c in conns:
-        prev = topics.get(c.topic)
-        topics[c.topic] = TopicInfo(c.topic, c.msgtype, c.msgcount + (prev.count if prev else 0))
     defs = [
         (c.msgtype, c.msgdef.data) for c in conns if c.msgdef.data and c.msgdef.format.name == "MSG"
     ]
-    store, skipped = typestore_for(defs, ros_version=2)
     storage = reader.storage
     files = [Path(p) for p in getattr(storage, "paths", [])] or (
         sorted(
@@ -120,7 +106,6 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
     )
     md = getattr(storage, "metadata", None)
     custom = getattr(md, "custom", None) or {}
-    meta = parse_meta(custom[META_KEY]) if META_KEY in custom else None
     ident = "mcap" if any(f.suffix == ".mcap" for f in files) else "sqlite3"
     details = {
         "storage": ident,
@@ -128,50 +113,17 @@ def _read_open(path: Path, reader: Reader, roles: RoleOverrides) -> FlightLog:
         "ros_distro": str(reader.ros_distro or "unknown"),
         "compression": str(reader.compression_mode or "none"),
     }
-    if skipped:
-        details["definitions_not_parsed"] = ", ".join(skipped)
-    # sqlite3/mcap storage plugins raise their own exception types on damaged files
-    messages = connection_messages(
-        path, reader, conns, Exception, "cannot read bag messages: {err}"
-    )
-
-    encodings: dict[str, Encoding] = dict.fromkeys(topics, "cdr")
-    dur = reader.duration / 1e9 if reader.message_count else 0.0
-    container = Container(
+    container = bag_container(
         path,
         FORMAT,
-        files,
-        list(topics.values()),
-        encodings,
-        store,
-        messages,
-        details,
-        [],
-        meta,
-        dur,
+        connection_rows(reader),
+        defs,
+        # sqlite3/mcap storage plugins raise their own exception types on damaged files
+        connection_messages(path, reader, conns, Exception, "cannot read bag messages: {err}"),
+        ros_version=2,
+        details=details,
+        files=files,
+        duration_s=reader_duration_s(reader),
     )
+    container.meta = parse_meta(custom[META_KEY]) if META_KEY in custom else None
     return read_container(container, roles)
-
-
-def write(log: FlightLog, path: Path, storage: Storage | None = None) -> None:
-    """Write ``log`` as a ROS 2 bag directory at ``path`` (which must not exist).
-
-    ``storage`` "sqlite3" (default) or "mcap"; when None, a path ending in ``.mcap`` or
-    ``_mcap`` selects MCAP storage. Topics: see :mod:`ingest.ros_encode`.
-    """
-    path = Path(path)
-    check_target(log, path)
-    if storage is None:
-        storage = "mcap" if path.suffix == ".mcap" or path.name.endswith("_mcap") else "sqlite3"
-    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
-    store = navcert_typestore(2)
-    topics = ros_topics(log)
-    writer = Writer(path, version=9, storage_plugin=plugin)
-    writer.set_custom_data(META_KEY, meta_json(navcert_metadata(log)))
-    writer.open()
-    try:
-        conns = [writer.add_connection(t.topic, t.msgtype, typestore=store) for t in topics]
-        for t, k, raw in merged(topics, store, store.serialize_cdr, "cdr"):
-            writer.write(conns[k], t, raw)
-    finally:
-        writer.close()

@@ -14,7 +14,7 @@ columns are the message's numeric fields in definition order (:data:`FIELDS`). T
   ``json.loads`` for JSON-encoded MCAP channels, then the same fields are read by name.
 
 Header stamps become int64 ns (``sec * 1e9 + nanosec``). Frame conversion to NED/FRD is
-not done here but in :mod:`ingest.ros_assemble` via :mod:`ingest.ros_convert`.
+not done here but in :mod:`ingest.ros.assemble` via :mod:`ingest.ros.convert`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from rosbags.typesys.store import Typestore
 
-from ingest.ros_fields import (
+from ingest.ros.fields import (
     BULK_TYPES,
     FIELDS,
     JSON_FIELDS,

@@ -12,7 +12,7 @@ first pass over the data. A file cut short or damaged part-way keeps every messa
 the damage and gets a ``TRUNCATED`` warning with the byte offset; damage before the first
 message is an error.
 
-A folder of ``.mcap`` files is a ROS 2 bag (:mod:`ingest.ros2`), not this format.
+A folder of ``.mcap`` files is a ROS 2 bag (:mod:`ingest.ros.bag2`), not this format.
 """
 
 from __future__ import annotations
@@ -22,37 +22,23 @@ import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import CompressionType, Writer
 
 from ingest.decompress import DecompressionError, chunk_limit, decompress
-from ingest.errors import CorruptRecordError, IngestError, IngestWarning, WarningKind, one_line
+from ingest.errors import CorruptRecordError, IngestWarning, WarningKind, one_line
 from ingest.flightlog import FlightLog
-from ingest.mcap_json import json_topics
-from ingest.mcap_schema import schema_bytes
-from ingest.registry import RoleOverrides
-from ingest.ros_common import (
-    META_KEY,
-    Container,
-    meta_json,
-    navcert_typestore,
-    parse_meta,
-    read_container,
-    typestore_for,
-)
-from ingest.ros_encode import navcert_metadata, ros_topics
-from ingest.ros_fields import SUPPORTED_TYPES, Encoding
-from ingest.ros_roles import TopicInfo
-from ingest.ros_write import check_target, merged
+from ingest.roles import RoleOverrides
+from ingest.ros.container import Container, read_container, span_s, topic_table
+from ingest.ros.fields import SUPPORTED_TYPES, Encoding
+from ingest.ros.meta import META_KEY, parse_meta
+from ingest.ros.typestore import typestore_for
 
 FORMAT = "mcap"
 MAGIC = b"\x89MCAP0\r\n"
-McapEncoding = Literal["ros2", "json"]
 
 
 def sniff(path: Path, head: bytes) -> bool:
@@ -236,7 +222,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
                 offset=scan.damage_offset,
             )
         )
-    topics: dict[str, TopicInfo] = {}
+    rows: list[tuple[str, str, int]] = []
     encodings: dict[str, Encoding] = {}
     chan_topic: dict[int, str] = {}
     defs: dict[int, list[tuple[str, str]]] = {1: [], 2: []}
@@ -244,11 +230,9 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         sc = scan.schemas.get(ch.schema_id)
         msgtype = normalize_type(sc.name) if sc else "(no schema)"
         enc = _encoding(ch, sc)
-        prev = topics.get(ch.topic)
-        n = scan.counts.get(cid, 0) + (prev.count if prev else 0)
         # a topic is decodable only with a known type and encoding
         label = msgtype if enc is not None else f"{msgtype} [{ch.message_encoding}]"
-        topics[ch.topic] = TopicInfo(ch.topic, label, n)
+        rows.append((ch.topic, label, scan.counts.get(cid, 0)))
         if enc is not None and msgtype in SUPPORTED_TYPES:
             encodings[ch.topic] = enc
             chan_topic[cid] = ch.topic
@@ -297,23 +281,18 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         "ros_distro": "unknown",
     }
     meta = parse_meta(scan.meta.get("json", "")) if scan.meta else None
-    dur = (
-        (scan.t_max - scan.t_min) / 1e9
-        if scan.t_min is not None and scan.t_max is not None
-        else 0.0
-    )
     container = Container(
         path,
         FORMAT,
         [path],
-        list(topics.values()),
+        list(topic_table(rows).values()),
         encodings,
         None,
         messages,
         details,
         warnings,
         meta,
-        dur,
+        span_s(scan.t_min, scan.t_max),
     )
     container.topic_stores = {t: s for t, s in stores.items() if s is not None}
     container.publishers = {  # ROS 1 conversions keep the publisher's callerid
@@ -322,54 +301,3 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         if (ch.metadata or {}).get("callerid")
     }
     return read_container(container, roles)
-
-
-def write(
-    log: FlightLog,
-    path: Path,
-    encoding: McapEncoding = "ros2",
-    *,
-    chunk_size: int = 1 << 20,
-    compression: Literal["zstd", "lz4", "none"] = "zstd",
-) -> None:
-    """Write ``log`` as one MCAP file: ROS 2 CDR channels (profile ros2) or JSON channels.
-
-    ``chunk_size`` (bytes, before compression) bounds what a truncation can lose;
-    ``compression`` is the chunks' compression.
-    """
-    path = Path(path)
-    check_target(log, path)
-    if encoding not in ("ros2", "json"):
-        raise IngestError(path, f"unknown MCAP encoding {encoding!r}; use 'ros2' or 'json'")
-    store = navcert_typestore(2) if encoding == "ros2" else None
-    topics = ros_topics(log) if encoding == "ros2" else json_topics(log)
-    with path.open("wb") as fh:
-        kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}
-        w = Writer(
-            fh, chunk_size=chunk_size, compression=kind.get(compression, CompressionType.NONE)
-        )
-        w.start(profile="ros2" if encoding == "ros2" else "", library="navcert")
-        chans = []
-        schema_ids: dict[str, int] = {}
-        for t in topics:
-            if t.msgtype not in schema_ids:
-                if store is not None:
-                    text, _ = store.generate_msgdef(t.msgtype, ros_version=2)
-                    schema_ids[t.msgtype] = w.register_schema(t.msgtype, "ros2msg", text.encode())
-                else:
-                    schema_ids[t.msgtype] = w.register_schema(
-                        t.msgtype, "jsonschema", schema_bytes(t.msgtype)
-                    )
-            chans.append(
-                w.register_channel(t.topic, "cdr" if store else "json", schema_ids[t.msgtype])
-            )
-        w.add_metadata(META_KEY, {"json": meta_json(navcert_metadata(log))})
-        seq = [0] * len(topics)
-        for t_ns, k, raw in merged(
-            topics, store, store.serialize_cdr if store else None, "cdr" if store else None
-        ):
-            w.add_message(
-                chans[k], log_time=t_ns, data=bytes(raw), publish_time=t_ns, sequence=seq[k]
-            )
-            seq[k] += 1
-        w.finish()  # type: ignore[no-untyped-call]

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ingest.errors import RoleSelectionError
-from ingest.registry import RoleOverrides
-from ingest.ros_fields import (
+from ingest.roles import RoleOverrides
+from ingest.ros.fields import (
     GNSS_STATUS,
     IMU,
     J_GNSS_VEL,

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ingest.errors import EmptyLogError, IngestError, RoleSelectionError
-from ingest.registry import RoleOverrides
+from ingest.roles import RoleOverrides
 from navbase.units import NS_PER_S, S_PER_WEEK
 
 #: 1980-01-06T00:00:00 (the GPS epoch) in UNIX ns: GPS time = UNIX time of the same

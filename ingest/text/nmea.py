@@ -4,7 +4,7 @@ One sentence a line, optionally after a recorder timestamp (``<prefix> $GPGGA,�
 seconds (``1709287182.125``) or an ISO 8601 date-time (``2024-03-01T09:59:42.125Z``).
 Recognised by content (:func:`sniff`: two checksummed GGA/GST/RMC/VTG/ZDA sentences).
 
-Reading (:func:`read`; field tables in :mod:`ingest.nmea_fields`)
+Reading (:func:`read`; field tables in :mod:`ingest.text.nmea_fields`)
     * Checksums (XOR of the bytes between ``$`` and ``*``) are verified in bulk: a sentence
       that fails is dropped and counted (one ``CRC`` warning, first line); sentences without
       a checksum are kept and counted (``OTHER`` warning). Lines with no sentence →
@@ -24,7 +24,7 @@ Reading (:func:`read`; field tables in :mod:`ingest.nmea_fields`)
     * Recorder timestamps: a :class:`ClockLink` receiver UTC → ``"<path>:recorder"``
       (:attr:`ClockKind.RECORDER`) from the GGA lines that have one.
 
-Writing: :mod:`ingest.nmea_write`.
+Writing: :mod:`ingest.text.write.nmea`.
 """
 
 from __future__ import annotations
@@ -47,9 +47,9 @@ from ingest.flightlog import (
     SourceInfo,
     Stream,
 )
-from ingest.nmea_fields import DECODERS, SENTENCES
-from ingest.registry import RoleOverrides
-from ingest.text_common import NS_PER_DAY, check_gnss_only, read_text
+from ingest.roles import RoleOverrides
+from ingest.text.common import NS_PER_DAY, check_gnss_only, read_text
+from ingest.text.nmea_fields import DECODERS, SENTENCES, checksum
 from navbase.units import NS_PER_MS, NS_PER_S
 
 FORMAT = "nmea"
@@ -58,14 +58,6 @@ _LINE = re.compile(r"^(.*?)\$([^*\r\n]*)(?:\*([0-9A-Fa-f]{2}))?\s*$")
 _KNOWN = re.compile(r"^[A-Z]{2}(" + "|".join(SENTENCES) + r"),")
 HALF_DAY_MS = 43_200_000
 DAY_MS = 86_400_000
-
-
-def checksum(body: str) -> int:
-    """NMEA checksum of a sentence body (the characters between ``$`` and ``*``)."""
-    x = 0
-    for b in body.encode("latin-1"):
-        x ^= b
-    return x
 
 
 def _xor(bodies: list[str]) -> np.ndarray:
@@ -93,13 +85,6 @@ def sniff(path: Path, head: bytes) -> bool:
         if m and m.group(3) and _KNOWN.match(m.group(2)):
             good += checksum(m.group(2)) == int(m.group(3), 16)
     return good >= 2
-
-
-def write(log: FlightLog, path: Path) -> None:
-    """Write ``log``'s GNSS stream as NMEA 0183 (see :mod:`ingest.nmea_write`)."""
-    from ingest.nmea_write import write as write_nmea
-
-    write_nmea(log, path)
 
 
 def read(path: Path, roles: RoleOverrides) -> FlightLog:

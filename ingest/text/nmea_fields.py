@@ -30,6 +30,14 @@ GGA_QUALITY_TO_FIX |= {5: FIX_RTK_FLOAT}
 SENTENCES = ("GGA", "GST", "RMC", "VTG", "ZDA")
 
 
+def checksum(body: str) -> int:
+    """NMEA checksum of a sentence body (the characters between ``$`` and ``*``)."""
+    x = 0
+    for b in body.encode("latin-1"):
+        x ^= b
+    return x
+
+
 def fields(bodies: pd.Series, n: int) -> pd.DataFrame:
     """Comma-separated fields 1..n of sentence bodies (``GPGGA,…`` without ``$``/checksum)."""
     if not len(bodies):

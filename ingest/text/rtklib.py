@@ -30,7 +30,7 @@ Columns (RTKLIB ``outsolheads``/``outpos``/``outecef``, ``src/solution.c``)
               (ECEF → NED); ``sigma_vel_mps`` = RMS of the three axes' σ.
 
 Lines that do not parse are skipped with one ``UNDECODABLE`` warning (count, first line).
-The writer is :mod:`ingest.rtklib_write`.
+The writer is :mod:`ingest.text.write.rtklib`.
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ from ingest.flightlog import (
     SourceInfo,
     Stream,
 )
-from ingest.registry import RoleOverrides
-from ingest.text_common import (
+from ingest.roles import RoleOverrides
+from ingest.text.common import (
     GPS_EPOCH_UNIX_NS,
     NS_PER_WEEK,
     check_gnss_only,
@@ -127,13 +127,6 @@ def sniff(path: Path, head: bytes) -> bool:
         return True
     data = [ln for ln in lines if ln.strip() and not ln.startswith("%")][:3]
     return len(data) == 3 and all(_DATA.match(ln) for ln in data)
-
-
-def write(log: FlightLog, path: Path) -> None:
-    """Write ``log``'s GNSS stream as a ``.pos`` (see :mod:`ingest.rtklib_write`)."""
-    from ingest.rtklib_write import write as write_pos
-
-    write_pos(log, path)
 
 
 def parse_header(path: Path, lines: list[str]) -> Header:

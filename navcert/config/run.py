@@ -37,7 +37,7 @@ from report.criteria import Criteria, VerticalSpec, default_criteria_path, parse
 from report.errors import ConfigError
 
 if TYPE_CHECKING:  # ingest.registry is imported when a configuration is resolved
-    from ingest.registry import RoleOverrides
+    from ingest import RoleOverrides
 
 #: the criteria file's top-level keys (report.criteria.parse_criteria)
 CRITERIA_KEYS = ("name", "decision", "ins_class", "loop", "criteria", "solution", "vertical")
@@ -145,7 +145,7 @@ def resolve(doc: Mapping[str, Any], name: str, file_sha256: str = "") -> RunConf
     est_fields = sections["estimator"]
     model = str(est_fields.pop("model", "auto"))
     estimator = _vertical_estimator(SmootherOptions(**est_fields), criteria.vertical)
-    from ingest.registry import RoleOverrides
+    from ingest import RoleOverrides
 
     alignment = AlignOptions(**sections["alignment"], **sections["reference"])
     roles = RoleOverrides(**sections["roles"])

@@ -40,14 +40,13 @@ from pathlib import Path
 import numpy as np
 
 from ingest import provenance
-from ingest.dataflash_messages import (
+from ingest.ardupilot.write.records import (
     ALL_DEFS,
     FIRMWARE_LINE,
     FMTU_DEF,
     GPA_DEF,
     GPS_DEF,
     IMU_DEF,
-    MARKER_PREFIX,
     MSG_DEF,
     MSG_TEXT_BYTES,
     MULT_DEF,
@@ -66,6 +65,7 @@ from ingest.dataflash_messages import (
 )
 from ingest.errors import IngestError
 from ingest.flightlog import T_GPS_NS, T_NS, ClockKind, FlightLog, Role, Stream
+from ingest.provenance import MARKER_PREFIX
 from navbase.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG, S_PER_WEEK
 
 #: canonical columns the reader returns per role from what this writer writes

@@ -9,10 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ingest.dataflash_layout import FMT_TYPE, HEAD1, HEAD2, record_dtype
+from ingest.ardupilot.layout import FMT_TYPE, HEAD1, HEAD2, record_dtype
 from navbase import rotation
 
-MARKER_PREFIX = "navcert: "
 FIRMWARE_LINE = "navcert DataFlash writer"
 MSG_TEXT_BYTES = 64
 

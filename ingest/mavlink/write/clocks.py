@@ -1,5 +1,5 @@
 """Recorder timestamps of a tlog being written: which instant of the log's clocks the recorder
-stamps each record with (see :mod:`ingest.tlog_write`, "Recorder timestamps").
+stamps each record with (see :mod:`ingest.mavlink.write.tlog`, "Recorder timestamps").
 
 Times in int64 ns on the named clock; recorder stamps in UNIX µs.
 """

@@ -53,8 +53,7 @@ from scipy.spatial.transform import Rotation
 from ingest import provenance
 from ingest.errors import IngestError
 from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Stream
-from ingest.tlog_clocks import RecorderMap, gnss_arrival_us, link_points, recorder_map
-from ingest.tlog_frames import (
+from ingest.mavlink.frames import (
     HDR_V2,
     MAGIC_V2,
     TS_BYTES,
@@ -65,6 +64,7 @@ from ingest.tlog_frames import (
     wire_dtype,
     x25_crc,
 )
+from ingest.mavlink.write.clocks import RecorderMap, gnss_arrival_us, link_points, recorder_map
 from navbase.units import NS_PER_MS, NS_PER_S, NS_PER_US, RAD_TO_DEG
 
 SYSID = 1

@@ -15,7 +15,7 @@ Topics written (ROS encodings, ROS 1 and ROS 2 alike):
   ``/ins/time_reference`` for the INS;
 * raw IMU: ``/imu/data`` Imu (orientation covariance[0] = −1, body FLU).
 
-The JSON encoding for single MCAP files is :mod:`ingest.mcap_json`.
+The JSON encoding for single MCAP files is :mod:`ingest.ros.write.encode_json`.
 
 Each topic is an :class:`OutTopic`: its times (int64 ns, also the header stamps) and a
 function producing the messages for a given typestore (ROS 1 headers have ``seq``).
@@ -32,8 +32,8 @@ from rosbags.typesys.store import Typestore
 
 from ingest import provenance
 from ingest.flightlog import FlightLog, Stream
-from ingest.ros_convert import euler_to_quat_nb, frd_to_flu, ned_to_enu, quat_nb_to_ros
-from ingest.ros_fields import (
+from ingest.ros.convert import euler_to_quat_nb, frd_to_flu, ned_to_enu, quat_nb_to_ros
+from ingest.ros.fields import (
     GNSS_STATUS,
     IMU,
     NAVSATFIX,
@@ -56,14 +56,14 @@ class OutTopic:
     """One topic to write: ``t_ns`` (int64, shape (n,)) and ``make(typestore)`` → messages.
 
     ``make`` builds rosbags typed messages (or JSON bytes) one by one from the same
-    ``values`` that :func:`ingest.ros_layout.encode_bulk` serialises in bulk.
+    ``values`` that :func:`ingest.ros.write.layout.encode_bulk` serialises in bulk.
     """
 
     topic: str
     msgtype: str
     t_ns: np.ndarray
     make: Callable[[Typestore | None, range | None], Iterator[Any]]
-    #: (n, k) numeric fields in ingest.ros_decode.FIELDS order, for bulk encoding (ROS only)
+    #: (n, k) numeric fields in ingest.ros.decode.FIELDS order, for bulk encoding (ROS only)
     values: np.ndarray | None = None
     frame_id: str = ""
 

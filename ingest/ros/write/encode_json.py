@@ -17,7 +17,8 @@ import numpy as np
 from rosbags.typesys.store import Typestore
 
 from ingest.flightlog import FlightLog
-from ingest.ros_encode import (
+from ingest.ros.fields import J_GNSS_VEL, J_IMU, J_INS, J_LOCATION_FIX
+from ingest.ros.write.encode import (
     ACCEL,
     FRAME_GNSS,
     FSP,
@@ -31,7 +32,6 @@ from ingest.ros_encode import (
     has_gps_times,
     optional_columns,
 )
-from ingest.ros_fields import J_GNSS_VEL, J_IMU, J_INS, J_LOCATION_FIX
 
 
 def _ts(t_ns: int) -> dict[str, int]:

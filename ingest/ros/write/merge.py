@@ -1,18 +1,15 @@
-"""Shared writer plumbing: serialise each :class:`OutTopic` and merge topics in time order."""
+"""Serialise each :class:`~ingest.ros.write.encode.OutTopic` and merge the topics in time order."""
 
 from __future__ import annotations
 
 import heapq
 from collections.abc import Callable, Iterator, Sequence
-from pathlib import Path
 
 from rosbags.typesys.store import Typestore
 
-from ingest.errors import IngestError
-from ingest.flightlog import FlightLog
-from ingest.ros_encode import OutTopic
-from ingest.ros_fields import BULK_TYPES, Encoding
-from ingest.ros_layout import encode_bulk
+from ingest.ros.fields import BULK_TYPES, Encoding
+from ingest.ros.write.encode import OutTopic
+from ingest.ros.write.layout import encode_bulk
 
 #: messages serialised per bulk block (bounds the writer's extra memory)
 BULK_BLOCK = 65_536
@@ -30,7 +27,7 @@ def merged(
 
     ``serialize(msg, msgtype)`` turns a typed message into bytes; ``None`` means the topic's
     messages already are bytes (JSON). With ``encoding`` ("cdr"/"ros1"), fixed-layout topics
-    are serialised in bulk (:func:`ingest.ros_layout.encode_bulk`) when the bulk bytes of the
+    are serialised in bulk (:func:`ingest.ros.write.layout.encode_bulk`) when the bulk bytes of the
     first and last message equal rosbags' serialisation of the typed messages.
     """
 
@@ -75,13 +72,3 @@ def _bulk_ok(
         if bytes(serialize(msg, ot.msgtype)) != data:
             return False
     return True
-
-
-def check_target(log: FlightLog, path: Path) -> None:
-    """Refuse to overwrite, and refuse a log with nothing to write."""
-    if path.exists():
-        raise IngestError(path, "already exists; navcert writers do not overwrite")
-    if log.ins is None and log.gnss is None and log.imu is None:
-        raise IngestError(path, "the FlightLog has no ins, gnss or imu stream to write")
-    if not path.parent.is_dir():
-        raise IngestError(path, f"parent folder {path.parent} does not exist")

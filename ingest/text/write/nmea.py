@@ -26,8 +26,7 @@ from ingest.flightlog import (
     ClockKind,
     FlightLog,
 )
-from ingest.nmea import checksum
-from ingest.nmea_fields import KNOT_TO_MPS
+from ingest.text.nmea_fields import KNOT_TO_MPS, checksum
 
 FIX_TO_QUALITY = {FIX_RTK_FIXED: 4, FIX_RTK_FLOAT: 5, FIX_DGPS: 2}
 

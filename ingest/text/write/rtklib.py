@@ -1,7 +1,7 @@
 """Write a FlightLog's GNSS stream as an RTKLIB ``.pos`` (llh, GPST, RTKLIB's own layout).
 
 The lines follow RTKLIB's ``outpos`` formats (``%14.9f`` degrees, ``%10.4f`` height,
-``%8.4f`` σ, ``%10.5f`` velocity), so RTKLIB's tools and :mod:`ingest.rtklib` read them.
+``%8.4f`` σ, ``%10.5f`` velocity), so RTKLIB's tools and :mod:`ingest.text.rtklib` read them.
 Time is GPST (``yyyy/mm/dd hh:mm:ss.sss``) from ``t_gps_ns`` or a GPS-clock ``t_ns``, else
 UTC from a UTC-clock ``t_ns`` (title ``UTC``). Fix types map back to Q (RTK fixed 1, float
 2, DGPS 4, PPP 6, anything else with a fix 5 "single"); ``sigma_h_m`` is written as both
@@ -26,7 +26,7 @@ from ingest.flightlog import (
     ClockKind,
     FlightLog,
 )
-from ingest.text_common import GPS_EPOCH_UNIX_NS
+from ingest.text.common import GPS_EPOCH_UNIX_NS
 
 FIX_TO_Q = {FIX_RTK_FIXED: 1, FIX_RTK_FLOAT: 2, FIX_DGPS: 4, 8: 6}
 LEGEND = "Q=1:fix,2:float,3:sbas,4:dgps,5:single,6:ppp,ns=# of satellites"
