@@ -4,7 +4,7 @@ Run on demand (not in CI)::
 
     .venv/bin/python benchmarks/ingest_ros.py [--messages 1000000] [--storage sqlite3|mcap]
 
-Writes a bag with :func:`ingest.ros.bag2.write` (IMU at 100 Hz, INS at 2 Hz on three topics,
+Writes a bag with :func:`ingest.ros.write.bag2.write` (IMU at 100 Hz, INS at 2 Hz on three topics,
 GNSS at 1 Hz on two topics), then, each in a fresh subprocess so that peak memory (max
 RSS) is comparable, (a) ``ingest.read_log`` on it and (b) the baseline: rosbags'
 ``AnyReader`` iterating every message and deserialising it (``reader.deserialize``), doing
@@ -162,7 +162,8 @@ def main() -> None:
     n = ours["messages"]
     print(f"bag: {n:,.0f} messages, {size:.0f} MiB, storage {args.storage}")
     print(
-        f"write (ingest.ros.bag2.write): {w['seconds']:.1f} s, {n / w['seconds']:,.0f} msg/s, "
+        f"write (ingest.ros.write.bag2.write): {w['seconds']:.1f} s, "
+        f"{n / w['seconds']:,.0f} msg/s, "
         f"{w['rss_mib'] - w['rss_before_mib']:.0f} MiB above the in-memory FlightLog"
     )
     print(f"{'':25s}{'msg/s':>10s}{'wall s':>8s}{'CPU s':>7s}{'peak RSS':>10s}{'imports':>10s}")

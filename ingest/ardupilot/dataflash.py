@@ -1,9 +1,11 @@
-"""ArduPilot DataFlash (.bin) logs: reader and writer (format module ``"dataflash"``).
+"""ArduPilot DataFlash (.bin) logs: the reader (format ``"dataflash"``).
 
-Modules: :mod:`~ingest.ardupilot.layout` (FMT table, bulk decoding), :mod:`~ingest.
-dataflash_scan` (record index, garbage and truncation), :mod:`~ingest.ardupilot.fields`
-(declarative vendor → canonical tables), :mod:`~ingest.ardupilot.streams` (the streams),
-:mod:`~ingest.ardupilot.write.records` and :mod:`~ingest.ardupilot.write.dataflash` (the writer).
+Modules: :mod:`~ingest.ardupilot.layout` (FMT table, bulk decoding),
+:mod:`~ingest.ardupilot.start` and :mod:`~ingest.ardupilot.scan` (record index, garbage and
+truncation), :mod:`~ingest.ardupilot.fields` (declarative vendor → canonical tables),
+:mod:`~ingest.ardupilot.streams` and :mod:`~ingest.ardupilot.gnss` (the streams). The
+writer is :mod:`ingest.ardupilot.write.dataflash` (its message set:
+:mod:`ingest.ardupilot.write.records`).
 
 Reading (:func:`read`)
     * INS: the EKF solution, the first of ``XKF1 > NKF1 > EKF1 > AHR2 > ATT`` with records
@@ -44,7 +46,7 @@ Reading (:func:`read`)
     of the leading time field of the messages used for the streams (boot-time PARM/FMT and
     one-off EV/ORGN records do not count); details from VER/MSG (firmware, vehicle, frame).
 
-Writing (:func:`write`, in :mod:`ingest.ardupilot.write.dataflash`)
+Writing (:mod:`ingest.ardupilot.write.dataflash`)
     A modern-layout log (FMT, FMTU/UNIT/MULT, MSG, GPS+GPA, XKF1+XKQ+POS(+NCF1), IMU). See
     that module for the clock mapping and the quantisation of each field.
 """
@@ -73,9 +75,10 @@ from ingest.ardupilot.fields import (
     DecodedLog,
     FieldTypeError,
 )
+from ingest.ardupilot.gnss import gnss_stream
 from ingest.ardupilot.layout import FMT_TYPE, HEADER
 from ingest.ardupilot.scan import ScanResult, open_buffer, scan
-from ingest.ardupilot.streams import gnss_stream, imu_stream, ins_stream, resolve_names
+from ingest.ardupilot.streams import imu_stream, ins_stream, resolve_names
 from ingest.errors import IngestWarning, WarningKind
 from ingest.flightlog import (
     FlightLog,

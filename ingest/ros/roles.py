@@ -27,7 +27,7 @@ and then by **name**: the topic is split at ``/ _ - .`` and its tokens compared 
 5. When several topics fit a rule, the one with the most messages is taken. Anything not
    chosen is listed as ignored in the inventory.
 
-Every role can be overridden with :class:`ingest.registry.RoleOverrides` (topic names; for
+Every role can be overridden with :class:`ingest.roles.RoleOverrides` (topic names; for
 the INS several topics of different kinds: position + velocity + attitude). An empty tuple
 switches the role off. A name that is not in the file, or whose type cannot serve the
 role, raises :class:`RoleSelectionError` listing the available topics with their types.

@@ -63,7 +63,7 @@ class OutTopic:
     msgtype: str
     t_ns: np.ndarray
     make: Callable[[Typestore | None, range | None], Iterator[Any]]
-    #: (n, k) numeric fields in ingest.ros.decode.FIELDS order, for bulk encoding (ROS only)
+    #: (n, k) numeric fields in ingest.ros.fields.FIELDS order, for bulk encoding (ROS only)
     values: np.ndarray | None = None
     frame_id: str = ""
 

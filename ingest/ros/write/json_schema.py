@@ -1,7 +1,7 @@
 """JSON-Schema definitions of the JSON-encoded MCAP channels navcert writes and reads.
 
 Embedded verbatim (``jsonschema`` encoding) in the MCAP Schema records written by
-:func:`ingest.ros.mcapfile.write` with ``encoding="json"``, and documented in
+:func:`ingest.ros.write.mcapfile.write` with ``encoding="json"``, and documented in
 ``docs/mcap_json_schema.md``. ``foxglove.LocationFix`` follows Foxglove's schema plus one
 navcert extension, ``fix_type`` (MAVLink GPS_FIX_TYPE numbering).
 """

@@ -1,7 +1,7 @@
 """Byte layout of the fixed-layout ROS messages, for bulk decoding and bulk encoding.
 
-Messages of :data:`ingest.ros.decode.BULK_TYPES` are a header (stamp + ``frame_id``) and
-then numeric fields only (:data:`ingest.ros.decode.FIELDS`), so once the length of
+Messages of :data:`ingest.ros.fields.BULK_TYPES` are a header (stamp + ``frame_id``) and
+then numeric fields only (:data:`ingest.ros.fields.FIELDS`), so once the length of
 ``frame_id`` is known every field sits at a fixed offset:
 
 * ROS 2 CDR (little-endian): 4-byte encapsulation ``00 01 00 00``; ``int32 sec``,
