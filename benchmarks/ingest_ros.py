@@ -33,7 +33,7 @@ IMU_HZ, INS_HZ, GNSS_HZ = 100, 2, 1
 
 def synth(n_messages: int) -> object:
     """A FlightLog with about ``n_messages`` ROS messages once written."""
-    from ingest.flightlog import AltitudeDatum, ClockKind, FlightLog, Role, Stream
+    from ingest import AltitudeDatum, ClockKind, FlightLog, Role, Stream
     from ingest.ros.convert import euler_to_quat_nb
 
     per_s = IMU_HZ + 3 * INS_HZ + 2 * GNSS_HZ
@@ -103,7 +103,7 @@ def _child(mode: str, path: str, arg: str) -> None:
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
-    from ingest.registry import read_log
+    from ingest import read_log
     from ingest.ros.write import bag2 as ros2
 
     rss0 = _peak_rss_mib()

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from ingest.flightlog import FlightLog
+from ingest import FlightLog
 
 #: seconds of simulated flight in each seed
 SEED_DURATION_S = 20.0

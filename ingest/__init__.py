@@ -25,6 +25,22 @@ Signs
 
 Public face: :func:`read_log`, :func:`load_flight`, :func:`detect_format`,
 :func:`write_log`, the record types and the error hierarchy.
+
+Layout
+------
+One subpackage per format family, each reader apart from its writer:
+
+* :mod:`ingest.ardupilot` — DataFlash ``.bin``; :mod:`ingest.mavlink` — MAVLink ``.tlog``;
+  :mod:`ingest.ros` — ROS 1 bags, ROS 2 bags and MCAP, over one container pipeline;
+  :mod:`ingest.px4` — ULog (read only); :mod:`ingest.text` — NMEA 0183 and RTKLIB ``.pos``.
+* In each, the reader module of a format (``FORMAT``, ``sniff``, ``read``) and the helpers
+  it shares with the writer; the writer (``write``) in the family's ``write`` subpackage,
+  which no reader imports.
+* Shared by every family: :mod:`ingest.flightlog` (the record types), :mod:`ingest.roles`
+  (:class:`RoleOverrides`), :mod:`ingest.errors`, :mod:`ingest.cleanup` (stream
+  validation), :mod:`ingest.provenance`, :mod:`ingest.decompress`, :mod:`ingest.units`.
+* :mod:`ingest.registry` names every reader and writer module and imports one on first use;
+  the readers never import it back.
 """
 
 from typing import TYPE_CHECKING
@@ -53,7 +69,13 @@ if TYPE_CHECKING:  # (the errors are imported eagerly above)
         SourceInfo,
         Stream,
     )
-    from ingest.registry import FORMATS, detect_format, load_flight, read_log, write_log
+    from ingest.registry import (
+        FORMATS,
+        detect_format,
+        load_flight,
+        read_log,
+        write_log,
+    )
     from ingest.roles import RoleOverrides
 
 #: public name -> the module that defines it (imported on first use: ingest.lazy)

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ingest import provenance
-from ingest.flightlog import (
+from ingest import (
     AltitudeDatum,
     ClockKind,
     ClockLink,
@@ -23,6 +22,7 @@ from ingest.flightlog import (
     Role,
     SourceInfo,
     Stream,
+    provenance,
 )
 from navbase import earth, rotation
 from navbase.units import ARCSEC_TO_RAD, DEG_TO_RAD, MPS2_TO_UG, NS_PER_S, RAD_PER_S_TO_DEG_PER_H

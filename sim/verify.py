@@ -14,7 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from ingest.flightlog import FlightLog, Role
+from ingest import FlightLog, Role
 
 QUAT = ("q_nb_w", "q_nb_x", "q_nb_y", "q_nb_z")
 

@@ -45,8 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from ingest.flightlog import ClockKind, ClockLink, FlightLog, Stream
-from ingest.registry import write_log
+from ingest import ClockKind, ClockLink, FlightLog, Stream, write_log
 from navbase.units import NS_PER_S
 from sim.clock import UTC_TO_GPS_NS, ClockTruth
 from sim.errors import SimError

@@ -16,6 +16,7 @@ from ingest import (
     IngestError,
     NavcertError,
     Role,
+    RoleOverrides,
     Stream,
     UnsupportedFormatError,
     WarningKind,
@@ -34,7 +35,6 @@ from ingest.ardupilot.write.records import (
     encode,
     encode_fmt,
 )
-from ingest.roles import RoleOverrides
 
 
 def _imu(t_ns: np.ndarray) -> pd.DataFrame:

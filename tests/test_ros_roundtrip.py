@@ -36,7 +36,7 @@ TOL = {
     "sigma_vel_mps": 1e-12,
 }
 QUAT_TOL = 1e-15 * 4
-#: NavSatStatus cannot carry every MAVLink fix type (see ingest.ros.assemble)
+#: NavSatStatus cannot carry every MAVLink fix type (see ingest.ros.columns)
 FIX_READ_BACK = {0: 1, 1: 1, 2: 3, 3: 3, 4: 4, 5: 5, 6: 5}
 
 
@@ -99,7 +99,7 @@ def test_round_trip_with_a_stream_absent(missing: str, log: FlightLog, tmp_path:
 
 
 def test_navsatfix_alone_quantises_fix_type(log: FlightLog, tmp_path: Path) -> None:
-    """Without /gnss/status, NavSatStatus carries only 4 fix classes (ingest.ros.assemble)."""
+    """Without /gnss/status, NavSatStatus carries only 4 fix classes (ingest.ros.columns)."""
     ros2.write(log, tmp_path / "bag")
     back = read_log(tmp_path / "bag", RoleOverrides(gnss=("/gnss/fix", "/gnss/velocity")))
     assert back.gnss is not None and log.gnss is not None
