@@ -158,7 +158,7 @@ def process_flight(
     label = f"{ins_path} + {gnss_path}" if two_files else str(ins_path)
 
     with _stage("ingest", timings, progress, label):
-        from ingest.registry import RoleOverrides, load_flight
+        from ingest import RoleOverrides, load_flight
 
         roles = cfg.roles
         if two_files:
