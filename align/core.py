@@ -51,8 +51,7 @@ from align.streams import (
     velocity_from_position,
 )
 from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
-from ingest import ClockKind, FlightLog, WarningKind
-from ingest.flightlog import T_GPS_NS
+from ingest import T_GPS_NS, ClockKind, FlightLog, WarningKind
 from navbase import rotation
 from navbase.units import NS_PER_S
 

@@ -20,8 +20,7 @@ import numpy as np
 
 from align.pair import AlignWarning, AlignWarningKind, Gap
 from align.streams import quantisation_variance
-from ingest import Stream
-from ingest.flightlog import FIX_3D, FIX_DGPS, FIX_RTK_FIXED, FIX_RTK_FLOAT
+from ingest import FIX_3D, FIX_DGPS, FIX_RTK_FIXED, FIX_RTK_FLOAT, Stream
 from navbase.units import DEG_TO_RAD, NS_PER_S
 
 #: 1σ (horizontal m, vertical m, velocity per axis m/s) assumed by fix type when none is stated

@@ -18,8 +18,7 @@ from align.geodesy import (
     prime_vertical_radius_m,
 )
 from align.pair import AlignWarning, AlignWarningKind
-from ingest import Stream
-from ingest.flightlog import RES_COURSE_DEG, RES_GROUND_SPEED_MPS, T_GPS_NS
+from ingest import RES_COURSE_DEG, RES_GROUND_SPEED_MPS, T_GPS_NS, Stream
 from navbase.units import DEG_TO_RAD
 
 VEL_COLS = ("vel_n_mps", "vel_e_mps", "vel_d_mps")

@@ -31,14 +31,13 @@ import pandas as pd  # noqa: E402
 import pymap3d  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from align import AlignOptions, align  # noqa: E402
+from align import AlignOptions, align, gps_ns_from_utc_fields, utc_ns_from_gps_ns  # noqa: E402  # noqa: E402
 from align.geodesy import (  # noqa: E402
     C_en_from_latlon,
     ecef_from_llh,
     ecef_from_ned_vec,
     llh_from_ecef,
 )
-from align.timesys import gps_ns_from_utc_fields, utc_ns_from_gps_ns  # noqa: E402
 from ingest import ClockKind, FlightLog, Role, SourceInfo, Stream  # noqa: E402
 from navbase.units import DEG_TO_RAD, G0_MPS2  # noqa: E402
 

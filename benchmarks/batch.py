@@ -19,7 +19,7 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
 
-from navcert.batch.runner import BatchOptions, run_batch  # noqa: E402
+from navcert import BatchOptions, run_batch  # noqa: E402
 from sim import SimConfig, simulate, write_flight  # noqa: E402
 
 FORMATS = ["dataflash", "tlog", "mcap", "ros1"]

@@ -21,7 +21,7 @@ import numpy as np
 import scipy.linalg
 
 from align import align
-from estimate.channel import estimate_channel
+from estimate import FREE_INERTIAL, SmootherOptions, estimate_channel
 from estimate.channel_model import (
     COMPONENT_STATE,
     IDX,
@@ -30,8 +30,6 @@ from estimate.channel_model import (
     discretise,
     fit_constants,
 )
-from estimate.loop import FREE_INERTIAL
-from estimate.options import SmootherOptions
 from navbase.earth import gravity_linear_free_air_mps2, radii_plus_height_m
 from navbase.units import DEG_PER_H_TO_RAD_PER_S, DEG_TO_RAD
 from sim import SimConfig, simulate

@@ -30,11 +30,15 @@ sys.path.insert(0, str(_HERE.parent))
 import numpy as np  # noqa: E402
 from filterpy.kalman import KalmanFilter  # noqa: E402
 
-from align.pair import AlignedPair  # noqa: E402
-from estimate import SmootherOptions, estimate_3d  # noqa: E402
+from align import AlignedPair  # noqa: E402
+from estimate import (  # noqa: E402
+    KalmanSetup,
+    SmootherOptions,
+    estimate_3d,
+    filter_smooth,
+    linear_pair,
+)
 from estimate.ins3d import build_setup, prepare_inputs  # noqa: E402
-from estimate.ins3d_synth import linear_pair  # noqa: E402
-from estimate.kalman import KalmanSetup, filter_smooth  # noqa: E402
 
 
 def _pair(hours: float, rate_hz: float, use_sim: bool) -> AlignedPair:

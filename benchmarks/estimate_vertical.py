@@ -35,10 +35,9 @@ sys.path.insert(0, str(_HERE.parent))
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from align import AlignOptions, align  # noqa: E402
-from align.pair import AlignedPair  # noqa: E402
+from align import AlignedPair, AlignOptions, align  # noqa: E402
 from estimate import Estimate, SmootherOptions, estimate_3d  # noqa: E402
-from ingest.registry import load_flight  # noqa: E402
+from ingest import load_flight  # noqa: E402
 from navbase.units import DEG_PER_H_TO_RAD_PER_S, RAD_TO_ARCSEC, UG_TO_MPS2  # noqa: E402
 from sim import SimConfig, simulate, write_flight  # noqa: E402
 

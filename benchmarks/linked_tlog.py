@@ -29,14 +29,18 @@ import numpy as np
 import pandas as pd
 
 from align import AlignmentError, AlignOptions, align
-from estimate.ins3d_model import earth_rates
 from ingest import read_log
+from navbase.earth import earth_rate_ned_radps, transport_rate_ned_radps
 from navbase.units import DEG_TO_RAD, NS_PER_S, RAD_PER_S_TO_DEG_PER_H
-from navcert.batch.catalog import query
-from navcert.batch.runner import BatchOptions, run_batch
-from navcert.pipeline import ProcessOptions, process_flight
-from sim import SimConfig, simulate, write_flight
-from sim.damage import boot_clock_jump, corrupt_bursts, truncate
+from navcert import BatchOptions, ProcessOptions, process_flight, query, run_batch
+from sim import (
+    SimConfig,
+    boot_clock_jump,
+    corrupt_bursts,
+    simulate,
+    truncate,
+    write_flight,
+)
 
 MAX_SIGMA_DEG_PER_H = 0.035
 NAMES = (
@@ -54,8 +58,8 @@ def truth(d: Path, t_gps_s: np.ndarray) -> dict[str, float]:
     rows = np.isin(err["t_gps_ns"].to_numpy(), np.round(t_gps_s * NS_PER_S).astype(np.int64))
     e, tr = err[rows], traj[rows]
     vel = tr[["vel_n_mps", "vel_e_mps", "vel_d_mps"]].to_numpy()
-    w_ie, w_en = earth_rates(tr["lat_deg"].to_numpy() * DEG_TO_RAD, tr["alt_m"].to_numpy(), vel)
-    w = w_ie + w_en
+    lat = tr["lat_deg"].to_numpy() * DEG_TO_RAD
+    w = earth_rate_ned_radps(lat) + transport_rate_ned_radps(lat, tr["alt_m"].to_numpy(), vel)
     psi, dn, de = (
         e[c].to_numpy() for c in ("tilt_d_rad", "gyro_drift_n_radps", "gyro_drift_e_radps")
     )

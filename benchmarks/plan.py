@@ -19,13 +19,9 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]  # benchmarks/estimate.py
 sys.path.insert(0, str(_HERE.parent))
 
-from estimate.ins3d import estimate_3d  # noqa: E402
-from estimate.ins3d_synth import linear_pair  # noqa: E402
-from estimate.options import SmootherOptions  # noqa: E402
-from plan.format import parse_plan  # noqa: E402
-from plan.predict import predict  # noqa: E402
-from plan.trajectory import nominal_pair  # noqa: E402
-from report.criteria import load_criteria  # noqa: E402
+from estimate import SmootherOptions, estimate_3d, linear_pair  # noqa: E402
+from plan import nominal_pair, parse_plan, predict  # noqa: E402
+from report import load_criteria  # noqa: E402
 
 
 def main() -> None:

@@ -36,12 +36,15 @@ SAMPLE = REPO / "sample_logs" / "an148_20min" / "flight.bin"
 def _json_only(ins: str, out: str) -> dict[str, Any]:
     """Baseline: ingest → align → estimate → report.json only."""
     from align import AlignOptions, align
-    from estimate.smoother import run
+    from estimate import run
     from ingest import load_flight
-    from report.atomic import atomic_write_dir
-    from report.build import build_report, inputs_from_sources
-    from report.criteria import load_criteria
-    from report.jsonout import report_json_bytes
+    from report import (
+        atomic_write_dir,
+        build_report,
+        inputs_from_sources,
+        load_criteria,
+        report_json_bytes,
+    )
 
     t: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -61,7 +64,7 @@ def _json_only(ins: str, out: str) -> dict[str, Any]:
 
 
 def _full(ins: str, out: str, pdf: bool = True) -> dict[str, float]:
-    from navcert.pipeline import ProcessOptions, process_flight
+    from navcert import ProcessOptions, process_flight
 
     return dict(process_flight(ins, None, out, options=ProcessOptions(pdf=pdf)).timings_s)
 

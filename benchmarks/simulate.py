@@ -20,8 +20,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from sim import FLIGHT_FORMATS as FORMATS
 from sim import SimConfig, n_imu_steps, simulate, write_flight
-from sim.write import FLIGHT_FORMATS as FORMATS
 
 
 def bare_loop_s(n: int) -> float:

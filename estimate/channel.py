@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from align.pair import AlignedPair
+from align import AlignedPair
 from estimate.channel_model import (
     BIAS,
     COMPONENT_STATE,
@@ -45,6 +45,7 @@ from estimate.evidence import (
 from estimate.fit import fit_warnings, judge_fit
 from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth, smoothed_mean
 from estimate.loop import FREE_INERTIAL, Gains
+from estimate.names import Model, Source
 from estimate.options import SmootherOptions
 from estimate.result import (
     Confound,
@@ -67,10 +68,10 @@ DEFAULT_VEL_SIGMA0_MPS = 0.1
 
 #: Estimate source name -> (state, description)
 _MEAN_SOURCES = {
-    "gyro_drift_n": ("gyro_drift_n_radps", "rad/s"),
-    "gyro_drift_e": ("gyro_drift_e_radps", "rad/s"),
-    "accel_bias_n": ("accel_bias_n_mps2", "m/s2"),
-    "accel_bias_e": ("accel_bias_e_mps2", "m/s2"),
+    Source.GYRO_DRIFT_N: ("gyro_drift_n_radps", "rad/s"),
+    Source.GYRO_DRIFT_E: ("gyro_drift_e_radps", "rad/s"),
+    Source.ACCEL_BIAS_N: ("accel_bias_n_mps2", "m/s2"),
+    Source.ACCEL_BIAS_E: ("accel_bias_e_mps2", "m/s2"),
 }
 #: pairs whose correlation is reported: the tilt/accelerometer-bias pair of each channel
 #: (δV' = ±g φ + b: inseparable on a straight leg) and each tilt with its drift
@@ -236,7 +237,7 @@ def _pack(
             f"single-channel model ({loop}); biased by the neglected Earth rate and coupling"
         )
         sources[name] = SourceEstimate(name, float(y[q]), s, unit, s / prior, desc)
-    for name, state in (("tilt_n_final", "tilt_n_rad"), ("tilt_e_final", "tilt_e_rad")):
+    for name, state in ((Source.TILT_N_FINAL, "tilt_n_rad"), (Source.TILT_E_FINAL, "tilt_e_rad")):
         j = IDX[state]
         s = float(sig_s[-1, j])
         desc = f"φ_{name[5]} at the last epoch (single-channel model)"
@@ -316,7 +317,7 @@ def _pack(
             ))  # fmt: skip
 
     return Estimate(
-        model="channel",
+        model=Model.CHANNEL,
         t_gps_ns=pair.t_gps_ns.copy(),
         states=states,
         sources=sources,

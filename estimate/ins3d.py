@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from align.pair import AlignedPair
+from align import AlignedPair
 from estimate.errors import EstimationError
 from estimate.ins3d_clock import (
     ClockStates,

@@ -40,12 +40,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from align.pair import AlignedPair
+from align import AlignedPair
+from estimate.names import Derived, Source
 from estimate.options import SmootherOptions
 from estimate.result import EstimateWarning, EstimateWarningKind, SourceEstimate
 
 CLOCK_STATE_NAMES: tuple[str, str] = ("clock_offset_residual_s", "clock_drift_residual_s_per_s")
-CLOCK_SOURCE_NAMES: tuple[str, str] = ("clock_offset_residual", "clock_drift_residual")
+CLOCK_SOURCE_NAMES: tuple[Source, Source] = (
+    Source.CLOCK_OFFSET_RESIDUAL,
+    Source.CLOCK_DRIFT_RESIDUAL,
+)
+CLOCK_REFINED_NAMES: tuple[Derived, Derived] = (
+    Derived.CLOCK_OFFSET_REFINED,
+    Derived.CLOCK_DRIFT_REFINED,
+)
 CLOCK_UNITS: tuple[str, str] = ("s", "s/s")
 #: a residual beyond this many prior σ means align's stated clock accuracy was optimistic
 CLOCK_RESIDUAL_WARN_SIGMA = 3.0
@@ -182,7 +190,7 @@ def clock_sources(
             f"residual clock {what} to add to align's estimate (prior σ {s0:.3g} {unit}: "
             "align's stated accuracy, or the floor when that is smaller)",
         )
-        ref_name = "clock_offset_refined" if j == 0 else "clock_drift_refined"
+        ref_name = CLOCK_REFINED_NAMES[j]
         base = cs.estimate[j]
         derived[ref_name] = SourceEstimate(
             ref_name,

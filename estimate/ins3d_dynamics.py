@@ -26,6 +26,7 @@ from estimate.ins3d_model import (
     system_matrix,
     vertical_noise_density,
 )
+from estimate.names import VerticalMode
 from estimate.options import SmootherOptions
 
 if TYPE_CHECKING:
@@ -89,9 +90,9 @@ def fixed_channel(options: SmootherOptions, inp: Inputs3d) -> VerticalChannel:
     given, else the third-order loop of ``baro_time_constant_s`` (the a-priori model of
     ``vertical="identify"``); ``"free"``: free inertial; ``"baro"``: decoupled."""
     kind = options.vertical
-    if kind == "free":
+    if kind == VerticalMode.FREE:
         return VerticalChannel()
-    if kind == "baro":
+    if kind == VerticalMode.BARO:
         return VerticalChannel(
             decoupled=True,
             decoupled_accel_noise_mps2_per_sqrt_hz=options.vertical_decoupled_accel_noise_mps2_per_sqrt_hz,
@@ -101,7 +102,7 @@ def fixed_channel(options: SmootherOptions, inp: Inputs3d) -> VerticalChannel:
         ch = VerticalChannel(k1, k2, k3, integrator=k3 != 0.0)
     else:
         ch = VerticalChannel.third_order(options.baro_time_constant_s)
-    if kind == "gnss_height":
+    if kind == VerticalMode.GNSS_HEIGHT:
         ch = dataclasses.replace(ch, aid_psd_m2_s=aid_psd_m2_s(inp))
     return ch
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from estimate.names import Derived, Source
 from navbase.earth import (
     curvilinear_offset_ned_m,
     earth_rate_ned_radps,
@@ -82,6 +83,22 @@ BG = slice(9, 12)
 BA = slice(12, 15)
 BARO = 15  # integrator of the INS's baro-inertial vertical loop (INS internal, true value 0)
 HEADING = 8  # index of φ_D
+#: the flight-mean quantities of a run, in row order: body biases, their navigation-frame
+#: horizontal components (C_nb · body) and the drift-minus-heading-rate combinations
+FLIGHT_MEANS: tuple[Source | Derived, ...] = (
+    Source.GYRO_BIAS_X,
+    Source.GYRO_BIAS_Y,
+    Source.GYRO_BIAS_Z,
+    Source.ACCEL_BIAS_X,
+    Source.ACCEL_BIAS_Y,
+    Source.ACCEL_BIAS_Z,
+    Source.GYRO_DRIFT_N,
+    Source.GYRO_DRIFT_E,
+    Source.ACCEL_BIAS_N,
+    Source.ACCEL_BIAS_E,
+    Derived.GYRO_DRIFT_N_MINUS_HEADING_RATE,
+    Derived.GYRO_DRIFT_E_MINUS_HEADING_RATE,
+)
 
 #: longest interval the third-order series is applied to directly; longer ones are halved and
 #: the halves composed (Φ = Φ_h Φ_h, Q = Φ_h Q_h Φ_hᵀ + Q_h)

@@ -31,11 +31,13 @@ from estimate.ins3d_model import (
     BA,
     BG,
     COMPONENTS,
+    FLIGHT_MEANS,
     HEADING,
     N_STATES,
     earth_rates,
 )
 from estimate.kalman import KalmanRun, KalmanSetup, smoothed_mean
+from estimate.names import Derived, Model, Source
 from estimate.options import SmootherOptions
 from estimate.result import (
     Confound,
@@ -102,21 +104,18 @@ def _states_frame(inp: Inputs3d, run: KalmanRun) -> pd.DataFrame:
     return pd.DataFrame(data)
 
 
-def _mean_rows(inp: Inputs3d) -> tuple[list[str], np.ndarray]:
-    """Names and A (n, q, k) of the flight-mean quantities (body, nav, determined)."""
+def _mean_rows(inp: Inputs3d) -> np.ndarray:
+    """A (n, q, k) of the flight-mean quantities :data:`~estimate.ins3d_model.FLIGHT_MEANS`
+    (body, nav, determined)."""
     n = inp.t_s.size
-    names: list[str] = []
-    A = np.zeros((n, 12, inp.n_states))
-    for a, ax in enumerate("xyz"):
+    A = np.zeros((n, len(FLIGHT_MEANS), inp.n_states))
+    for a in range(3):
         A[:, a, BG.start + a] = 1.0
         A[:, 3 + a, BA.start + a] = 1.0
-        names.append(f"gyro_bias_{ax}")
-    names += [f"accel_bias_{ax}" for ax in "xyz"]
     A[:, 6, BG] = inp.C_nb[:, 0]
     A[:, 7, BG] = inp.C_nb[:, 1]
     A[:, 8, BA] = inp.C_nb[:, 0]
     A[:, 9, BA] = inp.C_nb[:, 1]
-    names += ["gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e"]
     w_ie, w_en = earth_rates(inp.lat_rad, inp.h_m, inp.vel_ned_mps)
     w_in = w_ie + w_en
     # φ̇_N ∋ −(b_N + ω_E ψ), φ̇_E ∋ −(b_E − ω_N ψ): the combinations the data determine
@@ -124,8 +123,7 @@ def _mean_rows(inp: Inputs3d) -> tuple[list[str], np.ndarray]:
     A[:, 10, HEADING] = w_in[:, 1]
     A[:, 11, BG] = inp.C_nb[:, 1]
     A[:, 11, HEADING] = -w_in[:, 0]
-    names += ["gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate"]
-    return names, A
+    return A
 
 
 def heading_rate_coefficients(inp: Inputs3d) -> np.ndarray:
@@ -146,8 +144,7 @@ def pack_estimate(
     ``vertical``: the vertical-channel model used (``estimate.vertical``)."""
     T = float(inp.t_s[-1])
     warnings = list(inp.warnings)
-    names, A = _mean_rows(inp)
-    y, cov = smoothed_mean(run, setup.Phi, A)
+    y, cov = smoothed_mean(run, setup.Phi, _mean_rows(inp))
     sig = np.sqrt(np.diag(cov))
     bg0 = math.sqrt(
         options.gyro_bias_sigma0_radps**2 + options.gyro_bias_rw_radps_per_sqrt_s**2 * T / 3
@@ -161,10 +158,11 @@ def pack_estimate(
     prior += [math.hypot(bg0, w_h[1] * options.heading_sigma0_rad)]
     sources: dict[str, SourceEstimate] = {}
     derived: dict[str, SourceEstimate] = {}
-    for q, name in enumerate(names):
+    name: str
+    for q, name in enumerate(FLIGHT_MEANS):
         unit = "rad/s" if name.startswith("gyro") else "m/s2"
         obs = float(sig[q] / prior[q])
-        if name.endswith("heading_rate"):
+        if isinstance(name, Derived):
             axis = name[11]
             desc = (
                 f"flight mean of the {axis.upper()}-axis gyro drift minus the rate a heading "
@@ -178,9 +176,9 @@ def pack_estimate(
             sources[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
     x_end, P_end = run.x_smooth[-1], run.P_smooth[-1]
     for name, j, s0 in (
-        ("tilt_n_final", ATT.start, options.tilt_sigma0_rad),
-        ("tilt_e_final", ATT.start + 1, options.tilt_sigma0_rad),
-        ("heading_error_final", HEADING, options.heading_sigma0_rad),
+        (Source.TILT_N_FINAL, ATT.start, options.tilt_sigma0_rad),
+        (Source.TILT_E_FINAL, ATT.start + 1, options.tilt_sigma0_rad),
+        (Source.HEADING_ERROR_FINAL, HEADING, options.heading_sigma0_rad),
     ):
         s = math.sqrt(P_end[j, j])
         desc = f"attitude error φ at the last epoch ({name.split('_')[0]} axis)"
@@ -242,7 +240,7 @@ def pack_estimate(
         inp.z, setup.H, run.x_smooth, {"pos_m": (0, 1, 2), "vel_mps": (3, 4, 5)}
     )
     return Estimate(
-        model="3d",
+        model=Model.THREE_D,
         t_gps_ns=inp.t_gps_ns,
         states=_states_frame(inp, run),
         sources=sources,

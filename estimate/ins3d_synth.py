@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
-from align.pair import AlignedPair, ClockRelation
+from align import AlignedPair, ClockRelation
 from estimate.ins3d import build_setup, prepare_inputs
 from estimate.ins3d_clock import CLOCK_STATE_NAMES, PPM
 from estimate.ins3d_model import (

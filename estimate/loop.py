@@ -21,25 +21,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimate.errors import ModelError
+from estimate.names import ModelSource
 from navbase.units import PAPER_G_MPS2, PAPER_R_M, PAPER_V_MPS
 
 #: error sources of the model, in the column order of ``G``
-SOURCES: tuple[str, ...] = (
-    "gyro_drift",
-    "accel_bias",
-    "radius_error",
-    "gravity_error",
-    "gnss_vel_error",
-    "gnss_pos_error",
-)
+SOURCES: tuple[ModelSource, ...] = tuple(ModelSource)
 #: SI unit of each source (a unit step of the source is 1 of this unit)
 SOURCE_UNITS: dict[str, str] = {
-    "gyro_drift": "rad/s",
-    "accel_bias": "m/s2",
-    "radius_error": "m",
-    "gravity_error": "m/s2",
-    "gnss_vel_error": "m/s",
-    "gnss_pos_error": "m",
+    ModelSource.GYRO_DRIFT: "rad/s",
+    ModelSource.ACCEL_BIAS: "m/s2",
+    ModelSource.RADIUS_ERROR: "m",
+    ModelSource.GRAVITY_ERROR: "m/s2",
+    ModelSource.GNSS_VEL_ERROR: "m/s",
+    ModelSource.GNSS_POS_ERROR: "m",
 }
 #: model outputs (state order) and their SI units
 OUTPUTS: tuple[str, ...] = ("vel", "tilt", "pos")

@@ -24,14 +24,19 @@ import math
 from dataclasses import dataclass
 
 from estimate.ins3d_report import CONFOUND_RHO, WEAK_OBSERVABILITY
+from estimate.names import Source
 from estimate.result import Estimate
 
 #: |ρ| at or above which a partner is listed as a main confound of an estimate
 MAIN_RHO = 0.5
 #: the body-axis accelerometer biases that are the horizontal ones in level flight
-BODY_HORIZONTAL_ACCEL = ("accel_bias_x", "accel_bias_y")
+BODY_HORIZONTAL_ACCEL = (Source.ACCEL_BIAS_X, Source.ACCEL_BIAS_Y)
 #: correlation-quantity name → the source (report.json estimate) name
-SOURCE_OF = {"tilt_n": "tilt_n_final", "tilt_e": "tilt_e_final", "heading": "heading_error_final"}
+SOURCE_OF = {
+    "tilt_n": Source.TILT_N_FINAL,
+    "tilt_e": Source.TILT_E_FINAL,
+    "heading": Source.HEADING_ERROR_FINAL,
+}
 _TILT_BIAS = (
     "180° turns or a racetrack: heading reversals rotate the body-fixed accelerometer bias "
     "against the navigation frame while the tilt stays",
@@ -44,10 +49,10 @@ _DRIFT_HEADING = (
 )
 #: the unordered pair of sources → (what separates them, plan's alternatives that do)
 REMEDY: dict[frozenset[str], tuple[str, tuple[str, ...]]] = {
-    frozenset({"tilt_n_final", "accel_bias_e"}): _TILT_BIAS,
-    frozenset({"tilt_e_final", "accel_bias_n"}): _TILT_BIAS,
-    frozenset({"gyro_drift_e", "heading_error_final"}): _DRIFT_HEADING,
-    frozenset({"gyro_drift_n", "heading_error_final"}): _DRIFT_HEADING,
+    frozenset({Source.TILT_N_FINAL, Source.ACCEL_BIAS_E}): _TILT_BIAS,
+    frozenset({Source.TILT_E_FINAL, Source.ACCEL_BIAS_N}): _TILT_BIAS,
+    frozenset({Source.GYRO_DRIFT_E, Source.HEADING_ERROR_FINAL}): _DRIFT_HEADING,
+    frozenset({Source.GYRO_DRIFT_N, Source.HEADING_ERROR_FINAL}): _DRIFT_HEADING,
 }
 
 

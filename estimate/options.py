@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from estimate.names import VerticalMode
 from navbase.units import (
     ARCSEC_TO_RAD,
     DEG_PER_H_TO_RAD_PER_S,
@@ -84,7 +85,7 @@ class SmootherOptions:
     #: ``baro_time_constant_s``), ``"free"`` (free inertial; short flights), ``"gnss_height"``
     #: (a loop closed on a GNSS height: ``vertical_gains``, else identified), ``"baro"`` (a pure
     #: barometric height: the vertical errors are decoupled from the inertial ones)
-    vertical: str = "identify"
+    vertical: VerticalMode = VerticalMode.IDENTIFY
     #: (k1 [1/s], k2 [1/s²], k3 [1/s³]) of the loop δṙ_D −= k1 δr_D, δv̇_D += −k2 δr_D + a,
     #: ȧ = −k3 δr_D, as the INS manufacturer states them (k3 = 0: second order, no integrator)
     vertical_gains: tuple[float, float, float] | None = None

@@ -26,6 +26,7 @@ from estimate.loop import (
     source_index,
     system_matrices,
 )
+from estimate.names import ModelSource
 from estimate.sensitivity import steady_state
 
 #: the nominal tilt [rad] that the printed ∂α/∂Δg = 1.4e-5 implies (the paper does not state it)
@@ -112,68 +113,69 @@ def paper_printed_sensitivities(params: LoopParams = DEFAULT_PARAMS) -> list[Pap
     # the paper's (2) solved without rounding (−1.57033e-7 1/m)
     k2_unrounded = paper_design_gains(PAPER_OMEGA0_FRACTION * schuler_rate(params), params).K2_per_m
     artefact = -(k2_unrounded + 1.0 / R) / (k2_unrounded - 1.0 / R)
+    M = ModelSource  # the sources, short: the table below is wide
     velocity_note = (
         "the steady-state VELOCITY sensitivity ∂δV/∂{s} = {v:.4g} (K3 cancelled), sign dropped"
     )
     return [
         PaperValue(
-            "pos", "radius_error", "∂ΔS/∂ΔR", 1.5e-5, V / R**2 / D,
+            "pos", M.RADIUS_ERROR, "∂ΔS/∂ΔR", 1.5e-5, V / R**2 / D,
             "V R⁻² K3 / (K3 (K2 − R⁻¹))",
-            velocity_note.format(s="ΔR", v=pg_vel("radius_error")) + " [(m/s)/m]",
-            ok("pos", "radius_error"), nan, "m/m",
+            velocity_note.format(s="ΔR", v=pg_vel(M.RADIUS_ERROR)) + " [(m/s)/m]",
+            ok("pos", M.RADIUS_ERROR), nan, "m/m",
         ),
         PaperValue(
-            "pos", "gnss_pos_error", "∂ΔS/∂ΔSc", 3.07e-10, (K2 * K3 + 1.0 / R) * K3 / D,
+            "pos", M.GNSS_POS_ERROR, "∂ΔS/∂ΔSc", 3.07e-10, (K2 * K3 + 1.0 / R) * K3 / D,
             "(K2K3 + R⁻¹) K3 / (K3 (K2 − R⁻¹)), evaluated without the K3 of the denominator",
             "an algebra slip: δS_ss = ΔSc + …, so the sensitivity is exactly 1",
-            ok("pos", "gnss_pos_error"), nan, "m/m",
+            ok("pos", M.GNSS_POS_ERROR), nan, "m/m",
         ),
         PaperValue(
-            "pos", "gyro_drift", "∂ΔS/∂ω_dr", 3.16e6, -1.0 / D,
+            "pos", M.GYRO_DRIFT, "∂ΔS/∂ω_dr", 3.16e6, -1.0 / D,
             "−K3 / (K3 (K2 − R⁻¹))",
-            velocity_note.format(s="ω_dr", v=pg_vel("gyro_drift")) + " [(m/s)/(rad/s)]",
-            ok("pos", "gyro_drift"), nan, "m/(rad/s)",
+            velocity_note.format(s="ω_dr", v=pg_vel(M.GYRO_DRIFT)) + " [(m/s)/(rad/s)]",
+            ok("pos", M.GYRO_DRIFT), nan, "m/(rad/s)",
         ),
         PaperValue(
-            "pos", "gnss_vel_error", "∂ΔS/∂ΔVc", 0.5, -K2 / D,
+            "pos", M.GNSS_VEL_ERROR, "∂ΔS/∂ΔVc", 0.5, -K2 / D,
             "−K2K3 / (K3 (K2 − R⁻¹))",
-            velocity_note.format(s="ΔVc", v=pg_vel("gnss_vel_error")) + " [(m/s)/(m/s)]",
-            ok("pos", "gnss_vel_error"), nan, "m/(m/s)",
+            velocity_note.format(s="ΔVc", v=pg_vel(M.GNSS_VEL_ERROR)) + " [(m/s)/(m/s)]",
+            ok("pos", M.GNSS_VEL_ERROR), nan, "m/(m/s)",
         ),
         PaperValue(
-            "tilt", "gnss_vel_error", "∂Δα/∂ΔVc", 1.84e-5, K1 / R / D,
+            "tilt", M.GNSS_VEL_ERROR, "∂Δα/∂ΔVc", 1.84e-5, K1 / R / D,
             "K1 R⁻¹ / (K2 − R⁻¹)",
             f"g times the tilt sensitivity (factor 1/g missing; with it "
-            f"{pg_tilt('gnss_vel_error'):.4g}), sign dropped",
-            ok("tilt", "gnss_vel_error"), pg_tilt("gnss_vel_error"), "rad/(m/s)",
+            f"{pg_tilt(M.GNSS_VEL_ERROR):.4g}), sign dropped",
+            ok("tilt", M.GNSS_VEL_ERROR), pg_tilt(M.GNSS_VEL_ERROR), "rad/(m/s)",
         ),
         PaperValue(
-            "tilt", "gyro_drift", "∂Δα/∂ω_dr", 117.4, K1 / D,
+            "tilt", M.GYRO_DRIFT, "∂Δα/∂ω_dr", 117.4, K1 / D,
             "K1 / (K2 − R⁻¹)",
             f"g times the tilt sensitivity (factor 1/g missing; with it "
-            f"{pg_tilt('gyro_drift'):.4g} s), sign dropped",
-            ok("tilt", "gyro_drift"), pg_tilt("gyro_drift"), "rad/(rad/s)",
+            f"{pg_tilt(M.GYRO_DRIFT):.4g} s), sign dropped",
+            ok("tilt", M.GYRO_DRIFT), pg_tilt(M.GYRO_DRIFT), "rad/(rad/s)",
         ),
         PaperValue(
-            "tilt", "accel_bias", "∂Δα/∂Δa", 9.5e-3, -(K2 + 1.0 / R) / D,
+            "tilt", M.ACCEL_BIAS, "∂Δα/∂Δa", 9.5e-3, -(K2 + 1.0 / R) / D,
             "−(K2 + R⁻¹) / (K2 − R⁻¹)",
             f"a rounding artefact: K2 ≈ −1/R makes K2 + R⁻¹ a difference of rounded numbers "
             f"(with the unrounded K2 = {k2_unrounded:.6g} it is {artefact:.2g}); the true "
             f"sensitivity is 1/g = {1.0 / g:.4g} rad per m/s² for any stable gains",
-            ok("tilt", "accel_bias"), pg_tilt("accel_bias"), "rad/(m/s2)",
+            ok("tilt", M.ACCEL_BIAS), pg_tilt(M.ACCEL_BIAS), "rad/(m/s2)",
         ),
         PaperValue(
-            "tilt", "gravity_error", "∂Δα/∂Δg", 1.4e-5, (K2 + 1.0 / R) * a0 / D,
+            "tilt", M.GRAVITY_ERROR, "∂Δα/∂Δg", 1.4e-5, (K2 + 1.0 / R) * a0 / D,
             "(K2 + R⁻¹) α / (K2 − R⁻¹)",
             f"needs an unstated nominal tilt α ≈ {a0 * 1e3:.2f} mrad, carries the same "
             f"rounding artefact; the true value is −α0/g",
-            ok("tilt", "gravity_error"), pg_tilt("gravity_error"), "rad/(m/s2)",
+            ok("tilt", M.GRAVITY_ERROR), pg_tilt(M.GRAVITY_ERROR), "rad/(m/s2)",
         ),
         PaperValue(
-            "tilt", "radius_error", "∂Δα/∂ΔR", 5.78e-10, -K1 * V / R**2 / D,
+            "tilt", M.RADIUS_ERROR, "∂Δα/∂ΔR", 5.78e-10, -K1 * V / R**2 / D,
             "−K1 V R⁻² / (K2 − R⁻¹)",
             f"g times the tilt sensitivity with the wrong sign (with 1/g: "
-            f"{pg_tilt('radius_error'):.4g} rad/m)",
-            ok("tilt", "radius_error"), pg_tilt("radius_error"), "rad/m",
+            f"{pg_tilt(M.RADIUS_ERROR):.4g} rad/m)",
+            ok("tilt", M.RADIUS_ERROR), pg_tilt(M.RADIUS_ERROR), "rad/m",
         ),
     ]  # fmt: skip

@@ -1,16 +1,10 @@
 """The :class:`Estimate` a smoother returns: states over time, per-source estimates with σ,
 consistency and observability evidence.
 
-Canonical source names (SI values inside; ``unit`` says which):
-
-- 3-D and channel models: ``gyro_drift_n``, ``gyro_drift_e`` [rad/s] (nav-frame components,
-  C_nb times the body-frame ones, flight mean), ``accel_bias_n``, ``accel_bias_e`` [m/s²],
-  ``tilt_n_final``, ``tilt_e_final`` [rad] (φ at the last epoch, C_nb(INS) = (I − [φ×]) C_nb(true)).
-- 3-D model also: ``gyro_bias_x|y|z`` [rad/s], ``accel_bias_x|y|z`` [m/s²] (body FRD),
-  ``heading_error_final`` [rad]; when the INS → reference clock was estimated (two
-  recorders), ``clock_offset_residual`` ["s"] and ``clock_drift_residual`` ["s/s"], the
-  correction to align's clock relation, with ``derived["clock_offset_refined"]`` and
-  ``derived["clock_drift_refined"]`` (align's value plus the residual).
+The sources' names (the keys of ``Estimate.sources`` and ``Estimate.derived``) are
+:class:`estimate.names.Source` and :class:`estimate.names.Derived`, with their SI units; the
+model names :class:`~estimate.names.Model`, the vertical channels
+:class:`~estimate.names.VerticalKind` and the solution kinds :class:`SolutionKind`.
 """
 
 from __future__ import annotations
@@ -22,6 +16,8 @@ from enum import StrEnum
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from estimate.names import Model, SolutionKind, VerticalKind
 
 if TYPE_CHECKING:  # pandas only in annotations: not imported at start-up
     import pandas as pd
@@ -88,21 +84,6 @@ class Consistency:
     gate_sigma: float
 
 
-class SolutionKind(StrEnum):
-    """What kind of navigation solution the INS stream is (judged before any verdict).
-
-    - ``free``: free-inertial horizontal channels (the vertical may be baro- or GNSS-height-
-      aided): the error model applies and every criterion can be judged.
-    - ``corrected``: the paper's GNSS-corrected loop with known gains K1..K3.
-    - ``fused``: a solution that already fuses the reference it is judged against (ArduPilot /
-      PX4 EKF outputs, ROS fusion nodes): criteria that assume an unaided INS do not apply.
-    """
-
-    FREE = "free"
-    CORRECTED = "corrected"
-    FUSED = "fused"
-
-
 @dataclass(frozen=True, slots=True)
 class SolutionJudgement:
     """The solution kind and how it was decided.
@@ -162,7 +143,7 @@ class VerticalModel:
     identified gains (NaN when given). ``description``: one sentence for the report.
     """
 
-    kind: str
+    kind: VerticalKind
     k1_per_s: float = 0.0
     k2_per_s2: float = 0.0
     k3_per_s3: float = 0.0
@@ -197,7 +178,7 @@ class Estimate:
     the flight of |forward − smoothed| / smoothed σ. ``correlations``: "a~b" -> ρ at the end.
     """
 
-    model: str  # "channel" or "3d"
+    model: Model
     t_gps_ns: np.ndarray
     states: pd.DataFrame
     sources: Mapping[str, SourceEstimate]

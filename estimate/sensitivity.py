@@ -30,6 +30,7 @@ from estimate.loop import (
     source_index,
     system_matrices,
 )
+from estimate.names import ModelSource
 
 #: outputs the variance budget is kept for, with their state index
 BUDGET_OUTPUTS: dict[str, int] = {"pos": I_POS, "tilt": I_TILT}
@@ -268,6 +269,6 @@ def paper_conclusion(budget: Budget, at_t: float | None = None) -> ConclusionVer
         dominant_tilt=tops["tilt"][0],
         share_pos=tops["pos"][1],
         share_tilt=tops["tilt"][1],
-        holds_pos=tops["pos"][0] == "gyro_drift",
-        holds_tilt=tops["tilt"][0] == "gyro_drift",
+        holds_pos=tops["pos"][0] == ModelSource.GYRO_DRIFT,
+        holds_tilt=tops["tilt"][0] == ModelSource.GYRO_DRIFT,
     )

@@ -19,14 +19,15 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
-from align.pair import AlignedPair
+from align import AlignedPair
 from estimate.errors import EstimationError
 from estimate.ins3d import estimate_3d
+from estimate.names import Model, ModelChoice, choices
 from estimate.options import SmootherOptions
 from estimate.result import Estimate
 from estimate.solution import SolutionOptions, judge_solution
 
-MODELS = ("auto", "3d", "channel", "both")
+MODELS: tuple[str, ...] = choices(ModelChoice)
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,7 +36,7 @@ class EstimateSet:
     ``by_model`` ("3d", "channel"), and ``reason``: why the headline came from that model."""
 
     headline: Estimate
-    by_model: Mapping[str, Estimate]
+    by_model: Mapping[Model, Estimate]
     reason: str
 
 
@@ -56,7 +57,7 @@ def _channel() -> Callable[[AlignedPair, SmootherOptions], Estimate] | None:
 
 def run(
     pair: AlignedPair,
-    model: str = "auto",
+    model: str = ModelChoice.AUTO,
     options: SmootherOptions | None = None,
     solution: SolutionOptions | None = None,
 ) -> EstimateSet:
@@ -71,29 +72,34 @@ def run(
     """
     if model not in MODELS:
         raise EstimationError(f"unknown smoother model {model!r}; choose one of {MODELS}")
+    choice = ModelChoice(model)
     opts = options if options is not None else SmootherOptions()
     can_3d = has_3d_inputs(pair)
     channel = _channel()
-    if model in ("3d", "both") and not can_3d:
+    with_3d = choice in (ModelChoice.THREE_D, ModelChoice.BOTH)
+    with_channel = choice in (ModelChoice.CHANNEL, ModelChoice.BOTH)
+    if with_3d and not can_3d:
         raise EstimationError(
-            f"model {model!r} needs the INS attitude (C_nb) and the aligned pair has none"
+            f"model {choice.value!r} needs the INS attitude (C_nb) and the aligned pair has none"
         )
-    if model in ("channel", "both") and channel is None:
-        raise EstimationError(f"model {model!r} needs estimate.channel, which is not available")
+    if with_channel and channel is None:
+        raise EstimationError(
+            f"model {choice.value!r} needs estimate.channel, which is not available"
+        )
 
-    by_model: dict[str, Estimate] = {}
-    if model in ("3d", "both") or (model == "auto" and can_3d):
-        by_model["3d"] = estimate_3d(pair, opts)
+    by_model: dict[Model, Estimate] = {}
+    if with_3d or (choice == ModelChoice.AUTO and can_3d):
+        by_model[Model.THREE_D] = estimate_3d(pair, opts)
     notes: list[str] = []
-    if channel is not None and model in ("channel", "both", "auto"):
-        if model == "auto" and "3d" in by_model:
+    if channel is not None and choice != ModelChoice.THREE_D:
+        if choice == ModelChoice.AUTO and Model.THREE_D in by_model:
             try:
-                by_model["channel"] = channel(pair, opts)
+                by_model[Model.CHANNEL] = channel(pair, opts)
             except EstimationError as err:  # the headline stands; say why the comparison is absent
                 notes.append(f"the channel model could not run beside it: {err}")
         else:
-            by_model["channel"] = channel(pair, opts)
-    elif model == "auto" and channel is None:
+            by_model[Model.CHANNEL] = channel(pair, opts)
+    elif choice == ModelChoice.AUTO and channel is None:
         notes.append("the channel model (estimate.channel) is not available")
     if not by_model:
         raise EstimationError(
@@ -101,20 +107,20 @@ def run(
             "channel model is not available"
         )
 
-    if "3d" in by_model:
-        headline = by_model["3d"]
+    if Model.THREE_D in by_model:
+        headline = by_model[Model.THREE_D]
         reason = "headline from the 3d error-state model: the log has INS attitude" + (
             " and specific force"
             if pair.fsp_b_mps2 is not None
             else " (specific force derived from the INS velocity)"
         )
-        if "channel" in by_model:
+        if Model.CHANNEL in by_model:
             reason += "; the channel model (the paper's method) is shown beside it"
     else:
-        headline = by_model["channel"]
+        headline = by_model[Model.CHANNEL]
         reason = (
             "headline from the channel model: the model asked for"
-            if model == "channel"
+            if choice == ModelChoice.CHANNEL
             else "headline from the channel model: the log has no INS attitude for the 3d model"
         )
     if notes:

@@ -42,10 +42,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from align.pair import AlignedPair
+from align import AlignedPair
 from estimate.errors import EstimationError
-from estimate.result import EstimateWarning, EstimateWarningKind, SolutionJudgement, SolutionKind
-from ingest.flightlog import SourceInfo
+from estimate.names import SolutionKind
+from estimate.result import EstimateWarning, EstimateWarningKind, SolutionJudgement
+from ingest import SourceInfo
 
 #: SourceInfo.details keys written by ingest.provenance
 PROVENANCE_KEY = "ins_solution"

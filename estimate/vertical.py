@@ -55,6 +55,7 @@ from estimate.ins3d_model import (
     second_order_parameters,
 )
 from estimate.kalman import log_likelihood
+from estimate.names import Source, VerticalKind, VerticalMode
 from estimate.options import SmootherOptions
 from estimate.result import (
     Estimate,
@@ -74,7 +75,7 @@ from estimate.vertical_data import (
 from estimate.vertical_fit import MODEL_MARGIN, Track, optimise
 from navbase.units import UG_TO_MPS2
 
-KINDS = ("identify", "loop", "free", "gnss_height", "baro")
+KINDS: tuple[VerticalMode, ...] = tuple(VerticalMode)
 #: the parameters' bounds [ln units]: order 2 (ω0 [rad/s], ζ), order 3 (k1, k2, k3)
 BOUNDS: dict[int, np.ndarray] = {
     2: np.log([[5e-4, 0.5], [0.05, 5.0]]),
@@ -97,22 +98,35 @@ def _describe_gains(ch: VerticalChannel) -> str:
     return f"k1 = {ch.k1_per_s:.4g} /s, k2 = {ch.k2_per_s2:.4g} /s², k3 = {ch.k3_per_s3:.4g} /s³"
 
 
-def _fixed_record(kind: str, ch: VerticalChannel, options: SmootherOptions) -> VerticalModel:
-    if kind == "free":
-        return VerticalModel("free", decided_by="config", order=0, description=(
-            "free-inertial vertical channel (no height aiding), as configured"
-        ))  # fmt: skip
-    if kind == "baro":
-        return VerticalModel("baro", decided_by="config", identifiable=False, description=(
-            "pure barometric height, as configured: the vertical errors are modelled apart "
-            "from the inertial ones, so accel_bias_z rests on the horizontal channels only"
-        ))  # fmt: skip
+def _fixed_record(
+    kind: VerticalMode, ch: VerticalChannel, options: SmootherOptions
+) -> VerticalModel:
+    if kind == VerticalMode.FREE:
+        return VerticalModel(
+            VerticalKind.FREE,
+            decided_by="config",
+            order=0,
+            description="free-inertial vertical channel (no height aiding), as configured",
+        )
+    if kind == VerticalMode.BARO:
+        return VerticalModel(
+            VerticalKind.BARO,
+            decided_by="config",
+            identifiable=False,
+            description=(
+                "pure barometric height, as configured: the vertical errors are modelled apart "
+                "from the inertial ones, so accel_bias_z rests on the horizontal channels only"
+            ),
+        )
     order = 3 if ch.integrator else (2 if any(ch.gains) else 0)
     w, z = second_order_parameters(ch.gains) if order == 2 else (math.nan, math.nan)
     given = options.vertical_gains is not None
     src = "as configured" if given else f"third order, τ = {options.baro_time_constant_s} s"
-    rec_kind = "gnss_height" if kind == "gnss_height" else ("loop" if order else "free")
-    aid = "GNSS-height" if kind == "gnss_height" else "baro-inertial"
+    aided = kind == VerticalMode.GNSS_HEIGHT
+    rec_kind = (
+        VerticalKind.GNSS_HEIGHT if aided else (VerticalKind.LOOP if order else VerticalKind.FREE)
+    )
+    aid = "GNSS-height" if aided else "baro-inertial"
     return VerticalModel(
         rec_kind, *ch.gains, decided_by="config", order=order, omega0_radps=w, zeta=z,
         description=f"{aid} loop {src}: {_describe_gains(ch)}",
@@ -121,9 +135,12 @@ def _fixed_record(kind: str, ch: VerticalChannel, options: SmootherOptions) -> V
 
 def resolve_vertical(inp: Inputs3d, options: SmootherOptions) -> VerticalChoice:
     """The vertical channel for ``inp`` as ``options`` ask (identifying it when they do)."""
-    kind = options.vertical
-    if kind not in KINDS:
-        raise EstimationError(f"unknown vertical model {kind!r}; choose one of {KINDS}")
+    if options.vertical not in KINDS:
+        raise EstimationError(
+            f"unknown vertical model {options.vertical!r}; "
+            f"choose one of {tuple(k.value for k in KINDS)}"
+        )
+    kind = VerticalMode(options.vertical)
     if options.vertical_gains is not None and (
         len(options.vertical_gains) != 3
         or not all(math.isfinite(g) and g >= 0.0 for g in options.vertical_gains)
@@ -133,11 +150,11 @@ def resolve_vertical(inp: Inputs3d, options: SmootherOptions) -> VerticalChoice:
             f"got {options.vertical_gains}"
         )
     given = options.vertical_gains is not None
-    if kind in ("loop", "free", "baro") or (kind in ("identify", "gnss_height") and given):
-        fixed_kind = "gnss_height" if kind == "gnss_height" else kind
-        ch = fixed_channel(dataclasses.replace(options, vertical=fixed_kind), inp)
-        return VerticalChoice(ch, _fixed_record(fixed_kind, ch, options))
-    return identify(inp, options, aided=kind == "gnss_height")
+    fixed = (VerticalMode.LOOP, VerticalMode.FREE, VerticalMode.BARO)
+    if kind in fixed or given:  # identify / gnss_height with stated gains: no identification
+        ch = fixed_channel(dataclasses.replace(options, vertical=kind), inp)
+        return VerticalChoice(ch, _fixed_record(kind, ch, options))
+    return identify(inp, options, aided=kind == VerticalMode.GNSS_HEIGHT)
 
 
 # --- candidates ----------------------------------------------------------------------------
@@ -234,7 +251,7 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
     the σ the gains' and the order's uncertainty add to each source.
     """
     psd = aid_psd_m2_s(inp) if aided else 0.0
-    kind = "gnss_height" if aided else "loop"
+    kind = VerticalKind.GNSS_HEIGHT if aided else VerticalKind.LOOP
     dec = decimate(inp, options)
     if dec.n_epochs < 20 or not np.isfinite(dec.z[:, [2, 5]]).any():
         return _unidentified(options, kind, "too few vertical measurements")
@@ -282,7 +299,7 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
 
 
 def _identified_record(
-    kind: str,
+    kind: VerticalKind,
     best: _Model,
     gain_sigma: Mapping[str, float],
     cands: dict[str, float],
@@ -295,7 +312,7 @@ def _identified_record(
     )
     if best.order == 0:
         return VerticalModel(
-            "free", decided_by="identified", order=0, candidates=cands,
+            VerticalKind.FREE, decided_by="identified", order=0, candidates=cands,
             description=f"free-inertial vertical identified by maximum likelihood ({tail})",
         )  # fmt: skip
     assert best.cov is not None
@@ -307,8 +324,8 @@ def _identified_record(
         if best.order == 2
         else f"poles {_poles_text(ch)} /s"
     )
-    aid = "GNSS-height" if kind == "gnss_height" else "baro-inertial"
-    bz = gain_sigma.get("accel_bias_z", 0.0)
+    aid = "GNSS-height" if kind == VerticalKind.GNSS_HEIGHT else "baro-inertial"
+    bz = gain_sigma.get(Source.ACCEL_BIAS_Z, 0.0)
     return VerticalModel(
         kind, st["k1"], st["k2"], st["k3"], decided_by="identified",
         sigma_k1_per_s=st["sigma_k1"], sigma_k2_per_s2=st["sigma_k2"],
@@ -324,13 +341,13 @@ def _identified_record(
     )  # fmt: skip
 
 
-def _unidentified(options: SmootherOptions, kind: str, why: str) -> VerticalChoice:
+def _unidentified(options: SmootherOptions, kind: VerticalKind, why: str) -> VerticalChoice:
     ch = VerticalChannel(
         decoupled=True,
         decoupled_accel_noise_mps2_per_sqrt_hz=options.vertical_decoupled_accel_noise_mps2_per_sqrt_hz,
     )
     rec = VerticalModel(
-        "decoupled", decided_by="identified", identifiable=False,
+        VerticalKind.DECOUPLED, decided_by="identified", identifiable=False,
         description=(
             f"the flight could not identify the INS's vertical {kind} ({why}); the vertical "
             "errors were modelled apart from the inertial ones, so the vertical data do not "

@@ -32,6 +32,7 @@ from estimate.ins3d_model import (
     ATT,
     BA,
     BG,
+    FLIGHT_MEANS,
     HEADING,
     N_STATES,
     VerticalChannel,
@@ -41,6 +42,7 @@ from estimate.ins3d_model import (
     vertical_noise_density,
 )
 from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
+from estimate.names import Source
 from estimate.options import SmootherOptions
 
 
@@ -209,12 +211,11 @@ def decimated_setup(dec: Decimated, options: SmootherOptions, ch: VerticalChanne
 
 #: the sources whose σ the loop's uncertainty widens (flight means, then the final attitude)
 SPREAD_NAMES: tuple[str, ...] = (
-    *(f"gyro_bias_{a}" for a in "xyz"),
-    *(f"accel_bias_{a}" for a in "xyz"),
-    "gyro_drift_n", "gyro_drift_e", "accel_bias_n", "accel_bias_e",
-    "gyro_drift_n_minus_heading_rate", "gyro_drift_e_minus_heading_rate",
-    "tilt_n_final", "tilt_e_final", "heading_error_final",
-)  # fmt: skip
+    *FLIGHT_MEANS,
+    Source.TILT_N_FINAL,
+    Source.TILT_E_FINAL,
+    Source.HEADING_ERROR_FINAL,
+)
 
 
 def mean_rows(dec: Decimated) -> np.ndarray:

@@ -31,8 +31,7 @@ class Seed:
 
 
 def _flight_log(fmt: str) -> FlightLog:
-    from sim import SimConfig, simulate
-    from sim.write import adapt
+    from sim import SimConfig, adapt, simulate
 
     flight = simulate(
         SimConfig(

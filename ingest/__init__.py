@@ -45,6 +45,16 @@ from ingest.lazy import lazy_face
 
 if TYPE_CHECKING:  # (the errors are imported eagerly above)
     from ingest.flightlog import (
+        FIX_2D,
+        FIX_3D,
+        FIX_DGPS,
+        FIX_NO_FIX,
+        FIX_NONE,
+        FIX_RTK_FIXED,
+        FIX_RTK_FLOAT,
+        RES_COURSE_DEG,
+        RES_GROUND_SPEED_MPS,
+        T_GPS_NS,
         AltitudeDatum,
         ClockKind,
         ClockLink,
@@ -64,6 +74,16 @@ if TYPE_CHECKING:  # (the errors are imported eagerly above)
 
 #: public name -> the module that defines it (imported on first use: ingest.lazy)
 _WHERE = {
+    "FIX_2D": "ingest.flightlog",
+    "FIX_3D": "ingest.flightlog",
+    "FIX_DGPS": "ingest.flightlog",
+    "FIX_NONE": "ingest.flightlog",
+    "FIX_NO_FIX": "ingest.flightlog",
+    "FIX_RTK_FIXED": "ingest.flightlog",
+    "FIX_RTK_FLOAT": "ingest.flightlog",
+    "RES_COURSE_DEG": "ingest.flightlog",
+    "RES_GROUND_SPEED_MPS": "ingest.flightlog",
+    "T_GPS_NS": "ingest.flightlog",
     "AltitudeDatum": "ingest.flightlog",
     "ClockKind": "ingest.flightlog",
     "ClockLink": "ingest.flightlog",
@@ -81,7 +101,17 @@ _WHERE = {
 __getattr__, __dir__ = lazy_face("ingest", _WHERE, globals())
 
 __all__ = [
+    "FIX_2D",
+    "FIX_3D",
+    "FIX_DGPS",
+    "FIX_NONE",
+    "FIX_NO_FIX",
+    "FIX_RTK_FIXED",
+    "FIX_RTK_FLOAT",
     "FORMATS",
+    "RES_COURSE_DEG",
+    "RES_GROUND_SPEED_MPS",
+    "T_GPS_NS",
     "AltitudeDatum",
     "ClockKind",
     "ClockLink",

@@ -9,7 +9,11 @@ Modules:
   height), the named normal-gravity models, Earth and transport rates, curvilinear offsets;
 - :mod:`navbase.rotation` — scalar-first unit quaternions (Hamilton product, DCM, 3-2-1 Euler
   angles, rotation vectors, SLERP) and skew matrices, vectorised over (..., 4) / (..., 3);
-- :mod:`navbase.files` — atomic file writes and the sha256 of inputs.
+- :mod:`navbase.files` — atomic file writes and the sha256 of inputs;
+- :mod:`navbase.lazy` — the lazy package faces (PEP 562) every stage's ``__init__`` is built with.
+
+Unlike the stages, navbase is a library of modules: other packages import its modules directly
+(``from navbase.earth import radii_m``); its ``__init__`` is not a face.
 
 Frames and units: NED navigation frame n, body FRD frame b, ``C_nb`` maps body to navigation;
 SI units and radians inside, names carry the unit (``lat_rad``, ``h_m``, ``vel_ned_mps``).

@@ -14,23 +14,29 @@ line turns the raised NavcertError into one line on stderr).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from estimate import ModelChoice, SolutionKind, VerticalMode, choices
 from navbase.errors import NavcertError
 from navcert import __version__
 
+if TYPE_CHECKING:  # the report stage is imported when a flight is processed
+    from report import Report
+
 STAGES = ("ingest", "align", "estimate", "report")
-MODELS = ("auto", "3d", "channel", "both")
-#: what the user may state the INS solution to be (estimate.result.SolutionKind)
-INS_KINDS = ("free", "corrected", "fused")
-#: the 3-D model's vertical channel (estimate.options.SmootherOptions.vertical)
-VERTICAL_MODELS = ("identify", "loop", "free", "gnss_height", "baro")
+#: the error models (estimate.ModelChoice)
+MODELS: tuple[str, ...] = choices(ModelChoice)
+#: what the user may state the INS solution to be (estimate.SolutionKind)
+INS_KINDS: tuple[str, ...] = choices(SolutionKind)
+#: the 3-D model's vertical channel (estimate.SmootherOptions.vertical, estimate.VerticalMode)
+VERTICAL_MODELS: tuple[str, ...] = choices(VerticalMode)
 
 #: progress callback: (stage name, "start" | "done")
 Progress = Callable[[str, str], None]
@@ -84,11 +90,14 @@ class ProcessOptions:
 
 @dataclass(frozen=True)
 class FlightOutcome:
-    """The result of one flight: verdict, exit code, report.json content, files, timings."""
+    """The result of one flight: verdict, exit code, report.json content (``report``, what
+    the batch records), the typed :class:`~report.Report` it was written from (``judged``,
+    what the shell prints: :func:`summary_text`), files, timings [s] per stage."""
 
     overall: str  # "pass" | "fail" | "inconclusive" | "not_applicable"
     exit_code: int
     report: dict[str, Any]
+    judged: Report
     outputs: tuple[Path, ...]
     timings_s: Mapping[str, float] = field(default_factory=dict)
 
@@ -151,7 +160,7 @@ def process_flight(
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
 
     with _stage("ingest", timings, progress):
-        from ingest.registry import RoleOverrides, load_flight
+        from ingest import RoleOverrides, load_flight
 
         roles = cfg.roles
         if two_files:
@@ -174,15 +183,12 @@ def process_flight(
         del log  # what the report needs of it is kept; the streams go (pair holds its part)
 
     with _stage("estimate", timings, progress):
-        from estimate.smoother import run
+        from estimate import run
 
         est = run(pair, model=cfg.model, options=cfg.estimator, solution=criteria.solution)
 
     with _stage("report", timings, progress):
-        from report.build import build_report, inputs_from_sources
-        from report.jsonout import report_dict
-        from report.outputs import write_outputs
-        from report.verdicts import EXIT_CODES
+        from report import EXIT_CODES, build_report, inputs_from_sources, report_dict, write_outputs
 
         report = build_report(
             pair,
@@ -202,6 +208,7 @@ def process_flight(
         overall=report.overall,
         exit_code=EXIT_CODES[report.overall],
         report=content,
+        judged=report,
         outputs=tuple(outputs),
         timings_s=timings,
     )
@@ -229,7 +236,7 @@ def smoother_options(criteria: Any, options: ProcessOptions) -> Any:
 
     Stated gains mean a stated loop (``"loop"``) unless the model says ``"gnss_height"``.
     """
-    from estimate.options import SmootherOptions
+    from estimate import SmootherOptions
 
     spec = criteria.vertical
     model = options.vertical or spec.model
@@ -243,13 +250,13 @@ def smoother_options(criteria: Any, options: ProcessOptions) -> Any:
             raise NavcertError(
                 f"vertical gains must be three non-negative numbers k1,k2,k3; got {gains}"
             )
-        if model in (None, "identify"):
-            model = "loop"
-        elif model in ("free", "baro"):
+        if model in (None, VerticalMode.IDENTIFY):
+            model = VerticalMode.LOOP
+        elif model in (VerticalMode.FREE, VerticalMode.BARO):
             raise NavcertError(f"vertical model {model!r} takes no loop gains")
     fields: dict[str, Any] = {}
     if model is not None:
-        fields["vertical"] = model
+        fields["vertical"] = VerticalMode(model)
     if gains is not None:
         fields["vertical_gains"] = tuple(float(g) for g in gains)
     if spec.baro_time_constant_s is not None:
@@ -257,45 +264,44 @@ def smoother_options(criteria: Any, options: ProcessOptions) -> Any:
     return SmootherOptions(**fields)
 
 
-def summary_text(report: Mapping[str, Any]) -> str:
-    """A short plain-text summary of a report.json dict: estimates, verdicts, overall."""
+def summary_text(r: Report) -> str:
+    """A short plain-text summary of a judged flight: estimates, verdicts, overall (numbers in
+    the report's units; a missing or non-finite one shows as "—")."""
 
-    def f(x: Any, digits: int = 4) -> str:
-        return "—" if x is None else f"{x:.{digits}g}"
+    def f(x: float | None, digits: int = 4) -> str:
+        return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}g}"
 
-    lines = [f"model: {report.get('model', '?')} ({report.get('headline_reason', '')})"]
-    sol = report.get("solution") or {}
-    if sol:
-        lines.append(f"INS solution: {sol.get('kind')} (decided by {sol.get('decided_by')})")
-    fit = report.get("model_fit") or {}
-    if fit:
+    lines = [f"model: {r.model} ({r.headline_reason})"]
+    if r.solution is not None:
+        lines.append(f"INS solution: {r.solution.kind} (decided by {r.solution.decided_by})")
+    if r.fit is not None:
+        fit = r.fit
         lines.append(
-            f"model fit: variance factor {f(fit.get('variance_factor'), 3)} (tolerance "
-            f"{f(fit.get('tolerance'), 3)}), σ ×{f(fit.get('sigma_scale'), 3)}, "
-            f"{'fits' if fit.get('fits') else 'DOES NOT FIT'}"
+            f"model fit: variance factor {f(fit.variance_factor, 3)} (tolerance "
+            f"{f(fit.tolerance, 3)}), σ ×{f(max(1.0, fit.sigma_scale), 3)}, "
+            f"{'fits' if fit.fits else 'DOES NOT FIT'}"
         )
     lines.append("")
     lines.append(f"{'estimate':<24}{'value':>12}   {'σ':>10}  unit")
-    for name, e in report.get("estimates", {}).items():
-        lines.append(f"{name:<24}{f(e['value']):>12} ± {f(e['sigma'], 3):>10}  {e['unit']}")
+    for name, e in r.estimates.items():
+        lines.append(f"{name:<24}{f(e.value):>12} ± {f(e.sigma, 3):>10}  {e.unit}")
     lines += ["", f"{'criterion':<24}{'value':>12}   {'σ':>10}  {'limit':>8}  {'unit':<7} result"]
-    for v in report.get("verdicts", []):
+    for v in r.verdicts:
         lines.append(
-            f"{v['criterion']:<24}{f(v['value']):>12} ± {f(v['sigma'], 3):>10}  "
-            f"{f(v['limit'], 3):>8}  {v['unit']:<7} {v['result'].upper()}"
+            f"{v.criterion:<24}{f(v.value):>12} ± {f(v.sigma, 3):>10}  "
+            f"{f(v.limit, 3):>8}  {v.unit:<7} {v.result.upper()}"
         )
-    paper = report.get("ranking", {}).get("paper_conclusion_holds", {})
 
-    def yes_no(x: Any) -> str:
+    def yes_no(x: bool | None) -> str:
         return "n/a" if x is None else ("yes" if x else "no")
 
     lines += [
         "",
         "gyro drift dominates both position and tilt error (the paper's conclusion): "
-        f"predicted {yes_no(paper.get('predicted'))}, observed {yes_no(paper.get('observed'))}",
+        f"predicted {yes_no(r.ranking.paper_holds_predicted)}, "
+        f"observed {yes_no(r.ranking.paper_holds_observed)}",
     ]
-    n_warn = len(report.get("warnings", []))
-    lines += ["", f"warnings: {n_warn}", f"overall: {str(report.get('overall', '?')).upper()}"]
-    if report.get("overall_reason"):
-        lines.append(f"  {report['overall_reason']}")
+    lines += ["", f"warnings: {len(r.warnings)}", f"overall: {r.overall.upper()}"]
+    if r.overall_reason:
+        lines.append(f"  {r.overall_reason}")
     return "\n".join(lines)

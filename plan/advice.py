@@ -21,13 +21,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from estimate.options import SmootherOptions
+from estimate import SmootherOptions
 from plan.format import FlightPlan
-from plan.predict import Prediction, predict
+from plan.prediction import Prediction, predict
 from plan.trajectory import duration_s, nominal_pair, sim_config
-from report.criteria import Criteria
-from sim.config import Segment
-from sim.legs import segment_durations
+from report import Criteria
+from sim import Segment, segment_durations
 
 #: longest addition searched [s]
 MAX_ADDITION_S = 3 * 3600.0

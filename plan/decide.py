@@ -28,19 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import norm
 
-from estimate.ins3d_model import BA, BG
-from estimate.kalman import KalmanSetup, propagate_covariance
-from estimate.options import SmootherOptions
-from estimate.result import Estimate
-from report.criteria import Criteria, Criterion
-from report.quantity import to_unit
+from estimate import Estimate, KalmanSetup, ModelSource, SmootherOptions, free_position_cov
+from report import Criteria, Criterion, to_unit
 
 #: criteria key → the [ins_class] key whose 1σ is the spread of the true values
-CLASS_OF: dict[str, str] = {
-    "gyro_drift": "gyro_drift",
-    "gyro_bias_body": "gyro_drift",
-    "accel_bias": "accel_bias",
-    "accel_bias_body": "accel_bias",
+CLASS_OF: dict[str, ModelSource] = {
+    "gyro_drift": ModelSource.GYRO_DRIFT,
+    "gyro_bias_body": ModelSource.GYRO_DRIFT,
+    "accel_bias": ModelSource.ACCEL_BIAS,
+    "accel_bias_body": ModelSource.ACCEL_BIAS,
 }
 #: draws of the INS's position error for radial_error_rate
 RADIAL_DRAWS = 4000
@@ -81,11 +77,13 @@ def prior_position_cov(
     setup: KalmanSetup, options: SmootherOptions, ins_class_si: Mapping[str, float]
 ) -> np.ndarray:
     """(n, 2, 2) north/east position-error covariance of an INS of the class without data:
-    the model's Φ, Q_d from the prior with the class's bias σ [m²]."""
-    p0 = np.diag(setup.P0).copy()
-    p0[BG] = ins_class_si.get("gyro_drift", options.gyro_bias_sigma0_radps) ** 2
-    p0[BA] = ins_class_si.get("accel_bias", options.accel_bias_sigma0_mps2) ** 2
-    return propagate_covariance(setup.Phi, setup.Qd, np.diag(p0), slice(0, 2))
+    the model's Φ, Q_d from the prior with the class's bias σ [m²]
+    (``estimate.free_position_cov``)."""
+    return free_position_cov(
+        setup,
+        ins_class_si.get(ModelSource.GYRO_DRIFT, options.gyro_bias_sigma0_radps),
+        ins_class_si.get(ModelSource.ACCEL_BIAS, options.accel_bias_sigma0_mps2),
+    )
 
 
 def _radial(

@@ -37,9 +37,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from estimate import ModelSource
 from plan.errors import PlanError
-from report.quantity import UnitError, quantity_of
-from sim.config import Segment
+from report import UnitError, quantity_of
+from sim import Segment
 
 LEG_KEYS: dict[str, set[str]] = {
     "straight": {"duration", "heading"},
@@ -50,7 +51,10 @@ LEG_KEYS: dict[str, set[str]] = {
 }
 START_KEYS = {"latitude", "longitude", "time_utc", "heading", "altitude", "speed", "turn_rate"}
 REFERENCE_KEYS = {"rate_hz", "sigma_horizontal", "sigma_vertical", "sigma_velocity"}
-INS_CLASS_KEYS = {"gyro_drift": "angular_rate", "accel_bias": "acceleration"}
+INS_CLASS_KEYS: dict[str, str] = {
+    ModelSource.GYRO_DRIFT: "angular_rate",
+    ModelSource.ACCEL_BIAS: "acceleration",
+}
 TOP_KEYS = {"name", "start", "reference", "ins_class", "leg"}
 RAD_TO_DEG = 180.0 / math.pi
 

@@ -15,16 +15,14 @@ which the profile machinery cannot continue.
 from __future__ import annotations
 
 import math
-from datetime import UTC, datetime
 
 import numpy as np
 
-from align.pair import AlignedPair
-from ingest.units import NS_PER_S, RAD_TO_DEG
+from align import AlignedPair
+from navbase.units import NS_PER_S, RAD_TO_DEG
 from plan.errors import PlanError
 from plan.format import FlightPlan, Reference
-from sim.clock import LEAP_SECONDS_VALID_FROM_UNIX_S, UTC_TO_GPS_NS
-from sim.config import Segment
+from sim import Segment, utc_iso_from_gps_ns
 
 #: slowest speed the equivalent plan flies [m/s] (a hovering log's alternatives need turns)
 MIN_SPEED_MPS = 10.0
@@ -56,11 +54,9 @@ def equivalent_plan(pair: AlignedPair, name: str, path: str) -> tuple[FlightPlan
             f"{MIN_SPEED_MPS:g} m/s so that their turns can be flown."
         )
         speed = MIN_SPEED_MPS
-    unix_s = pair.t_gps_ns[idx[0]] / NS_PER_S - UTC_TO_GPS_NS / NS_PER_S
-    if unix_s >= LEAP_SECONDS_VALID_FROM_UNIX_S:
-        time_utc = datetime.fromtimestamp(unix_s, UTC).replace(tzinfo=None).isoformat()
-    else:
-        time_utc = DEFAULT_TIME_UTC  # the covariance does not depend on the date
+    # before the simulator's leap-second table: any date will do (the covariance does not
+    # depend on it)
+    time_utc = utc_iso_from_gps_ns(float(pair.t_gps_ns[idx[0]])) or DEFAULT_TIME_UTC
     sp = pair.sigma_pos_ned_m[idx]
     sv = pair.sigma_vel_ned_mps[idx]
     ref = Reference(

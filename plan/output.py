@@ -34,10 +34,8 @@ import jinja2
 from matplotlib.figure import Figure
 
 from plan.advice import Outcome
-from plan.predict import Prediction, criterion_series
-from report.jsonout import observability_json
-from report.quantity import to_unit
-from report.sections import OBSERVABILITY_HEADER, observability_rows
+from plan.prediction import Prediction, criterion_series
+from report import OBSERVABILITY_HEADER, observability_json, observability_rows, to_unit
 
 SCHEMA = "navcert.plan/1"
 MAX_POINTS = 1000

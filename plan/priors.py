@@ -12,8 +12,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from estimate.options import SmootherOptions
-from report.criteria import Criteria
+from estimate import SmootherOptions
+from report import Criteria
 
 
 @dataclass(frozen=True)

@@ -21,18 +21,20 @@ from pathlib import Path
 
 import numpy as np
 
-from align.pair import AlignedPair
-from estimate.ins3d_synth import zero_difference_pair
+from align import AlignedPair
+from estimate import zero_difference_pair
 from navbase import rotation
 from navbase.units import DEG_TO_RAD, NS_PER_S
 from plan.errors import PlanError
 from plan.format import FlightPlan
-from sim import strapdown
-from sim.clock import utc_iso_to_gps_ns
-from sim.config import SimConfig
-from sim.errors import SimConfigError
-from sim.legs import segment_durations
-from sim.profile import build_profile
+from sim import (
+    SimConfig,
+    SimConfigError,
+    build_profile,
+    segment_durations,
+    truth_positions,
+    utc_iso_to_gps_ns,
+)
 
 
 def sim_config(plan: FlightPlan, **fields: object) -> SimConfig:
@@ -83,7 +85,7 @@ def nominal_pair(plan: FlightPlan, eval_rate_hz: float | None = None) -> Aligned
     t_s = np.arange(n) / rate
     kin = build_profile(cfg, t_s)
     lat0, lon0 = plan.lat_deg * DEG_TO_RAD, plan.lon_deg * DEG_TO_RAD
-    lat, lon, alt = strapdown.truth_positions(kin.vel_ned_mps, 1.0 / rate, lat0, lon0, kin.alt0_m)
+    lat, lon, alt = truth_positions(kin.vel_ned_mps, 1.0 / rate, lat0, lon0, kin.alt0_m)
     q = rotation.from_euler(kin.yaw_rad, kin.pitch_rad, kin.roll_rad)
     C = rotation.to_dcm(q)
     t0 = utc_iso_to_gps_ns(plan.time_utc)
@@ -102,7 +104,7 @@ def pair_from_log(
     differences set to zero (the reference's positions and velocities, the INS attitude and
     specific force), thinned to ``eval_rate_hz`` (None: every epoch)."""
     from align import AlignOptions, align
-    from ingest.registry import load_flight
+    from ingest import load_flight
 
     log = load_flight(ins_path, gnss_path) if gnss_path is not None else load_flight(ins_path)
     pair = align(log, AlignOptions())

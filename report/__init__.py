@@ -4,21 +4,45 @@ acceptance criteria, and write HTML/PDF/JSON reports. Imports ``estimate``, ``al
 Public face: :func:`load_criteria` (TOML with units → :class:`Criteria`), :func:`build_report`
 (stages' results → :class:`Report`), :func:`write_outputs` (Report → ``report.html``,
 ``report.pdf``, ``report.json``, ``estimate.parquet``, written atomically),
-:func:`report_dict` (the report.json content), :func:`rank_contributions`, :func:`judge`.
+:func:`report_dict` (the report.json content), :func:`rank_contributions`, :func:`judge`;
+what ``navcert plan`` and the configuration share with the report: estimates in report units
+(:func:`shown`), the observability table's rows (:func:`observability_rows`,
+:func:`observability_json`), quantities with units (:func:`quantity_of`, :func:`to_unit`) and
+the criteria file's vocabulary (:data:`INS_CLASS_KEYS`, :data:`RADIAL_ERROR_RATE`,
+:func:`parse_criteria`).
 """
 
 from typing import TYPE_CHECKING
 
-from ingest.lazy import lazy_face
+from navbase.lazy import lazy_face
 
 if TYPE_CHECKING:
     from report.atomic import atomic_write_bytes, atomic_write_dir
-    from report.build import InputFile, Report, ReportWarning, build_report, inputs_from_sources
-    from report.criteria import Criteria, Criterion, default_criteria_path, load_criteria
+    from report.build import (
+        InputFile,
+        Report,
+        ReportWarning,
+        ShownEstimate,
+        build_report,
+        inputs_from_sources,
+        shown,
+    )
+    from report.criteria import (
+        INS_CLASS_KEYS,
+        RADIAL_ERROR_RATE,
+        Criteria,
+        Criterion,
+        VerticalSpec,
+        default_criteria_path,
+        load_criteria,
+        parse_criteria,
+    )
     from report.errors import ConfigError, ReportError
-    from report.jsonout import SCHEMA, report_dict
+    from report.jsonout import SCHEMA, observability_json, report_dict, report_json_bytes
     from report.outputs import render_outputs, write_outputs
+    from report.quantity import UnitError, quantity_of, to_unit
     from report.ranking import Contribution, Ranking, rank_contributions
+    from report.sections import OBSERVABILITY_HEADER, observability_rows
     from report.verdicts import (
         EXIT_CODES,
         NOT_APPLICABLE,
@@ -29,25 +53,35 @@ if TYPE_CHECKING:
         overall_reason,
     )
 
-#: public name -> the module that defines it (imported on first use: ingest.lazy)
+#: public name -> the module that defines it (imported on first use: navbase.lazy)
 _WHERE = {
-    "atomic_write_bytes": "report.atomic",
-    "atomic_write_dir": "report.atomic",
+    # the report and its outputs
     "InputFile": "report.build",
     "Report": "report.build",
     "ReportWarning": "report.build",
+    "ShownEstimate": "report.build",
     "build_report": "report.build",
     "inputs_from_sources": "report.build",
-    "Criteria": "report.criteria",
-    "Criterion": "report.criteria",
-    "default_criteria_path": "report.criteria",
-    "load_criteria": "report.criteria",
-    "ConfigError": "report.errors",
-    "ReportError": "report.errors",
+    "shown": "report.build",
     "SCHEMA": "report.jsonout",
+    "observability_json": "report.jsonout",
     "report_dict": "report.jsonout",
+    "report_json_bytes": "report.jsonout",
     "render_outputs": "report.outputs",
     "write_outputs": "report.outputs",
+    "atomic_write_bytes": "report.atomic",
+    "atomic_write_dir": "report.atomic",
+    "OBSERVABILITY_HEADER": "report.sections",
+    "observability_rows": "report.sections",
+    # criteria, ranking and verdicts
+    "INS_CLASS_KEYS": "report.criteria",
+    "RADIAL_ERROR_RATE": "report.criteria",
+    "Criteria": "report.criteria",
+    "Criterion": "report.criteria",
+    "VerticalSpec": "report.criteria",
+    "default_criteria_path": "report.criteria",
+    "load_criteria": "report.criteria",
+    "parse_criteria": "report.criteria",
     "Contribution": "report.ranking",
     "Ranking": "report.ranking",
     "rank_contributions": "report.ranking",
@@ -58,12 +92,20 @@ _WHERE = {
     "judge": "report.verdicts",
     "overall": "report.verdicts",
     "overall_reason": "report.verdicts",
+    "UnitError": "report.quantity",
+    "quantity_of": "report.quantity",
+    "to_unit": "report.quantity",
+    "ConfigError": "report.errors",
+    "ReportError": "report.errors",
 }
 __getattr__, __dir__ = lazy_face("report", _WHERE, globals())
 
 __all__ = [
     "EXIT_CODES",
+    "INS_CLASS_KEYS",
     "NOT_APPLICABLE",
+    "OBSERVABILITY_HEADER",
+    "RADIAL_ERROR_RATE",
     "SCHEMA",
     "ConfigError",
     "Contribution",
@@ -74,7 +116,10 @@ __all__ = [
     "Report",
     "ReportError",
     "ReportWarning",
+    "ShownEstimate",
+    "UnitError",
     "Verdict",
+    "VerticalSpec",
     "atomic_write_bytes",
     "atomic_write_dir",
     "build_report",
@@ -83,10 +128,17 @@ __all__ = [
     "inputs_from_sources",
     "judge",
     "load_criteria",
+    "observability_json",
+    "observability_rows",
     "overall",
     "overall_reason",
+    "parse_criteria",
+    "quantity_of",
     "rank_contributions",
     "render_outputs",
     "report_dict",
+    "report_json_bytes",
+    "shown",
+    "to_unit",
     "write_outputs",
 ]

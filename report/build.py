@@ -16,21 +16,23 @@ from typing import Any
 
 import numpy as np
 
-from align.pair import AlignedPair, ClockRelation, Gap
-from estimate.observability import ObservabilityRow, observability_table
-from estimate.result import (
+from align import AlignedPair, ClockRelation, Gap
+from estimate import (
     Confound,
     Consistency,
     Estimate,
+    Model,
     ModelFit,
+    ObservabilityRow,
     SolutionJudgement,
     SolutionKind,
+    Source,
     SourceEstimate,
     VerticalModel,
+    observability_table,
 )
-from ingest.errors import IngestWarning
-from ingest.flightlog import SourceInfo
-from report.criteria import Criteria
+from ingest import IngestWarning, SourceInfo
+from report.criteria import RADIAL_ERROR_RATE, Criteria
 from report.errors import ReportError
 from report.quantity import UNITS, to_unit
 from report.ranking import Ranking, rank_contributions
@@ -46,8 +48,6 @@ from report.verdicts import (
 
 #: SI unit of an estimate -> the unit reports show it in
 DISPLAY_UNIT: dict[str, str] = {"rad/s": "deg/h", "m/s2": "ug", "rad": "arcsec"}
-#: a source the 3-D model adds when it estimates the residual clock error of two recorders
-CLOCK_RESIDUAL = "clock_offset_residual"
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,10 +99,10 @@ class Report:
     clock: ClockRelation
     gaps: tuple[Gap, ...]
     rejected: Mapping[str, int]
-    model: str
+    model: Model
     headline_reason: str
     estimates: Mapping[str, ShownEstimate]
-    other_models: Mapping[str, Mapping[str, ShownEstimate]]
+    other_models: Mapping[Model, Mapping[str, ShownEstimate]]
     derived: Mapping[str, ShownEstimate]
     ranking: Ranking
     consistency: Consistency
@@ -113,7 +113,7 @@ class Report:
     warnings: tuple[ReportWarning, ...]
     pair: AlignedPair
     estimate: Estimate
-    by_model: Mapping[str, Estimate] = field(default_factory=dict)
+    by_model: Mapping[Model, Estimate] = field(default_factory=dict)
     created_utc: str = ""
     #: the kind of INS solution judged before the verdicts (None: not judged)
     solution: SolutionJudgement | None = None
@@ -168,7 +168,7 @@ def _ingest_warnings(ws: Sequence[IngestWarning]) -> list[ReportWarning]:
 
 def collect_warnings(
     pair: AlignedPair,
-    by_model: Mapping[str, Estimate],
+    by_model: Mapping[Model, Estimate],
     ingest_warnings: Sequence[IngestWarning] = (),
 ) -> list[ReportWarning]:
     """Every warning of ingest, align and each estimate run, in stage order, without repeats."""
@@ -236,7 +236,7 @@ def inputs_from_sources(
 def build_report(
     pair: AlignedPair,
     headline: Estimate,
-    by_model: Mapping[str, Estimate],
+    by_model: Mapping[Model, Estimate],
     criteria: Criteria,
     *,
     headline_reason: str = "",
@@ -257,7 +257,7 @@ def build_report(
     measured = {n: Measured(e.value, e.sigma) for n, e in headline.sources.items()}
     t = pair.t_s
     for c in criteria.criteria:
-        if c.key != "radial_error_rate":
+        if c.key != RADIAL_ERROR_RATE:
             continue
         m = radial_error_rate(
             t,
@@ -277,9 +277,10 @@ def build_report(
                 )
             )
         else:
-            measured["radial_error_rate"] = m
+            measured[RADIAL_ERROR_RATE] = m
     # the 3-D model estimates the residual clock error itself when align estimated the clock
-    w_clock = None if CLOCK_RESIDUAL in headline.sources else clock_warning(pair)
+    modelled = Source.CLOCK_OFFSET_RESIDUAL in headline.sources
+    w_clock = None if modelled else clock_warning(pair)
     if w_clock is not None:
         warnings.append(w_clock)
     sol = headline.solution

@@ -46,8 +46,7 @@ from pathlib import Path
 from statistics import NormalDist
 from typing import Any
 
-from estimate.result import SolutionKind
-from estimate.solution import SolutionOptions
+from estimate import ModelSource, SolutionKind, SolutionOptions, Source, VerticalMode, choices
 from report.errors import ConfigError
 from report.quantity import Quantity, UnitError, quantity_of
 
@@ -67,59 +66,68 @@ class CriterionSpec:
     assumes_unaided: bool = True
 
 
+#: the criterion (and its one verdict) measured from the differences, not estimated: the
+#: percentile of the horizontal radial position error growth (INS − reference) [m/s]
+RADIAL_ERROR_RATE = "radial_error_rate"
 #: criterion key -> meaning. Each named estimate gets its own verdict.
 CRITERIA: dict[str, CriterionSpec] = {
     "gyro_drift": CriterionSpec(
         "angular_rate",
-        ("gyro_drift_n", "gyro_drift_e"),
+        (Source.GYRO_DRIFT_N, Source.GYRO_DRIFT_E),
         "deg/h",
         "horizontal gyro drift, nav-frame north/east components (flight mean)",
     ),
     "accel_bias": CriterionSpec(
         "acceleration",
-        ("accel_bias_n", "accel_bias_e"),
+        (Source.ACCEL_BIAS_N, Source.ACCEL_BIAS_E),
         "ug",
         "horizontal accelerometer bias, nav-frame north/east components",
     ),
     "tilt": CriterionSpec(
-        "angle", ("tilt_n_final", "tilt_e_final"), "arcsec", "tilt about north/east, last epoch"
+        "angle",
+        (Source.TILT_N_FINAL, Source.TILT_E_FINAL),
+        "arcsec",
+        "tilt about north/east, last epoch",
     ),
     "heading_error": CriterionSpec(
-        "angle", ("heading_error_final",), "arcmin", "heading error at the last epoch (3-D model)"
+        "angle",
+        (Source.HEADING_ERROR_FINAL,),
+        "arcmin",
+        "heading error at the last epoch (3-D model)",
     ),
     "gyro_bias_body": CriterionSpec(
         "angular_rate",
-        ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z"),
+        (Source.GYRO_BIAS_X, Source.GYRO_BIAS_Y, Source.GYRO_BIAS_Z),
         "deg/h",
         "gyro bias per body axis (3-D model)",
     ),
     "accel_bias_body": CriterionSpec(
         "acceleration",
-        ("accel_bias_x", "accel_bias_y", "accel_bias_z"),
+        (Source.ACCEL_BIAS_X, Source.ACCEL_BIAS_Y, Source.ACCEL_BIAS_Z),
         "ug",
         "accelerometer bias per body axis (3-D model)",
     ),
-    "radial_error_rate": CriterionSpec(
+    RADIAL_ERROR_RATE: CriterionSpec(
         "speed",
-        ("radial_error_rate",),
+        (RADIAL_ERROR_RATE,),
         "nmi/h",
         "observed horizontal radial position error growth (INS − reference), percentile",
     ),
 }
 
-#: ins_class key (the model's SOURCES) -> dimension
+#: ins_class key (the single-channel model's sources, estimate.ModelSource) -> dimension
 INS_CLASS_KEYS: dict[str, str] = {
-    "gyro_drift": "angular_rate",
-    "accel_bias": "acceleration",
-    "radius_error": "length",
-    "gravity_error": "acceleration",
-    "gnss_vel_error": "speed",
-    "gnss_pos_error": "length",
+    ModelSource.GYRO_DRIFT: "angular_rate",
+    ModelSource.ACCEL_BIAS: "acceleration",
+    ModelSource.RADIUS_ERROR: "length",
+    ModelSource.GRAVITY_ERROR: "acceleration",
+    ModelSource.GNSS_VEL_ERROR: "speed",
+    ModelSource.GNSS_POS_ERROR: "length",
 }
 
 LOOP_KINDS = ("free", "designed", "gains")
-#: the 3-D model's vertical channel (estimate.options.SmootherOptions.vertical)
-VERTICAL_MODELS = ("identify", "loop", "free", "gnss_height", "baro")
+#: the 3-D model's vertical channel (estimate.SmootherOptions.vertical, estimate.VerticalMode)
+VERTICAL_MODELS: tuple[str, ...] = choices(VerticalMode)
 VERTICAL_GAINS = ("k1_per_s", "k2_per_s2", "k3_per_s3")
 
 
@@ -244,7 +252,7 @@ def _criterion(path: str, key: str, value: Any) -> Criterion:
             f"expected '<number> <unit>' (the unit is required) or a table with 'limit', "
             f"got {value!r}",
         )
-    allowed = {"limit"} | ({"percentile", "min_time"} if key == "radial_error_rate" else set())
+    allowed = {"limit"} | ({"percentile", "min_time"} if key == RADIAL_ERROR_RATE else set())
     _check_keys(path, name, value, allowed)
     if "limit" not in value:
         raise _fail(path, f"{name}.limit", "missing")
@@ -287,7 +295,7 @@ SOLUTION_RATIOS = (
 def _solution(path: str, t: Mapping[str, Any]) -> SolutionOptions:
     _check_keys(path, "solution", t, {"kind", "min_duration", "window", *SOLUTION_RATIOS})
     kind = t.get("kind")
-    kinds = [k.value for k in SolutionKind]
+    kinds = choices(SolutionKind)
     if kind is not None and kind not in kinds:
         raise _fail(path, "solution.kind", f"{kind!r} is not one of {', '.join(kinds)}")
     values: dict[str, float] = {}
@@ -319,9 +327,9 @@ def _vertical(path: str, t: Mapping[str, Any]) -> VerticalSpec:
         if min(k1, k2, k3) < 0.0:
             raise _fail(path, "vertical", "loop gains cannot be negative")
         gains = (k1, k2, k3)
-        if model in (None, "identify"):
-            model = "loop"  # gains that are stated are used, not identified
-        elif model in ("free", "baro"):
+        if model in (None, VerticalMode.IDENTIFY):
+            model = VerticalMode.LOOP.value  # gains that are stated are used, not identified
+        elif model in (VerticalMode.FREE, VerticalMode.BARO):
             raise _fail(path, "vertical", f"model = {model!r} takes no loop gains")
     tau = None
     if "baro_time_constant" in t:

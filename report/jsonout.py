@@ -13,8 +13,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from estimate.observability import ObservabilityRow
-from estimate.result import ModelFit, SolutionJudgement, VerticalModel
+from estimate import ModelFit, ObservabilityRow, SolutionJudgement, VerticalModel
 from navbase.units import RAD_TO_ARCSEC
 from report.build import Report, ShownEstimate
 from report.ranking import Contribution
@@ -44,9 +43,12 @@ def _num(x: float | None) -> float | None:
 
 
 def _clean(obj: Any) -> Any:
-    """Recursively replace non-finite floats by None (strict JSON)."""
+    """Recursively replace non-finite floats by None (strict JSON) and names (StrEnums such as
+    ``estimate.Source``) by their plain strings."""
     if isinstance(obj, float):
         return _num(obj)
+    if isinstance(obj, str):
+        return str(obj)
     if isinstance(obj, Mapping):
         return {str(k): _clean(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

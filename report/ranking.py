@@ -25,23 +25,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from estimate.model import (
+from estimate import (
     FREE_INERTIAL,
     SOURCES,
     Gains,
     LoopParams,
+    ModelSource,
+    Source,
+    SourceEstimate,
     design_gains,
     schuler_rate,
     unit_responses,
 )
-from estimate.result import SourceEstimate
 from navbase.units import RAD_TO_ARCSEC
 from report.criteria import LoopSpec
 
 #: model source -> the smoother's estimates of it (one per horizontal channel)
-OBSERVED_FROM: dict[str, tuple[str, ...]] = {
-    "gyro_drift": ("gyro_drift_n", "gyro_drift_e"),
-    "accel_bias": ("accel_bias_n", "accel_bias_e"),
+OBSERVED_FROM: dict[str, tuple[Source, ...]] = {
+    ModelSource.GYRO_DRIFT: (Source.GYRO_DRIFT_N, Source.GYRO_DRIFT_E),
+    ModelSource.ACCEL_BIAS: (Source.ACCEL_BIAS_N, Source.ACCEL_BIAS_E),
 }
 OUTPUTS = ("position", "tilt")
 #: state order of the model's unit responses: x = [δV, α, δS] (MODEL.md §1)
@@ -168,9 +170,10 @@ def rank_contributions(
         lists[output] = tuple(sorted(items, key=lambda c: c.rank_predicted))
     agrees = {o: _agrees(lists[o]) for o in OUTPUTS}
     resolved = {o: _resolved(lists[o]) for o in OUTPUTS}
-    holds_pred = all(_top(lists[o], observed=False) == "gyro_drift" for o in OUTPUTS)
+    gyro = ModelSource.GYRO_DRIFT
+    holds_pred = all(_top(lists[o], observed=False) == gyro for o in OUTPUTS)
     tops_obs = [_top(lists[o], observed=True) for o in OUTPUTS]
-    holds_obs = None if None in tops_obs else all(x == "gyro_drift" for x in tops_obs)
+    holds_obs = None if None in tops_obs else all(x == gyro for x in tops_obs)
     statement = _statement(
         lists, agrees, resolved, holds_pred, holds_obs, loop_name, params.V_mps, T
     )

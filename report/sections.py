@@ -16,8 +16,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from estimate.observability import ObservabilityRow, confounds_text
-from estimate.result import Estimate, ModelFit, SolutionJudgement, VerticalModel
+from estimate import (
+    Estimate,
+    ModelFit,
+    ObservabilityRow,
+    SolutionJudgement,
+    VerticalModel,
+    confounds_text,
+)
 
 #: variance-factor tolerance of the fallback fit (as estimate.options' fit default, 1.5)
 FALLBACK_TOLERANCE = 1.5

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from estimate.result import ModelFit, SolutionJudgement, SolutionKind
+from estimate import ModelFit, SolutionJudgement, SolutionKind
 from report.criteria import Criteria, Criterion
 from report.quantity import to_unit
 

@@ -43,6 +43,16 @@ def utc_iso_to_gps_ns(iso: str) -> int:
     return round(unix_s * NS_PER_S) + UTC_TO_GPS_NS
 
 
+def utc_iso_from_gps_ns(t_gps_ns: float) -> str | None:
+    """The naive ISO 8601 UTC instant of a GPS time [ns] (microseconds kept), the inverse of
+    :func:`utc_iso_to_gps_ns`; None before 2017-01-01, where the simulator's leap-second count
+    does not hold (it makes no flight there)."""
+    unix_s = t_gps_ns / NS_PER_S - UTC_TO_GPS_NS / NS_PER_S
+    if unix_s < LEAP_SECONDS_VALID_FROM_UNIX_S:
+        return None
+    return datetime.fromtimestamp(unix_s, UTC).replace(tzinfo=None).isoformat()
+
+
 @dataclass(frozen=True, slots=True)
 class ClockTruth:
     """The INS recorder clock relative to true GPS time (see the module docstring)."""

@@ -12,7 +12,7 @@ from navcert.cli import main
 from plan.advice import shortest_addition
 from plan.errors import PlanError
 from plan.format import load_plan, parse_plan
-from plan.predict import predict
+from plan.prediction import predict
 from plan.trajectory import duration_s, nominal_pair
 from report.criteria import load_criteria
 

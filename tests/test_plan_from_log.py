@@ -21,7 +21,7 @@ from estimate.options import SmootherOptions
 from navcert.cli import main
 from navcert.pipeline import ProcessOptions, process_flight
 from plan.format import parse_plan
-from plan.predict import predict
+from plan.prediction import predict
 from plan.trajectory import nominal_pair, sim_config
 from report.criteria import load_criteria
 from sim import simulate, write_flight

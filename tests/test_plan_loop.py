@@ -15,7 +15,7 @@ from align import AlignOptions, align
 from estimate.options import SmootherOptions
 from estimate.smoother import run
 from plan.format import parse_plan
-from plan.predict import predict
+from plan.prediction import predict
 from plan.trajectory import nominal_pair, sim_config
 from report.build import build_report
 from report.criteria import load_criteria

@@ -22,7 +22,7 @@ from estimate.kalman import KalmanSetup, propagate_covariance
 from estimate.options import SmootherOptions
 from plan.decide import prior_position_cov
 from plan.format import parse_plan
-from plan.predict import predict
+from plan.prediction import predict
 from plan.trajectory import nominal_pair
 from report.criteria import load_criteria
 

@@ -179,7 +179,7 @@ def test_report_shows_solution_fit_and_both_sigmas() -> None:
     text = "".join(p.extract_text() for p in pypdf.PdfReader(io.BytesIO(out["report.pdf"])).pages)
     assert "NOT_APPLICABLE" in text and "INS solution" in text
     assert "Does the error model fit the flight?" in text
-    summary = summary_text(d)
+    summary = summary_text(r)
     assert "INS solution: fused (decided by provenance)" in summary
     assert "overall: NOT_APPLICABLE" in summary and "DOES NOT FIT" in summary
 

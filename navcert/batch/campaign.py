@@ -19,21 +19,23 @@ from pathlib import Path
 
 import numpy as np
 
+from estimate import SolutionKind, Source
 from navcert.batch.catalog import open_catalog
 
-TREND_ESTIMATES = (
-    "gyro_drift_n",
-    "gyro_drift_e",
-    "accel_bias_n",
-    "accel_bias_e",
-    "tilt_n_final",
-    "tilt_e_final",
-    "gyro_bias_x",
-    "gyro_bias_y",
-    "gyro_bias_z",
-    "accel_bias_x",
-    "accel_bias_y",
-    "accel_bias_z",
+#: the estimates whose trends the page plots, in this order
+TREND_ESTIMATES: tuple[Source, ...] = (
+    Source.GYRO_DRIFT_N,
+    Source.GYRO_DRIFT_E,
+    Source.ACCEL_BIAS_N,
+    Source.ACCEL_BIAS_E,
+    Source.TILT_N_FINAL,
+    Source.TILT_E_FINAL,
+    Source.GYRO_BIAS_X,
+    Source.GYRO_BIAS_Y,
+    Source.GYRO_BIAS_Z,
+    Source.ACCEL_BIAS_X,
+    Source.ACCEL_BIAS_Y,
+    Source.ACCEL_BIAS_Z,
 )
 OUTLIER_SIGMAS = 3.0
 
@@ -96,11 +98,13 @@ def write_campaign(results: Path) -> Path:
         est = con.execute(
             "SELECT e.flight_id, e.name, e.value, e.sigma, e.unit FROM estimates e "
             "JOIN flights f USING (flight_id) WHERE f.status = 'ok' "
-            "AND f.solution_kind IS DISTINCT FROM 'fused' "
-            "ORDER BY f.start_gps_s NULLS LAST, f.flight_id"
+            "AND f.solution_kind IS DISTINCT FROM ? "
+            "ORDER BY f.start_gps_s NULLS LAST, f.flight_id",
+            [SolutionKind.FUSED.value],
         ).fetchall()
         (n_fused,) = con.execute(
-            "SELECT count(*) FROM flights WHERE status = 'ok' AND solution_kind = 'fused'"
+            "SELECT count(*) FROM flights WHERE status = 'ok' AND solution_kind = ?",
+            [SolutionKind.FUSED.value],
         ).fetchone() or (0,)
     counts: dict[str, int] = {}
     for _, status, overall, _, _ in flights:

@@ -39,11 +39,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ingest.registry import detect_format
+from estimate import SolutionKind, choices
+from ingest import detect_format
 from navbase.errors import NavcertError
 
 MANIFEST_NAME = "flights.toml"
-INS_KINDS = ("free", "corrected", "fused")
+INS_KINDS: tuple[str, ...] = choices(SolutionKind)
 LOG_SUFFIXES = {".bin", ".tlog", ".log", ".bag", ".mcap", ".db3", ".ulg", ".pos", ".nmea"}
 _INS_RE = re.compile(r"^(?P<name>.+?)[_.-]ins$", re.IGNORECASE)
 _GNSS_RE = re.compile(r"^(?P<name>.+?)[_.-](gnss|ref|reference|gps)$", re.IGNORECASE)

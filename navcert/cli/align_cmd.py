@@ -11,9 +11,8 @@ from pathlib import Path
 
 import click
 
-from align import AlignOptions
+from align import AlignOptions, write_alignment
 from align import align as run_align
-from align.export import write_alignment
 from ingest import RoleOverrides, load_flight
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from navcert.config import load_run_config
-from report.errors import ConfigError
+from report import ConfigError
 
 
 @click.group("config")
@@ -48,7 +48,7 @@ def show(config_path: Path | None, as_json: bool) -> None:
 def init(file: Path, force: bool) -> None:
     """Write a commented default configuration to FILE (refused if FILE exists)."""
     from navcert.config.template import init_text
-    from report.atomic import atomic_write_bytes
+    from report import atomic_write_bytes
 
     if file.exists() and not force:
         raise ConfigError(f"{file}: already exists; give --force to overwrite it")

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from ingest import FlightLog, NavcertError, Role, RoleOverrides, Stream, read_log
-from ingest.errors import escape_controls, one_line
+from navbase.errors import escape_controls, one_line
 from navbase.files import atomic_write
 from navcert.cli import EXIT_ERROR
 

@@ -21,7 +21,7 @@ import click
 from navcert import __version__
 
 if TYPE_CHECKING:
-    from plan.advice import Outcome
+    from plan import Outcome
 
 PLAN_OUTPUTS = ("plan.json", "plan.html")
 #: the alternatives' name of the straight leg equivalent to a log (``--from-log``)
@@ -75,14 +75,21 @@ def plan(
     """Predict, before the flight, the σ of every estimate and criterion and whether each
     verdict will be decidable; compare standard alternatives and find the shortest addition."""
     from navcert.config import load_run_config
-    from plan.advice import compare, shortest_addition
-    from plan.format import load_plan
-    from plan.from_log import equivalent_plan
-    from plan.output import PlanResult, plan_html, plan_json_bytes, summary_text
-    from plan.predict import predict
-    from plan.priors import run_priors
-    from plan.trajectory import nominal_pair, pair_from_log
-    from report.atomic import atomic_write_dir
+    from plan import (
+        PlanResult,
+        compare,
+        equivalent_plan,
+        load_plan,
+        nominal_pair,
+        pair_from_log,
+        plan_html,
+        plan_json_bytes,
+        predict,
+        run_priors,
+        shortest_addition,
+        summary_text,
+    )
+    from report import atomic_write_dir
 
     if (plan_file is None) == (from_log is None):
         raise click.UsageError("give a PLAN_FILE or --from-log FILE (one of the two)")

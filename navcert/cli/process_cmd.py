@@ -206,7 +206,7 @@ def process(
         outcome = process_flight(ins, gnss, out, config_path=config, options=options, progress=bar)
     finally:
         bar.close()
-    click.echo(summary_text(outcome.report))
+    click.echo(summary_text(outcome.judged))
     click.echo(f"outputs: {out}")
     timing = ", ".join(f"{k} {v:.2f} s" for k, v in outcome.timings_s.items())
     click.echo(f"time: {timing}", err=True)

@@ -14,8 +14,7 @@ from typing import Any
 import click
 import numpy as np
 
-from estimate.errors import ModelError
-from estimate.model import (
+from estimate import (
     FREE_INERTIAL,
     OUTPUT_UNITS,
     PAPER_OMEGA0_FRACTION,
@@ -24,6 +23,8 @@ from estimate.model import (
     Budget,
     Gains,
     LoopParams,
+    ModelError,
+    ModelSource,
     check_gains,
     design_gains,
     paper_conclusion,
@@ -48,12 +49,12 @@ from navbase.units import (
 LOOPS = ("free", "designed", "paper-printed", "paper-design", "gains")
 #: unit at the edge and factor to SI, for ``--sigma SOURCE=VALUE``
 EDGE_UNITS: dict[str, tuple[str, float]] = {
-    "gyro_drift": ("°/h", DEG_PER_H_TO_RAD_PER_S),
-    "accel_bias": ("µg", UG_TO_MPS2),
-    "radius_error": ("m", 1.0),
-    "gravity_error": ("µg", UG_TO_MPS2),
-    "gnss_vel_error": ("m/s", 1.0),
-    "gnss_pos_error": ("m", 1.0),
+    ModelSource.GYRO_DRIFT: ("°/h", DEG_PER_H_TO_RAD_PER_S),
+    ModelSource.ACCEL_BIAS: ("µg", UG_TO_MPS2),
+    ModelSource.RADIUS_ERROR: ("m", 1.0),
+    ModelSource.GRAVITY_ERROR: ("µg", UG_TO_MPS2),
+    ModelSource.GNSS_VEL_ERROR: ("m/s", 1.0),
+    ModelSource.GNSS_POS_ERROR: ("m", 1.0),
 }
 _TIME_RE = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(h|min|s)\s*$")
 _TIME_UNIT_S = {"h": S_PER_H, "min": 60.0, "s": 1.0}
@@ -420,9 +421,9 @@ def sensitivity(
     if gains_text is not None:
         loop = "gains"
     times_s = parse_times(times_text)
-    sigmas = {
-        "gyro_drift": gyro_deg_h * DEG_PER_H_TO_RAD_PER_S,
-        "accel_bias": accel_ug * UG_TO_MPS2,
+    sigmas: dict[str, float] = {
+        ModelSource.GYRO_DRIFT: gyro_deg_h * DEG_PER_H_TO_RAD_PER_S,
+        ModelSource.ACCEL_BIAS: accel_ug * UG_TO_MPS2,
     }
     sigmas.update(_parse_sigmas(sigma_items))
     rep = build_report(gains, loop, params, times_s, sigmas, alpha0_arcsec * ARCSEC_TO_RAD)

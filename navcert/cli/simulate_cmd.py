@@ -20,10 +20,18 @@ from typing import Any
 import click
 from tqdm import tqdm
 
-from sim import SimConfig, n_imu_steps, write_flight
+from sim import (
+    FLIGHT_FORMATS,
+    MODES,
+    PROFILES,
+    SIM_FORMATS,
+    TLOG_CLOCKS,
+    VERTICAL_AIDING,
+    SimConfig,
+    n_imu_steps,
+    write_flight,
+)
 from sim import simulate as run_simulation
-from sim.config import MODES, PROFILES, VERTICAL_AIDING
-from sim.write import FLIGHT_FORMATS, SIM_FORMATS, TLOG_CLOCKS
 
 _DURATION = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*([smh]?)\s*$")
 _UNIT_S = {"": 1.0, "s": 1.0, "m": 60.0, "h": 3600.0}
@@ -234,8 +242,7 @@ def config_from_options(opt: dict[str, Any]) -> SimConfig:
     known = {f.name for f in fields(SimConfig)}
     assert set(values) <= known
     if opt.get("plan_file") is not None:
-        from plan.format import load_plan
-        from plan.trajectory import sim_config
+        from plan import load_plan, sim_config
 
         planned = (
             "profile",

@@ -12,10 +12,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from estimate.options import SmootherOptions
+from estimate import SmootherOptions
 from navcert.config.values import rounded
-from report.criteria import INS_CLASS_KEYS, Criteria
-from report.quantity import to_unit
+from report import INS_CLASS_KEYS, RADIAL_ERROR_RATE, Criteria, to_unit
 
 #: dimension -> the unit a normalised quantity is written in
 UNIT_OF: dict[str, str] = {
@@ -38,7 +37,7 @@ def criteria_document(c: Criteria, estimator: SmootherOptions) -> dict[str, Any]
     crit: dict[str, Any] = {}
     for cr in c.criteria:
         limit = quantity(cr.limit_si, cr.spec.unit)
-        if cr.key == "radial_error_rate":
+        if cr.key == RADIAL_ERROR_RATE:
             crit[cr.key] = {
                 "limit": limit,
                 "percentile": rounded(cr.percentile),
@@ -56,7 +55,7 @@ def criteria_document(c: Criteria, estimator: SmootherOptions) -> dict[str, Any]
         "unaided_rms_ratio": rounded(sol.unaided_rms_ratio),
         "unaided_growth_ratio": rounded(sol.unaided_growth_ratio),
     }
-    vertical: dict[str, Any] = {"model": estimator.vertical}
+    vertical: dict[str, Any] = {"model": str(estimator.vertical)}  # plain strings: a file's form
     if estimator.vertical_gains is not None:
         k1, k2, k3 = estimator.vertical_gains
         vertical |= {"k1_per_s": rounded(k1), "k2_per_s2": rounded(k2), "k3_per_s3": rounded(k3)}
@@ -67,7 +66,7 @@ def criteria_document(c: Criteria, estimator: SmootherOptions) -> dict[str, Any]
         "name": c.name,
         "decision": {"confidence": c.confidence, "require_consistent": c.require_consistent},
         "ins_class": {
-            key: quantity(c.ins_sigmas_si[key], UNIT_OF[dim])
+            str(key): quantity(c.ins_sigmas_si[key], UNIT_OF[dim])
             for key, dim in INS_CLASS_KEYS.items()
             if key in c.ins_sigmas_si
         },

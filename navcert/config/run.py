@@ -28,16 +28,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from align.options import AlignOptions
-from estimate.options import SmootherOptions
+from align import AlignOptions
+from estimate import SmootherOptions, VerticalMode
 from navcert.config.criteria_doc import criteria_document
 from navcert.config.schema import ALIGNMENT, ESTIMATOR, REFERENCE, ROLES, SECTIONS
 from navcert.config.values import fail, parse_section, render_section
-from report.criteria import Criteria, VerticalSpec, default_criteria_path, parse_criteria
-from report.errors import ConfigError
+from report import ConfigError, Criteria, VerticalSpec, default_criteria_path, parse_criteria
 
-if TYPE_CHECKING:  # ingest.registry is imported when a configuration is resolved
-    from ingest.registry import RoleOverrides
+if TYPE_CHECKING:  # ingest's registry is imported when a configuration is resolved
+    from ingest import RoleOverrides
 
 #: the criteria file's top-level keys (report.criteria.parse_criteria)
 CRITERIA_KEYS = ("name", "decision", "ins_class", "loop", "criteria", "solution", "vertical")
@@ -115,7 +114,7 @@ def _vertical_estimator(base: SmootherOptions, spec: VerticalSpec) -> SmootherOp
     """The estimator's vertical channel from ``[vertical]`` (stated gains: a stated loop)."""
     changes: dict[str, Any] = {}
     if spec.model is not None:
-        changes["vertical"] = spec.model
+        changes["vertical"] = VerticalMode(spec.model)
     if spec.gains is not None:
         changes["vertical_gains"] = spec.gains
     if spec.baro_time_constant_s is not None:
@@ -145,7 +144,7 @@ def resolve(doc: Mapping[str, Any], name: str, file_sha256: str = "") -> RunConf
     est_fields = sections["estimator"]
     model = str(est_fields.pop("model", "auto"))
     estimator = _vertical_estimator(SmootherOptions(**est_fields), criteria.vertical)
-    from ingest.registry import RoleOverrides
+    from ingest import RoleOverrides
 
     alignment = AlignOptions(**sections["alignment"], **sections["reference"])
     roles = RoleOverrides(**sections["roles"])

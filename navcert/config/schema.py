@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from estimate import ModelChoice, choices
 from navbase.units import (
     ARCSEC_TO_RAD,
     DEG_PER_H_TO_RAD_PER_S,
@@ -31,8 +32,8 @@ DEG_PER_H_PER_SQRT_H = DEG_PER_H_TO_RAD_PER_S / 60.0
 #: 1 ppm in s/s
 PPM = 1e-6
 
-#: the error models ``--model`` chooses from (navcert.pipeline.MODELS)
-MODELS = ("auto", "3d", "channel", "both")
+#: the error models ``--model`` chooses from (estimate.ModelChoice)
+MODELS: tuple[str, ...] = choices(ModelChoice)
 #: the Kalman engines (estimate.kalman.ENGINES)
 KALMAN_ENGINES = ("compiled", "numpy")
 

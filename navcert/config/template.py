@@ -16,7 +16,7 @@ from typing import Any
 
 from navcert.config.run import CRITERIA_KEYS, default_document
 from navcert.config.schema import SECTIONS
-from report.criteria import default_criteria_path
+from report import default_criteria_path
 
 HEADER = """\
 # navcert run configuration: every assumption behind a report (navcert config init).

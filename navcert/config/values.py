@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from navcert.config.schema import Key
-from report.errors import ConfigError
+from report import ConfigError
 
 #: significant digits of a rendered number (enough for every float the file can state)
 DIGITS = 12

@@ -1,15 +1,11 @@
 """The prediction: the estimator's own 3-D error model run in covariance-only mode over a
 trajectory, and what it means for each criterion.
 
-Covariance-only: the filter's and the RTS smoother's covariances do not depend on the data
-(the innovations of an error-free trajectory are zero and never meet the gate), so the
-estimator itself — ``estimate.ins3d.prepare_inputs``, ``build_setup`` (its Φ, Q_d, H, R and
-prior), ``estimate.kalman.filter_smooth`` (compiled engine) and ``pack_estimate`` (flight
-means with ``smoothed_mean``'s exact σ, observability = posterior/prior, confounds) — runs
-over the planned trajectory and returns the σ that processing the flight will report. The
-vertical channel is the options' fixed one (``estimate.ins3d_dynamics.fixed_channel``);
-``vertical = "identify"`` identifies the loop from the flight, whose gains' uncertainty widens
-accel_bias_z (and little else) beyond this prediction.
+Covariance-only (``estimate.covariance_run``, :mod:`estimate.ins3d_covariance`): the filter's
+and the RTS smoother's covariances do not depend on the data, so the estimator itself runs over
+the planned trajectory and returns the σ that processing the flight will report. The vertical
+channel is the options' fixed one; ``vertical = "identify"`` identifies the loop from the
+flight, whose gains' uncertainty widens accel_bias_z (and little else) beyond this prediction.
 
 σ(t): the forward filter's σ at t, the σ of each quantity had the flight ended at t (exact for
 the final tilt and heading; for the flight-mean biases, the σ of the bias state itself).
@@ -24,18 +20,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from align.pair import AlignedPair
-from estimate.ins3d import build_setup, prepare_inputs
-from estimate.ins3d_dynamics import fixed_channel
-from estimate.ins3d_model import ATT, BA, BG, HEADING
-from estimate.ins3d_report import pack_estimate
-from estimate.kalman import KalmanSetup, filter_smooth
-from estimate.observability import ObservabilityRow, observability_table
-from estimate.options import SmootherOptions
-from estimate.result import Estimate
+from align import AlignedPair
+from estimate import (
+    Estimate,
+    ObservabilityRow,
+    SmootherOptions,
+    covariance_run,
+    observability_table,
+)
 from plan.decide import CriterionPrediction, predict_criteria
-from report.build import shown
-from report.criteria import Criteria
+from report import Criteria, shown
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,10 +57,11 @@ class ConfoundPrediction:
 class Prediction:
     """Everything predicted for one trajectory.
 
-    ``t_s`` (n,) s since the start; ``sigma_t`` name → (n,) forward σ in SI (``tilt_n``,
-    ``tilt_e``, ``heading``, ``gyro_drift_n|e`` [rad/s], ``accel_bias_n|e`` [m/s²], the body
-    biases); ``track_ne_m`` (n, 2) north/east from the start [m]; ``estimate`` the packed
-    covariance-only Estimate (values are zero)."""
+    ``t_s`` (n,) s since the start; ``sigma_t`` estimate name → (n,) forward σ in SI
+    (``tilt_n_final``, ``tilt_e_final``, ``heading_error_final`` [rad] had the flight ended at
+    t, ``gyro_drift_n|e`` [rad/s], ``accel_bias_n|e`` [m/s²], the body biases:
+    ``estimate.CovarianceRun``); ``track_ne_m`` (n, 2) north/east from the start [m];
+    ``estimate`` the packed covariance-only Estimate (values are zero)."""
 
     duration_s: float
     n_epochs: int
@@ -84,50 +79,6 @@ class Prediction:
     @property
     def all_decidable(self) -> bool:
         return all(c.decidable for c in self.criteria)
-
-
-#: the states whose filtered covariance σ(t) needs: attitude (tilt, heading) to the biases
-FILTERED = slice(ATT.start, BA.stop)
-
-
-@dataclass(frozen=True)
-class CovarianceRun:
-    """The estimator's run without data: the packed Estimate, the forward σ(t) of the named
-    quantities (SI), t [s] since the first epoch, and the model (Φ, Q_d, prior)."""
-
-    estimate: Estimate
-    sigma_t: dict[str, np.ndarray]
-    t_s: np.ndarray
-    setup: KalmanSetup
-
-
-def covariance_run(pair: AlignedPair, options: SmootherOptions) -> CovarianceRun:
-    """Run ``estimate``'s 3-D model over ``pair`` (zero differences) and pack it."""
-    inp = prepare_inputs(pair, options, with_clock=False)
-    setup = build_setup(inp, options, fixed_channel(options, inp))
-    # a lean run (no predicted-covariance stack) that keeps the filtered attitude/bias block
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, filtered_block=FILTERED)
-    est = pack_estimate(inp, setup, run, options)
-    P = run.P_filt_block  # σ(t) as known at t: the forward filter's covariance
-    assert P is not None  # kept (filtered_block)
-    C = inp.C_nb
-    o = FILTERED.start
-    sig: dict[str, np.ndarray] = {
-        "tilt_n": np.sqrt(P[:, ATT.start - o, ATT.start - o]),
-        "tilt_e": np.sqrt(P[:, ATT.start + 1 - o, ATT.start + 1 - o]),
-        "heading": np.sqrt(P[:, HEADING - o, HEADING - o]),
-    }
-    for full, pre in ((BG, "gyro"), (BA, "accel")):
-        blk = slice(full.start - o, full.stop - o)
-        cov = C @ P[:, blk, blk] @ np.swapaxes(C, 1, 2)
-        names = (
-            ("gyro_drift_n", "gyro_drift_e") if pre == "gyro" else ("accel_bias_n", "accel_bias_e")
-        )
-        for a, name in enumerate(names):
-            sig[name] = np.sqrt(cov[:, a, a])
-        for a, ax in enumerate("xyz"):
-            sig[f"{pre}_bias_{ax}"] = np.sqrt(P[:, blk.start + a, blk.start + a])
-    return CovarianceRun(est, sig, inp.t_s, setup)
 
 
 def predict(
@@ -177,9 +128,8 @@ def predict(
 
 
 def criterion_series(p: Prediction, name: str) -> np.ndarray | None:
-    """σ(t) (SI) of a criterion's estimate name (``tilt_n_final`` → ``tilt_n`` …), or None."""
-    key = name.removesuffix("_final").replace("heading_error", "heading")
-    return p.sigma_t.get(key)
+    """σ(t) (SI) of a criterion's estimate name (``tilt_n_final`` …), or None."""
+    return p.sigma_t.get(name)
 
 
 def finite(x: float) -> float | None:
