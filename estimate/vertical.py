@@ -55,7 +55,7 @@ from estimate.ins3d_model import (
     second_order_parameters,
 )
 from estimate.kalman import log_likelihood
-from estimate.names import Source, VerticalKind, VerticalMode
+from estimate.names import Source, VerticalKind, VerticalMode, choices
 from estimate.options import SmootherOptions
 from estimate.result import (
     Estimate,
@@ -75,7 +75,7 @@ from estimate.vertical_data import (
 from estimate.vertical_fit import MODEL_MARGIN, Track, optimise
 from navbase.units import UG_TO_MPS2
 
-KINDS: tuple[VerticalMode, ...] = tuple(VerticalMode)
+KINDS: tuple[str, ...] = choices(VerticalMode)
 #: the parameters' bounds [ln units]: order 2 (ω0 [rad/s], ζ), order 3 (k1, k2, k3)
 BOUNDS: dict[int, np.ndarray] = {
     2: np.log([[5e-4, 0.5], [0.05, 5.0]]),
@@ -102,22 +102,16 @@ def _fixed_record(
     kind: VerticalMode, ch: VerticalChannel, options: SmootherOptions
 ) -> VerticalModel:
     if kind == VerticalMode.FREE:
-        return VerticalModel(
-            VerticalKind.FREE,
-            decided_by="config",
-            order=0,
-            description="free-inertial vertical channel (no height aiding), as configured",
-        )
+        return VerticalModel(VerticalKind.FREE, decided_by="config", order=0, description=(
+            "free-inertial vertical channel (no height aiding), as configured"
+        ))  # fmt: skip
     if kind == VerticalMode.BARO:
         return VerticalModel(
-            VerticalKind.BARO,
-            decided_by="config",
-            identifiable=False,
-            description=(
+            VerticalKind.BARO, decided_by="config", identifiable=False, description=(
                 "pure barometric height, as configured: the vertical errors are modelled apart "
                 "from the inertial ones, so accel_bias_z rests on the horizontal channels only"
             ),
-        )
+        )  # fmt: skip
     order = 3 if ch.integrator else (2 if any(ch.gains) else 0)
     w, z = second_order_parameters(ch.gains) if order == 2 else (math.nan, math.nan)
     given = options.vertical_gains is not None
@@ -136,10 +130,7 @@ def _fixed_record(
 def resolve_vertical(inp: Inputs3d, options: SmootherOptions) -> VerticalChoice:
     """The vertical channel for ``inp`` as ``options`` ask (identifying it when they do)."""
     if options.vertical not in KINDS:
-        raise EstimationError(
-            f"unknown vertical model {options.vertical!r}; "
-            f"choose one of {tuple(k.value for k in KINDS)}"
-        )
+        raise EstimationError(f"unknown vertical model {options.vertical!r}; choose one of {KINDS}")
     kind = VerticalMode(options.vertical)
     if options.vertical_gains is not None and (
         len(options.vertical_gains) != 3
@@ -150,9 +141,8 @@ def resolve_vertical(inp: Inputs3d, options: SmootherOptions) -> VerticalChoice:
             f"got {options.vertical_gains}"
         )
     given = options.vertical_gains is not None
-    fixed = (VerticalMode.LOOP, VerticalMode.FREE, VerticalMode.BARO)
-    if kind in fixed or given:  # identify / gnss_height with stated gains: no identification
-        ch = fixed_channel(dataclasses.replace(options, vertical=kind), inp)
+    if kind in (VerticalMode.LOOP, VerticalMode.FREE, VerticalMode.BARO) or given:
+        ch = fixed_channel(options, inp)  # identify / gnss_height with stated gains: no search
         return VerticalChoice(ch, _fixed_record(kind, ch, options))
     return identify(inp, options, aided=kind == VerticalMode.GNSS_HEIGHT)
 

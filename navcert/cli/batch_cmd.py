@@ -12,7 +12,7 @@ from navcert.batch.campaign import write_campaign
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch
 from navcert.cli.process_cmd import _gains, _lever_arm
-from navcert.pipeline import VERTICAL_MODELS
+from navcert.pipeline import INS_KINDS, MODELS, VERTICAL_MODELS
 
 
 @click.command()
@@ -45,7 +45,7 @@ from navcert.pipeline import VERTICAL_MODELS
 )
 @click.option(
     "--model",
-    type=click.Choice(["auto", "3d", "channel", "both"]),
+    type=click.Choice(MODELS),
     default=None,
     help="Error model of every flight (default: [estimator] model, auto).",
 )
@@ -64,7 +64,7 @@ from navcert.pipeline import VERTICAL_MODELS
 )
 @click.option(
     "--ins-kind",
-    type=click.Choice(["free", "corrected", "fused"]),
+    type=click.Choice(INS_KINDS),
     default=None,
     help="State the INS solution kind of every flight (a manifest entry's ins_kind wins). "
     "Default: judged per flight from provenance and data.",

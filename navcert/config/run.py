@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from align import AlignOptions
-from estimate import SmootherOptions, VerticalMode
+from estimate import ModelChoice, SmootherOptions, VerticalMode
 from navcert.config.criteria_doc import criteria_document
 from navcert.config.schema import ALIGNMENT, ESTIMATOR, REFERENCE, ROLES, SECTIONS
 from navcert.config.values import fail, parse_section, render_section
@@ -142,7 +142,7 @@ def resolve(doc: Mapping[str, Any], name: str, file_sha256: str = "") -> RunConf
     criteria = parse_criteria({k: full[k] for k in CRITERIA_KEYS if k in full}, name, file_sha256)
     sections = {s: parse_section(name, s, full.get(s, {}), keys) for s, keys in SECTIONS.items()}
     est_fields = sections["estimator"]
-    model = str(est_fields.pop("model", "auto"))
+    model = str(est_fields.pop("model", ModelChoice.AUTO))
     estimator = _vertical_estimator(SmootherOptions(**est_fields), criteria.vertical)
     from ingest import RoleOverrides
 
