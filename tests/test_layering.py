@@ -168,8 +168,7 @@ def test_every_face_name_resolves(package: str) -> None:
         return
     assert set(where) <= set(names), f"{package}._WHERE not in __all__: {set(where) - set(names)}"
     init = ast.parse((REPO / package / "__init__.py").read_text(encoding="utf-8"))
-    lazy = set(names) - set(where)
-    for name in lazy:  # an __all__ name outside _WHERE is defined in the face itself
+    for name in set(names) - set(where):  # a name outside _WHERE is defined in the face itself
         assert name in vars(mod), f"{package}.{name}: in __all__ but neither in _WHERE nor eager"
     for name, module in where.items():
         assert getattr(importlib.import_module(module), name) is getattr(mod, name), (
