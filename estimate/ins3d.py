@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from align.pair import AlignedPair
+from align import AlignedPair
 from estimate.errors import EstimationError
 from estimate.ins3d_clock import (
     ClockStates,
@@ -382,7 +382,7 @@ def _run(
         setup = streamed_setup(inp, options, choice.channel)
 
         def rows(lo: int, hi: int) -> np.ndarray:
-            return mean_rows(inp, lo, hi)[1]
+            return mean_rows(inp, lo, hi)
 
         run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=rows)
     return inp, setup, run, choice

@@ -82,7 +82,7 @@ def test_the_3d_model_streamed_equals_it_stored() -> None:
     part = streamed.transitions(100, 357)
     np.testing.assert_array_equal(part[0], stored.Phi[100:357])
 
-    _, A = mean_rows(inp)
+    A = mean_rows(inp)
     lean = filter_smooth(stored, keep_filtered=False, mean_rows=A)
     _, setup, run, _ = _run(pair, opts, True, keep_filtered=False)
     assert setup.transitions is not None and run.flight_mean is not None
