@@ -57,7 +57,7 @@ from ingest.errors import (
     UnsupportedFormatError,
     WarningKind,
 )
-from ingest.lazy import lazy_face
+from navbase.lazy import lazy_face
 
 if TYPE_CHECKING:  # (the errors are imported eagerly above)
     from ingest.flightlog import (
@@ -88,7 +88,7 @@ if TYPE_CHECKING:  # (the errors are imported eagerly above)
     )
     from ingest.roles import RoleOverrides
 
-#: public name -> the module that defines it (imported on first use: ingest.lazy)
+#: public name -> the module that defines it (imported on first use: navbase.lazy)
 _WHERE = {
     "FIX_2D": "ingest.flightlog",
     "FIX_3D": "ingest.flightlog",
