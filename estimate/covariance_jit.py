@@ -13,7 +13,8 @@ import numpy as np
 from numba import njit
 
 from estimate.jit_linalg import chol as _chol
-from estimate.jit_linalg import chol_solve as _chol_solve
+from estimate.jit_linalg import gain_solve as _gain_solve
+from estimate.jit_linalg import innovation as _innovation
 from estimate.jit_linalg import joseph_update as _joseph_update
 
 
@@ -53,34 +54,10 @@ def log_likelihood(
                     a += 1
             if a == 0:
                 continue
-            for r in range(a):
-                j = idx[r]
-                Rs[r] = R[i, j]
-                t = z[i, j]
-                for q in range(k):
-                    Hs[r, q] = H[i, j, q]
-                    t -= H[i, j, q] * x[q]
-                nu[r] = t
-            for q in range(k):
-                for r in range(a):
-                    t = 0.0
-                    for p in range(k):
-                        t += P[q, p] * Hs[r, p]
-                    PHt[q, r] = t
-            for r in range(a):
-                for cc in range(a):
-                    t = 0.0
-                    for p in range(k):
-                        t += Hs[r, p] * PHt[p, cc]
-                    S[r, cc] = t
-                S[r, r] += Rs[r]
+            _innovation(x, P, z[i], H[i], R[i], idx, a, nu, Hs, Rs, PHt, S)
             if not _chol(S, L, a):
                 return 3, i
-            for r in range(a):
-                for q in range(k):
-                    B[r, q] = PHt[q, r]
-                B[r, k] = nu[r]
-            _chol_solve(L, a, B, k + 1)
+            _gain_solve(L, a, PHt, nu, B)
             t = 0.0
             for r in range(a):
                 t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])

@@ -92,4 +92,58 @@ def joseph_update(
     return P
 
 
-__all__ = ["chol", "chol_solve", "joseph_update", "symmetrise"]
+@njit(cache=True, fastmath=False, nogil=True)
+def innovation(
+    x: Any,
+    P: Any,
+    z: Any,
+    H: Any,
+    R: Any,
+    idx: Any,
+    a: int,
+    nu: Any,
+    Hs: Any,
+    Rs: Any,
+    PHt: Any,
+    S: Any,
+) -> None:  # pragma: no cover - compiled
+    """The innovation of the ``a`` components ``idx[:a]`` of one epoch (``z`` (m,), ``H``
+    (m, k), ``R`` (m,)): their rows into ``Hs``/``Rs``, ν = z − H x into ``nu``, P Hᵀ (k, a)
+    into ``PHt`` and S = H P Hᵀ + R (a, a) into ``S``."""
+    k = x.shape[0]
+    for r in range(a):
+        j = idx[r]
+        Rs[r] = R[j]
+        t = z[j]
+        for q in range(k):
+            Hs[r, q] = H[j, q]
+            t -= H[j, q] * x[q]
+        nu[r] = t
+    for q in range(k):
+        for r in range(a):
+            t = 0.0
+            for p in range(k):
+                t += P[q, p] * Hs[r, p]
+            PHt[q, r] = t
+    for r in range(a):
+        for c in range(a):
+            t = 0.0
+            for p in range(k):
+                t += Hs[r, p] * PHt[p, c]
+            S[r, c] = t
+        S[r, r] += Rs[r]
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def gain_solve(L: Any, a: int, PHt: Any, nu: Any, B: Any) -> None:  # pragma: no cover - compiled
+    """B[:a] ← S⁻¹ [ (P Hᵀ)ᵀ | ν ] (a, k + 1) with ``L`` the Cholesky factor of S: the rows
+    the Joseph update (:func:`joseph_update`) and the NIS read."""
+    k = PHt.shape[0]
+    for r in range(a):
+        for q in range(k):
+            B[r, q] = PHt[q, r]
+        B[r, k] = nu[r]
+    chol_solve(L, a, B, k + 1)
+
+
+__all__ = ["chol", "chol_solve", "gain_solve", "innovation", "joseph_update", "symmetrise"]

@@ -25,6 +25,8 @@ from numba import njit
 from estimate.errors import EstimationError
 from estimate.jit_linalg import chol as _chol
 from estimate.jit_linalg import chol_solve as _chol_solve
+from estimate.jit_linalg import gain_solve as _gain_solve
+from estimate.jit_linalg import innovation as _innovation
 from estimate.jit_linalg import joseph_update as _joseph_update
 from estimate.jit_linalg import symmetrise as _symmetrise
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
@@ -101,25 +103,7 @@ def forward(
                 idx[a] = j
                 a += 1
         if a > 0:
-            for r in range(a):
-                j = idx[r]
-                t = z[i, j]
-                for q in range(k):
-                    t -= H[i, j, q] * x[q]
-                nu[r] = t
-            for q in range(k):
-                for r in range(a):
-                    t = 0.0
-                    for p in range(k):
-                        t += P[q, p] * H[i, idx[r], p]
-                    PHt[q, r] = t
-            for r in range(a):
-                for c in range(a):
-                    t = 0.0
-                    for p in range(k):
-                        t += H[i, idx[r], p] * PHt[p, c]
-                    S[r, c] = t
-                S[r, r] += R[i, idx[r]]
+            _innovation(x, P, z[i], H[i], R[i], idx, a, nu, Hs, Rs, PHt, S)
             for r in range(a):
                 sd[r] = S[r, r]
                 if not sd[r] > 0.0:
@@ -147,11 +131,11 @@ def forward(
                 for r in range(a):
                     if ok[r]:
                         for c in range(k):
-                            Hs[b, c] = H[i, idx[r], c]
+                            Hs[b, c] = Hs[r, c]
                         for q in range(k):
                             PHt[q, b] = PHt[q, r]
                         nu[b] = nu[r]
-                        Rs[b] = R[i, idx[r]]
+                        Rs[b] = Rs[r]
                         bb = 0
                         for c in range(a):
                             if ok[c]:
@@ -161,12 +145,7 @@ def forward(
                 a = n_ok
                 if not _chol(S, L, a):
                     return 3, i
-                # B = [ (P Hᵀ)ᵀ | ν ], solved in place: S⁻¹ H P and S⁻¹ ν
-                for r in range(a):
-                    for q in range(k):
-                        B[r, q] = PHt[q, r]
-                    B[r, k] = nu[r]
-                _chol_solve(L, a, B, k + 1)
+                _gain_solve(L, a, PHt, nu, B)
                 t = 0.0
                 for r in range(a):
                     t += nu[r] * B[r, k]
@@ -234,11 +213,11 @@ def rts_lean(
     for i in range(n - 2, -1, -1):
         F = Phi[i + 1]
         Pf = P[i].copy()  # still the filtered covariance: P[i] is overwritten below
-        Pp = F @ Pf @ F.T + Qd[i + 1]
+        B[:, :] = F @ Pf
+        Pp = B @ F.T + Qd[i + 1]  # (Φ P_f) Φᵀ + Q_d: the forward pass's operations
         _symmetrise(Pp)
         if not _chol(Pp, L, k):
             return 5, i + 1
-        B[:, :] = F @ Pf
         _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
         C = B.T.copy()
         if keep_gain:

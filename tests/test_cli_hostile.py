@@ -78,7 +78,7 @@ def test_an_estimator_error_line_starts_with_the_file(
 ) -> None:  # fmt: skip
     """Every error line starts with the file it concerns, the estimator's too (it does not know
     the file: the pipeline names it), and nothing is written."""
-    import estimate.smoother
+    import estimate
     from estimate.errors import EstimationError
 
     def failing(*_a: object, **_k: object) -> None:
@@ -86,7 +86,7 @@ def test_an_estimator_error_line_starts_with_the_file(
             raise EstimationError("innovation covariance lost positive definiteness", epoch=7)
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr(estimate.smoother, "run", failing)
+    monkeypatch.setattr(estimate, "run", failing)  # what the pipeline calls, through the face
     sample = str(SAMPLE)
     with pytest.raises(SystemExit) as exit_:
         main(["process", "--ins", sample, "--out", str(tmp_path / "out"), "--no-pdf"])
