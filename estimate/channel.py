@@ -43,7 +43,8 @@ from estimate.evidence import (
     smoothed_residual_rms,
 )
 from estimate.fit import fit_warnings, judge_fit
-from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth, smoothed_mean
+from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
+from estimate.kalman_stats import smoothed_mean
 from estimate.loop import FREE_INERTIAL, Gains
 from estimate.names import Model, Source
 from estimate.options import SmootherOptions

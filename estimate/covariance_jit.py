@@ -22,7 +22,7 @@ from estimate.jit_linalg import joseph_update as _joseph_update
 def log_likelihood(
     Phi: Any, Qd: Any, x0: Any, P0: Any, z: Any, H: Any, R: Any, ll: Any
 ) -> tuple[int, int]:  # pragma: no cover - compiled
-    """:func:`estimate.kalman.log_likelihood` compiled: the innovation log-likelihood of each
+    """:func:`estimate.kalman_stats.log_likelihood` compiled: the innovation log-likelihood of each
     of the ``b`` models (``Phi``/``Qd`` (b, n, k, k)) into ``ll`` (b,); no gate, Joseph-form
     updates, the same operations per model as the NumPy reference. (status, epoch)."""
     b, n, k = Phi.shape[0], Phi.shape[1], Phi.shape[2]

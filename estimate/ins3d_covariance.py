@@ -26,7 +26,8 @@ from estimate.ins3d import build_setup, prepare_inputs
 from estimate.ins3d_dynamics import fixed_channel
 from estimate.ins3d_model import ATT, BA, BG, HEADING
 from estimate.ins3d_report import pack_estimate
-from estimate.kalman import KalmanSetup, filter_smooth, propagate_covariance
+from estimate.kalman import KalmanSetup, filter_smooth
+from estimate.kalman_stats import propagate_covariance
 from estimate.names import Source
 from estimate.options import SmootherOptions
 from estimate.result import Estimate

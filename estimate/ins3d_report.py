@@ -2,7 +2,7 @@
 
 Flight-mean sources (body biases, nav-frame drifts and accelerometer biases, the determined
 drift-minus-heading-rate combinations) are means over the epochs of the smoothed states, and
-their σ is the exact smoothed covariance of that mean (``estimate.kalman.smoothed_mean``), which
+their σ is the exact smoothed covariance of that mean (``kalman_stats.smoothed_mean``), which
 counts the correlation of the smoothed states across epochs. Two-recorder runs also report the
 residual clock states and the refined clock relation (``estimate.ins3d_clock``). Whether the
 model fits the flight (variance factor, gated share, bias excursions) is ``Estimate.fit``,
@@ -36,7 +36,8 @@ from estimate.ins3d_model import (
     N_STATES,
     earth_rates,
 )
-from estimate.kalman import KalmanRun, KalmanSetup, smoothed_mean
+from estimate.kalman import KalmanRun, KalmanSetup
+from estimate.kalman_stats import smoothed_mean
 from estimate.names import Derived, Model, Source
 from estimate.options import SmootherOptions
 from estimate.result import (

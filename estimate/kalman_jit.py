@@ -311,8 +311,9 @@ def warm_up() -> None:
     first real run does not pay the compilation (~10-40 s, once per machine and kernel
     version); ``setup.sh`` calls it."""
     from estimate.ins3d_model import discretise
-    from estimate.kalman import filter_smooth, propagate_covariance, smoothed_mean
-    from estimate.kalman import log_likelihood as log_likelihood_of
+    from estimate.kalman import filter_smooth
+    from estimate.kalman_stats import log_likelihood as log_likelihood_of
+    from estimate.kalman_stats import propagate_covariance, smoothed_mean
 
     rng = np.random.default_rng(0)
     n, k, m = 4, 2, 1

@@ -15,7 +15,7 @@
 Identification. The innovation log-likelihood of the full 16-state model (every measured
 component, no gate) is evaluated on the block-averaged problem of ``estimate.vertical_data``
 (about 1500 epochs whatever the flight's length), for many candidate loops at once
-(``estimate.kalman.log_likelihood``). Candidates: free inertial; second order, parameters
+(``estimate.kalman_stats.log_likelihood``). Candidates: free inertial; second order, parameters
 θ = (ln ω0, ln ζ); third order, θ = (ln k1, ln k2, ln k3) (gains rather than poles: a triple
 pole makes the pole parameters degenerate). A coarse grid of both orders gives the starting
 points; a trust-region Newton iteration on a finite-difference quadratic fit (one batched pass
@@ -54,7 +54,7 @@ from estimate.ins3d_model import (
     loop_poles,
     second_order_parameters,
 )
-from estimate.kalman import log_likelihood
+from estimate.kalman_stats import log_likelihood
 from estimate.names import Source, VerticalKind, VerticalMode, choices
 from estimate.options import SmootherOptions
 from estimate.result import (

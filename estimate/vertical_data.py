@@ -41,7 +41,8 @@ from estimate.ins3d_model import (
     earth_rates,
     vertical_noise_density,
 )
-from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
+from estimate.kalman import KalmanSetup, filter_smooth
+from estimate.kalman_stats import smoothed_mean
 from estimate.names import Source
 from estimate.options import SmootherOptions
 

@@ -15,7 +15,8 @@ from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2
 
 from estimate.errors import EstimationError
-from estimate.kalman import REACQUIRE_AFTER, KalmanSetup, filter_smooth, smoothed_mean
+from estimate.kalman import REACQUIRE_AFTER, KalmanSetup, filter_smooth
+from estimate.kalman_stats import smoothed_mean
 
 
 def _system(

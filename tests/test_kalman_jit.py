@@ -122,7 +122,7 @@ def test_a_lean_run_gives_the_same_smoother_and_flight_means(seed: int) -> None:
     filtered ones smoothed in place, the gains kept): the same smoothed states and covariances
     as the full run bit for bit, and the same flight means with their covariance as the NumPy
     engine's gains recomputed from P_pred/P_filt."""
-    from estimate.kalman import smoothed_mean
+    from estimate.kalman_stats import smoothed_mean
 
     setup = damaged_system(np.random.default_rng(seed), n=300, k=16, m=6)
     full = filter_smooth(setup)

@@ -16,7 +16,8 @@ from estimate.ins3d import _run, build_setup, prepare_inputs, streamed_setup
 from estimate.ins3d_dynamics import fixed_channel
 from estimate.ins3d_report import mean_rows
 from estimate.ins3d_synth import linear_pair
-from estimate.kalman import KalmanSetup, filter_smooth, smoothed_mean
+from estimate.kalman import KalmanSetup, filter_smooth
+from estimate.kalman_stats import smoothed_mean
 from estimate.kalman_stream import run_streamed
 from tests.test_kalman_jit import damaged_system
 

@@ -1,7 +1,7 @@
 """The fast paths of ``navcert plan``'s prediction give the σ of the reference paths.
 
 - the no-data covariance propagation for ``radial_error_rate`` (compiled
-  ``estimate.kalman.propagate_covariance``) against the plain Python loop it replaced;
+  ``estimate.kalman_stats.propagate_covariance``) against the plain Python loop it replaced;
 - the discretisation's compiled sparse series (``estimate.discretise_jit``) against the batched
   NumPy products;
 - the smoother gains the compiled RTS pass keeps (``smoothed_mean``'s compiled cross terms)
@@ -18,7 +18,8 @@ import pytest
 from estimate.ins3d import build_setup, intervals, prepare_inputs
 from estimate.ins3d_dynamics import add_vertical, base_system_matrices, fixed_channel, noise
 from estimate.ins3d_model import BA, BG, discretise
-from estimate.kalman import KalmanSetup, propagate_covariance
+from estimate.kalman import KalmanSetup
+from estimate.kalman_stats import propagate_covariance
 from estimate.options import SmootherOptions
 from plan.decide import prior_position_cov
 from plan.format import parse_plan

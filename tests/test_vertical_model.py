@@ -27,7 +27,7 @@ from estimate.ins3d_model import (
     vertical_noise_density,
 )
 from estimate.ins3d_synth import linear_pair
-from estimate.kalman import log_likelihood
+from estimate.kalman_stats import log_likelihood
 from estimate.vertical import identify, resolve_vertical
 from estimate.vertical_data import block_size, decimate
 from estimate.vertical_fit import quadratic, tr_step
