@@ -28,11 +28,12 @@ from estimate.channel_model import (
     NORTH,
     PHI,
     STATE_NAMES,
+    StepTransitions,
     continuous_F,
     continuous_Q,
-    discretise,
     fit_constants,
     reference_noise_Q,
+    step_transitions,
 )
 from estimate.errors import EstimationError
 from estimate.evidence import (
@@ -174,16 +175,28 @@ def estimate_channel(
         s_v = float(np.nanmedian(np.sqrt(R[:, 2:4]))) if np.isfinite(z[:, 2:4]).any() else 0.0
         s_p = float(np.nanmedian(np.sqrt(R[:, 0:2])))
         Qc = Qc + reference_noise_Q(gains, s_v, s_p, dt_med)
-    Phi, Qd = discretise(F, Qc, t_s)
+    steps = step_transitions(F, Qc, t_s)
     x0, P0, z_used = _prior(z, R, t_s, options)
     H = np.zeros((n, 4, N_STATES))
     for j, state in enumerate(COMPONENT_STATE):
         H[:, j, state] = 1.0
-    setup = KalmanSetup(STATE_NAMES, x0, P0, Phi, Qd, z_used, H, np.nan_to_num(R, nan=1.0),
-                        options.gate_sigma)  # fmt: skip
     A = _mean_rows()
-    run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=A)
-    residual = _residuals(setup, run, z, R, H)
+    if options.kalman_engine == "compiled":  # streamed: Φ, Q_d made per chunk from the steps
+        empty = np.zeros((0, N_STATES, N_STATES))
+        setup = KalmanSetup(STATE_NAMES, x0, P0, empty, empty, z_used, H,
+                            np.nan_to_num(R, nan=1.0), options.gate_sigma,
+                            transitions=steps.make)  # fmt: skip
+
+        def rows(lo: int, hi: int) -> np.ndarray:
+            return np.broadcast_to(A, (hi - lo, *A.shape))
+
+        run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=rows)
+    else:
+        Phi, Qd = steps.make(0, n)
+        setup = KalmanSetup(STATE_NAMES, x0, P0, Phi, Qd, z_used, H, np.nan_to_num(R, nan=1.0),
+                            options.gate_sigma)  # fmt: skip
+        run = filter_smooth(setup, options.kalman_engine, keep_filtered=False, mean_rows=A)
+    residual = _residuals(steps, setup, run, z, R, H)
     return _pack(pair, options, gains, setup, run, residual, lat, h, n_bad_sigma, A)
 
 
@@ -196,12 +209,17 @@ def _mean_rows() -> np.ndarray:
 
 
 def _residuals(
-    setup: KalmanSetup, run: KalmanRun, z: np.ndarray, R: np.ndarray, H: np.ndarray
+    steps: StepTransitions,
+    setup: KalmanSetup,
+    run: KalmanRun,
+    z: np.ndarray,
+    R: np.ndarray,
+    H: np.ndarray,
 ) -> dict[str, float]:
     """RMS residuals [m, m/s]: of the constant-parameter fit (``pos_m`` … : model mismatch plus
     reference noise), of the smoother (``*_smoothed``), and the reference noise alone."""
     Rf = np.nan_to_num(R, nan=1.0)
-    fit = fit_constants(setup.Phi, z, Rf, H, np.sqrt(np.diag(setup.P0)))
+    fit = fit_constants(steps, z, Rf, H, np.sqrt(np.diag(setup.P0)))
     zero = np.zeros_like(run.x_smooth)
     groups = {"pos_m": (0, 1), "vel_mps": (2, 3), "pos_n_m": (0,), "pos_e_m": (1,)}
     out = smoothed_residual_rms(fit.residual, H, zero, groups)
@@ -229,8 +247,9 @@ def _pack(
         data[f"sigma_{name}"] = sig_s[:, j]
     states = pd.DataFrame(data)
 
-    # flight means of the drifts and biases (rows A), with their exact smoothed σ
-    y, cov = smoothed_mean(run, setup.Phi, A)
+    # flight means of the drifts and biases (rows A), with their exact smoothed σ (summed by a
+    # streamed run on its way back)
+    y, cov = run.flight_mean or smoothed_mean(run, setup.Phi, A)
     drift0 = math.hypot(options.gyro_bias_sigma0_radps,
                         options.gyro_bias_rw_radps_per_sqrt_s * math.sqrt(T / 3))  # fmt: skip
     bias0 = math.hypot(options.accel_bias_sigma0_mps2,

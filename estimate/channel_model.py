@@ -122,28 +122,57 @@ def van_loan(F: np.ndarray, Qc: np.ndarray, dt_s: float) -> tuple[np.ndarray, np
     return Phi, 0.5 * (Qd + Qd.T)
 
 
-def discretise(F: np.ndarray, Qc: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Stacked Φ (n, k, k) and Qd (n, k, k) between consecutive epochs ``t_s`` (n,) [s].
+@dataclass(frozen=True, slots=True)
+class StepTransitions:
+    """Φ and Q_d of the constant-F model by distinct step: ``Phi_u``/``Qd_u`` (u, k, k), one
+    per distinct interval (to the microsecond), and ``step`` (n − 1,) each interval's index
+    into them; a regular log has one. Epoch i ≥ 1 is reached with ``Phi_u[step[i − 1]]``."""
 
-    ``Phi[i]`` takes epoch i−1 to i (``Phi[0]`` = I, ``Qd[0]`` = 0). Intervals are grouped to
-    the microsecond so that a regular log needs one matrix exponential per distinct step.
-    """
-    n, k = t_s.shape[0], F.shape[0]
+    Phi_u: np.ndarray
+    Qd_u: np.ndarray
+    step: np.ndarray
+
+    @property
+    def n_epochs(self) -> int:
+        return int(self.step.size) + 1
+
+    def make(self, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """Φ, Q_d (hi − lo, k, k) of epochs lo … hi − 1 (epoch 0: I and 0)."""
+        k = self.Phi_u.shape[1]
+        a = max(lo, 1)
+        Phi = np.empty((hi - lo, k, k))
+        Qd = np.empty((hi - lo, k, k))
+        if lo == 0:
+            Phi[0], Qd[0] = np.eye(k), np.zeros((k, k))
+        Phi[a - lo :] = self.Phi_u[self.step[a - 1 : hi - 1]]
+        Qd[a - lo :] = self.Qd_u[self.step[a - 1 : hi - 1]]
+        return Phi, Qd
+
+
+def step_transitions(F: np.ndarray, Qc: np.ndarray, t_s: np.ndarray) -> StepTransitions:
+    """The :class:`StepTransitions` between consecutive epochs ``t_s`` (n,) [s]: one matrix
+    exponential (Van Loan) per distinct step."""
     dt = np.diff(t_s)
     if np.any(~np.isfinite(dt)) or np.any(dt <= 0.0):
         i = int(np.flatnonzero(~(dt > 0.0))[0]) + 1
         raise EstimationError("epoch times are not strictly increasing", epoch=i)
-    Phi = np.empty((n, k, k))
-    Qd = np.empty((n, k, k))
-    Phi[0], Qd[0] = np.eye(k), np.zeros((k, k))
     keys = np.round(dt * 1e6).astype(np.int64)
     uniq, inverse = np.unique(keys, return_inverse=True)
+    k = F.shape[0]
+    Phi_u, Qd_u = np.empty((uniq.size, k, k)), np.empty((uniq.size, k, k))
     for u, key in enumerate(uniq):
-        P_u, Q_u = van_loan(F, Qc, float(key) * 1e-6)
-        sel = np.flatnonzero(inverse == u) + 1
-        Phi[sel] = P_u
-        Qd[sel] = Q_u
-    return Phi, Qd
+        Phi_u[u], Qd_u[u] = van_loan(F, Qc, float(key) * 1e-6)
+    return StepTransitions(Phi_u, Qd_u, inverse.astype(np.int64))
+
+
+def discretise(F: np.ndarray, Qc: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stacked Φ (n, k, k) and Qd (n, k, k) between consecutive epochs ``t_s`` (n,) [s].
+
+    ``Phi[i]`` takes epoch i−1 to i (``Phi[0]`` = I, ``Qd[0]`` = 0): :func:`step_transitions`
+    written out for every epoch.
+    """
+    st = step_transitions(F, Qc, t_s)
+    return st.make(0, st.n_epochs)
 
 
 @dataclass(frozen=True, slots=True)
@@ -163,21 +192,28 @@ class ConstantFit:
 
 
 def fit_constants(
-    Phi: np.ndarray, z: np.ndarray, R: np.ndarray, H: np.ndarray, scale: np.ndarray
+    Phi: np.ndarray | StepTransitions,
+    z: np.ndarray,
+    R: np.ndarray,
+    H: np.ndarray,
+    scale: np.ndarray,
 ) -> ConstantFit:
     """Fit x(t_i) = Φ(t_i) x0 to ``z`` (n, m), weights 1/√R (n, m), through ``H`` (n, m, k).
 
-    ``Phi`` (n, k, k) are the epoch-to-epoch transitions of the model *without* process noise;
+    ``Phi`` (n, k, k) (or :class:`StepTransitions`) are the epoch-to-epoch transitions of the
+    model (Φ does not depend on the process noise);
     ``scale`` (k,) the typical size of each state (its prior σ), used to condition the problem.
     This is the "no choice of its parameters removes it" residual of MODEL.md §5: whatever the
     model cannot follow with constant parameters is model mismatch (plus measurement noise).
     """
-    n, _m, k = H.shape
-    Phi_cum = np.empty((n, k, k))
-    Phi_cum[0] = np.eye(k)
-    for i in range(1, n):  # Φ(t_i) = Φ_i Φ(t_{i−1})
-        Phi_cum[i] = Phi[i] @ Phi_cum[i - 1]
-    A = np.einsum("nmk,nkl->nml", H, Phi_cum) * scale[None, None, :]
+    n, m, k = H.shape
+    A = np.empty((n, m, k))
+    cum = np.eye(k)  # Φ(t_i) = Φ_i Φ(t_{i−1}), carried (no (n, k, k) stack of them)
+    A[0] = H[0] @ cum
+    for i in range(1, n):
+        cum = (Phi.Phi_u[Phi.step[i - 1]] if isinstance(Phi, StepTransitions) else Phi[i]) @ cum
+        A[i] = H[i] @ cum
+    A *= scale[None, None, :]
     used = np.isfinite(z)
     w = 1.0 / np.sqrt(R[used])
     p_scaled, _res, rank, _sv = np.linalg.lstsq(A[used] * w[:, None], z[used] * w, rcond=1e-10)
