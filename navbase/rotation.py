@@ -125,6 +125,19 @@ def normalize(q: np.ndarray) -> np.ndarray:
     return np.asarray(out * sign)
 
 
+#: how far from 1 a recorded quaternion's norm may be and still be an attitude (a publisher's
+#: rounding, single-precision storage); beyond it the record is damaged, not an attitude
+UNIT_NORM_TOLERANCE = 0.1
+
+
+def is_unit(q: np.ndarray, tol: float = UNIT_NORM_TOLERANCE) -> np.ndarray:
+    """(…,) bool: ``q`` (…, 4) is finite with ‖q‖ within ``tol`` of 1 (a huge component from a
+    damaged record overflows the norm to inf and is refused, without a warning)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = np.linalg.norm(q, axis=-1)
+    return np.asarray(np.isfinite(q).all(axis=-1) & (np.abs(n - 1.0) <= tol))
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrices [v×] of stacked vectors: (..., 3) → (..., 3, 3)."""
     v = np.asarray(v, dtype=np.float64)

@@ -48,3 +48,28 @@ def test_slerp_agrees_with_scipy() -> None:
     q0, q1 = _scipy_q(r)
     got = qr.slerp(np.broadcast_to(q0, (50, 4)), np.broadcast_to(q1, (50, 4)), frac)
     _same_rotation(got, want)
+
+
+def test_is_unit_refuses_damaged_quaternions_without_warning() -> None:
+    """A recorded attitude is a unit quaternion to within a publisher's rounding; a flipped
+    exponent (a huge or tiny component) or a zero/NaN record is not one, and is refused
+    rather than normalised into a wrong attitude (no overflow warning escapes)."""
+    import warnings
+
+    from navbase.rotation import is_unit
+
+    q = np.array(
+        [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.5, 0.5, 0.5, 0.5 + 1e-7],  # single-precision rounding
+            [0.7071, 0.0, 0.0, 0.7071],
+            [1e300, 0.5, 0.5, 0.5],  # a flipped exponent: the norm overflows
+            [0.5, 0.5, 3.0e-20, 0.5],  # 0.75 norm: a component lost
+            [0.0, 0.0, 0.0, 0.0],
+            [np.nan, 0.0, 0.0, 1.0],
+        ]
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ok = is_unit(q)
+    assert ok.tolist() == [True, True, True, False, False, False, False]

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation, Slerp
 
+from navbase import rotation
 from navbase.units import NS_PER_US
 
 Columns = Mapping[str, np.ndarray]
@@ -132,7 +133,7 @@ def ins_columns(
         keep = _increasing(ta)
         q = np.column_stack([_f(att, f"q[{i}]") for i in range(4)])[keep]
         ta = ta[keep]
-        good = np.isfinite(q).all(axis=1) & (np.linalg.norm(q, axis=1) > 0.5)
+        good = rotation.is_unit(q)  # a damaged record is left out, not normalised
         q, ta = q[good], ta[good]
         out = np.full((len(t), 4), np.nan)
         k = np.clip(np.searchsorted(ta, t), 1, max(len(ta) - 1, 1))

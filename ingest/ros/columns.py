@@ -134,7 +134,9 @@ def _provided(cov0: np.ndarray) -> np.ndarray:
 def attitude_cols(td: TopicData) -> Cols:
     """Imu → q_nb_*, roll/pitch/yaw_rad, rate_b_*_radps, fsp_b_*_mps2 (NaN where absent)."""
     q = td.cols(*_xyz("orientation", "wxyz"))
-    q_ok = _provided(td.col("orientation_covariance.0")) & (np.linalg.norm(q, axis=1) > 0)
+    # an orientation given (covariance[0] ≠ −1) and a unit quaternion: a damaged record's
+    # (a flipped exponent) is left out rather than normalised into a wrong attitude
+    q_ok = _provided(td.col("orientation_covariance.0")) & rotation.is_unit(q)
     q_nb = np.where(q_ok[:, None], quat_ros_to_nb(np.where(q_ok[:, None], q, 1.0)), np.nan)
     rate_ok = _provided(td.col("angular_velocity_covariance.0"))[:, None]
     rate = np.where(rate_ok, flu_to_frd(td.cols(*_xyz("angular_velocity"))), np.nan)
