@@ -22,6 +22,18 @@ from fuzz.edits import (
 )
 
 
+def _on_main(edit: Callable[[bytes, random.Random], bytes | None]) -> Mutator:
+    """A mutator applying ``edit`` to the seed's main file (bit flips where it finds nothing
+    to aim at)."""
+
+    def mutate(files: Files, rng: random.Random) -> Files:
+        name = main_file(files)
+        got = edit(files[name], rng)
+        return bit_flips(files, rng) if got is None else edit_file(files, name, got)
+
+    return mutate
+
+
 # ---- MCAP ------------------------------------------------------------------------------------
 def _mcap_name(files: Files) -> str | None:
     for n in (main_file(files), *files):
@@ -114,15 +126,6 @@ MCAP: dict[str, Mutator] = {
 
 
 # ---- ROS 1 -----------------------------------------------------------------------------------
-def _bag_apply(edit: Callable[[bytes, random.Random], bytes | None]) -> Mutator:
-    def mutate(files: Files, rng: random.Random) -> Files:
-        name = main_file(files)
-        got = edit(files[name], rng)
-        return bit_flips(files, rng) if got is None else edit_file(files, name, got)
-
-    return mutate
-
-
 def _bag_length(buf: bytes, rng: random.Random) -> bytes | None:
     recs = frames.bag_records(buf)
     if not recs:
@@ -182,23 +185,14 @@ def _bag_unindexed(buf: bytes, rng: random.Random) -> bytes | None:
 
 
 ROS1: dict[str, Mutator] = {
-    "bag_length": _bag_apply(_bag_length),
-    "bag_field": _bag_apply(_bag_field),
-    "bag_chunk": _bag_apply(_bag_chunk),
-    "bag_unindexed": _bag_apply(_bag_unindexed),
+    "bag_length": _on_main(_bag_length),
+    "bag_field": _on_main(_bag_field),
+    "bag_chunk": _on_main(_bag_chunk),
+    "bag_unindexed": _on_main(_bag_unindexed),
 }
 
 
 # ---- DataFlash -------------------------------------------------------------------------------
-def _df_apply(edit: Callable[[bytes, random.Random], bytes | None]) -> Mutator:
-    def mutate(files: Files, rng: random.Random) -> Files:
-        name = main_file(files)
-        got = edit(files[name], rng)
-        return bit_flips(files, rng) if got is None else edit_file(files, name, got)
-
-    return mutate
-
-
 def _df_fmt(buf: bytes, rng: random.Random) -> bytes | None:
     """One FMT record's length, name, format characters or column names changed."""
     fmts = frames.df_fmts(buf)
@@ -245,25 +239,16 @@ def _df_record(buf: bytes, rng: random.Random) -> bytes | None:
 
 
 DATAFLASH: dict[str, Mutator] = {
-    "df_fmt": _df_apply(_df_fmt),
-    "df_record": _df_apply(_df_record),
+    "df_fmt": _on_main(_df_fmt),
+    "df_record": _on_main(_df_record),
 }
 
 
 # ---- tlog ------------------------------------------------------------------------------------
-def _tlog_apply(edit: Callable[[bytes, random.Random], bytes | None]) -> Mutator:
-    def mutate(files: Files, rng: random.Random) -> Files:
-        name = main_file(files)
-        got = edit(files[name], rng)
-        return bit_flips(files, rng) if got is None else edit_file(files, name, got)
-
-    return mutate
-
-
 TLOG: dict[str, Mutator] = {
-    "tlog_frame": _tlog_apply(frames.tlog_frame_edit),
-    "tlog_messages": _tlog_apply(frames.tlog_message_edit),
-    "tlog_payload": _tlog_apply(frames.tlog_payload_edit),
+    "tlog_frame": _on_main(frames.tlog_frame_edit),
+    "tlog_messages": _on_main(frames.tlog_message_edit),
+    "tlog_payload": _on_main(frames.tlog_payload_edit),
 }
 
 
