@@ -126,10 +126,14 @@ class TopicDecoder:
         self._keep = [names.index(n) for n in kept_names(msgtype)]
 
     def add(self, raw: bytes | memoryview, t_recv_ns: int) -> None:
-        """Queue one serialised message received at ``t_recv_ns`` (int ns); a receive time
-        that is not an integer, or beyond int64 ns (after the year 2262), is a damaged record:
-        the message is dropped as undecodable."""
-        if not isinstance(t_recv_ns, int | np.integer):  # a damaged row: e.g. a blob
+        """Queue one serialised message received at ``t_recv_ns`` (int ns); data that are not
+        bytes (a ROS 2 database row holding an integer or text), or a receive time that is not
+        an integer, or beyond int64 ns (after the year 2262), is a damaged record: the message
+        is dropped as undecodable."""
+        if not isinstance(raw, bytes | bytearray | memoryview):  # a damaged database row
+            # (bytes(n) of an integer n would allocate n zero bytes: a memory bomb)
+            why = f"message data is a {type(raw).__name__}, not bytes"
+        elif not isinstance(t_recv_ns, int | np.integer):  # a damaged row: e.g. a blob
             why = f"receive time is a {type(t_recv_ns).__name__}, not an integer"
         elif not _INT64_MIN <= t_recv_ns <= _INT64_MAX:
             why = f"receive time {t_recv_ns} ns is beyond int64"
