@@ -232,7 +232,8 @@ def decode(
         if mult is not None:  # divide by 1/mult, as pymavlink does (more exact than ×mult)
             out[col] = raw.astype(np.float64) / (1.0 / mult)
         elif raw.dtype.kind == "f":
-            out[col] = raw.astype(np.float64)
+            with np.errstate(invalid="ignore"):  # a damaged record's signalling NaN: NaN
+                out[col] = raw.astype(np.float64)
         else:
             out[col] = np.ascontiguousarray(raw)
     return out

@@ -102,7 +102,8 @@ def ins_columns(
     if lpn is not None and len(lpn):
         j, hit = _match(boot_ms_to_ns(lpn["time_boot_ms"]), t_ns)
         for src, dst in (("vx", "vel_n_mps"), ("vy", "vel_e_mps"), ("vz", "vel_d_mps")):
-            cols[dst] = np.where(hit, lpn[src][j].astype(np.float64), cols[dst])
+            with np.errstate(invalid="ignore"):  # a damaged frame's signalling NaN: NaN
+                cols[dst] = np.where(hit, lpn[src][j].astype(np.float64), cols[dst])
     if att is not None and len(att):
         bad = ~np.isfinite(
             np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
@@ -151,7 +152,8 @@ def _attitude_at(att: np.ndarray, t_ns: np.ndarray) -> dict[str, np.ndarray]:
     ta = boot_ms_to_ns(att["time_boot_ms"])
     # strictly later than every earlier sample (a boot clock set back repeats earlier times)
     prev = np.concatenate(([np.iinfo(np.int64).min], np.maximum.accumulate(ta)[:-1]))
-    euler = np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
+    with np.errstate(invalid="ignore"):  # a damaged frame's signalling NaN: NaN, refused below
+        euler = np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
     keep = (ta > prev) & np.isfinite(euler).all(axis=1)  # (a NaN angle is no attitude)
     att, ta, euler = att[keep], ta[keep], euler[keep]
     rates = np.column_stack([att["rollspeed"], att["pitchspeed"], att["yawspeed"]])
