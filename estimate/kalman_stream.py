@@ -23,9 +23,11 @@ from estimate.errors import EstimationError
 from estimate.fit import transition_summary
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
 from estimate.kalman_jit import FAILURES, forward, rts_lean
+from estimate.parallel import ahead
 
-#: epochs per chunk: Φ and Q_d of a chunk are 2 × 16.8 MB for 16 states
-CHUNK = 8192
+#: epochs per chunk: Φ and Q_d of a chunk are 2 × 8.4 MB for 16 states (two chunks are alive
+#: when the next is made ahead in a second thread, estimate.parallel)
+CHUNK = 4096
 
 
 def run_streamed(
@@ -56,14 +58,18 @@ def run_streamed(
     qd_diag = np.zeros((max(n - 1, 0), k))
     unit = np.ones(k, dtype=bool)
     x, Pc = np.ascontiguousarray(setup.x0, f64), np.ascontiguousarray(setup.P0, f64)
-    for c0 in range(0, n, chunk):
-        c1 = min(c0 + chunk, n)
-        Phi, Qd = _made(make, c0, c1, k)
+    bounds = [(c0, min(c0 + chunk, n)) for c0 in range(0, n, chunk)]
+
+    def made(c0: int, c1: int) -> Callable[[], _Chunk]:
+        return lambda: _forward_chunk(make, c0, c1, k)
+
+    for (c0, c1), (Phi, Qd, summary) in zip(
+        bounds, ahead(made(c0, c1) for c0, c1 in bounds), strict=True
+    ):
         first = 1 if c0 == 0 else 0  # epoch 0's Φ, Q_d are not a transition
-        if c1 - c0 > first:
-            qd, un = transition_summary(Phi[first:], Qd[first:])
-            qd_diag[c0 + first - 1 : c1 - 1] = qd
-            unit &= un
+        if summary is not None:
+            qd_diag[c0 + first - 1 : c1 - 1] = summary[0]
+            unit &= summary[1]
         s = slice(c0, c1)
         status, epoch = forward(
             Phi, Qd, z[s], H[s], R[s], x, Pc, float(setup.gate_sigma), REACQUIRE_AFTER, c0 > 0,
@@ -93,6 +99,19 @@ def run_streamed(
         flight_mean=mean,
         transition_summary=(qd_diag, unit),
     )
+
+
+#: one forward chunk: Φ, Q_d and their transition summary (None for epoch 0 alone)
+_Chunk = tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]
+
+
+def _forward_chunk(
+    make: Callable[[int, int], tuple[np.ndarray, np.ndarray]], c0: int, c1: int, k: int
+) -> _Chunk:
+    Phi, Qd = _made(make, c0, c1, k)
+    first = 1 if c0 == 0 else 0  # epoch 0's Φ, Q_d are not a transition
+    summary = transition_summary(Phi[first:], Qd[first:]) if c1 - c0 > first else None
+    return Phi, Qd, summary
 
 
 def _made(
@@ -128,11 +147,20 @@ def _smooth_backward(
     y_sum = A_last[0] @ x[n - 1]
     apa = A_last[0] @ P[n - 1] @ A_last[0].T
     no_gain = np.empty((1, k, k))
+    spans = []
     hi = n - 1
     while hi > 0:
-        lo = max(0, hi - chunk)
-        Phi, Qd = _made(make, lo, hi + 1, k)
-        A = np.ascontiguousarray(rows(lo, hi + 1), np.float64)
+        spans.append((max(0, hi - chunk), hi))
+        hi = spans[-1][0]
+
+    def made(lo: int, hi: int) -> Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        def job() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            Phi, Qd = _made(make, lo, hi + 1, k)
+            return Phi, Qd, np.ascontiguousarray(rows(lo, hi + 1), np.float64)
+
+        return job
+
+    for (lo, hi), (Phi, Qd, A) in zip(spans, ahead(made(lo, hi) for lo, hi in spans), strict=True):
         s = slice(lo, hi + 1)
         status, epoch = rts_lean(x[s], P[s], x_pred[s], Phi, Qd, no_gain, A, W, cross)
         if status:
@@ -140,7 +168,6 @@ def _smooth_backward(
         a = A[:-1]  # epochs lo … hi − 1, smoothed now
         y_sum += np.einsum("nqk,nk->q", a, x[lo:hi])
         apa += np.einsum("nqk,nrk->qr", a @ P[lo:hi], a)
-        hi = lo
     if mean_rows is None:
         return None
     cov = (apa + cross + cross.T) / (n * n)

@@ -16,7 +16,6 @@ Usage::
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -28,6 +27,7 @@ from estimate.names import Model, ModelChoice, choices
 from estimate.options import SmootherOptions
 from estimate.result import Estimate
 from estimate.solution import SolutionOptions, judge_solution
+from navbase.cores import allowed
 
 MODELS: tuple[str, ...] = choices(ModelChoice)
 
@@ -98,7 +98,7 @@ def run(
         # compiled kernels and NumPy's large operations release the GIL) while the 3-D runs
         beside = (
             pool.submit(channel, pair, opts)
-            if run_3d and run_channel and channel is not None and (os.cpu_count() or 1) > 1
+            if run_3d and run_channel and channel is not None and allowed() > 1
             else None
         )
         if run_3d:

@@ -47,7 +47,7 @@ import pandas as pd
 
 from estimate.errors import EstimationError
 from estimate.ins3d import Inputs3d
-from estimate.ins3d_dynamics import aid_psd_m2_s, fixed_channel
+from estimate.ins3d_dynamics import aid_psd_m2_s, base_system_matrices, fixed_channel
 from estimate.ins3d_model import (
     VerticalChannel,
     loop_gains,
@@ -57,6 +57,7 @@ from estimate.ins3d_model import (
 from estimate.kalman_stats import log_likelihood
 from estimate.names import Source, VerticalKind, VerticalMode, choices
 from estimate.options import SmootherOptions
+from estimate.parallel import split_map
 from estimate.result import (
     Estimate,
     EstimateWarning,
@@ -247,10 +248,16 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
         return _unidentified(options, kind, "too few vertical measurements")
     penalty = 0.5 * math.log(max(dec.n_components, 2))
 
-    def evaluate(cands: Sequence[tuple[int, np.ndarray]]) -> np.ndarray:
-        chans = [_channel(o, th, psd if o else 0.0) for o, th in cands]
-        Phi, Qd = candidate_transitions(dec, options, chans)
+    F0 = base_system_matrices(dec.iv)
+
+    def part(chans: Sequence[VerticalChannel]) -> np.ndarray:
+        Phi, Qd = candidate_transitions(dec, options, chans, F0)
         return log_likelihood(Phi, Qd, dec.x0, dec.P0, dec.z, dec.H, dec.R, options.kalman_engine)
+
+    def evaluate(cands: Sequence[tuple[int, np.ndarray]]) -> np.ndarray:
+        # the candidates are independent: one part per allowed core, in threads
+        chans = [_channel(o, th, psd if o else 0.0) for o, th in cands]
+        return np.array(split_map(part, chans))
 
     grid = _grid(options)
     L_grid, tracks = optimise(evaluate, grid, BOUNDS, penalty)

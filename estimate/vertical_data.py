@@ -168,10 +168,14 @@ def decimate(inp: Inputs3d, options: SmootherOptions) -> Decimated:
 
 
 def candidate_transitions(
-    dec: Decimated, options: SmootherOptions, channels: Sequence[VerticalChannel]
+    dec: Decimated,
+    options: SmootherOptions,
+    channels: Sequence[VerticalChannel],
+    F0: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Φ and Q_d (b, nb, k, k) of each candidate vertical channel on the decimated problem
-    (index 0 of the epoch axis unused, the clock block identity/zero)."""
+    (index 0 of the epoch axis unused, the clock block identity/zero); ``F0``: the problem's
+    :func:`base_system_matrices` (nb − 1, 16, 16) when already made (else made here)."""
     k = dec.x0.size
     nb = dec.n_epochs
     b = len(channels)
@@ -180,7 +184,8 @@ def candidate_transitions(
     Phi[:, :] = np.eye(k)
     if nb < 2:
         return Phi, Qd
-    F0 = base_system_matrices(dec.iv)
+    if F0 is None:
+        F0 = base_system_matrices(dec.iv)
     Q = noise(options)
     iv = dec.iv
     for q, ch in enumerate(channels):

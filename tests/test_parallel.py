@@ -1,0 +1,125 @@
+"""Threads inside the estimate stage (``estimate.parallel``, ``navbase.cores``): the work split
+across cores is the same arithmetic in the same order, so the estimates do not depend on the
+number of cores, bit for bit; errors surface where the serial code raised them."""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+
+import pytest
+
+from estimate.parallel import ahead, split_map
+from navbase import cores
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
+
+
+@pytest.fixture
+def two_cores(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    monkeypatch.delenv(cores.ENV, raising=False)
+    cores.set_allowed(2)
+    yield
+    cores.set_allowed(None)
+
+
+def test_allowed_cores_follow_the_share_and_the_environment_cap(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv(cores.ENV, raising=False)
+    try:
+        cores.set_allowed(3)
+        assert cores.allowed() == 3
+        monkeypatch.setenv(cores.ENV, "1")
+        assert cores.allowed() == 1
+        monkeypatch.setenv(cores.ENV, "8")
+        assert cores.allowed() == 3  # a cap, not a request
+        monkeypatch.setenv(cores.ENV, "many")
+        assert cores.allowed() == 3  # malformed: ignored
+        cores.set_allowed(0)
+        assert cores.allowed() == 1
+    finally:
+        cores.set_allowed(None)
+    monkeypatch.delenv(cores.ENV)
+    assert cores.allowed() == cores.available() >= 1
+
+
+def test_ahead_yields_in_order_and_makes_the_next_result_meanwhile(two_cores: None) -> None:
+    started = [threading.Event() for _ in range(4)]
+
+    def job(i: int) -> Callable[[], int]:
+        def run() -> int:
+            started[i].set()
+            return i * i
+
+        return run
+
+    got = []
+    for i, value in enumerate(ahead(job(i) for i in range(4))):
+        if i + 1 < 4:  # the next job runs while this result is in use
+            assert started[i + 1].wait(5.0)
+        got.append(value)
+    assert got == [0, 1, 4, 9]
+
+
+def test_ahead_raises_a_failed_job_where_its_result_was_due() -> None:
+    def job(i: int) -> Callable[[], int]:
+        def run() -> int:
+            if i == 2:
+                raise ValueError(f"job {i}")
+            return i
+
+        return run
+
+    for threaded in (True, False):
+        got = []
+        with pytest.raises(ValueError, match="job 2"):
+            for value in ahead((job(i) for i in range(5)), threaded=threaded):
+                got.append(value)
+        assert got == [0, 1]
+
+
+def test_split_map_equals_one_call_and_raises_the_first_failing_part(two_cores: None) -> None:
+    seen: list[int] = []
+
+    def square(part: Sequence[int]) -> list[int]:
+        seen.append(len(part))
+        if 13 in part:
+            raise ValueError("part with 13")
+        if 17 in part:
+            raise KeyError("part with 17")
+        return [v * v for v in part]
+
+    items = list(range(11))
+    assert split_map(square, items) == [v * v for v in items]
+    assert sorted(seen) == [5, 6]  # two parts, one per allowed core
+    with pytest.raises(ValueError, match="part with 13"):
+        split_map(square, list(range(10, 20)))  # 13 in the first part, 17 in the second
+    assert split_map(square, []) == []
+
+
+def test_the_estimates_do_not_depend_on_the_number_of_cores() -> None:
+    """Both models of the 20-minute sample (the 3-D one with its vertical identification in
+    parts and its streamed run made ahead; the channel model in a second thread): the same
+    numbers, bit for bit, on one core and on two."""
+    from align import AlignOptions, align
+    from estimate import run
+    from ingest.registry import load_flight
+
+    pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
+    got = {}
+    try:
+        for n in (1, 2):
+            cores.set_allowed(n)
+            got[n] = run(pair, "both")
+    finally:
+        cores.set_allowed(None)
+    for model, a in got[2].by_model.items():
+        b = got[1].by_model[model]
+        for table in ("sources", "derived"):
+            ta, tb = getattr(a, table), getattr(b, table)
+            assert ta.keys() == tb.keys()
+            for name, sa in ta.items():
+                assert (sa.value, sa.sigma) == (tb[name].value, tb[name].sigma), (model, name)
+        assert a.states.equals(b.states), model
