@@ -15,7 +15,6 @@ from report.build import Report
 from report.errors import ReportError
 from report.html import render_html
 from report.jsonout import report_json_bytes
-from report.pdf import render_pdf
 from report.plots import render_plots
 
 #: columns estimate.parquet must have (a contract)
@@ -44,6 +43,8 @@ def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
         "report.html": render_html(r, plots).encode("utf-8"),
     }
     if pdf:
+        from report.pdf import render_pdf  # reportlab is imported only when a PDF is asked for
+
         files["report.pdf"] = render_pdf(r, plots)
     return files
 

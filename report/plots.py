@@ -9,6 +9,7 @@ points per line; a figure whose data the flight lacks says so instead of disappe
 from __future__ import annotations
 
 import io
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,6 +19,8 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from navbase.cores import allowed
+from navbase.forked import Forked
 from navbase.units import MPS2_TO_UG, RAD_PER_S_TO_DEG_PER_H, RAD_TO_ARCSEC, RAD_TO_DEG
 from report.build import Report
 
@@ -283,6 +286,13 @@ _DRAW = {
 }
 
 
+#: the figures the forked child draws (the rest are drawn here): about half of the drawing
+#: time each, the multi-panel figures being the slow ones
+CHILD_DRAWS = frozenset({"biases", "innovations", "contributions"})
+#: the child may take this many times the parent's own drawing time (+10 s) before it is
+#: given up (killed) and its figures drawn here
+CHILD_TIMEOUT_FACTOR = 5.0
+
 #: figure margins (fractions of the figure), no layout engine: a fixed layout is ~2x faster
 _MARGINS = {"left": 0.1, "right": 0.97, "bottom": 0.1, "top": 0.9, "hspace": 0.25, "wspace": 0.5}
 _MARGINS_BY_ID = {"contributions": {"left": 0.15, "bottom": 0.14, "wspace": 0.65}}
@@ -304,8 +314,28 @@ def render_plots(
     """Draw the report's figures (see :data:`PLOT_IDS`); each as PNG and/or SVG bytes.
 
     The reports embed the PNG (one rendering serves the HTML and the PDF: SVG as well would
-    cost ~70 % more time for the same figures).
+    cost ~70 % more time for the same figures). Drawing holds the GIL, so when more than one
+    core is allowed (:func:`navbase.cores.allowed`) a forked child (:mod:`navbase.forked`)
+    draws the second half of the figures meanwhile; whatever it does not deliver is drawn
+    here. The figures are the same bytes either way.
     """
+    ids = list(ids)
+    theirs = [pid for pid in ids if pid in CHILD_DRAWS] or ids[len(ids) // 2 :]
+    ours = [pid for pid in ids if pid not in theirs]
+    if allowed() < 2 or not ours or not theirs:
+        return _draw_all(r, ids, svg, png)
+    t0 = time.perf_counter()
+    child = Forked(lambda: _draw_all(r, theirs, svg, png))
+    drawn = {p.id: p for p in _draw_all(r, ours, svg, png)}
+    # the child draws about as much as this process: far longer than that means it is stuck
+    rest = child.result(timeout_s=CHILD_TIMEOUT_FACTOR * (time.perf_counter() - t0) + 10.0)
+    if rest is None or [p.id for p in rest] != theirs:
+        rest = _draw_all(r, theirs, svg, png)
+    drawn |= {p.id: p for p in rest}
+    return [drawn[pid] for pid in ids]
+
+
+def _draw_all(r: Report, ids: Sequence[str], svg: bool, png: bool) -> list[Plot]:
     out = []
     for pid in ids:
         title, caption, draw = _DRAW[pid]

@@ -26,6 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from navbase.cores import available, set_allowed
 from navbase.errors import NavcertError
 from navbase.files import atomic_write_text, sha256_path
 from navcert import __version__
@@ -157,6 +158,10 @@ def process_job(
     raises for a bad flight: the failure and its reason are the returned record.
     """
     from navcert.pipeline import ProcessOptions, process_flight
+
+    # the flights are the parallelism: each gets its share of the cores for its own threads
+    # (a Dask worker's flights share its process: one core each)
+    set_allowed(1 if options.scheduler else max(1, available() // max(1, options.workers)))
 
     root = Path(results)
     final = root / FLIGHTS / safe_name(job.flight_id)
