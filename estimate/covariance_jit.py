@@ -16,6 +16,7 @@ from estimate.jit_linalg import chol as _chol
 from estimate.jit_linalg import gain_solve as _gain_solve
 from estimate.jit_linalg import innovation as _innovation
 from estimate.jit_linalg import joseph_update as _joseph_update
+from estimate.jit_linalg import predict as _predict
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -38,6 +39,8 @@ def log_likelihood(
     B = np.empty((m, k + 1))
     K = np.empty((k, m))
     IKH = np.empty((k, k))
+    T = np.empty((k, k))
+    KRK = np.empty((k, k))
     for c in range(b):
         x = x0.copy()
         P = 0.5 * (P0 + P0.T)
@@ -46,7 +49,7 @@ def log_likelihood(
             if i > 0:
                 F = Phi[c, i]
                 x = F @ x
-                P = F @ P @ F.T + Qd[c, i]
+                _predict(F, P, Qd[c, i], T, P)
             a = 0
             for j in range(m):
                 if math.isfinite(z[i, j]):
@@ -62,7 +65,7 @@ def log_likelihood(
             for r in range(a):
                 t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])
             total -= 0.5 * (t + a * log_2pi)
-            P = _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH)
+            _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, P)
         ll[c] = total
     return 0, 0
 

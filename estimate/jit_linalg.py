@@ -36,18 +36,27 @@ def chol(A: Any, L: Any, a: int) -> bool:  # pragma: no cover - compiled
 
 @njit(cache=True, fastmath=False, nogil=True)
 def chol_solve(L: Any, a: int, B: Any, c: int) -> None:  # pragma: no cover - compiled
-    """B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place (forward then back substitution)."""
-    for col in range(c):
-        for i in range(a):
-            t = B[i, col]
-            for p in range(i):
-                t -= L[i, p] * B[p, col]
-            B[i, col] = t / L[i, i]
-        for i in range(a - 1, -1, -1):
-            t = B[i, col]
-            for p in range(i + 1, a):
-                t -= L[p, i] * B[p, col]
-            B[i, col] = t / L[i, i]
+    """B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place (forward then back substitution).
+
+    Row by row, all columns at once (the inner loop runs along a row of B, which the compiler
+    vectorises); each element sees the same operations in the same order as a column-by-column
+    substitution, so the result is the same to the bit."""
+    for i in range(a):
+        for p in range(i):
+            f = L[i, p]
+            for col in range(c):
+                B[i, col] -= f * B[p, col]
+        d = L[i, i]
+        for col in range(c):
+            B[i, col] /= d
+    for i in range(a - 1, -1, -1):
+        for p in range(i + 1, a):
+            f = L[p, i]
+            for col in range(c):
+                B[i, col] -= f * B[p, col]
+        d = L[i, i]
+        for col in range(c):
+            B[i, col] /= d
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -61,13 +70,33 @@ def symmetrise(P: Any) -> None:  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def predict(F: Any, P: Any, Q: Any, T: Any, out: Any) -> None:  # pragma: no cover - compiled
+    """out ← (F P) Fᵀ + Q, the products into preallocated (k, k) arrays (``T`` work space;
+    ``out`` may be ``P``): the operations of ``F @ P @ F.T + Q`` without its allocations."""
+    np.dot(F, P, T)
+    np.dot(T, F.T, out)
+    out += Q
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def joseph_update(
-    x: Any, P: Any, B: Any, nu: Any, Hs: Any, Rs: Any, a: int, K: Any, IKH: Any
-) -> Any:  # pragma: no cover - compiled
+    x: Any,
+    P: Any,
+    B: Any,
+    nu: Any,
+    Hs: Any,
+    Rs: Any,
+    a: int,
+    K: Any,
+    IKH: Any,
+    T: Any,
+    KRK: Any,
+    out: Any,
+) -> None:  # pragma: no cover - compiled
     """The measurement update of ``a`` components: ``B`` holds [S⁻¹ H P | S⁻¹ ν] (a, k + 1),
     ``Hs`` (a, k) and ``Rs`` (a,) the accepted rows and their variances; x += K ν in place and
-    the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) returned; ``K`` (k, m),
-    ``IKH`` (k, k) are work space."""
+    the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) into ``out`` (k, k; may
+    be ``P``); ``K`` (k, m), ``IKH``, ``T``, ``KRK`` (k, k) are work space."""
     k = x.shape[0]
     for q in range(k):
         for r in range(a):
@@ -87,9 +116,11 @@ def joseph_update(
     for q in range(k):
         for r in range(a):
             KR[q, r] = K[q, r] * Rs[r]
-    P = IKH @ P @ IKH.T + KR @ np.ascontiguousarray(K[:, :a]).T
-    symmetrise(P)
-    return P
+    np.dot(KR, np.ascontiguousarray(K[:, :a]).T, KRK)
+    np.dot(IKH, P, T)
+    np.dot(T, IKH.T, out)
+    out += KRK
+    symmetrise(out)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -146,4 +177,12 @@ def gain_solve(L: Any, a: int, PHt: Any, nu: Any, B: Any) -> None:  # pragma: no
     chol_solve(L, a, B, k + 1)
 
 
-__all__ = ["chol", "chol_solve", "gain_solve", "innovation", "joseph_update", "symmetrise"]
+__all__ = [
+    "chol",
+    "chol_solve",
+    "gain_solve",
+    "innovation",
+    "joseph_update",
+    "predict",
+    "symmetrise",
+]

@@ -28,6 +28,7 @@ from estimate.jit_linalg import chol_solve as _chol_solve
 from estimate.jit_linalg import gain_solve as _gain_solve
 from estimate.jit_linalg import innovation as _innovation
 from estimate.jit_linalg import joseph_update as _joseph_update
+from estimate.jit_linalg import predict as _predict
 from estimate.jit_linalg import symmetrise as _symmetrise
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
 
@@ -88,12 +89,14 @@ def forward(
     B = np.empty((m, k + 1))
     K = np.empty((k, m))
     IKH = np.empty((k, k))
+    T = np.empty((k, k))
+    KRK = np.empty((k, k))
     Rs = np.empty(m)
     for i in range(n):
         if i > 0 or predict_first:
             F = Phi[i]
             x = F @ x
-            P = F @ P @ F.T + Qd[i]
+            _predict(F, P, Qd[i], T, P)
             _symmetrise(P)
         x_pred[i] = x
         P_pred[i if keep_pred else 0] = P
@@ -151,7 +154,7 @@ def forward(
                     t += nu[r] * B[r, k]
                 nis[i] = t
                 dof[i] = a
-                P = _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH)
+                _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, P)
         if not _chol(P, L, k):
             return 4, i
         x_filt[i] = x
@@ -209,28 +212,43 @@ def rts_lean(
     per_epoch = A.shape[0] > 1
     L = np.zeros((k, k))
     B = np.empty((k, k))
+    Pf = np.empty((k, k))
+    Pp = np.empty((k, k))
+    C = np.empty((k, k))
+    D = np.empty((k, k))
+    T = np.empty((k, k))
+    PA = np.empty((k, q))
+    AW = np.empty((q, q))
     G[G.shape[0] - 1] = 0.0
     for i in range(n - 2, -1, -1):
         F = Phi[i + 1]
-        Pf = P[i].copy()  # still the filtered covariance: P[i] is overwritten below
-        B[:, :] = F @ Pf
-        Pp = B @ F.T + Qd[i + 1]  # (Φ P_f) Φᵀ + Q_d: the forward pass's operations
+        Pf[:, :] = P[i]  # still the filtered covariance: P[i] is overwritten below
+        np.dot(F, Pf, B)
+        np.dot(B, F.T, Pp)
+        Pp += Qd[i + 1]  # (Φ P_f) Φᵀ + Q_d: the forward pass's operations
         _symmetrise(Pp)
         if not _chol(Pp, L, k):
             return 5, i + 1
         _chol_solve(L, k, B, k)  # Cᵀ = P_p⁻¹ Φ P_f
-        C = B.T.copy()
+        C[:, :] = B.T
         if keep_gain:
             G[i] = C
         if q > 0:  # P[i + 1] is already the smoothed covariance
-            W[:, :] = C @ (P[i + 1] @ np.ascontiguousarray(A[i + 1 if per_epoch else 0].T) + W)
-            cross += A[i if per_epoch else 0] @ W
+            np.dot(P[i + 1], np.ascontiguousarray(A[i + 1 if per_epoch else 0].T), PA)
+            PA += W
+            np.dot(C, PA, W)
+            np.dot(A[i if per_epoch else 0], W, AW)
+            cross += AW
         x[i] = x[i] + C @ (x[i + 1] - x_pred[i + 1])
-        Ps = Pf + C @ (P[i + 1] - Pp) @ B
-        _symmetrise(Ps)
-        if not _chol(Ps, L, k):
+        D[:, :] = P[i + 1]
+        D -= Pp
+        np.dot(C, D, T)
+        np.dot(T, B, D)
+        D += Pf  # P_s = P_f + C (P_s[i+1] − P_p) B
+        _symmetrise(D)
+        if not _chol(D, L, k):
             return 6, i
-        P[i] = Ps
+        P[i] = D
     return 0, 0
 
 
