@@ -11,7 +11,9 @@ work split across them is the same arithmetic on the same operands, in the same 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
+import sys
 
 #: the environment variable that caps the cores a flight may use (a positive integer)
 ENV = "NAVCERT_CORES"
@@ -43,4 +45,25 @@ def set_allowed(n: int | None) -> None:
     _allowed = None if n is None else max(1, int(n))
 
 
-__all__ = ["ENV", "allowed", "available", "set_allowed"]
+#: glibc's mallopt parameter M_ARENA_MAX
+_M_ARENA_MAX = -8
+
+
+def limit_malloc_arenas(n: int = 1) -> bool:
+    """Let the threads of this process share at most ``n`` glibc malloc arenas (True when set).
+
+    By default every thread that allocates while another does gets an arena of its own (up to
+    8 per core), and what a thread frees stays in its arena: the short-lived threads of the
+    estimate stage (each allocating and freeing arrays of a few MB to tens of MB) would leave
+    ~150 MB of freed-but-held memory at a 3-hour flight's peak (one arena: 890 → 750 MiB, no
+    slower: the threads allocate few, large arrays). Elsewhere than glibc: no-op."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None)
+        return bool(libc.mallopt(_M_ARENA_MAX, max(1, int(n))))
+    except (OSError, AttributeError):
+        return False
+
+
+__all__ = ["ENV", "allowed", "available", "limit_malloc_arenas", "set_allowed"]

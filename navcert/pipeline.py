@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from estimate import ModelChoice, SolutionKind, VerticalMode, choices
+from navbase.cores import allowed, limit_malloc_arenas
 from navbase.errors import NavcertError
 from navcert import __version__
 
@@ -156,11 +157,16 @@ def process_flight(
     """Process one flight into ``out_dir`` (report.html/.pdf/.json, estimate.parquet).
 
     ``gnss_path`` None (or the INS file itself): the reference is read from the INS file.
+    With more than one core allowed (:mod:`navbase.cores`) the estimate and report stages use
+    threads and a forked child, and the process's threads are set to share one glibc malloc
+    arena (:func:`navbase.cores.limit_malloc_arenas`, process-wide).
     Raises NavcertError (ConfigError, IngestError, AlignmentError, EstimationError,
     ReportError, PipelineError) and then writes nothing.
     """
     timings: dict[str, float] = {}
     cfg = run_config(config_path, options)
+    if allowed() > 1:  # the estimate stage's threads share one arena: freed memory is reused
+        limit_malloc_arenas(1)
     criteria = cfg.criteria
     ins_path = Path(ins_path)
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)

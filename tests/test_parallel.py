@@ -123,3 +123,9 @@ def test_the_estimates_do_not_depend_on_the_number_of_cores() -> None:
             for name, sa in ta.items():
                 assert (sa.value, sa.sigma) == (tb[name].value, tb[name].sigma), (model, name)
         assert a.states.equals(b.states), model
+
+
+def test_malloc_arenas_can_be_limited_on_linux() -> None:
+    import sys
+
+    assert cores.limit_malloc_arenas(1) is sys.platform.startswith("linux")
