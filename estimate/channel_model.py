@@ -206,13 +206,17 @@ def fit_constants(
     This is the "no choice of its parameters removes it" residual of MODEL.md §5: whatever the
     model cannot follow with constant parameters is model mismatch (plus measurement noise).
     """
+    from estimate.covariance_jit import transition_rows
+
     n, m, k = H.shape
     A = np.empty((n, m, k))
-    cum = np.eye(k)  # Φ(t_i) = Φ_i Φ(t_{i−1}), carried (no (n, k, k) stack of them)
-    A[0] = H[0] @ cum
-    for i in range(1, n):
-        cum = (Phi.Phi_u[Phi.step[i - 1]] if isinstance(Phi, StepTransitions) else Phi[i]) @ cum
-        A[i] = H[i] @ cum
+    # Φ(t_i) = Φ_i Φ(t_{i−1}), carried (no (n, k, k) stack of them), compiled
+    f64 = np.float64
+    if isinstance(Phi, StepTransitions):
+        Phi_u, step = np.ascontiguousarray(Phi.Phi_u, f64), np.asarray(Phi.step, np.int64)
+    else:
+        Phi_u, step = np.ascontiguousarray(Phi, f64), np.arange(1, n, dtype=np.int64)
+    transition_rows(Phi_u, step, np.ascontiguousarray(H, f64), A)
     A *= scale[None, None, :]
     used = np.isfinite(z)
     w = 1.0 / np.sqrt(R[used])

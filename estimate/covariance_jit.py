@@ -1,6 +1,7 @@
 """Compiled covariance kernels beside the filter (numba): the batched innovation likelihood of
 candidate models (the vertical loop's identification), covariance propagation without data
-(the planning tool) and the cross-epoch terms of a flight mean from kept smoother gains.
+(the planning tool), the cross-epoch terms of a flight mean from kept smoother gains, and the
+rows H_i Φ(t_i) of the channel model's constant fit.
 Same conventions as :mod:`estimate.kalman_jit` (status codes, ``cache=True``).
 """
 
@@ -99,4 +100,18 @@ def mean_cross(A: Any, G: Any, Ps: Any) -> Any:  # pragma: no cover - compiled
     return cross
 
 
-__all__ = ["log_likelihood", "mean_cross", "propagate"]
+@njit(cache=True, fastmath=False, nogil=True)
+def transition_rows(Phi_u: Any, step: Any, H: Any, A: Any) -> None:  # pragma: no cover
+    """A[i] = H[i] Φ(t_i) (n, m, k) with Φ(t_0) = I and Φ(t_i) = Phi_u[step[i − 1]] Φ(t_{i−1})
+    carried epoch to epoch (``Phi_u`` (u, k, k), ``step`` (n − 1,) int, ``H`` (n, m, k))."""
+    n, k = H.shape[0], H.shape[2]
+    cum = np.eye(k)
+    nxt = np.empty((k, k))
+    np.dot(H[0], cum, A[0])
+    for i in range(1, n):
+        np.dot(Phi_u[step[i - 1]], cum, nxt)
+        cum, nxt = nxt, cum
+        np.dot(H[i], cum, A[i])
+
+
+__all__ = ["log_likelihood", "mean_cross", "propagate", "transition_rows"]

@@ -355,6 +355,9 @@ def warm_up() -> None:
                       setup.R)  # fmt: skip
     kk = 16  # the 3-D model's discretisation series (estimate.discretise_jit)
     discretise(np.zeros((2, kk, kk)), np.eye(kk), np.array([0.1, 3.0]))
+    from estimate.covariance_jit import transition_rows  # the channel model's constant fit
+
+    transition_rows(setup.Phi, np.arange(1, n, dtype=np.int64), setup.H, np.empty((n, m, k)))
 
 
 __all__ = [

@@ -57,8 +57,9 @@ import contextlib
 import hashlib
 import re
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from ingest import provenance
 from ingest.ardupilot.fields import (
@@ -86,6 +87,7 @@ from ingest.flightlog import (
     SourceInfo,
 )
 from ingest.roles import RoleOverrides
+from navbase.cores import allowed
 
 __all__ = ["FORMAT", "read", "sniff"]
 
@@ -214,10 +216,17 @@ def _guarded(
         return None
 
 
+def _sha256(data: Any) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
 def read(path: Path, roles: RoleOverrides) -> FlightLog:
     """Read a DataFlash log into a :class:`FlightLog` (see the module docstring)."""
     path = Path(path)
     buf, mm = open_buffer(path)
+    # the file's sha256 (hashlib releases the GIL) meanwhile, when a second core is allowed
+    hasher = ThreadPoolExecutor(max_workers=1, thread_name_prefix="navcert-sha256")
+    digest = hasher.submit(_sha256, mm if mm is not None else buf) if allowed() > 1 else None
     try:
         result = scan(path, buf, _wanted(roles))
         log = DecodedLog(path, buf, result)
@@ -239,12 +248,13 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
             log, Role.GNSS, gnss_names, warns, lambda: gnss_stream(log, gnss_names, warns)
         ) or (None, None)
         imu = _guarded(log, Role.IMU, imu_names, warns, lambda: imu_stream(log, imu_names, warns))
-        sha = hashlib.sha256(mm if mm is not None else bytes(buf)).hexdigest()
+        sha = digest.result() if digest is not None else _sha256(mm if mm is not None else buf)
         details = _details(log)
         details.update(
             provenance.dataflash(ins.source if ins else "", log.messages, "writer" in details)
         )
     finally:
+        hasher.shutdown(wait=True)  # before the map closes
         del buf
         if mm is not None:
             # a decoded view may still refer to the map; then the GC closes it
