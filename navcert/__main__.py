@@ -1,5 +1,5 @@
 """``python -m navcert`` runs the command line."""
 
-from navcert.cli import main
+from navcert.cli import run
 
-main()
+run()

@@ -7,9 +7,12 @@ printed as one clear line on stderr, without a traceback, and exits with status 
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import importlib
+import os
 import sys
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 
@@ -112,5 +115,40 @@ def main(argv: list[str] | None = None) -> Any:
         sys.exit(130)
 
 
+#: commands that leave nothing to tidy at exit (their outputs written atomically and fsync'ed,
+#: no database, no child process): after them the console entry skips the interpreter's
+#: teardown of its modules, ~0.4-0.7 s per process (numba's compiled kernels, matplotlib,
+#: pandas), which a batch of hundreds of flights or a script calling navcert per flight pays
+FAST_EXIT_COMMANDS = frozenset({"process", "inspect"})
+
+
+def run() -> NoReturn:
+    """The console entry point (``navcert``, ``python -m navcert``): :func:`main`, then exit
+    with its status. After a command of :data:`FAST_EXIT_COMMANDS` the streams are flushed
+    and the ``atexit`` handlers run, then the process leaves without tearing its modules down
+    (``os._exit``). :func:`main` itself (what tests and scripts call) never does that."""
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        if not isinstance(exc.code, int | None):
+            print(exc.code, file=sys.stderr)
+    command = next((a for a in sys.argv[1:] if not a.startswith("-")), None)
+    if command in FAST_EXIT_COMMANDS:
+        _leave(code)
+    sys.exit(code)
+
+
+def _leave(code: int) -> NoReturn:
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    run_exitfuncs = getattr(atexit, "_run_exitfuncs", None)
+    if run_exitfuncs is not None:
+        run_exitfuncs()  # logging's flush, coverage's data, concurrent.futures' joins
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    main()
+    run()
