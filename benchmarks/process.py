@@ -1,6 +1,7 @@
 """Benchmark ``navcert process`` end to end (on demand; not part of the test suite).
 
-Cases, each in a fresh process (so peak RSS is its own, and imports are counted):
+Cases, each in a fresh process (so peak RSS is its own, and imports are counted); the full
+run is the command line itself (``python -m navcert process``, start and exit included):
   1. the committed 20-minute sample (``sample_logs/an148_20min/flight.bin``), target < 10 s;
   2. an148-style flights of ``--hours`` (default 0.5, 1, 3; add 10 for the long check)
      simulated here (INS 50 Hz, reference 5 Hz, no raw IMU) written as DataFlash.
@@ -18,8 +19,10 @@ from __future__ import annotations
 import argparse
 import math
 import multiprocessing as mp
+import os
 import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -63,10 +66,33 @@ def _json_only(ins: str, out: str) -> dict[str, Any]:
     return t
 
 
-def _full(ins: str, out: str, pdf: bool = True) -> dict[str, float]:
-    from navcert import ProcessOptions, process_flight
-
-    return dict(process_flight(ins, None, out, options=ProcessOptions(pdf=pdf)).timings_s)
+def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, float]:
+    """``navcert process`` exactly as a user runs it (``python -m navcert``: interpreter start,
+    imports and exit included): its stage timings (its ``time:`` line), wall time [s] and peak
+    RSS [MiB] (``wait4``: the process and the children it waited for, e.g. the forked figure
+    renderer)."""
+    cmd = [sys.executable, "-m", "navcert", "process", "--ins", str(ins), "--out", str(out), "-q"]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        [*cmd, *([] if pdf else ["--no-pdf"])],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stderr is not None
+    err = proc.stderr.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode not in (0, 1, 2) or "time:" not in err:
+        raise SystemExit(f"navcert process {ins} failed ({proc.returncode}): {err.strip()}")
+    line = next(x for x in err.splitlines() if x.startswith("time:"))
+    stages = {
+        k: float(v.removesuffix(" s"))
+        for k, v in (part.strip().split(" ", 1) for part in line[5:].split(","))
+    }
+    return stages, wall, usage.ru_maxrss / 1024.0
 
 
 def _pymavlink(ins: str) -> dict[str, float]:
@@ -96,14 +122,7 @@ def _peak_rss_mib() -> float:
 
 def _case(kind: str, ins: str, out: str, q: Any) -> None:
     t0 = time.perf_counter()
-    if kind == "pymavlink":
-        timings = _pymavlink(ins)
-    else:
-        timings = (
-            _full(ins, out, kind != "full-nopdf")
-            if kind.startswith("full")
-            else (_json_only(ins, out))
-        )
+    timings = _pymavlink(ins) if kind == "pymavlink" else _json_only(ins, out)
     wall = time.perf_counter() - t0
     q.put((timings, wall, _peak_rss_mib()))
 
@@ -123,6 +142,19 @@ def _run(kind: str, ins: Path, out: Path) -> tuple[dict[str, float], float, floa
 
 
 def _simulate(dir_: Path, hours: float) -> Path:
+    """Simulate in a spawned process: this one stays small, so that the ``wait4`` peak RSS of
+    the command-line run is its own (a forked child starts with its parent's RSS as its peak,
+    before ``exec``)."""
+    ctx = mp.get_context("spawn")
+    p = ctx.Process(target=_simulate_here, args=(dir_, hours))
+    p.start()
+    p.join()
+    if p.exitcode != 0:
+        raise SystemExit(f"simulating the {hours:g}-hour flight failed (exit code {p.exitcode})")
+    return dir_ / "flight.bin"
+
+
+def _simulate_here(dir_: Path, hours: float) -> None:
     from sim import SimConfig, simulate, write_flight
 
     t0 = time.perf_counter()
@@ -132,7 +164,6 @@ def _simulate(dir_: Path, hours: float) -> Path:
     print(f"  (simulated and wrote the {hours:g}-hour flight, {size:.0f} MB, in "
           f"{time.perf_counter() - t0:.1f} s)")  # fmt: skip
     del flight
-    return dir_ / "flight.bin"
 
 
 def main() -> int:
@@ -141,7 +172,6 @@ def main() -> int:
     ap.add_argument("--hours", default="0.5,1,3", help="simulated flight lengths [h]")
     ap.add_argument("--no-pdf", action="store_true", help="full runs without the PDF")
     args = ap.parse_args()
-    full = "full-nopdf" if args.no_pdf else "full"
     tmp = Path(tempfile.mkdtemp(prefix="navcert-bench-"))
     cases: list[tuple[str, Path | float, float]] = [("20-minute sample", SAMPLE, 10.0)]
     if not args.skip_long:
@@ -151,10 +181,10 @@ def main() -> int:
             ins = ins_or_h if isinstance(ins_or_h, Path) else _simulate(tmp / name, ins_or_h)
             print(f"\n{name}: {ins}", flush=True)
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
-            full_t, full_wall, full_rss = _run(full, ins, tmp / f"{name}-full")
+            full_t, full_wall, full_rss = _cli(ins, tmp / f"{name}-full", pdf=not args.no_pdf)
             pm_t, _, pm_rss = _run("pymavlink", ins, tmp / f"{name}-pm")
             stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
-            print(f"  full run      {full_wall:7.2f} s  peak RSS {full_rss:7.0f} MiB  ({stages})")
+            print(f"  navcert process {full_wall:5.2f} s  peak RSS {full_rss:7.0f} MiB  ({stages})")
             b_stages = ", ".join(f"{k} {v:.2f} s" for k, v in base_t.items())
             print(f"  baseline JSON {base_wall:7.2f} s  peak RSS {base_rss:7.0f} MiB  ({b_stages})")
             print(
