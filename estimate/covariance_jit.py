@@ -75,12 +75,12 @@ def log_likelihood(
 def propagate(Phi: Any, Qd: Any, P0: Any, lo: int, hi: int, out: Any) -> None:  # pragma: no cover
     """Covariance propagation without data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from ``P0`` at
     epoch 0 (Φ_0, Q_d,0 ignored), the block ``lo:hi`` of every P_i into ``out`` (n, b, b)."""
-    n = Phi.shape[0]
+    n, k = Phi.shape[0], Phi.shape[1]
     P = P0.copy()
+    T = np.empty((k, k))
     out[0] = P[lo:hi, lo:hi]
     for i in range(1, n):
-        F = Phi[i]
-        P = F @ P @ F.T + Qd[i]
+        _predict(Phi[i], P, Qd[i], T, P)
         out[i] = P[lo:hi, lo:hi]
 
 

@@ -93,14 +93,22 @@ def compose(Phi: Any, Qd: Any, j: Any) -> None:  # pragma: no cover - compiled
     series on dt / 2^j composed back to dt), then Q_d ← (Q_d + Q_dᵀ)/2; ``Phi``/``Qd``
     (c, k, k), ``j`` (c,) int."""
     c, k = Phi.shape[0], Phi.shape[1]
+    P = np.empty((k, k))
+    Q = np.empty((k, k))
+    T = np.empty((k, k))
+    U = np.empty((k, k))
     for e in range(c):
         if j[e] == 0:
             continue
-        P = Phi[e].copy()
-        Q = Qd[e].copy()
+        P[:, :] = Phi[e]
+        Q[:, :] = Qd[e]
         for _ in range(j[e]):
-            Q = P @ Q @ P.T + Q
-            P = P @ P
+            # Q ← (P Q) Pᵀ + Q, P ← P P: the products into preallocated arrays
+            np.dot(P, Q, T)
+            np.dot(T, P.T, U)
+            Q += U
+            np.dot(P, P, T)
+            P[:, :] = T
         Phi[e] = P
         for a in range(k):
             for b in range(k):
