@@ -27,6 +27,8 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+from navbase.cores import set_allowed
+
 #: default seconds a mutant may take
 TIMEOUT_S = 20.0
 #: default bytes of address space a mutant may add to the child's
@@ -74,6 +76,9 @@ def _child(path: str, budget: int, conn: Connection) -> None:
     from ingest import IngestError, read_log
     from ingest.errors import UnhandledDamageError
 
+    # one reader in one thread: a helper thread's stack and malloc arena would count against
+    # the address-space budget that stands for the reader's own memory
+    set_allowed(1)
     rss0 = _vm_bytes("VmRSS")
     vm = _vm_bytes("VmSize")
     resource.setrlimit(resource.RLIMIT_AS, (vm + budget, vm + budget))
