@@ -35,6 +35,16 @@ else
   .venv/bin/python -c "from estimate.kalman_jit import warm_up; warm_up()"
   echo "$WANT" > "$STAMP"
 fi
+# the project's own bytecode, kept fresh (Python reads .pyc files even where the environment
+# forbids writing them, PYTHONDONTWRITEBYTECODE; else every run recompiles ~100 modules, ~0.2 s)
+BYTECODE=.venv/.navcert-bytecode
+SRC="navbase ingest align estimate report sim plan navcert fuzz"
+# shellcheck disable=SC2086
+if [ ! -f "$BYTECODE" ] || [ -n "$(find $SRC -name '*.py' -newer "$BYTECODE" -print -quit)" ]; then
+  # shellcheck disable=SC2086
+  .venv/bin/python -m compileall -q -j 0 $SRC >/dev/null
+  touch "$BYTECODE"
+fi
 if [ "$BROWSER" = 1 ] && ! command -v chromium >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
   $SUDO apt-get update -qq
