@@ -57,6 +57,17 @@ def _channel() -> Callable[[AlignedPair, SmootherOptions], Estimate] | None:
     return fn
 
 
+def _import_kernels() -> None:
+    """Import what both models' runs import lazily (the compiled engine, the streamed run, the
+    vertical identification), so that the two threads never import a module for the first time
+    at once."""
+    import estimate.covariance_jit
+    import estimate.discretise_jit
+    import estimate.kalman_jit
+    import estimate.kalman_stream
+    import estimate.vertical  # noqa: F401
+
+
 def run(
     pair: AlignedPair,
     model: str = ModelChoice.AUTO,
@@ -93,6 +104,8 @@ def run(
     notes: list[str] = []
     run_3d = with_3d or (choice == ModelChoice.AUTO and can_3d)
     run_channel = channel is not None and choice != ModelChoice.THREE_D
+    if run_3d and run_channel and allowed() > 1:
+        _import_kernels()  # here, before the threads: no first import races another
     with ThreadPoolExecutor(max_workers=1) as pool:
         # the two models share nothing: the channel model runs in a second thread (the
         # compiled kernels and NumPy's large operations release the GIL) while the 3-D runs
