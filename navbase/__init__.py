@@ -10,7 +10,11 @@ Modules:
 - :mod:`navbase.rotation` — scalar-first unit quaternions (Hamilton product, DCM, 3-2-1 Euler
   angles, rotation vectors, SLERP) and skew matrices, vectorised over (..., 4) / (..., 3);
 - :mod:`navbase.files` — atomic file writes and the sha256 of inputs;
-- :mod:`navbase.lazy` — the lazy package faces (PEP 562) every stage's ``__init__`` is built with.
+- :mod:`navbase.lazy` — the lazy package faces (PEP 562) every stage's ``__init__`` is built with;
+- :mod:`navbase.cores` — how many cores one flight may use (``NAVCERT_CORES``, a batch worker's
+  share) and the malloc-arena limit for its threads;
+- :mod:`navbase.forked` — a function run in a forked child, its pickled result taken back (the
+  caller keeps the fallback of doing the work itself).
 
 Unlike the stages, navbase is a library of modules: other packages import its modules directly
 (``from navbase.earth import radii_m``); its ``__init__`` is not a face.
