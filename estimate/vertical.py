@@ -281,11 +281,14 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
         )
     rivals = [mo for mo in models if mo is not best and mo.score > best.score - MODEL_MARGIN]
     if rivals:  # Bayesian model averaging with BIC weights, about the best model's estimate
-        y_best, c_best = flight_sources(dec, options, best.channel)
+        runs = split_map(
+            lambda part: [flight_sources(dec, options, ch) for ch in part],
+            [best.channel, *(mo.channel for mo in rivals)],
+        )
+        y_best, c_best = runs[0]
         w = np.exp([mo.score - best.score for mo in rivals])
         w /= 1.0 + w.sum()
-        for wi, mo in zip(w, rivals, strict=True):
-            y, c = flight_sources(dec, options, mo.channel)
+        for wi, (y, c) in zip(w, runs[1:], strict=True):
             extra += wi * (np.outer(y - y_best, y - y_best) + c - c_best)
     lam, V = np.linalg.eigh(0.5 * (extra + extra.T))
     extra = (V * np.clip(lam, 0.0, None)) @ V.T  # the part that widens (PSD)

@@ -45,6 +45,7 @@ from estimate.kalman import KalmanSetup, filter_smooth
 from estimate.kalman_stats import smoothed_mean
 from estimate.names import Source
 from estimate.options import SmootherOptions
+from estimate.parallel import split_map
 
 
 @dataclass(frozen=True)
@@ -267,13 +268,18 @@ def gain_covariance(
 ) -> np.ndarray:
     """J Σ_θ Jᵀ (15, 15) of :data:`SPREAD_NAMES`: central differences of the decimated
     smoother's sources along the principal axes u of Σ_θ, Δ_u = (y(θ + u) − y(θ − u))/2,
-    Σ_u Δ_u Δ_uᵀ; ``channel`` maps θ to the vertical channel."""
+    Σ_u Δ_u Δ_uᵀ; ``channel`` maps θ to the vertical channel. The 2p smoother runs are
+    independent: one part per allowed core (:func:`estimate.parallel.split_map`)."""
     lam, V = np.linalg.eigh(cov)
+    steps = [math.sqrt(max(float(lv), 0.0)) * v for lv, v in zip(lam, V.T, strict=True)]
+    chans = [channel(theta + s * u) for u in steps for s in (1.0, -1.0)]
+
+    def sources(part: Sequence[VerticalChannel]) -> list[np.ndarray]:
+        return [flight_sources(dec, options, ch)[0] for ch in part]
+
+    ys = split_map(sources, chans)
     out = np.zeros((len(SPREAD_NAMES), len(SPREAD_NAMES)))
-    for lv, v in zip(lam, V.T, strict=True):
-        u = math.sqrt(max(float(lv), 0.0)) * v
-        y_p, _ = flight_sources(dec, options, channel(theta + u))
-        y_m, _ = flight_sources(dec, options, channel(theta - u))
+    for y_p, y_m in zip(ys[0::2], ys[1::2], strict=True):
         d = 0.5 * (y_p - y_m)
         out += np.outer(d, d)
     return out
