@@ -92,3 +92,24 @@ def test_figures_the_child_fails_to_deliver_are_drawn_here(
         cores.set_allowed(None)
     assert [p.id for p in out] == list(plots.PLOT_IDS)
     assert all(p.png.startswith(b"\x89PNG") for p in out)
+
+
+def test_a_failed_fork_leaves_the_work_to_the_caller(monkeypatch: pytest.MonkeyPatch) -> None:
+    """fork refused (e.g. a process limit): no child, an error that says so, and the report's
+    figures all drawn in this process."""
+
+    def no_fork() -> int:
+        raise OSError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    child = Forked(lambda: 1)
+    assert child.result(timeout_s=1.0) is None
+    assert child.error is not None and child.error.startswith("fork failed")
+    r = _report()
+    monkeypatch.delenv(cores.ENV, raising=False)
+    try:
+        cores.set_allowed(2)
+        out = plots.render_plots(r)
+    finally:
+        cores.set_allowed(None)
+    assert [p.id for p in out] == list(plots.PLOT_IDS)
