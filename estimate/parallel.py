@@ -4,8 +4,8 @@
 (:mod:`estimate.kalman_stream`) alternates two kinds of work per chunk: making the chunk's Φ
 and Q_d (NumPy and a compiled kernel) and running the filter or smoother kernel over it. Both
 release the GIL, so with two cores chunk i + 1's matrices are made while the kernel runs over
-chunk i. The results arrive in order and are the same arrays
-either way; at most one job runs ahead (memory: one more chunk).
+chunk i. The results arrive in order and are the same arrays either way; at most one job runs
+ahead (memory: one more chunk).
 
 :func:`split_map` cuts a list of independent items (the candidate models of the vertical
 loop's identification) into one contiguous part per allowed core and maps each part in its own

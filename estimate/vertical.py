@@ -47,7 +47,7 @@ import pandas as pd
 
 from estimate.errors import EstimationError
 from estimate.ins3d import Inputs3d
-from estimate.ins3d_dynamics import aid_psd_m2_s, base_system_matrices, fixed_channel
+from estimate.ins3d_dynamics import aid_psd_m2_s, fixed_channel
 from estimate.ins3d_model import (
     VerticalChannel,
     loop_gains,
@@ -248,10 +248,8 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
         return _unidentified(options, kind, "too few vertical measurements")
     penalty = 0.5 * math.log(max(dec.n_components, 2))
 
-    F0 = base_system_matrices(dec.iv)
-
     def part(chans: Sequence[VerticalChannel]) -> np.ndarray:
-        Phi, Qd = candidate_transitions(dec, options, chans, F0)
+        Phi, Qd = candidate_transitions(dec, options, chans)
         return log_likelihood(Phi, Qd, dec.x0, dec.P0, dec.z, dec.H, dec.R, options.kalman_engine)
 
     def evaluate(cands: Sequence[tuple[int, np.ndarray]]) -> np.ndarray:

@@ -53,7 +53,9 @@ class Decimated:
     """The block-averaged problem: ``iv`` (nb − 1 intervals), ``z`` (nb, 6), ``H`` (nb, 6, k),
     ``R`` (nb, 6), the prior ``x0``/``P0``, ``t_s`` (nb,) block times [s], ``C_nb`` (nb, 3, 3)
     and ``lat_rad``/``h_m``/``vel_ned_mps`` block means, ``block`` epochs per block,
-    ``n_components``: finite measurement components (for the model-order penalty)."""
+    ``n_components``: finite measurement components (for the model-order penalty), ``F0``
+    (nb − 1, 16, 16): the intervals' system matrices without the vertical channel, which every
+    candidate channel shares (:func:`base_system_matrices`)."""
 
     iv: Intervals
     z: np.ndarray
@@ -69,6 +71,7 @@ class Decimated:
     block: int
     n_components: int
     state_names: tuple[str, ...]
+    F0: np.ndarray
 
     @property
     def n_epochs(self) -> int:
@@ -165,18 +168,15 @@ def decimate(inp: Inputs3d, options: SmootherOptions) -> Decimated:
         block=m,
         n_components=int(np.isfinite(z).sum()),
         state_names=inp.state_names,
+        F0=base_system_matrices(iv),
     )
 
 
 def candidate_transitions(
-    dec: Decimated,
-    options: SmootherOptions,
-    channels: Sequence[VerticalChannel],
-    F0: np.ndarray | None = None,
+    dec: Decimated, options: SmootherOptions, channels: Sequence[VerticalChannel]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Φ and Q_d (b, nb, k, k) of each candidate vertical channel on the decimated problem
-    (index 0 of the epoch axis unused, the clock block identity/zero); ``F0``: the problem's
-    :func:`base_system_matrices` (nb − 1, 16, 16) when already made (else made here)."""
+    (index 0 of the epoch axis unused, the clock block identity/zero)."""
     k = dec.x0.size
     nb = dec.n_epochs
     b = len(channels)
@@ -185,13 +185,11 @@ def candidate_transitions(
     Phi[:, :] = np.eye(k)
     if nb < 2:
         return Phi, Qd
-    if F0 is None:
-        F0 = base_system_matrices(dec.iv)
     Q = noise(options)
     iv = dec.iv
     for q, ch in enumerate(channels):
         on = iv.loop_on if ch.aid_psd_m2_s > 0.0 else None
-        F = add_vertical(F0.copy(), ch, on)
+        F = add_vertical(dec.F0.copy(), ch, on)
         Qv = vertical_noise_density(ch)
         Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
         Phi[q, 1:, :N_STATES, :N_STATES], Qd[q, 1:, :N_STATES, :N_STATES] = discretise(

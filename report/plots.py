@@ -316,8 +316,8 @@ def render_plots(
     The reports embed the PNG (one rendering serves the HTML and the PDF: SVG as well would
     cost ~70 % more time for the same figures). Drawing holds the GIL, so when more than one
     core is allowed (:func:`navbase.cores.allowed`) a forked child (:mod:`navbase.forked`)
-    draws the second half of the figures meanwhile; whatever it does not deliver is drawn
-    here. The figures are the same bytes either way.
+    draws :data:`CHILD_DRAWS` (or the second half of other ``ids``) meanwhile; whatever it does
+    not deliver is drawn here. The figures are the same bytes either way.
     """
     ids = list(ids)
     theirs = [pid for pid in ids if pid in CHILD_DRAWS] or ids[len(ids) // 2 :]
