@@ -1,8 +1,10 @@
-"""Shared test fixtures: the real third-party logs, read in place (never copied)."""
+"""Shared test fixtures: the real third-party logs, read in place (never copied); the number of
+cores a flight may use."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -31,3 +33,14 @@ def mcap_conformance() -> Path:
             f"MCAP conformance folder {MCAP_CONFORMANCE} is absent (set NAVCERT_MCAP_CONFORMANCE)"
         )
     return MCAP_CONFORMANCE
+
+
+@pytest.fixture
+def allow_cores(monkeypatch: pytest.MonkeyPatch) -> Iterator[Callable[[int | None], None]]:
+    """``navbase.cores.set_allowed`` for one test (``NAVCERT_CORES`` cleared); every core
+    allowed again afterwards."""
+    from navbase import cores
+
+    monkeypatch.delenv(cores.ENV, raising=False)
+    yield cores.set_allowed
+    cores.set_allowed(None)

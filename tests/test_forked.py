@@ -7,11 +7,11 @@ from __future__ import annotations
 import os
 import signal
 import time
+from collections.abc import Callable
 
 import pytest
 from test_report_outputs import _report
 
-from navbase import cores
 from navbase.forked import Forked
 from report import plots
 
@@ -54,23 +54,19 @@ def test_a_child_that_hangs_is_killed_at_the_deadline() -> None:
 
 
 def test_the_figures_are_the_same_bytes_on_one_core_and_on_two(
-    monkeypatch: pytest.MonkeyPatch,
+    allow_cores: Callable[[int], None],
 ) -> None:
     r = _report()
-    monkeypatch.delenv(cores.ENV, raising=False)
     got = {}
-    try:
-        for n in (1, 2):
-            cores.set_allowed(n)
-            got[n] = plots.render_plots(r)
-    finally:
-        cores.set_allowed(None)
+    for n in (1, 2):
+        allow_cores(n)
+        got[n] = plots.render_plots(r)
     assert [p.id for p in got[2]] == list(plots.PLOT_IDS)
     assert [(p.id, p.png) for p in got[2]] == [(p.id, p.png) for p in got[1]]
 
 
 def test_figures_the_child_fails_to_deliver_are_drawn_here(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, allow_cores: Callable[[int], None]
 ) -> None:
     """The child draws its share in a forked copy of this process: make every drawing there
     fail, and the report still has every figure (drawn by the parent afterwards)."""
@@ -84,17 +80,15 @@ def test_figures_the_child_fails_to_deliver_are_drawn_here(
         return draw(*args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(plots, "_draw_all", only_in_the_parent)
-    monkeypatch.delenv(cores.ENV, raising=False)
-    try:
-        cores.set_allowed(2)
-        out = plots.render_plots(r)
-    finally:
-        cores.set_allowed(None)
+    allow_cores(2)
+    out = plots.render_plots(r)
     assert [p.id for p in out] == list(plots.PLOT_IDS)
     assert all(p.png.startswith(b"\x89PNG") for p in out)
 
 
-def test_a_failed_fork_leaves_the_work_to_the_caller(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_failed_fork_leaves_the_work_to_the_caller(
+    monkeypatch: pytest.MonkeyPatch, allow_cores: Callable[[int], None]
+) -> None:
     """fork refused (e.g. a process limit): no child, an error that says so, and the report's
     figures all drawn in this process."""
 
@@ -105,11 +99,6 @@ def test_a_failed_fork_leaves_the_work_to_the_caller(monkeypatch: pytest.MonkeyP
     child = Forked(lambda: 1)
     assert child.result(timeout_s=1.0) is None
     assert child.error is not None and child.error.startswith("fork failed")
-    r = _report()
-    monkeypatch.delenv(cores.ENV, raising=False)
-    try:
-        cores.set_allowed(2)
-        out = plots.render_plots(r)
-    finally:
-        cores.set_allowed(None)
+    allow_cores(2)
+    out = plots.render_plots(_report())
     assert [p.id for p in out] == list(plots.PLOT_IDS)

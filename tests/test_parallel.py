@@ -5,7 +5,7 @@ number of cores, bit for bit; errors surface where the serial code raised them."
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import pytest
@@ -17,11 +17,8 @@ SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
 
 @pytest.fixture
-def two_cores(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    monkeypatch.delenv(cores.ENV, raising=False)
-    cores.set_allowed(2)
-    yield
-    cores.set_allowed(None)
+def two_cores(allow_cores: Callable[[int], None]) -> None:
+    allow_cores(2)
 
 
 def test_allowed_cores_follow_the_share_and_the_environment_cap(
@@ -99,7 +96,9 @@ def test_split_map_equals_one_call_and_raises_the_first_failing_part(two_cores: 
     assert split_map(square, []) == []
 
 
-def test_the_estimates_do_not_depend_on_the_number_of_cores() -> None:
+def test_the_estimates_do_not_depend_on_the_number_of_cores(
+    allow_cores: Callable[[int], None],
+) -> None:
     """Both models of the 20-minute sample (the 3-D one with its vertical identification in
     parts and its streamed run made ahead; the channel model in a second thread): the same
     numbers, bit for bit, on one core and on two."""
@@ -109,12 +108,9 @@ def test_the_estimates_do_not_depend_on_the_number_of_cores() -> None:
 
     pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
     got = {}
-    try:
-        for n in (1, 2):
-            cores.set_allowed(n)
-            got[n] = run(pair, "both")
-    finally:
-        cores.set_allowed(None)
+    for n in (1, 2):
+        allow_cores(n)
+        got[n] = run(pair, "both")
     for model, a in got[2].by_model.items():
         b = got[1].by_model[model]
         for table in ("sources", "derived"):
