@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.spatial.transform import Rotation
 
 from navbase import rotation
 
@@ -79,9 +78,11 @@ def quat_nb(df: pd.DataFrame) -> np.ndarray | None:
         e = df[list(EULER_COLS)].to_numpy(np.float64)
         good = np.isfinite(e).all(axis=1)
         q = np.full((e.shape[0], 4), np.nan)
-        # aerospace 3-2-1: C_nb = Rz(yaw) Ry(pitch) Rx(roll) (intrinsic Z, Y', X'')
-        rot = Rotation.from_euler("ZYX", e[good][:, ::-1])
-        q[good] = rot.as_quat(scalar_first=True)
+        # aerospace 3-2-1: C_nb = Rz(yaw) Ry(pitch) Rx(roll) (intrinsic Z, Y', X''), the closed
+        # form of navbase.rotation (scipy's Rotation.from_euler to rounding): importing
+        # scipy.spatial for this one call would cost the align stage ~0.25 s
+        g = e[good]
+        q[good] = rotation.from_euler(g[:, 2], g[:, 1], g[:, 0])
         return q
     return None
 

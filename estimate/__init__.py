@@ -5,7 +5,8 @@ Public face (everything other packages use; ``from estimate import run, Source``
 - the smoothers: :func:`run` (an AlignedPair → :class:`EstimateSet`: the ``3d`` and/or
   ``channel`` models, :class:`SmootherOptions`), :func:`estimate_3d`, :func:`estimate_channel`,
   and the :class:`Estimate` they return with its parts; the Kalman engine
-  (:class:`KalmanSetup`, :func:`filter_smooth`);
+  (:class:`KalmanSetup`, :func:`filter_smooth`); :func:`preload` (imports and loads the
+  compiled kernels ahead of a run);
 - the names the stages share (:mod:`estimate.names`): :class:`Source`, :class:`Derived`,
   :class:`ModelSource`, :class:`Model`, :class:`ModelChoice`, :class:`VerticalMode`,
   :class:`VerticalKind`, :class:`SolutionKind` (StrEnums whose values are report.json's
@@ -76,7 +77,7 @@ if TYPE_CHECKING:
         SourceEstimate,
         VerticalModel,
     )
-    from estimate.smoother import EstimateSet, run
+    from estimate.smoother import EstimateSet, preload, run
     from estimate.solution import SolutionOptions
 
 #: public name -> the module that defines it (imported on first use: navbase.lazy)
@@ -86,6 +87,7 @@ _WHERE = {
     "ModelError": "estimate.errors",
     "EstimateSet": "estimate.smoother",
     "run": "estimate.smoother",
+    "preload": "estimate.smoother",
     "estimate_3d": "estimate.ins3d",
     "estimate_channel": "estimate.channel",
     "SmootherOptions": "estimate.options",
@@ -195,6 +197,7 @@ __all__ = [
     "paper_design_gains",
     "paper_printed_gains",
     "paper_printed_sensitivities",
+    "preload",
     "run",
     "schuler_rate",
     "steady_state",

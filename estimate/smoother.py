@@ -68,6 +68,16 @@ def _import_kernels() -> None:
     import estimate.vertical  # noqa: F401
 
 
+def preload() -> None:
+    """Import everything a run imports lazily and load the compiled kernels from numba's cache
+    (compiling those it lacks), so that the run that follows pays neither (~0.4-0.6 s per
+    process). The pipeline calls it while a forked child reads the log."""
+    from estimate.kalman_jit import warm_up
+
+    _import_kernels()
+    warm_up()
+
+
 def run(
     pair: AlignedPair,
     model: str = ModelChoice.AUTO,

@@ -172,28 +172,13 @@ def process_flight(
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
     label = f"{ins_path} + {gnss_path}" if two_files else str(ins_path)
 
-    with _stage("ingest", timings, progress, label):
-        from ingest import RoleOverrides, load_flight
-
-        roles = cfg.roles
-        if two_files:
-            log = load_flight(
-                ins_path,
-                gnss_path,
-                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu),
-                gnss_roles=RoleOverrides(gnss=roles.gnss),
-            )
-            paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
-        else:
-            log = load_flight(ins_path, ins_roles=roles)
-            paths = {"ins+gnss": ins_path}
-
-    with _stage("align", timings, progress, label):
-        from align import align
-
-        pair = align(log, cfg.alignment)
-        sources, ingest_warnings = log.sources, log.warnings
-        del log  # what the report needs of it is kept; the streams go (pair holds its part)
+    front = _front_stages(
+        lambda report_to: _ingest_align(cfg, ins_path, gnss_path, two_files, label, report_to),
+        progress,
+        lambda: _preload(options.pdf),
+    )
+    pair, sources, ingest_warnings, paths = front.pair, front.sources, front.warnings, front.paths
+    timings.update(front.timings_s)
 
     with _stage("estimate", timings, progress, label):
         from estimate import run
@@ -225,6 +210,107 @@ def process_flight(
         outputs=tuple(outputs),
         timings_s=timings,
     )
+
+
+@dataclass(frozen=True)
+class _Front:
+    """What ingest and align hand on: the aligned pair, the inputs' sources and warnings, the
+    roles of the paths, the two stages' times [s]."""
+
+    pair: Any  # align.AlignedPair
+    sources: Any
+    warnings: Any
+    paths: dict[str, Path]
+    timings_s: dict[str, float]
+
+
+def _ingest_align(
+    cfg: Any,
+    ins_path: Path,
+    gnss_path: Path | str | None,
+    two_files: bool,
+    label: str,
+    progress: Progress | None,
+) -> _Front:
+    """The ingest and align stages of one flight (see :func:`process_flight`)."""
+    timings: dict[str, float] = {}
+    with _stage("ingest", timings, progress, label):
+        from ingest import RoleOverrides, load_flight
+
+        roles = cfg.roles
+        if two_files:
+            log = load_flight(
+                ins_path,
+                gnss_path,
+                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu),
+                gnss_roles=RoleOverrides(gnss=roles.gnss),
+            )
+            paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
+        else:
+            log = load_flight(ins_path, ins_roles=roles)
+            paths = {"ins+gnss": ins_path}
+
+    with _stage("align", timings, progress, label):
+        from align import align
+
+        pair = align(log, cfg.alignment)
+    # what the report needs of the log is kept; its streams go (the pair holds its part)
+    return _Front(pair, log.sources, log.warnings, paths, timings)
+
+
+def _front_stages(
+    stages: Callable[[Progress | None], _Front],
+    progress: Progress | None,
+    meanwhile: Callable[[], None],
+) -> _Front:
+    """Run ``stages`` (ingest and align) in a forked child while this process runs
+    ``meanwhile`` (:func:`_preload`), when more than one core is allowed and forking is safe
+    (:func:`navbase.handoff.can_fork`); else here, ``meanwhile`` not at all.
+
+    The child's progress events arrive here as they happen; its errors are raised here as they
+    were raised there. A child that ends without a result (killed, out of memory) costs time,
+    not the flight: the stages then run here. ``NAVCERT_DEBUG`` keeps them here, with their
+    tracebacks.
+    """
+    from navbase.handoff import ChildLostError, Handoff, can_fork
+
+    if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
+        return stages(progress)
+    try:
+        child = Handoff(lambda post: stages(None if progress is None else _posting(post)))
+    except OSError:  # no pipe or no fork: here, then
+        return stages(progress)
+    try:
+        meanwhile()
+    except BaseException:
+        child.cancel()
+        raise
+    try:
+        return child.collect(lambda event: progress(*event) if progress else None)
+    except ChildLostError:
+        return stages(progress)
+
+
+def _posting(post: Callable[[Any], None]) -> Progress:
+    def progress(stage: str, event: str) -> None:
+        post((stage, event))
+
+    return progress
+
+
+def _preload(pdf: bool) -> None:
+    """Import the estimate and report stages (and load the compiled kernels) ahead of them.
+
+    Nothing here is needed for a result: a failure only moves the import (and its error) to
+    the stage that needs it."""
+    try:
+        import estimate
+        import report
+
+        estimate.preload()
+        report.preload(pdf)
+    except Exception:
+        return
 
 
 def run_config(config_path: Path | str | None, options: ProcessOptions) -> Any:

@@ -3,7 +3,8 @@ acceptance criteria, and write HTML/PDF/JSON reports. Imports ``estimate``, ``al
 
 Public face: :func:`load_criteria` (TOML with units → :class:`Criteria`), :func:`build_report`
 (stages' results → :class:`Report`), :func:`write_outputs` (Report → ``report.html``,
-``report.pdf``, ``report.json``, ``estimate.parquet``, written atomically),
+``report.pdf``, ``report.json``, ``estimate.parquet``, written atomically; :func:`preload`
+imports what writing needs ahead of it),
 :func:`report_dict` (the report.json content), :func:`rank_contributions`, :func:`judge`;
 what ``navcert plan`` and the configuration share with the report: estimates in report units
 (:func:`shown`), the observability table's rows (:func:`observability_rows`,
@@ -39,7 +40,7 @@ if TYPE_CHECKING:
     )
     from report.errors import ConfigError, ReportError
     from report.jsonout import SCHEMA, observability_json, report_dict, report_json_bytes
-    from report.outputs import render_outputs, write_outputs
+    from report.outputs import preload, render_outputs, write_outputs
     from report.quantity import UnitError, quantity_of, to_unit
     from report.ranking import Contribution, Ranking, rank_contributions
     from report.sections import OBSERVABILITY_HEADER, observability_rows
@@ -69,6 +70,7 @@ _WHERE = {
     "report_json_bytes": "report.jsonout",
     "render_outputs": "report.outputs",
     "write_outputs": "report.outputs",
+    "preload": "report.outputs",
     "atomic_write_bytes": "report.atomic",
     "atomic_write_dir": "report.atomic",
     "OBSERVABILITY_HEADER": "report.sections",
@@ -133,6 +135,7 @@ __all__ = [
     "overall",
     "overall_reason",
     "parse_criteria",
+    "preload",
     "quantity_of",
     "rank_contributions",
     "render_outputs",

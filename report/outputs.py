@@ -49,6 +49,15 @@ def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
     return files
 
 
+def preload(pdf: bool = True) -> None:
+    """Import what :func:`write_outputs` imports on first use (reportlab only with ``pdf``),
+    so that writing pays none of it; the pipeline calls it while a forked child reads the log."""
+    import pyarrow.parquet  # noqa: F401  (pandas imports it on the first to_parquet)
+
+    if pdf:
+        import report.pdf  # noqa: F401
+
+
 def write_outputs(r: Report, out_dir: Path | str, *, pdf: bool = True) -> list[Path]:
     """Render and write the outputs into ``out_dir`` atomically; returns the paths written."""
     return atomic_write_dir(out_dir, render_outputs(r, pdf=pdf))

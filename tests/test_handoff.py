@@ -1,0 +1,232 @@
+"""Ingest and align in a forked child (``navbase.handoff``, ``navcert.pipeline``): the result
+arrives whole, its arrays intact and writable, through the shared file or the pipe; the
+child's events arrive in order; its errors are raised in the parent as they were raised there;
+a child that dies costs time, never the flight; and a flight gives the same report either way.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ingest.errors import CorruptRecordError, IngestError
+from navbase import handoff
+from navbase.handoff import ChildLostError, Handoff, can_fork
+from navcert import pipeline
+from navcert.pipeline import ProcessOptions, process_flight
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX fork")
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLE = REPO / "sample_logs" / "an148_20min" / "flight.bin"
+
+
+def _payload() -> dict[str, Any]:
+    rng = np.random.default_rng(3)
+    return {
+        "big": rng.standard_normal((300_000, 3)),  # 7.2 MB: far more than a pipe holds
+        "ints": np.arange(1001, dtype=np.int64),
+        "odd": np.arange(7, dtype=np.uint8),  # a length that is not a multiple of 8
+        "frame": pd.DataFrame({"t_gps_ns": np.arange(5, dtype=np.int64), "x": np.ones(5)}),
+        "text": "INS − GNSS",
+    }
+
+
+@pytest.mark.parametrize("shared", [True, False], ids=["shared-file", "pipe"])
+def test_a_large_result_arrives_whole_with_writable_aligned_arrays(
+    shared: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    if not shared:
+        monkeypatch.setattr(handoff, "_memfd", lambda: -1)
+    sent = _payload()
+    got = Handoff(lambda post: sent).collect(lambda event: None)
+    for key in ("big", "ints", "odd"):
+        assert np.array_equal(got[key], sent[key])
+        assert got[key].dtype == sent[key].dtype
+        assert got[key].flags.writeable
+    assert got["big"].ctypes.data % 8 == 0 and got["ints"].ctypes.data % 8 == 0
+    got["big"][0, 0] = 42.0  # a private copy of the mapping: the child's data are not touched
+    assert got["frame"].equals(sent["frame"])
+    assert got["text"] == sent["text"]
+
+
+def test_events_arrive_in_order_before_the_result() -> None:
+    seen: list[Any] = []
+
+    def work(post: handoff.Post) -> int:
+        for i in range(50):
+            post(("stage", i))
+        return 7
+
+    assert Handoff(work).collect(seen.append) == 7
+    assert seen == [("stage", i) for i in range(50)]
+
+
+def test_the_childs_error_is_raised_with_its_class_and_attributes(tmp_path: Path) -> None:
+    path = tmp_path / "log.bin"
+
+    def fail(post: handoff.Post) -> None:
+        raise CorruptRecordError(path, "bad CRC", offset=4096, index=12)
+
+    with pytest.raises(CorruptRecordError) as info:
+        Handoff(fail).collect(lambda event: None)
+    err = info.value
+    assert isinstance(err, IngestError)
+    assert (err.path, err.offset, err.index) == (path, 4096, 12)
+    assert str(err) == f"{path}: bad CRC at byte offset 4096, message index 12"
+
+
+def test_an_error_that_does_not_pickle_arrives_as_its_text() -> None:
+    class LocalError(Exception):  # a local class: pickled by name, it cannot be found
+        pass
+
+    def fail(post: handoff.Post) -> None:
+        raise LocalError("no way back")
+
+    with pytest.raises(RuntimeError, match="LocalError: no way back"):
+        Handoff(fail).collect(lambda event: None)
+
+
+def test_a_child_that_dies_is_lost_and_reaped() -> None:
+    def die(post: handoff.Post) -> int:
+        post("about to die")
+        os.kill(os.getpid(), signal.SIGKILL)
+        return 1
+
+    child = Handoff(die)
+    seen: list[Any] = []
+    with pytest.raises(ChildLostError):
+        child.collect(seen.append)
+    assert seen == ["about to die"]
+    with pytest.raises(ChildProcessError):  # reaped: no zombie left behind
+        os.waitpid(child.pid, os.WNOHANG)
+
+
+def test_a_cancelled_child_is_killed() -> None:
+    child = Handoff(lambda post: time.sleep(60.0))
+    t0 = time.monotonic()
+    child.cancel()
+    assert time.monotonic() - t0 < 10.0
+    with pytest.raises(ChildProcessError):
+        os.waitpid(child.pid, os.WNOHANG)
+    with pytest.raises(ChildLostError):
+        child.collect(lambda event: None)
+
+
+def test_no_fork_while_another_thread_lives() -> None:
+    assert can_fork()
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not can_fork()
+    finally:
+        stop.set()
+        t.join()
+    assert can_fork()
+
+
+# --- the pipeline --------------------------------------------------------------------------
+
+
+def _run(out: Path) -> tuple[dict[str, Any], list[tuple[str, str]]]:
+    events: list[tuple[str, str]] = []
+    outcome = process_flight(
+        SAMPLE,
+        None,
+        out,
+        options=ProcessOptions(pdf=False, model="3d"),
+        progress=lambda stage, event: events.append((stage, event)),
+    )
+    rep = json.loads((out / "report.json").read_text())
+    assert outcome.overall == rep["overall"]
+    return rep, events
+
+
+def _comparable(rep: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in rep.items() if k not in ("created_utc", "timings_s")}
+
+
+@pytest.fixture
+def preloads(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
+    """Records each call of the pipeline's preload: it runs only beside a forked child."""
+    calls: list[bool] = []
+    real = pipeline._preload
+
+    def spy(pdf: bool) -> None:
+        calls.append(pdf)
+        real(pdf)
+
+    monkeypatch.setattr(pipeline, "_preload", spy)
+    return calls
+
+
+def test_a_flight_gives_the_same_report_forked_or_not(
+    tmp_path: Path, allow_cores: Callable[[int | None], None], preloads: list[bool]
+) -> None:
+    allow_cores(1)
+    one, events_one = _run(tmp_path / "one")
+    assert preloads == []  # one core: no child
+    allow_cores(2)
+    two, events_two = _run(tmp_path / "two")
+    assert preloads == [False]  # the child read the log while this process preloaded
+    assert _comparable(one) == _comparable(two)
+    assert events_one == events_two
+    assert events_two[:4] == [
+        ("ingest", "start"),
+        ("ingest", "done"),
+        ("align", "start"),
+        ("align", "done"),
+    ]
+    assert (tmp_path / "one" / "estimate.parquet").read_bytes() == (
+        tmp_path / "two" / "estimate.parquet"
+    ).read_bytes()
+
+
+def test_a_child_that_dies_costs_time_not_the_flight(
+    tmp_path: Path,
+    allow_cores: Callable[[int | None], None],
+    monkeypatch: pytest.MonkeyPatch,
+    preloads: list[bool],
+) -> None:
+    allow_cores(2)
+    parent = os.getpid()
+    real = pipeline._ingest_align
+
+    def dies_in_the_child(*args: Any) -> Any:
+        if os.getpid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(*args)
+
+    monkeypatch.setattr(pipeline, "_ingest_align", dies_in_the_child)
+    rep, events = _run(tmp_path / "out")
+    assert preloads == [False]  # the child was forked (and died)
+    assert rep["overall"] in ("pass", "fail", "inconclusive")
+    assert events.count(("align", "done")) == 1  # the stages ran once more, here
+
+
+def test_a_bad_file_fails_the_same_way_forked_or_not(
+    tmp_path: Path, allow_cores: Callable[[int | None], None], preloads: list[bool]
+) -> None:
+    bad = tmp_path / "empty.bin"
+    bad.write_bytes(b"")
+    seen = []
+    for cores in (1, 2):
+        allow_cores(cores)
+        with pytest.raises(IngestError) as info:
+            process_flight(bad, None, tmp_path / f"out{cores}", options=ProcessOptions(pdf=False))
+        seen.append((type(info.value), str(info.value), info.value.path))
+        assert not (tmp_path / f"out{cores}").exists()
+    assert preloads == [False]  # the two-core run forked
+    assert seen[0] == seen[1]
+    assert str(bad) in seen[0][1]
