@@ -230,3 +230,20 @@ def test_a_bad_file_fails_the_same_way_forked_or_not(
     assert preloads == [False]  # the two-core run forked
     assert seen[0] == seen[1]
     assert str(bad) in seen[0][1]
+
+
+def test_the_command_line_forks_with_its_progress_bar_shown(
+    tmp_path: Path,
+    allow_cores: Callable[[int | None], None],
+    preloads: list[bool],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from navcert.cli import main
+
+    allow_cores(2)
+    args = ["process", "--ins", str(SAMPLE), "--out", str(tmp_path / "out"), "--no-pdf"]
+    with pytest.raises(SystemExit) as info:
+        main([*args, "--model", "3d"])  # not --quiet: the stage bar is drawn on stderr
+    assert info.value.code == 0, capsys.readouterr().err
+    assert preloads == [False]  # the bar started no thread that would have kept the child off
+    assert (tmp_path / "out" / "report.json").exists()

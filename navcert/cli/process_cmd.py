@@ -63,7 +63,12 @@ class _StageBar:
         if enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
+            class Bar(tqdm):  # type: ignore[type-arg]
+                # no monitor thread: four updates need none, and with a second thread alive
+                # the pipeline does not fork its ingest child (navbase.handoff.can_fork)
+                monitor_interval = 0
+
+            self.bar = Bar(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
 
     def __call__(self, stage: str, state: str) -> None:
         if self.bar is None:
