@@ -14,6 +14,7 @@ line turns the raised NavcertError into one line on stderr).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -276,6 +277,7 @@ def _front_stages(
 
     if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
         return stages(progress)
+    _import_shared()
     try:
         child = Handoff(lambda post: stages(None if progress is None else _posting(post)))
     except OSError:  # no pipe or no fork: here, then
@@ -296,6 +298,18 @@ def _posting(post: Callable[[Any], None]) -> Progress:
         post((stage, event))
 
     return progress
+
+
+def _import_shared() -> None:
+    """Import, before the fork, what both processes import anyway (pandas, NumPy, the ingest
+    and align stages' common modules; ~0.5 s of CPU): the child starts with it, instead of
+    each process importing it once. The readers of one format are imported where the file is
+    read. A failure is left to the stage that imports it."""
+    with contextlib.suppress(Exception):
+        from align import align
+        from ingest import load_flight
+
+        del align, load_flight  # imported for the child: the stages import them again
 
 
 def _preload(pdf: bool) -> None:

@@ -1,12 +1,17 @@
 """Threads inside the estimate stage (``estimate.parallel``, ``navbase.cores``): the work split
 across cores is the same arithmetic in the same order, so the estimates do not depend on the
-number of cores, bit for bit; errors surface where the serial code raised them."""
+number of cores, bit for bit; errors surface where the serial code raised them. With two
+cores the channel model runs in a forked child (``estimate.smoother``), in a thread where
+forking is not safe."""
 
 from __future__ import annotations
 
+import os
+import signal
 import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -110,15 +115,68 @@ def test_the_estimates_do_not_depend_on_the_number_of_cores(
     got = {}
     for n in (1, 2):
         allow_cores(n)
-        got[n] = run(pair, "both")
-    for model, a in got[2].by_model.items():
-        b = got[1].by_model[model]
+        got[n] = run(pair, "both")  # two cores: the channel model in a forked child
+    stop = threading.Event()
+    live = threading.Thread(target=stop.wait)  # a live thread: no fork, a second thread
+    live.start()
+    try:
+        got[3] = run(pair, "both")
+    finally:
+        stop.set()
+        live.join()
+    for other in (2, 3):
+        _same_estimates(got[other], got[1])
+
+
+def _same_estimates(x: Any, y: Any) -> None:
+    assert x.by_model.keys() == y.by_model.keys()
+    assert x.reason == y.reason
+    for model, a in x.by_model.items():
+        b = y.by_model[model]
         for table in ("sources", "derived"):
             ta, tb = getattr(a, table), getattr(b, table)
             assert ta.keys() == tb.keys()
             for name, sa in ta.items():
                 assert (sa.value, sa.sigma) == (tb[name].value, tb[name].sigma), (model, name)
         assert a.states.equals(b.states), model
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX fork")
+def test_a_lost_channel_child_costs_time_not_the_estimate(
+    allow_cores: Callable[[int], None], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The channel model's child is killed: the model then runs in this process, and its
+    error (raised in the child) is raised here as it was, so ``auto`` notes it."""
+    import estimate.channel
+    from align import AlignOptions, align
+    from estimate import EstimationError, run
+    from ingest.registry import load_flight
+
+    pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
+    allow_cores(1)
+    here = run(pair, "both")
+    allow_cores(2)
+    parent = os.getpid()
+    real = estimate.channel.estimate_channel
+
+    def killed_in_the_child(*args: Any) -> Any:
+        if os.getpid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(*args)
+
+    monkeypatch.setattr(estimate.channel, "estimate_channel", killed_in_the_child)
+    _same_estimates(run(pair, "both"), here)
+
+    def fails_in_the_child(*args: Any) -> Any:
+        if os.getpid() != parent:
+            raise EstimationError("the channel filter diverged", epoch=17)
+        return real(*args)
+
+    monkeypatch.setattr(estimate.channel, "estimate_channel", fails_in_the_child)
+    auto = run(pair, "auto")
+    assert "the channel model could not run beside it: the channel filter diverged" in (auto.reason)
+    with pytest.raises(EstimationError, match="diverged"):
+        run(pair, "both")
 
 
 def test_malloc_arenas_can_be_limited_on_linux() -> None:
