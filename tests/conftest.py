@@ -44,3 +44,30 @@ def allow_cores(monkeypatch: pytest.MonkeyPatch) -> Iterator[Callable[[int | Non
     monkeypatch.delenv(cores.ENV, raising=False)
     yield cores.set_allowed
     cores.set_allowed(None)
+
+
+@pytest.fixture(autouse=True)
+def _no_library_thread_left() -> Iterator[None]:
+    """After a test: stop a tqdm monitor thread, and retire distributed's process-wide offload
+    thread after a test that used Dask in this process (a fresh executor takes its place and
+    starts a thread only when used again).
+
+    A live second thread keeps the pipeline from forking (``navbase.handoff.can_fork``), so
+    without this every test after the first Dask test would run the stages in-process, and
+    the tests of the forked paths would depend on the order the tests run in."""
+    yield
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    tqdm_mod = sys.modules.get("tqdm")  # a library's bar (navcert's own start no monitor)
+    monitor = getattr(getattr(tqdm_mod, "tqdm", None), "monitor", None)
+    if monitor is not None and monitor.is_alive():
+        monitor.exit()
+
+    utils = sys.modules.get("distributed.utils")
+    ex = getattr(utils, "_offload_executor", None)
+    if isinstance(ex, ThreadPoolExecutor) and getattr(ex, "_threads", None):
+        ex.shutdown(wait=True)
+        utils._offload_executor = ThreadPoolExecutor(  # type: ignore[union-attr]
+            max_workers=1, thread_name_prefix="Dask-Offload"
+        )

@@ -61,14 +61,9 @@ class _StageBar:
     def __init__(self, enabled: bool) -> None:
         self.bar = None
         if enabled:
-            from tqdm import tqdm
+            from navcert.cli.bars import bar  # no monitor thread: the pipeline may fork
 
-            class Bar(tqdm):  # type: ignore[type-arg]
-                # no monitor thread: four updates need none, and with a second thread alive
-                # the pipeline does not fork its ingest child (navbase.handoff.can_fork)
-                monitor_interval = 0
-
-            self.bar = Bar(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
+            self.bar = bar(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
 
     def __call__(self, stage: str, state: str) -> None:
         if self.bar is None:

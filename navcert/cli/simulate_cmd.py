@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import click
-from tqdm import tqdm
 
+from navcert.cli.bars import bar as progress_bar
 from sim import (
     FLIGHT_FORMATS,
     MODES,
@@ -183,7 +183,9 @@ def simulate(**opt: Any) -> None:
     formats = _formats(opt["formats"])
     gnss_formats = _formats(opt["gnss_formats"]) if opt["gnss_formats"] else None
     total = n_imu_steps(cfg)
-    bar = tqdm(total=total, unit="step", desc="simulating", disable=total < PROGRESS_MIN_STEPS)
+    bar = progress_bar(
+        total=total, unit="step", desc="simulating", disable=total < PROGRESS_MIN_STEPS
+    )
     with bar:
 
         def step(k: int) -> None:
