@@ -9,7 +9,8 @@ For each, the full run (HTML + JSON + Parquet, PDF too unless ``--no-pdf``) is t
 baselines measured in the same run: the same pipeline writing ``report.json`` only (no
 figures, HTML or PDF), and pymavlink reading the same file (``DFReader_binary.recv_match``
 over every message, the yardstick of issue 15: target full run < 1/5 of it, peak RSS < 1 GB at
-3 h, < 2 GB at 10 h). Prints stage timings, wall time, peak RSS and the ratios.
+3 h, < 2 GB at 10 h). Prints stage timings, wall time, peak RSS (of the largest process, and of
+all the run's processes together: the pipeline forks children) and the ratios.
 
     .venv/bin/python benchmarks/process.py [--hours 0.5,1,3,10] [--no-pdf] [--skip-long]
 """
@@ -25,6 +26,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -66,11 +68,58 @@ def _json_only(ins: str, out: str) -> dict[str, Any]:
     return t
 
 
-def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, float]:
+class _TreeMemory:
+    """Polls (every 20 ms, in a thread; Linux ``/proc``) the summed proportional set size of a
+    process and all its descendants: with the pipeline's forked children (ingest, the channel
+    model, figures) that is the memory the run holds, where ``wait4``'s peak is the largest
+    single process. ``peak_mib`` is NaN where ``/proc`` has no ``smaps_rollup``."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid, self.peak_mib, self._stop = pid, math.nan, threading.Event()
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+        self._thread.start()
+
+    def _tree(self) -> list[int]:
+        todo, seen = [self.pid], []
+        while todo:
+            p = todo.pop()
+            seen.append(p)
+            try:
+                for task in os.listdir(f"/proc/{p}/task"):
+                    with open(f"/proc/{p}/task/{task}/children") as f:
+                        todo += [int(c) for c in f.read().split()]
+            except OSError:
+                continue
+        return seen
+
+    @staticmethod
+    def _pss_kib(pid: int) -> int:
+        try:
+            with open(f"/proc/{pid}/smaps_rollup") as f:
+                return next((int(x.split()[1]) for x in f if x.startswith("Pss:")), 0)
+        except OSError:
+            return 0
+
+    def _poll(self) -> None:
+        if not os.path.exists(f"/proc/{os.getpid()}/smaps_rollup"):
+            return
+        peak = 0
+        while not self._stop.is_set():
+            peak = max(peak, sum(self._pss_kib(p) for p in self._tree()))
+            self.peak_mib = peak / 1024.0
+            self._stop.wait(0.02)
+
+    def stop(self) -> float:
+        self._stop.set()
+        self._thread.join()
+        return self.peak_mib
+
+
+def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, float, float]:
     """``navcert process`` exactly as a user runs it (``python -m navcert``: interpreter start,
-    imports and exit included): its stage timings (its ``time:`` line), wall time [s] and peak
-    RSS [MiB] (``wait4``: the process and the children it waited for, e.g. the forked figure
-    renderer)."""
+    imports and exit included): its stage timings (its ``time:`` line), wall time [s], peak
+    RSS [MiB] of its largest process (``wait4``: the process and the children it waited for)
+    and the peak of all its processes together [MiB] (:class:`_TreeMemory`)."""
     cmd = [sys.executable, "-m", "navcert", "process", "--ins", str(ins), "--out", str(out), "-q"]
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -80,8 +129,10 @@ def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, floa
         stderr=subprocess.PIPE,
         text=True,
     )
+    tree = _TreeMemory(proc.pid)
     assert proc.stderr is not None
     err = proc.stderr.read()
+    tree_mib = tree.stop()
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -92,7 +143,7 @@ def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, floa
         k: float(v.removesuffix(" s"))
         for k, v in (part.strip().split(" ", 1) for part in line[5:].split(","))
     }
-    return stages, wall, usage.ru_maxrss / 1024.0
+    return stages, wall, usage.ru_maxrss / 1024.0, tree_mib
 
 
 def _pymavlink(ins: str) -> dict[str, float]:
@@ -181,10 +232,15 @@ def main() -> int:
             ins = ins_or_h if isinstance(ins_or_h, Path) else _simulate(tmp / name, ins_or_h)
             print(f"\n{name}: {ins}", flush=True)
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
-            full_t, full_wall, full_rss = _cli(ins, tmp / f"{name}-full", pdf=not args.no_pdf)
+            full_t, full_wall, full_rss, full_tree = _cli(
+                ins, tmp / f"{name}-full", pdf=not args.no_pdf
+            )
             pm_t, _, pm_rss = _run("pymavlink", ins, tmp / f"{name}-pm")
             stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
-            print(f"  navcert process {full_wall:5.2f} s  peak RSS {full_rss:7.0f} MiB  ({stages})")
+            print(
+                f"  navcert process {full_wall:5.2f} s  peak RSS {full_rss:7.0f} MiB, all its "
+                f"processes {full_tree:7.0f} MiB (PSS)  ({stages})"
+            )
             b_stages = ", ".join(f"{k} {v:.2f} s" for k, v in base_t.items())
             print(f"  baseline JSON {base_wall:7.2f} s  peak RSS {base_rss:7.0f} MiB  ({b_stages})")
             print(
