@@ -4,7 +4,8 @@ Cases, each in a fresh process (so peak RSS is its own, and imports are counted)
 run is the command line itself (``python -m navcert process``, start and exit included):
   1. the committed 20-minute sample (``sample_logs/an148_20min/flight.bin``), target < 10 s;
   2. an148-style flights of ``--hours`` (default 0.5, 1, 3; add 10 for the long check)
-     simulated here (INS 50 Hz, reference 5 Hz, no raw IMU) written as DataFlash.
+     made as issue 15 makes its flight: ``navcert simulate --profile an148 --duration 3h
+     --formats dataflash --seed 5`` (DataFlash, raw IMU included; ``--no-imu`` leaves it out).
 For each, the full run (HTML + JSON + Parquet, PDF too unless ``--no-pdf``) is timed beside
 baselines measured in the same run: the same pipeline writing ``report.json`` only (no
 figures, HTML or PDF), and pymavlink reading the same file (``DFReader_binary.recv_match``
@@ -192,29 +193,22 @@ def _run(kind: str, ins: Path, out: Path) -> tuple[dict[str, float], float, floa
     return res  # type: ignore[no-any-return]
 
 
-def _simulate(dir_: Path, hours: float) -> Path:
-    """Simulate in a spawned process: this one stays small, so that the ``wait4`` peak RSS of
-    the command-line run is its own (a forked child starts with its parent's RSS as its peak,
-    before ``exec``)."""
-    ctx = mp.get_context("spawn")
-    p = ctx.Process(target=_simulate_here, args=(dir_, hours))
-    p.start()
-    p.join()
-    if p.exitcode != 0:
-        raise SystemExit(f"simulating the {hours:g}-hour flight failed (exit code {p.exitcode})")
-    return dir_ / "flight.bin"
-
-
-def _simulate_here(dir_: Path, hours: float) -> None:
-    from sim import SimConfig, simulate, write_flight
-
+def _simulate(dir_: Path, hours: float, imu: bool) -> Path:
+    """The flight of issue 15, made by the command line exactly as the issue gives it
+    (``navcert simulate --profile an148 --duration {hours}h --formats dataflash --seed 5``,
+    raw IMU included unless ``imu`` is False), in its own process: this one stays small."""
     t0 = time.perf_counter()
-    flight = simulate(SimConfig(profile="an148", duration_s=hours * 3600.0, seed=5))
-    write_flight(flight, dir_, formats=("dataflash",), imu=False, truth=False)
+    cmd = [sys.executable, "-m", "navcert", "simulate", "--profile", "an148", "--duration"]
+    cmd += [f"{hours:g}h", "--formats", "dataflash", "--seed", "5", "--out", str(dir_)]
+    done = subprocess.run(
+        [*cmd, *([] if imu else ["--no-imu"])], cwd=REPO, capture_output=True, text=True
+    )
+    if done.returncode != 0:
+        raise SystemExit(f"simulating the {hours:g}-hour flight failed: {done.stderr.strip()}")
     size = (dir_ / "flight.bin").stat().st_size / 1e6
     print(f"  (simulated and wrote the {hours:g}-hour flight, {size:.0f} MB, in "
           f"{time.perf_counter() - t0:.1f} s)")  # fmt: skip
-    del flight
+    return dir_ / "flight.bin"
 
 
 def main() -> int:
@@ -222,6 +216,9 @@ def main() -> int:
     ap.add_argument("--skip-long", action="store_true", help="only the 20-minute sample")
     ap.add_argument("--hours", default="0.5,1,3", help="simulated flight lengths [h]")
     ap.add_argument("--no-pdf", action="store_true", help="full runs without the PDF")
+    ap.add_argument(
+        "--no-imu", action="store_true", help="flights without the raw IMU stream (smaller files)"
+    )
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="navcert-bench-"))
     cases: list[tuple[str, Path | float, float]] = [("20-minute sample", SAMPLE, 10.0)]
@@ -229,7 +226,11 @@ def main() -> int:
         cases += [(f"{h:g}-hour flight", h, math.inf) for h in map(float, args.hours.split(","))]
     try:
         for name, ins_or_h, target in cases:
-            ins = ins_or_h if isinstance(ins_or_h, Path) else _simulate(tmp / name, ins_or_h)
+            ins = (
+                ins_or_h
+                if isinstance(ins_or_h, Path)
+                else _simulate(tmp / name, ins_or_h, not args.no_imu)
+            )
             print(f"\n{name}: {ins}", flush=True)
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
             full_t, full_wall, full_rss, full_tree = _cli(
