@@ -205,7 +205,9 @@ def _recv(fd: int, shm: int) -> tuple[int, Any]:
     spans = [_SPAN.unpack(_read(fd, _SPAN.size)) for _ in range(n_buf)]
     data = _read(fd, n_data)
     buffers: list[bytearray | memoryview]
-    if kind & _SHARED:
+    if kind & _SHARED and not any(n for _, n in spans):  # empty buffers: nothing to map
+        buffers = [bytearray(0) for _ in spans]
+    elif kind & _SHARED:
         size = max((off + n for off, n in spans), default=0)
         try:
             mapped = memoryview(

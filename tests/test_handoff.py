@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import signal
 import threading
 import time
@@ -58,6 +59,16 @@ def test_a_large_result_arrives_whole_with_writable_aligned_arrays(
     got["big"][0, 0] = 42.0  # a private copy of the mapping: the child's data are not touched
     assert got["frame"].equals(sent["frame"])
     assert got["text"] == sent["text"]
+
+
+def test_empty_arrays_arrive_too() -> None:
+    sent = {"none": np.zeros(0), "rows": np.zeros((0, 3)), "frame": pd.DataFrame({"x": []})}
+    got = Handoff(lambda post: sent).collect(lambda event: None)
+    assert got["none"].shape == (0,) and got["rows"].shape == (0, 3)
+    assert got["frame"].equals(sent["frame"])
+    # an out-of-band buffer of no bytes: a shared file of no bytes cannot be mapped
+    got = Handoff(lambda post: [pickle.PickleBuffer(bytearray())]).collect(lambda event: None)
+    assert bytes(got[0]) == b""
 
 
 def test_events_arrive_in_order_before_the_result() -> None:
