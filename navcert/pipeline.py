@@ -2,7 +2,8 @@
 
 :func:`process_flight` is what ``navcert process`` and the batch runner call. It loads the
 acceptance criteria first (a bad configuration fails before any log is read), runs each
-stage, and writes the output directory atomically (complete or absent). Every failure is a
+stage (:mod:`navcert.stages`: ingest and align in a forked child where a second core is
+allowed), and writes the output directory atomically (complete or absent). Every failure is a
 :class:`~ingest.errors.NavcertError` (an unexpected exception inside a stage becomes a
 :class:`PipelineError` naming the stage, unless ``NAVCERT_DEBUG`` is set in the environment).
 
@@ -14,12 +15,8 @@ line turns the raised NavcertError into one line on stderr).
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import time
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,6 +25,8 @@ from estimate import ModelChoice, SolutionKind, VerticalMode, choices
 from navbase.cores import allowed, limit_malloc_arenas
 from navbase.errors import NavcertError
 from navcert import __version__
+from navcert import stages as front
+from navcert.stages import PipelineError, Progress, stage
 
 if TYPE_CHECKING:  # the report stage is imported when a flight is processed
     from report import Report
@@ -39,13 +38,6 @@ MODELS: tuple[str, ...] = choices(ModelChoice)
 INS_KINDS: tuple[str, ...] = choices(SolutionKind)
 #: the 3-D model's vertical channel (estimate.SmootherOptions.vertical, estimate.VerticalMode)
 VERTICAL_MODELS: tuple[str, ...] = choices(VerticalMode)
-
-#: progress callback: (stage name, "start" | "done")
-Progress = Callable[[str, str], None]
-
-
-class PipelineError(NavcertError):
-    """An unexpected failure inside a stage (a bug, reported as one line naming the stage)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,33 +96,6 @@ class FlightOutcome:
     timings_s: Mapping[str, float] = field(default_factory=dict)
 
 
-@contextmanager
-def _stage(
-    name: str, timings: dict[str, float], progress: Progress | None, label: str
-) -> Iterator[None]:
-    """Time stage ``name``; its errors name the flight's file(s) ``label`` first (ingest's and
-    align's already do; the estimator's and internal errors get it here)."""
-    if progress is not None:
-        progress(name, "start")
-    t0 = time.perf_counter()
-    try:
-        yield
-    except NavcertError as err:
-        if name == "estimate" and not str(err).startswith(label):
-            err.args = (f"{label}: {err}",)
-        raise
-    except Exception as err:
-        if os.environ.get("NAVCERT_DEBUG"):
-            raise
-        raise PipelineError(
-            f"{label}: internal error in the {name} stage: {type(err).__name__}: {err} "
-            "(set NAVCERT_DEBUG=1 for the traceback, and please report it)"
-        ) from err
-    timings[name] = time.perf_counter() - t0
-    if progress is not None:
-        progress(name, "done")
-
-
 def _same(a: str | Path, b: str | Path) -> bool:
     try:
         return Path(a).resolve() == Path(b).resolve()
@@ -173,20 +138,20 @@ def process_flight(
     two_files = gnss_path is not None and not _same(ins_path, gnss_path)
     label = f"{ins_path} + {gnss_path}" if two_files else str(ins_path)
 
-    front = _front_stages(
-        lambda report_to: _ingest_align(cfg, ins_path, gnss_path, two_files, label, report_to),
+    done = front.run_front(
+        lambda report_to: front.ingest_align(cfg, ins_path, gnss_path, two_files, label, report_to),
         progress,
-        lambda: _preload(options.pdf),
+        lambda: front.preload(options.pdf),
     )
-    pair, sources, ingest_warnings, paths = front.pair, front.sources, front.warnings, front.paths
-    timings.update(front.timings_s)
+    pair, sources, ingest_warnings, paths = done.pair, done.sources, done.warnings, done.paths
+    timings.update(done.timings_s)
 
-    with _stage("estimate", timings, progress, label):
+    with stage("estimate", timings, progress, label):
         from estimate import run
 
         est = run(pair, model=cfg.model, options=cfg.estimator, solution=criteria.solution)
 
-    with _stage("report", timings, progress, label):
+    with stage("report", timings, progress, label):
         from report import EXIT_CODES, build_report, inputs_from_sources, report_dict, write_outputs
 
         report = build_report(
@@ -211,120 +176,6 @@ def process_flight(
         outputs=tuple(outputs),
         timings_s=timings,
     )
-
-
-@dataclass(frozen=True)
-class _Front:
-    """What ingest and align hand on: the aligned pair, the inputs' sources and warnings, the
-    roles of the paths, the two stages' times [s]."""
-
-    pair: Any  # align.AlignedPair
-    sources: Any
-    warnings: Any
-    paths: dict[str, Path]
-    timings_s: dict[str, float]
-
-
-def _ingest_align(
-    cfg: Any,
-    ins_path: Path,
-    gnss_path: Path | str | None,
-    two_files: bool,
-    label: str,
-    progress: Progress | None,
-) -> _Front:
-    """The ingest and align stages of one flight (see :func:`process_flight`)."""
-    timings: dict[str, float] = {}
-    with _stage("ingest", timings, progress, label):
-        from ingest import RoleOverrides, load_flight
-
-        roles = cfg.roles
-        if two_files:
-            log = load_flight(
-                ins_path,
-                gnss_path,
-                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu),
-                gnss_roles=RoleOverrides(gnss=roles.gnss),
-            )
-            paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
-        else:
-            log = load_flight(ins_path, ins_roles=roles)
-            paths = {"ins+gnss": ins_path}
-
-    with _stage("align", timings, progress, label):
-        from align import align
-
-        pair = align(log, cfg.alignment)
-    # what the report needs of the log is kept; its streams go (the pair holds its part)
-    return _Front(pair, log.sources, log.warnings, paths, timings)
-
-
-def _front_stages(
-    stages: Callable[[Progress | None], _Front],
-    progress: Progress | None,
-    meanwhile: Callable[[], None],
-) -> _Front:
-    """Run ``stages`` (ingest and align) in a forked child while this process runs
-    ``meanwhile`` (:func:`_preload`), when more than one core is allowed and forking is safe
-    (:func:`navbase.handoff.can_fork`); else here, ``meanwhile`` not at all.
-
-    The child's progress events arrive here as they happen; its errors are raised here as they
-    were raised there. A child that ends without a result (killed, out of memory) costs time,
-    not the flight: the stages then run here. ``NAVCERT_DEBUG`` keeps them here, with their
-    tracebacks.
-    """
-    from navbase.handoff import ChildLostError, Handoff, can_fork
-
-    if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
-        return stages(progress)
-    _import_shared()
-    try:
-        child = Handoff(lambda post: stages(None if progress is None else _posting(post)))
-    except OSError:  # no pipe or no fork: here, then
-        return stages(progress)
-    try:
-        meanwhile()
-    except BaseException:
-        child.cancel()
-        raise
-    try:
-        return child.collect(lambda event: progress(*event) if progress else None)
-    except ChildLostError:
-        return stages(progress)
-
-
-def _posting(post: Callable[[Any], None]) -> Progress:
-    def progress(stage: str, event: str) -> None:
-        post((stage, event))
-
-    return progress
-
-
-def _import_shared() -> None:
-    """Import, before the fork, what both processes import anyway (pandas, NumPy, the ingest
-    and align stages' common modules; ~0.5 s of CPU): the child starts with it, instead of
-    each process importing it once. The readers of one format are imported where the file is
-    read. A failure is left to the stage that imports it."""
-    with contextlib.suppress(Exception):
-        from align import align
-        from ingest import load_flight
-
-        del align, load_flight  # imported for the child: the stages import them again
-
-
-def _preload(pdf: bool) -> None:
-    """Import the estimate and report stages (and load the compiled kernels) ahead of them.
-
-    Nothing here is needed for a result: a failure only moves the import (and its error) to
-    the stage that needs it."""
-    try:
-        import estimate
-        import report
-
-        estimate.preload()
-        report.preload(pdf)
-    except Exception:
-        return
 
 
 def run_config(config_path: Path | str | None, options: ProcessOptions) -> Any:
@@ -418,3 +269,19 @@ def summary_text(r: Report) -> str:
     if r.overall_reason:
         lines.append(f"  {r.overall_reason}")
     return "\n".join(lines)
+
+
+__all__ = [
+    "INS_KINDS",
+    "MODELS",
+    "STAGES",
+    "VERTICAL_MODELS",
+    "FlightOutcome",
+    "PipelineError",
+    "ProcessOptions",
+    "Progress",
+    "process_flight",
+    "run_config",
+    "smoother_options",
+    "summary_text",
+]

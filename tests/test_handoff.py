@@ -1,4 +1,4 @@
-"""Ingest and align in a forked child (``navbase.handoff``, ``navcert.pipeline``): the result
+"""Ingest and align in a forked child (``navbase.handoff``, ``navcert.stages``): the result
 arrives whole, its arrays intact and writable, through the shared file or the pipe; the
 child's events arrive in order; its errors are raised in the parent as they were raised there;
 a child that dies costs time, never the flight; and a flight gives the same report either way.
@@ -23,7 +23,7 @@ import pytest
 from ingest.errors import CorruptRecordError, IngestError
 from navbase import handoff
 from navbase.handoff import ChildLostError, Handoff, can_fork
-from navcert import pipeline
+from navcert import stages
 from navcert.pipeline import ProcessOptions, process_flight
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX fork")
@@ -172,13 +172,13 @@ def _comparable(rep: dict[str, Any]) -> dict[str, Any]:
 def preloads(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
     """Records each call of the pipeline's preload: it runs only beside a forked child."""
     calls: list[bool] = []
-    real = pipeline._preload
+    real = stages.preload
 
     def spy(pdf: bool) -> None:
         calls.append(pdf)
         real(pdf)
 
-    monkeypatch.setattr(pipeline, "_preload", spy)
+    monkeypatch.setattr(stages, "preload", spy)
     return calls
 
 
@@ -212,14 +212,14 @@ def test_a_child_that_dies_costs_time_not_the_flight(
 ) -> None:
     allow_cores(2)
     parent = os.getpid()
-    real = pipeline._ingest_align
+    real = stages.ingest_align
 
     def dies_in_the_child(*args: Any) -> Any:
         if os.getpid() != parent:
             os.kill(os.getpid(), signal.SIGKILL)
         return real(*args)
 
-    monkeypatch.setattr(pipeline, "_ingest_align", dies_in_the_child)
+    monkeypatch.setattr(stages, "ingest_align", dies_in_the_child)
     rep, events = _run(tmp_path / "out")
     assert preloads == [False]  # the child was forked (and died)
     assert rep["overall"] in ("pass", "fail", "inconclusive")

@@ -1,0 +1,176 @@
+"""The stages of one flight as :func:`navcert.pipeline.process_flight` runs them: each timed and
+its errors named (:func:`stage`), and ingest + align in a forked child (:func:`run_front`).
+
+With more than one core allowed and forking safe (:func:`navbase.handoff.can_fork`), the
+child reads and aligns the log while this process imports the estimate and report stages and
+loads their compiled kernels (:func:`preload`): two processes, so neither waits for the
+other's GIL. The aligned pair comes back through :class:`navbase.handoff.Handoff` (its arrays
+out of band, through shared memory), the child's progress events as they happen, its errors
+as they were raised there. A child that ends without a result costs time, never the flight:
+the stages then run here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from navbase.cores import allowed
+from navbase.errors import NavcertError
+
+#: progress callback: (stage name, "start" | "done")
+Progress = Callable[[str, str], None]
+
+
+class PipelineError(NavcertError):
+    """An unexpected failure inside a stage (a bug, reported as one line naming the stage)."""
+
+
+@contextmanager
+def stage(
+    name: str, timings: dict[str, float], progress: Progress | None, label: str
+) -> Iterator[None]:
+    """Time stage ``name``; its errors name the flight's file(s) ``label`` first (ingest's and
+    align's already do; the estimator's and internal errors get it here)."""
+    if progress is not None:
+        progress(name, "start")
+    t0 = time.perf_counter()
+    try:
+        yield
+    except NavcertError as err:
+        if name == "estimate" and not str(err).startswith(label):
+            err.args = (f"{label}: {err}",)
+        raise
+    except Exception as err:
+        if os.environ.get("NAVCERT_DEBUG"):
+            raise
+        raise PipelineError(
+            f"{label}: internal error in the {name} stage: {type(err).__name__}: {err} "
+            "(set NAVCERT_DEBUG=1 for the traceback, and please report it)"
+        ) from err
+    timings[name] = time.perf_counter() - t0
+    if progress is not None:
+        progress(name, "done")
+
+
+@dataclass(frozen=True)
+class Front:
+    """What ingest and align hand on: the aligned pair, the inputs' sources and warnings, the
+    roles of the paths, the two stages' times [s]."""
+
+    pair: Any  # align.AlignedPair
+    sources: Any
+    warnings: Any
+    paths: dict[str, Path]
+    timings_s: dict[str, float]
+
+
+def ingest_align(
+    cfg: Any,
+    ins_path: Path,
+    gnss_path: Path | str | None,
+    two_files: bool,
+    label: str,
+    progress: Progress | None,
+) -> Front:
+    """The ingest and align stages of one flight (see :func:`navcert.pipeline.process_flight`)."""
+    timings: dict[str, float] = {}
+    with stage("ingest", timings, progress, label):
+        from ingest import RoleOverrides, load_flight
+
+        roles = cfg.roles
+        if two_files:
+            log = load_flight(
+                ins_path,
+                gnss_path,
+                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu),
+                gnss_roles=RoleOverrides(gnss=roles.gnss),
+            )
+            paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
+        else:
+            log = load_flight(ins_path, ins_roles=roles)
+            paths = {"ins+gnss": ins_path}
+
+    with stage("align", timings, progress, label):
+        from align import align
+
+        pair = align(log, cfg.alignment)
+    # what the report needs of the log is kept; its streams go (the pair holds its part)
+    return Front(pair, log.sources, log.warnings, paths, timings)
+
+
+def run_front(
+    stages: Callable[[Progress | None], Front],
+    progress: Progress | None,
+    meanwhile: Callable[[], None],
+) -> Front:
+    """Run ``stages`` (ingest and align) in a forked child while this process runs
+    ``meanwhile`` (:func:`preload`), when more than one core is allowed and forking is safe
+    (:func:`navbase.handoff.can_fork`); else here, ``meanwhile`` not at all.
+
+    The child's progress events arrive here as they happen; its errors are raised here as they
+    were raised there. A child that ends without a result (killed, out of memory) costs time,
+    not the flight: the stages then run here. ``NAVCERT_DEBUG`` keeps them here, with their
+    tracebacks.
+    """
+    from navbase.handoff import ChildLostError, Handoff, can_fork
+
+    if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
+        return stages(progress)
+    _import_shared()
+    try:
+        child = Handoff(lambda post: stages(None if progress is None else _posting(post)))
+    except OSError:  # no pipe or no fork: here, then
+        return stages(progress)
+    try:
+        meanwhile()
+    except BaseException:
+        child.cancel()
+        raise
+    try:
+        return child.collect(lambda event: progress(*event) if progress else None)
+    except ChildLostError:
+        return stages(progress)
+
+
+def _posting(post: Callable[[Any], None]) -> Progress:
+    def progress(stage: str, event: str) -> None:
+        post((stage, event))
+
+    return progress
+
+
+def _import_shared() -> None:
+    """Import, before the fork, what both processes import anyway (pandas, NumPy, the ingest
+    and align stages' common modules; ~0.5 s of CPU): the child starts with it, instead of
+    each process importing it once. The readers of one format are imported where the file is
+    read. A failure is left to the stage that imports it."""
+    with contextlib.suppress(Exception):
+        from align import align
+        from ingest import load_flight
+
+        del align, load_flight  # imported for the child: the stages import them again
+
+
+def preload(pdf: bool) -> None:
+    """Import the estimate and report stages (and load the compiled kernels) ahead of them.
+
+    Nothing here is needed for a result: a failure only moves the import (and its error) to
+    the stage that needs it."""
+    try:
+        import estimate
+        import report
+
+        estimate.preload()
+        report.preload(pdf)
+    except Exception:
+        return
+
+
+__all__ = ["Front", "PipelineError", "Progress", "ingest_align", "preload", "run_front", "stage"]
