@@ -26,6 +26,8 @@ from navbase.errors import NavcertError
 
 #: progress callback: (stage name, "start" | "done")
 Progress = Callable[[str, str], None]
+#: the first stage the forked child runs
+STAGE_FIRST = "ingest"
 
 
 class PipelineError(NavcertError):
@@ -81,7 +83,7 @@ def ingest_align(
 ) -> Front:
     """The ingest and align stages of one flight (see :func:`navcert.pipeline.process_flight`)."""
     timings: dict[str, float] = {}
-    with stage("ingest", timings, progress, label):
+    with stage(STAGE_FIRST, timings, progress, label):
         from ingest import RoleOverrides, load_flight
 
         roles = cfg.roles
@@ -128,13 +130,23 @@ def run_front(
         child = Handoff(lambda post: stages(None if progress is None else _posting(post)))
     except OSError:  # no pipe or no fork: here, then
         return stages(progress)
+    # the child's first event ("ingest" started) is said here at once: the child's own copy
+    # would only be read once ``meanwhile`` is done
+    first = (STAGE_FIRST, "start")
+    if progress is not None:
+        progress(*first)
     try:
         meanwhile()
     except BaseException:
         child.cancel()
         raise
+
+    def relay(event: tuple[str, str]) -> None:
+        if progress is not None and event != first:
+            progress(*event)
+
     try:
-        return child.collect(lambda event: progress(*event) if progress else None)
+        return child.collect(relay)
     except ChildLostError:
         return stages(progress)
 

@@ -258,3 +258,27 @@ def test_the_command_line_forks_with_its_progress_bar_shown(
     assert info.value.code == 0, capsys.readouterr().err
     assert preloads == [False]  # the bar started no thread that would have kept the child off
     assert (tmp_path / "out" / "report.json").exists()
+
+
+def test_the_first_stage_is_announced_before_the_preload(
+    tmp_path: Path, allow_cores: Callable[[int | None], None], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    allow_cores(2)
+    events: list[tuple[str, str]] = []
+    seen_at_preload: list[list[tuple[str, str]]] = []
+    real = stages.preload
+
+    def spy(pdf: bool) -> None:
+        seen_at_preload.append(list(events))
+        real(pdf)
+
+    monkeypatch.setattr(stages, "preload", spy)
+    process_flight(
+        SAMPLE,
+        None,
+        tmp_path / "out",
+        options=ProcessOptions(pdf=False, model="3d"),
+        progress=lambda stage, event: events.append((stage, event)),
+    )
+    assert seen_at_preload == [[("ingest", "start")]]  # the bar moves at once
+    assert events.count(("ingest", "start")) == 1  # the child's own copy is not repeated
