@@ -27,10 +27,12 @@ import contextlib
 import mmap
 import os
 import pickle
+import select
 import signal
 import struct
 import sys
 import threading
+import time
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
@@ -97,18 +99,23 @@ class Handoff(Generic[T]):
         """Stop the child (killed if still running) without waiting for its result."""
         self._end(done=False)
 
-    def collect(self, on_event: Post) -> T:
+    def collect(self, on_event: Post, timeout_s: float | None = None) -> T:
         """Wait for the child's result, passing each of its events to ``on_event`` meanwhile.
 
         Raises the child's exception, or :class:`ChildLostError` when the child ended without a
-        result. However this returns, the child is gone afterwards (killed if still running).
+        result or (``timeout_s`` [s] given) did not deliver it in time. However this returns,
+        the child is gone afterwards (killed if still running).
         """
         if self._fd < 0:
             raise ChildLostError("the child was stopped")
         done = False
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
         try:
             while True:
-                kind, obj = _recv(self._fd, self._shm)
+                try:
+                    kind, obj = _recv(self._fd, self._shm, deadline)
+                except TimeoutError as err:
+                    raise ChildLostError(f"no result within {timeout_s:g} s") from err
                 if kind == _EVENT:
                     on_event(obj)
                     continue
@@ -200,10 +207,10 @@ def _send(fd: int, shm: int, kind: int, obj: Any) -> None:
             view = view[os.write(fd, view) :]
 
 
-def _recv(fd: int, shm: int) -> tuple[int, Any]:
-    kind, n_data, n_buf = _HEAD.unpack(_read(fd, _HEAD.size))
-    spans = [_SPAN.unpack(_read(fd, _SPAN.size)) for _ in range(n_buf)]
-    data = _read(fd, n_data)
+def _recv(fd: int, shm: int, deadline: float | None) -> tuple[int, Any]:
+    kind, n_data, n_buf = _HEAD.unpack(_read(fd, _HEAD.size, deadline))
+    spans = [_SPAN.unpack(_read(fd, _SPAN.size, deadline)) for _ in range(n_buf)]
+    data = _read(fd, n_data, deadline)
     buffers: list[bytearray | memoryview]
     if kind & _SHARED and not any(n for _, n in spans):  # empty buffers: nothing to map
         buffers = [bytearray(0) for _ in spans]
@@ -217,7 +224,7 @@ def _recv(fd: int, shm: int) -> tuple[int, Any]:
             raise ChildLostError(f"the child's result cannot be mapped ({err})") from err
         buffers = [mapped[off : off + n] for off, n in spans]
     else:
-        buffers = [_read(fd, n) for _, n in spans]
+        buffers = [_read(fd, n, deadline) for _, n in spans]
     try:
         return kind & ~_SHARED, pickle.loads(data, buffers=buffers)
     except Exception as err:
@@ -226,14 +233,19 @@ def _recv(fd: int, shm: int) -> tuple[int, Any]:
         ) from err
 
 
-def _read(fd: int, n: int) -> bytearray:
-    """Exactly ``n`` bytes from ``fd`` (ChildLostError at an early end of file)."""
+def _read(fd: int, n: int, deadline: float | None) -> bytearray:
+    """Exactly ``n`` bytes from ``fd``: ChildLostError at an early end of file, TimeoutError
+    past ``deadline`` (``time.monotonic``; None: no limit)."""
     out = bytearray(n)
     view, got = memoryview(out), 0
     while got < n:
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0.0 or not select.select([fd], [], [], left)[0]:
+                raise TimeoutError
         k = os.readv(fd, [view[got:]])
         if k == 0:
-            raise ChildLostError("the child ended without a result")
+            raise ChildLostError("the child's result is unreadable: it ended without one")
         got += k
     return out
 
