@@ -8,8 +8,6 @@ without it: their updates come regularly (a stage, a flight, a batch of simulati
 
 from __future__ import annotations
 
-from typing import Any
-
 from tqdm import tqdm
 
 
@@ -19,9 +17,4 @@ class Bar(tqdm):  # type: ignore[type-arg]
     monitor_interval = 0
 
 
-def bar(**kwargs: Any) -> Bar:
-    """A :class:`Bar` with tqdm's keyword arguments."""
-    return Bar(**kwargs)
-
-
-__all__ = ["Bar", "bar"]
+__all__ = ["Bar"]

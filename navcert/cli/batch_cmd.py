@@ -117,7 +117,7 @@ def batch(
     2 = the batch itself could not run. (A flight's own result, pass / fail / inconclusive /
     not_applicable, is in the catalog and summary.json, not in the exit status.)
     """
-    from navcert.cli.bars import bar as progress_bar
+    from navcert.cli.bars import Bar
 
     opts = BatchOptions(
         workers=workers or BatchOptions().workers,
@@ -133,7 +133,7 @@ def batch(
         lever_arm_b_m=lever_arm,
         offset_s=offset,
     )
-    bar = progress_bar(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
+    bar = Bar(total=0, unit="flight", disable=quiet, file=sys.stderr, desc="batch")
 
     def on_record(rec: dict[str, Any], done: int, total: int) -> None:
         bar.total = total

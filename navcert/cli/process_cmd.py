@@ -61,9 +61,9 @@ class _StageBar:
     def __init__(self, enabled: bool) -> None:
         self.bar = None
         if enabled:
-            from navcert.cli.bars import bar  # no monitor thread: the pipeline may fork
+            from navcert.cli.bars import Bar  # no monitor thread: the pipeline may fork
 
-            self.bar = bar(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
+            self.bar = Bar(total=len(STAGES), file=sys.stderr, unit="stage", leave=False)
 
     def __call__(self, stage: str, state: str) -> None:
         if self.bar is None:

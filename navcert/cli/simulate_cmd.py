@@ -19,7 +19,7 @@ from typing import Any
 
 import click
 
-from navcert.cli.bars import bar as progress_bar
+from navcert.cli.bars import Bar
 from sim import (
     FLIGHT_FORMATS,
     MODES,
@@ -183,9 +183,7 @@ def simulate(**opt: Any) -> None:
     formats = _formats(opt["formats"])
     gnss_formats = _formats(opt["gnss_formats"]) if opt["gnss_formats"] else None
     total = n_imu_steps(cfg)
-    bar = progress_bar(
-        total=total, unit="step", desc="simulating", disable=total < PROGRESS_MIN_STEPS
-    )
+    bar = Bar(total=total, unit="step", desc="simulating", disable=total < PROGRESS_MIN_STEPS)
     with bar:
 
         def step(k: int) -> None:
