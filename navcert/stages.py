@@ -127,7 +127,7 @@ def run_front(
         return stages(progress)
     _import_shared()
     try:
-        child = Handoff(lambda post: stages(None if progress is None else _posting(post)))
+        child = Handoff(lambda post: _child(stages, None if progress is None else _posting(post)))
     except OSError:  # no pipe or no fork: here, then
         return stages(progress)
     # the child's first event ("ingest" started) is said here at once: the child's own copy
@@ -149,6 +149,16 @@ def run_front(
         return child.collect(relay)
     except ChildLostError:
         return stages(progress)
+
+
+def _child(stages: Callable[[Progress | None], Front], progress: Progress | None) -> Front:
+    """The front in the forked child, which exits when done: freed memory kept for reuse and
+    small pages (:mod:`navbase.pages`; ~0.9 → 0.3 s of kernel time for a 3-hour flight)."""
+    from navbase.pages import keep_freed_memory, small_pages
+
+    keep_freed_memory()
+    small_pages()
+    return stages(progress)
 
 
 def _posting(post: Callable[[Any], None]) -> Progress:

@@ -282,3 +282,63 @@ def test_the_first_stage_is_announced_before_the_preload(
     )
     assert seen_at_preload == [[("ingest", "start")]]  # the bar moves at once
     assert events.count(("ingest", "start")) == 1  # the child's own copy is not repeated
+
+
+def _numpy_hugepages() -> bool:
+    """NumPy's huge-page advice as it stands (setting it returns the previous value)."""
+    from numpy._core.multiarray import _set_madvise_hugepage
+
+    now = bool(_set_madvise_hugepage(True))
+    _set_madvise_hugepage(now)
+    return now
+
+
+def test_the_front_child_takes_small_pages_and_keeps_freed_memory_the_parent_unchanged(
+    allow_cores: Callable[[int | None], None], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    from navbase import pages
+
+    monkeypatch.delenv(pages.NUMPY_HUGEPAGE_ENV, raising=False)
+    allow_cores(2)
+    before = _numpy_hugepages()
+    kept: list[bool] = []
+    real = pages.keep_freed_memory
+
+    def spy(limit_bytes: int = pages.KEEP_BYTES) -> bool:
+        kept.append(os.getpid() != parent)
+        return real(limit_bytes)
+
+    parent = os.getpid()
+    monkeypatch.setattr(pages, "keep_freed_memory", spy)
+
+    def front(progress: stages.Progress | None) -> stages.Front:
+        # what the child saw: its pid, NumPy's advice, and whether keep_freed_memory ran there
+        return stages.Front((os.getpid(), _numpy_hugepages(), list(kept)), None, [], {}, {})
+
+    got = stages.run_front(front, None, lambda: None)
+    pid, child_hugepages, child_kept = got.pair
+    assert pid != parent  # it ran in the forked child
+    assert child_hugepages is False
+    assert child_kept == [True]
+    assert _numpy_hugepages() == before  # this process is as it was
+    assert kept == []
+    assert real() is sys.platform.startswith("linux")
+
+
+def test_small_pages_leave_numpy_as_the_user_set_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    from numpy._core.multiarray import _set_madvise_hugepage
+
+    from navbase import pages
+
+    before = _numpy_hugepages()
+    try:
+        monkeypatch.setenv(pages.NUMPY_HUGEPAGE_ENV, "1")
+        assert pages.small_pages() is False
+        assert _numpy_hugepages() == before
+        monkeypatch.delenv(pages.NUMPY_HUGEPAGE_ENV)
+        assert pages.small_pages() is True
+        assert _numpy_hugepages() is False
+    finally:
+        _set_madvise_hugepage(before)
