@@ -13,6 +13,7 @@ the stages then run here.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -140,6 +141,7 @@ def run_front(
     except BaseException:
         child.cancel()
         raise
+    _freeze_once()
 
     def relay(event: tuple[str, str]) -> None:
         if progress is not None and event != first:
@@ -149,6 +151,22 @@ def run_front(
         return child.collect(relay)
     except ChildLostError:
         return stages(progress)
+
+
+#: whether this process has frozen its imported objects (:func:`_freeze_once`)
+_frozen = False
+
+
+def _freeze_once() -> None:
+    """Move the objects alive now (after the preload: mostly the imported modules' ~200 000)
+    into the garbage collector's permanent generation, once per process: its full collections
+    then no longer scan them (~0.1 s each; one fell in the report stage of a 3-hour flight, with
+    ~0.3 s of collections in all). Later flights of the same process (a batch worker) freeze
+    nothing more: what a flight leaves is collected as usual."""
+    global _frozen
+    if not _frozen:
+        _frozen = True
+        gc.freeze()
 
 
 def _child(stages: Callable[[Progress | None], Front], progress: Progress | None) -> Front:

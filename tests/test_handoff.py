@@ -342,3 +342,19 @@ def test_small_pages_leave_numpy_as_the_user_set_it(monkeypatch: pytest.MonkeyPa
         assert _numpy_hugepages() is False
     finally:
         _set_madvise_hugepage(before)
+
+
+def test_the_imported_objects_are_frozen_once_per_process(
+    tmp_path: Path, allow_cores: Callable[[int | None], None], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gc
+
+    allow_cores(2)
+    monkeypatch.setattr(stages, "_frozen", False)
+    gc.unfreeze()
+    options = ProcessOptions(pdf=False, model="3d")
+    process_flight(SAMPLE, None, tmp_path / "one", options=options)
+    frozen = gc.get_freeze_count()
+    assert frozen > 10_000  # the imported modules' objects, no longer scanned
+    process_flight(SAMPLE, None, tmp_path / "two", options=options)
+    assert gc.get_freeze_count() <= frozen  # the second flight froze nothing more
