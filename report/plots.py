@@ -26,6 +26,9 @@ from report.build import Report
 
 MAX_POINTS = 1000
 PNG_DPI = 120
+#: zlib level of the PNGs: 1 encodes a figure ~3x faster than Pillow's default 6 (~25 → ~8 ms
+#: of ~100-150 ms per figure) for files ~20 % larger (~50-140 KiB each)
+PNG_COMPRESS = 1
 PLOT_IDS = (
     "ground_track",
     "position_differences",
@@ -304,7 +307,9 @@ def _render(fig: Figure, svg: bool, png: bool) -> tuple[bytes, bytes]:
         if svg:
             fig.savefig(svg_buf, format="svg", metadata={"Date": None})
         if png:
-            fig.savefig(png_buf, format="png", dpi=PNG_DPI)
+            fig.savefig(
+                png_buf, format="png", dpi=PNG_DPI, pil_kwargs={"compress_level": PNG_COMPRESS}
+            )
     return svg_buf.getvalue(), png_buf.getvalue()
 
 
