@@ -29,7 +29,7 @@ from estimate.options import SmootherOptions
 from estimate.result import Estimate
 from estimate.solution import SolutionOptions, judge_solution
 from navbase.cores import allowed
-from navbase.handoff import ChildLostError, Handoff, can_fork
+from navbase.handoff import ChildLostError, Handoff, can_fork, can_watch
 
 MODELS: tuple[str, ...] = choices(ModelChoice)
 
@@ -70,6 +70,30 @@ def _import_kernels() -> None:
     import estimate.vertical  # noqa: F401
 
 
+#: how far the channel model's child lowers its priority (``os.nice``; 19 = the lowest)
+BESIDE_NICE = 19
+#: [s] the child counts as starved when, its result not ready, it used less than
+#: :data:`STARVED_SHARE` of one core over this long
+STARVED_SLICE_S = 0.25
+STARVED_SHARE = 0.25
+
+
+def _starved(child: Handoff[Estimate]) -> bool:
+    """Wait until the child's result (or end) can be read: False. True as soon as the child,
+    not done, gets less than :data:`STARVED_SHARE` of a core over :data:`STARVED_SLICE_S`;
+    never where its CPU time cannot be read (the child then runs at normal priority)."""
+    last = child.cpu_s()
+    while not child.ready(STARVED_SLICE_S):
+        now = child.cpu_s()
+        if last is None or now is None:
+            last = now
+            continue
+        if now - last < STARVED_SHARE * STARVED_SLICE_S:
+            return True
+        last = now
+    return False
+
+
 class _Beside:
     """The channel model run beside the 3-D one (the two share nothing).
 
@@ -79,6 +103,14 @@ class _Beside:
     raised there, and a child that is lost (killed) costs time: the model then runs here.
     Else in a second thread (the compiled kernels and NumPy's large operations release the
     GIL).
+
+    The child runs at the lowest priority (:data:`BESIDE_NICE`) where its CPU time can be
+    watched (Linux): the 3-D model is the headline and the longer run, and its threads then
+    keep the cores they share with it (a 3-hour flight: the estimate stage ~3.4 → ~3.0 s; the
+    child finishes in the cycles they leave). When the result is asked for and the child, not
+    done, gets no CPU for :data:`STARVED_SLICE_S` (other work holds every core), it is
+    stopped and the model runs here instead: a starved child costs a quarter second, never a
+    wait on the machine's load.
     """
 
     def __init__(
@@ -93,7 +125,8 @@ class _Beside:
         self._future: Future[Estimate] | None = None
         if can_fork():
             with contextlib.suppress(OSError):  # no fork: a thread, then
-                self._child = Handoff(lambda post: self._run())
+                nice = BESIDE_NICE if can_watch() else 0
+                self._child = Handoff(lambda post: self._run(), nice)
         if self._child is None:
             _import_kernels()  # here, before the thread: no first import races another
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="navcert-channel")
@@ -106,6 +139,9 @@ class _Beside:
         """The channel model's estimate (raises its EstimationError)."""
         if self._child is not None:
             child, self._child = self._child, None
+            if _starved(child):
+                child.cancel()
+                return self._run()
             try:
                 return child.collect(lambda event: None)
             except ChildLostError:

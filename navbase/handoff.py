@@ -34,6 +34,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 try:
@@ -52,6 +53,7 @@ _SPAN = struct.Struct("<QQ")  # one buffer's offset in the shared file and lengt
 _EVENT, _RESULT, _ERROR = 1, 2, 3
 _SHARED = 0x80  # flag of the kind: the buffers are in the shared file, not in the pipe
 _ALIGN = 64  # [bytes] each buffer's offset in the shared file (NumPy's, numba's alignment)
+_CLOCK_TICKS = float(os.sysconf("SC_CLK_TCK")) if hasattr(os, "sysconf") else 100.0
 
 
 class ChildLostError(Exception):
@@ -69,13 +71,21 @@ def can_fork() -> bool:
     )
 
 
+def can_watch() -> bool:
+    """True where :meth:`Handoff.cpu_s` can read a child's CPU time (Linux's ``/proc``)."""
+    return Path(f"/proc/{os.getpid()}/stat").exists()
+
+
 class Handoff(Generic[T]):
     """One forked child running ``fn(post)``; :meth:`collect` takes its events and result.
 
-    Raises OSError when the pipe or the fork cannot be made (nothing is then left running).
+    ``nice``: the child lowers its scheduling priority by this much first (``os.nice``; a
+    background job that should take only the cycles the parent leaves, :meth:`ready` and
+    :meth:`cpu_s` then tell a starved child from a slow one). Raises OSError when the pipe or
+    the fork cannot be made (nothing is then left running).
     """
 
-    def __init__(self, fn: Callable[[Post], T]) -> None:
+    def __init__(self, fn: Callable[[Post], T], nice: int = 0) -> None:
         for stream in (sys.stdout, sys.stderr):  # what is buffered is written once, here
             with contextlib.suppress(Exception):
                 stream.flush()
@@ -91,6 +101,9 @@ class Handoff(Generic[T]):
             raise
         if pid == 0:  # the child: never returns
             os.close(r)
+            if nice:
+                with contextlib.suppress(OSError):
+                    os.nice(nice)
             _child(fn, w, shm)
         os.close(w)
         self.pid, self._fd, self._shm = pid, r, shm
@@ -98,6 +111,28 @@ class Handoff(Generic[T]):
     def cancel(self) -> None:
         """Stop the child (killed if still running) without waiting for its result."""
         self._end(done=False)
+
+    def ready(self, timeout_s: float) -> bool:
+        """Whether the child's next message (an event, its result or its error) or its end
+        can be read now, waiting up to ``timeout_s`` [s] for it; the child keeps running."""
+        if self._fd < 0:
+            return True  # collect says why
+        return bool(select.select([self._fd], [], [], max(0.0, timeout_s))[0])
+
+    def cpu_s(self) -> float | None:
+        """The CPU time the child has used so far [s] (user + system, from Linux's
+        ``/proc/<pid>/stat``); None where that cannot be read (another system, the child
+        gone)."""
+        try:
+            stat = Path(f"/proc/{self.pid}/stat").read_bytes()
+        except OSError:
+            return None
+        fields = stat[stat.rfind(b")") + 2 :].split()  # after "pid (comm) ": state is field 3
+        try:
+            ticks = int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
+        except (IndexError, ValueError):
+            return None
+        return ticks / _CLOCK_TICKS
 
     def collect(self, on_event: Post, timeout_s: float | None = None) -> T:
         """Wait for the child's result, passing each of its events to ``on_event`` meanwhile.
@@ -270,4 +305,4 @@ def _rebuilt(state: Any) -> BaseException:
     return err
 
 
-__all__ = ["ChildLostError", "Handoff", "Post", "can_fork"]
+__all__ = ["ChildLostError", "Handoff", "Post", "can_fork", "can_watch"]

@@ -358,3 +358,28 @@ def test_the_imported_objects_are_frozen_once_per_process(
     assert frozen > 10_000  # the imported modules' objects, no longer scanned
     process_flight(SAMPLE, None, tmp_path / "two", options=options)
     assert gc.get_freeze_count() <= frozen  # the second flight froze nothing more
+
+
+def _spin(seconds: float) -> float:
+    t0 = time.process_time()
+    while time.process_time() - t0 < seconds:
+        pass
+    return time.process_time() - t0
+
+
+@pytest.mark.skipif(not handoff.can_watch(), reason="needs Linux /proc to read a child's CPU time")
+def test_a_child_can_be_niced_and_watched_while_it_runs() -> None:
+    mine = os.nice(0)
+
+    def work(post: Callable[[Any], None]) -> int:
+        _spin(0.6)
+        return os.nice(0)
+
+    child = Handoff(work, nice=5)
+    assert not child.ready(0.05)  # still working
+    time.sleep(0.3)
+    used = child.cpu_s()
+    assert used is not None and used > 0.05  # its CPU time grows while it runs
+    assert child.collect(lambda event: None) == min(mine + 5, 19)  # niced first
+    assert os.nice(0) == mine  # this process is not
+    assert child.cpu_s() is None  # gone

@@ -179,6 +179,56 @@ def test_a_lost_channel_child_costs_time_not_the_estimate(
         run(pair, "both")
 
 
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX fork")
+def test_a_starved_channel_child_is_replaced_at_once_by_a_run_here(
+    allow_cores: Callable[[int], None], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The channel model's child gets no CPU (here: it sleeps, as a niced process does when
+    other work holds every core): once the 3-D model is done, the child is stopped within a
+    slice or two and the model runs here, with the same estimate."""
+    import time
+
+    import estimate.channel
+    import estimate.smoother
+    from align import AlignOptions, align
+    from estimate import run
+    from ingest.registry import load_flight
+    from navbase.handoff import can_watch
+
+    if not can_watch():
+        pytest.skip("a child's CPU time cannot be read here (no /proc): the child is not niced")
+    pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
+    allow_cores(1)
+    here = run(pair, "both")
+    allow_cores(2)
+    parent = os.getpid()
+    real = estimate.channel.estimate_channel
+
+    def starved_in_the_child(*args: Any) -> Any:
+        if os.getpid() != parent:
+            (tmp_path / "nice").write_text(str(os.nice(0)))
+            time.sleep(120.0)  # no CPU used: starved
+        return real(*args)
+
+    monkeypatch.setattr(estimate.channel, "estimate_channel", starved_in_the_child)
+    asked = []
+    real_starved = estimate.smoother._starved
+
+    def timed(child: Any) -> bool:
+        t0 = time.monotonic()
+        out = real_starved(child)
+        asked.append((out, time.monotonic() - t0))
+        return out
+
+    monkeypatch.setattr(estimate.smoother, "_starved", timed)
+    _same_estimates(run(pair, "both"), here)
+    assert len(asked) == 1 and asked[0][0] is True
+    assert asked[0][1] < 4 * estimate.smoother.STARVED_SLICE_S + 1.0  # at once, not 120 s
+    # the child ran at the lowest priority
+    want = min(os.nice(0) + estimate.smoother.BESIDE_NICE, 19)
+    assert int((tmp_path / "nice").read_text()) == want
+
+
 def test_malloc_arenas_can_be_limited_on_linux() -> None:
     import sys
 
