@@ -184,9 +184,9 @@ def _decode(c: Container, topics: set[str], warnings: list[IngestWarning]) -> di
             c.topic_stores.get(t, c.typestore),
             expected=counts.get(t, 0),
         )
-        for t in topics
+        for t in sorted(topics)  # one order run to run (the warnings, the details)
     }
-    bad: dict[str, list[DecodeError]] = {t: [] for t in topics}
+    bad: dict[str, list[DecodeError]] = {t: [] for t in decoders}
     for topic, t_recv, raw in c.messages(topics):
         dec = decoders.get(topic)
         if dec is not None:
