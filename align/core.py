@@ -35,6 +35,7 @@ from align.geodesy import (
     llh_from_ecef,
     ned_from_ecef_vec,
 )
+from align.known import meanwhile, relate_start
 from align.nominal import nominal_clock, reference_absolute
 from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
@@ -205,8 +206,10 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
             C_en_from_latlon(llh_ins[:, 0], llh_ins[:, 1]), dp
         )
     timing = replace(timing, C_nb_ins=C_all, pos_ins_e_m=pos_ins_e)
-    clock, w4 = relate(timing, llh_ins, vel_match, ref, opt, _files(log))
+    clock, w4, check = relate_start(timing, llh_ins, vel_match, ref, opt, _files(log))
+    checked = meanwhile(check)  # the known clocks' motion check, beside the rest
     warns += w4
+    at_check = len(warns)
     jumps: list[Disagreement] = []
     if clock.method == "estimated" and opt.check_clock_pieces:
 
@@ -353,6 +356,9 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
             )
         )
     warns += datum_warnings(ins, gnss, dpos[valid])
+    if checked is not None:  # the same offset and drift, with the match's curve
+        clock, w_check = checked()
+        warns[at_check:at_check] = w_check
     gaps.sort(key=lambda g: g.t_start_gps_ns)
     return AlignedPair(
         t_gps_ns=t_ep,

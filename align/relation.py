@@ -11,7 +11,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from align.clock import fit_link
 from align.errors import AlignmentError
 from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
 from align.match import (
@@ -26,7 +25,6 @@ from align.nominal import NominalClock, reconcile, unverified
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.timesys import gps_range_text
-from ingest import ClockKind, ClockLink
 from navbase.units import NS_PER_S
 
 if TYPE_CHECKING:
@@ -211,7 +209,9 @@ def relate(
             opt.given_offset_s, 0.0, opt.given_drift_ppm or 0.0, 0.0, _mid_ns(t, 0), "given"
         ), []
     if t.shared:
-        return _known(t, vel_ins, ref, opt, files)
+        from align.known import known  # it builds on this module's match
+
+        return known(t, vel_ins, ref, opt, files)
     if t.nominal is not None and t.ins_absolute:
         return _nominal(t, t.nominal, vel_ins, ref, opt, files)
     prior_ns = 0
@@ -269,83 +269,3 @@ def _nominal(
     if chk.ambiguity > AMBIGUOUS_RATIO:
         return unverified(nom, f"the velocity match is ambiguous, ratio {chk.ambiguity:.2f}")
     return reconcile(nom, chk, w)
-
-
-def _known(
-    t: Timing, vel_ins: np.ndarray, ref: RefEpochs, opt: AlignOptions, files: str
-) -> tuple[ClockRelation, list[AlignWarning]]:
-    """One recorder (or linked clocks): the relation follows from the reference's own stamps."""
-    g = t.t_gnss_nominal_ns
-    if g is None:
-        raise AlignmentError(
-            f"{files}: INS and GNSS share a clock that has no link to GPS or UTC time"
-        )
-    use = t.ref_usable
-    d = t.t_ref_ns[use] - g[use]
-    mid = _mid_ns(t, 0)
-    warns: list[AlignWarning] = []
-    if np.all(d == 0):
-        rel = ClockRelation(0.0, 0.0, 0.0, 0.0, mid, "shared_clock")
-    else:
-        fit = fit_link(
-            ClockLink(
-                "recorder",
-                ClockKind.GPS,
-                "reference",
-                ClockKind.GPS,
-                g[use],
-                t.t_ref_ns[use],
-                "reference GPS stamps",
-                1_000,
-            )
-        )
-        warns += list(fit.warnings)
-        seg = max(fit.segments, key=lambda s: s.n_used)
-        off = (
-            seg.base_ns / NS_PER_S
-            + seg.offset_s
-            + seg.drift_ppm * 1e-6 * (mid - seg.t_mid_ns) / NS_PER_S
-        )
-        rel = ClockRelation(
-            off, seg.sigma_offset_s, seg.drift_ppm, seg.sigma_drift_ppm, mid, "link"
-        )
-    if opt.verify_shared_clock or opt.estimate_shared_latency:
-        try:
-            chk, _ = match_relation(
-                t, vel_ins, ref, opt, files, round(rel.offset_s * NS_PER_S), 1.0, rel.drift_ppm
-            )
-        except AlignmentError:
-            return rel, warns
-        diff = chk.offset_s - rel.offset_s
-        if opt.estimate_shared_latency:
-            warns.append(
-                AlignWarning(
-                    AlignWarningKind.OTHER,
-                    f"offset taken from the motion ({chk.offset_s:+.3f} ± "
-                    f"{chk.sigma_offset_s:.3f} s), not from the recorder's clocks "
-                    f"({rel.offset_s:+.3f} s), as asked",
-                )
-            )
-            return chk, warns
-        if abs(diff) > 3 * chk.sigma_offset_s + VERIFY_TOLERANCE_S:
-            warns.append(
-                AlignWarning(
-                    AlignWarningKind.OTHER,
-                    f"the recorder's clocks say offset {rel.offset_s:+.3f} s but the motion says "
-                    f"{chk.offset_s:+.3f} ± {chk.sigma_offset_s:.3f} s: a latency of {diff:+.3f} s "
-                    "between the streams (e.g. GPS records stamped on arrival)? The clocks' "
-                    "value is used; --offset overrides it",
-                )
-            )
-        rel = ClockRelation(
-            rel.offset_s,
-            rel.sigma_offset_s,
-            rel.drift_ppm,
-            rel.sigma_drift_ppm,
-            rel.t_mid_gps_ns,
-            rel.method,
-            chk.ambiguity,
-            chk.trial_offsets_s,
-            chk.trial_cost,
-        )
-    return rel, warns

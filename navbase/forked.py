@@ -38,9 +38,9 @@ class Forked(Generic[T]):
             return
         self.pid = self._child.pid
 
-    def result(self, timeout_s: float) -> T | None:
+    def result(self, timeout_s: float | None) -> T | None:
         """The child's result; None (and :attr:`error` says why) when it did not deliver
-        within ``timeout_s`` seconds (the child is then killed)."""
+        within ``timeout_s`` seconds (the child is then killed; None: no limit)."""
         if self._child is None:
             return None
         child, self._child = self._child, None

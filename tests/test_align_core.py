@@ -172,6 +172,65 @@ def test_latency_on_a_shared_clock_is_detected() -> None:
     assert abs(est.clock.offset_s - 0.2) < 2e-3 and est.clock.method == "estimated"
 
 
+def _same(x: object, y: object) -> bool:
+    """Equal, field by field, arrays and frames included (NaN equal to NaN)."""
+    from dataclasses import fields, is_dataclass
+
+    if isinstance(x, np.ndarray):
+        return isinstance(y, np.ndarray) and np.array_equal(x, y, equal_nan=True)
+    if isinstance(x, pd.DataFrame):
+        return isinstance(y, pd.DataFrame) and x.equals(y)
+    if is_dataclass(x) and not isinstance(x, type):
+        return all(_same(getattr(x, f.name), getattr(y, f.name)) for f in fields(x))
+    if isinstance(x, (tuple, list)):
+        return isinstance(y, (tuple, list)) and len(x) == len(y) and all(map(_same, x, y))
+    if isinstance(x, dict):
+        return isinstance(y, dict) and x.keys() == y.keys() and all(_same(x[k], y[k]) for k in x)
+    return bool(x == y) or (x != x and y != y)
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs POSIX fork")
+def test_the_known_clocks_check_runs_beside_the_rest_with_the_same_result(
+    allow_cores,
+    monkeypatch: pytest.MonkeyPatch,  # type: ignore[no-untyped-def]
+) -> None:
+    import os
+    import signal
+
+    from align import known
+
+    flight = make_flight(Scenario(ins_clock=ClockKind.GPS, offset_s=0.2, drift_ppm=0.0))
+    g, ins = flight.log.gnss, flight.log.ins
+    assert g is not None and ins is not None
+    log = replace(flight.log, gnss=replace(g, clock_id=ins.clock_id))
+    allow_cores(1)
+    here = align(log)
+    forks = []
+    real = known.Forked
+
+    def spy(fn):  # type: ignore[no-untyped-def]
+        forks.append(fn)
+        return real(fn)
+
+    monkeypatch.setattr(known, "Forked", spy)
+    allow_cores(2)
+    beside = align(log)
+    assert len(forks) == 1  # the check ran in a child
+    assert _same(here, beside)
+    assert any("motion says +0.200" in w.message for w in beside.warnings)
+    assert beside.clock.trial_cost.shape[0] > 0
+    parent = os.getpid()
+    real_match = known.match_relation
+
+    def killed_in_the_child(*args):  # type: ignore[no-untyped-def]
+        if os.getpid() != parent:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real_match(*args)
+
+    monkeypatch.setattr(known, "match_relation", killed_in_the_child)
+    assert _same(here, align(log))  # a lost child costs time: the check ran here
+
+
 def test_periodic_motion_is_flagged_ambiguous() -> None:
     weave = Track(segments=((2.0, 0.15), (2.0, -0.15)) * 200, climb_amp_m=0.0)
     flight = make_flight(Scenario(track=weave, duration_s=600.0, outage=None, offset_s=1.0))
