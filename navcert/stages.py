@@ -18,7 +18,7 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -64,8 +64,9 @@ def stage(
 
 @dataclass(frozen=True)
 class Front:
-    """What ingest and align hand on: the aligned pair, the inputs' sources and warnings, the
-    roles of the paths, the two stages' times [s]."""
+    """What ingest and align hand on: the aligned pair (without its ``ins_full`` rows, which
+    no later stage reads), the inputs' sources and warnings, the roles of the paths, the two
+    stages' times [s]."""
 
     pair: Any  # align.AlignedPair
     sources: Any
@@ -104,7 +105,10 @@ def ingest_align(
         from align import align
 
         pair = align(log, cfg.alignment)
-    # what the report needs of the log is kept; its streams go (the pair holds its part)
+    # what the report needs of the log is kept; its streams go (the pair holds its part), and
+    # so does the pair's whole INS stream on GPS time (``ins_full``, ~91 MB at 3 h, 50 Hz),
+    # which no later stage reads: it would only be handed over from the child
+    pair = replace(pair, ins_full=pair.ins_full.iloc[:0])
     return Front(pair, log.sources, log.warnings, paths, timings)
 
 
