@@ -65,7 +65,7 @@ def finalize_stream(
                 count=int(back.sum()),
             )
         )
-    out = df.loc[keep].reset_index(drop=True)
+    out = (df if keep.all() else df.loc[keep]).reset_index(drop=True)
     out[T_NS] = out[T_NS].astype(np.int64)
     tk = out[T_NS].to_numpy()
     if len(tk) > 2:

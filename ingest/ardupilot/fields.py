@@ -6,7 +6,7 @@ Each table maps a vendor field (as pymavlink scales it) to a canonical column wi
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -225,26 +225,56 @@ def interp_at(t: np.ndarray, ts: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Samples (ts, v) at times t, (n,): exact where a sample is at t, else linear between the
     two neighbours when they are at most MAX_INTERP_GAP_STEPS median steps apart, else NaN
     (before the first / after the last sample, across gaps, next to NaN samples)."""
-    good = np.isfinite(v)
-    ts, v = ts[good], v[good]
-    order = np.argsort(ts, kind="stable")
-    ts, first = np.unique(ts[order], return_index=True)  # sorted, one sample per time
-    v = v[order][first]
-    n = len(ts)
-    if n == 0:
-        return np.full(len(t), np.nan)
-    k = np.searchsorted(ts, t, side="right") - 1  # ts[k] <= t < ts[k + 1]
-    kc = np.clip(k, 0, n - 1)
-    exact = (k >= 0) & (ts[kc] == t)
-    if n == 1:
-        return np.where(exact, v[0], np.nan)
-    step = float(np.median(np.diff(ts)))
-    kk = np.clip(k, 0, n - 2)
-    t0, t1 = ts[kk], ts[kk + 1]
-    bracket = (k >= 0) & (k <= n - 2) & ((t1 - t0) <= MAX_INTERP_GAP_STEPS * step)
-    w = (t - t0).astype(np.float64) / (t1 - t0).astype(np.float64)
-    between = np.where(bracket, v[kk] + w * (v[kk + 1] - v[kk]), np.nan)
-    return np.where(exact, v[kc], between)
+    return interp_many(t, ts, [v])[0]
+
+
+def interp_many(t: np.ndarray, ts: np.ndarray, vs: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """:func:`interp_at` of each of ``vs`` (samples at the same times ``ts``): quantities
+    whose NaN samples are the same (none, or e.g. all three coordinates of a position not yet
+    initialised) share one bracketing of ``t`` in ``ts`` (a sort, a search, a median)."""
+    made: list[tuple[np.ndarray, _Bracketing]] = []
+    out = []
+    for v in vs:
+        good = np.isfinite(v)
+        b = next((b for mask, b in made if np.array_equal(mask, good)), None)
+        if b is None:
+            b = _Bracketing(t, ts[good])
+            made.append((good, b))
+        out.append(b.at(v[good]))
+    return out
+
+
+class _Bracketing:
+    """Where each of ``t`` falls among the sample times ``ts`` (see :func:`interp_at`)."""
+
+    def __init__(self, t: np.ndarray, ts: np.ndarray) -> None:
+        self.order = np.argsort(ts, kind="stable")
+        ts, self.first = np.unique(ts[self.order], return_index=True)  # one sample per time
+        n = self.n = len(ts)
+        self.size = len(t)
+        if n == 0:
+            return
+        k = np.searchsorted(ts, t, side="right") - 1  # ts[k] <= t < ts[k + 1]
+        self.kc = np.clip(k, 0, n - 1)
+        self.exact = (k >= 0) & (ts[self.kc] == t)
+        if n == 1:
+            return
+        step = float(np.median(np.diff(ts)))
+        self.kk = kk = np.clip(k, 0, n - 2)
+        t0, t1 = ts[kk], ts[kk + 1]
+        self.bracket = (k >= 0) & (k <= n - 2) & ((t1 - t0) <= MAX_INTERP_GAP_STEPS * step)
+        self.w = (t - t0).astype(np.float64) / (t1 - t0).astype(np.float64)
+
+    def at(self, v: np.ndarray) -> np.ndarray:
+        """The samples ``v`` (at ``ts``, as given) at ``t``."""
+        if self.n == 0:
+            return np.full(self.size, np.nan)
+        v = v[self.order][self.first]
+        if self.n == 1:
+            return np.where(self.exact, v[0], np.nan)
+        kk = self.kk
+        between = np.where(self.bracket, v[kk] + self.w * (v[kk + 1] - v[kk]), np.nan)
+        return np.where(self.exact, v[self.kc], between)
 
 
 def match_times(t: np.ndarray, ts: np.ndarray) -> np.ndarray:

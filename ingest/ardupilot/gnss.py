@@ -124,7 +124,7 @@ def gnss_stream(
         used.append(acc_name)
     if t_gps is not None and (t_gps >= 0).any():
         cols[T_GPS_NS] = t_gps
-    df = pd.DataFrame(cols)
+    df = pd.DataFrame(cols, copy=False)  # the columns as they are: no block copy
     if T_GPS_NS in df and (df[T_GPS_NS] < 0).any():
         df[T_GPS_NS] = df[T_GPS_NS].astype("Int64").mask(df[T_GPS_NS] < 0)
     if not (fix >= 2).any():

@@ -189,13 +189,16 @@ def first_definitions(found: list[MessageFormat], excluded: set[int]) -> dict[in
 def gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     """The ``width`` bytes at each offset, as a contiguous (n, width) uint8 array.
 
-    Indexes a read-only sliding-window view of ``buf``, so that only the (n, width) result
-    is allocated (no (n, width) int64 index array).
+    Indexes a read-only view of ``buf`` whose items are ``width`` bytes starting at each byte,
+    so that only the (n, width) result is allocated (no (n, width) int64 index array).
     """
     if len(buf) < width:
         return np.zeros((0, width), np.uint8)
-    windows = np.lib.stride_tricks.sliding_window_view(buf, width)
-    return np.ascontiguousarray(windows[offsets])
+    # one ``width``-byte item starting at every byte: indexing copies each item whole (~1.4x
+    # faster than a (n, width) window view, which copies byte by byte)
+    items = np.ndarray((len(buf) - width + 1,), np.dtype((np.void, width)), buf, 0, (1,))
+    out: np.ndarray = items[offsets].view(np.uint8).reshape(len(offsets), width)
+    return out
 
 
 def decode(

@@ -5,11 +5,11 @@ The file is memory-mapped and scanned in chunks (no Python object per record):
 1. every ``A3 95 80`` position is tried as a FMT record and validated
    (:func:`ingest.ardupilot.layout.read_formats`);
 2. the record chain is followed from the first record: each record's successor is at
-   ``offset + length[type]``. Within a chunk the chain is found by pointer doubling over the
-   candidate header positions. When a successor is not a header, the bytes up to the next
-   header that is itself followed by a header are garbage (reported with offset and count,
-   then skipped); a last record that runs past the end of the file is truncated (reported
-   with its offset, everything before it kept);
+   ``offset + length[type]``. Within a chunk the links are looked up and the chain is what
+   the first record reaches (:mod:`ingest.ardupilot.chain`). When a successor is not a
+   header, the bytes up to the next header that is itself followed by a header are garbage
+   (reported with offset and count, then skipped); a last record that runs past the end of
+   the file is truncated (reported with its offset, everything before it kept);
 3. FMT candidates not on the chain (a chance ``A3 95 80`` inside a payload) are discarded
    and the chain is rebuilt if any of them had contributed a length.
 
@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ingest.ardupilot.chain import Links, chain, confirmed, resynchronise
 from ingest.ardupilot.layout import (
     CHUNK_BYTES,
     FMT_COLUMNS,
@@ -77,38 +78,6 @@ class ScanResult:
         return None
 
 
-def _confirmed(buf: np.ndarray, nxt: np.ndarray, lens: np.ndarray) -> np.ndarray:
-    """Mask: the record that would follow at ``nxt`` starts with a known header, or ``nxt``
-    is at/after the end of the file. Used to resynchronise after garbage, so that a chance
-    ``A3 95`` inside the garbage is not taken for a record."""
-    n = len(buf)
-    ok = nxt >= n
-    inner = np.flatnonzero(nxt + 2 < n)
-    p = nxt[inner]
-    ok[inner] = (buf[p] == HEAD1) & (buf[p + 1] == HEAD2) & (lens[buf[p + 2]] > 0)
-    return ok
-
-
-def _chain(starts: np.ndarray, nxt: np.ndarray) -> np.ndarray:
-    """Indices of the candidates reached from candidate 0 following successor links.
-
-    ``nxt[i]`` is the candidate index after ``i`` or ``len(nxt)`` (leave the chunk).
-    Pointer doubling: after k rounds every node within 2**k steps of node 0 is marked.
-    """
-    n = len(starts)
-    jump = np.append(nxt, n)  # sentinel n -> n
-    reached = np.zeros(n + 1, bool)
-    reached[0] = True
-    while True:
-        idx = np.flatnonzero(reached)
-        new = jump[idx]
-        if reached[new].all():
-            break
-        reached[new] = True
-        jump = jump[jump]
-    return np.flatnonzero(reached[:n])
-
-
 class _Scanner:
     def __init__(self, path: Path, buf: np.ndarray, keep: Collection[str]) -> None:
         self.path = path
@@ -117,6 +86,7 @@ class _Scanner:
         self.warnings: list[IngestWarning] = []
         self.garbage_runs = 0
         self.garbage_bytes = 0
+        self._links = Links(buf)
 
     def _garbage(self, offset: int, count: int, where: str) -> None:
         self.garbage_runs += 1
@@ -160,7 +130,7 @@ class _Scanner:
             hi = min(n, lo + CHUNK_BYTES)
             cand = find_headers(self.buf, lo, hi)
             cand = cand[lens[self.buf[cand + 2]] > 0]
-            cand = cand[_confirmed(self.buf, cand + lens[self.buf[cand + 2]], lens)]
+            cand = cand[confirmed(self.buf, cand + lens[self.buf[cand + 2]], lens)]
             if len(cand):
                 return int(cand[0])
             lo = hi
@@ -202,19 +172,11 @@ class _Scanner:
                 pos = nxt
                 continue
             hi = min(n, pos + CHUNK_BYTES)
-            cand = find_headers(buf, pos, hi + margin)
-            cand = cand[lens[buf[cand + 2]] > 0]
-            nx = cand + lens[buf[cand + 2]]
-            j = np.searchsorted(cand, nx)
-            exact = cand[np.minimum(j, len(cand) - 1)] == nx
-            # after garbage, resynchronise on a header that is itself followed by a header
-            ci = np.flatnonzero(_confirmed(buf, nx, lens))
-            jc = np.searchsorted(cand[ci], nx)
-            jr = np.where(jc < len(ci), ci[np.minimum(jc, max(len(ci) - 1, 0))], len(cand))
-            jj = np.where(exact, j, jr) if len(ci) else np.where(exact, j, len(cand))
-            inside = (nx < hi) & (jj < len(cand))
-            succ = np.where(inside, jj, len(cand))
-            on = _chain(cand, succ)
+            cand, nx, succ, lost = self._links.of(pos, hi, hi + margin, lens)
+            on = chain(succ)
+            if len(lost) and np.isin(lost, on).any():  # garbage after a record on the chain
+                resynchronise(buf, cand, nx, succ, lost, lens)
+                on = chain(succ)
             nodes = cand[on]
             last = int(on[-1])
             last_next = int(nx[last])

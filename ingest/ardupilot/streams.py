@@ -32,7 +32,7 @@ from ingest.ardupilot.fields import (
     boot_time,
     first_instance,
     has_boot_time,
-    interp_at,
+    interp_many,
     match_times,
     sources_of,
     to_columns,
@@ -109,11 +109,15 @@ def ins_stream(
     pm = first_instance(log, pos_src, sources_of(POSITION))
     pt = boot_time(pm, BOOT_TIME)
     nopos = (pm["Lat"] == 0) & (pm["Lng"] == 0)  # position not yet initialised
+    at_pos: dict[str, np.ndarray] = {}
     for f in POSITION:
         v = np.where(nopos, np.nan, pm[f.src].astype(np.float64))
         if f.src == "Alt" and pos_src == DCM_POSITION:
             v = _dcm_alt_before_home(log, pt, v, warns)
-        cols[f.dst] = v if pos_src == primary else interp_at(t, pt, v)
+        at_pos[f.dst] = v
+    if pos_src != primary:  # to the primary's times
+        at_pos = dict(zip(at_pos, interp_many(t, pt, list(at_pos.values())), strict=True))
+    cols.update(at_pos)
     if pos_src != primary:
         used.append(pos_src)
     if q_src is not None:
@@ -140,7 +144,7 @@ def ins_stream(
     if "yaw_rad" in cols:
         cols["yaw_rad"] = wrap_pi(cols["yaw_rad"])
     source = "+".join(used)
-    df = pd.DataFrame(cols)
+    df = pd.DataFrame(cols, copy=False)  # the columns as they are: no block copy
     del cols, m, pm  # only the frame is needed now: keep peak memory near the stream's size
     log.release()
     res = resolution_of(log, primary, VEL_NED) | resolution_of(log, pos_src, POSITION)
@@ -216,7 +220,7 @@ def imu_stream(
         )
     m = first_instance(log, name, sources_of(IMU_FIELDS))
     cols = {T_NS: boot_time(m, BOOT_TIME), **to_columns(m, IMU_FIELDS)}
-    df = pd.DataFrame(cols)
+    df = pd.DataFrame(cols, copy=False)  # the columns as they are: no block copy
     del cols, m
     log.release()
     return finish_stream(log, Role.IMU, df, name, warns)
