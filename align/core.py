@@ -207,7 +207,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         )
     timing = replace(timing, C_nb_ins=C_all, pos_ins_e_m=pos_ins_e)
     clock, w4, check = relate_start(timing, llh_ins, vel_match, ref, opt, _files(log))
-    checked = meanwhile(check)  # the known clocks' motion check, beside the rest
+    checked = meanwhile(check, len(ins))  # the known clocks' motion check, beside the rest
     warns += w4
     at_check = len(warns)
     jumps: list[Disagreement] = []

@@ -28,6 +28,10 @@ from navbase.units import NS_PER_S
 if TYPE_CHECKING:
     from align.options import AlignOptions
 
+#: INS samples up to which the check runs in a child beside the alignment: its working arrays
+#: (~300 MB at 10 h, 50 Hz) then live beside the alignment's own; above it (5.5 h at 50 Hz)
+#: it runs in place, where they are freed before the alignment's outputs are made
+BESIDE_MAX_SAMPLES = 1_000_000
 #: what :func:`relate_start` leaves to do: the known relation's check against the motion
 Check = Callable[[], tuple[ClockRelation, list[AlignWarning]]]
 
@@ -55,17 +59,20 @@ def relate_start(
     return rel, warns, None
 
 
-def meanwhile(check: Check | None) -> Check | None:
-    """``check`` started in a forked child when more than one core is allowed and forking is
-    safe (:func:`navbase.handoff.can_fork`), so that it runs beside the rest of the alignment;
-    returns what gives its result (run here when the child could not deliver, or was not
-    made). None for None."""
+def meanwhile(check: Check | None, ins_samples: int) -> Check | None:
+    """``check`` started in a forked child, so that it runs beside the rest of the alignment,
+    when more than one core is allowed, forking is safe (:func:`navbase.handoff.can_fork`)
+    and the INS stream has at most :data:`BESIDE_MAX_SAMPLES` samples; else run here at once.
+    Returns what gives its result (run here when the child could not deliver). None for None.
+    """
     if check is None:
         return None
-    child = Forked(check) if allowed() > 1 and can_fork() else None
+    beside = allowed() > 1 and can_fork() and ins_samples <= BESIDE_MAX_SAMPLES
+    child = Forked(check) if beside else None
+    done = None if beside else check()
 
     def result() -> tuple[ClockRelation, list[AlignWarning]]:
-        got = child.result(timeout_s=None) if child is not None else None
+        got = child.result(timeout_s=None) if child is not None else done
         return got if got is not None else check()
 
     return result
@@ -167,4 +174,4 @@ def _checked(
     return rel, warns
 
 
-__all__ = ["Check", "known", "meanwhile", "relate_start"]
+__all__ = ["BESIDE_MAX_SAMPLES", "Check", "known", "meanwhile", "relate_start"]

@@ -24,7 +24,7 @@ import sys
 _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 #: freed memory kept below this (and allocations served from the heap up to it) [bytes]
-KEEP_BYTES = 1 << 30
+KEEP_BYTES = 256 << 20
 #: NumPy's own switch for huge-page advice (``NUMPY_MADVISE_HUGEPAGE``): when the user set it,
 #: :func:`small_pages` leaves NumPy as told
 NUMPY_HUGEPAGE_ENV = "NUMPY_MADVISE_HUGEPAGE"

@@ -217,6 +217,9 @@ def test_the_known_clocks_check_runs_beside_the_rest_with_the_same_result(
     beside = align(log)
     assert len(forks) == 1  # the check ran in a child
     assert _same(here, beside)
+    monkeypatch.setattr(known, "BESIDE_MAX_SAMPLES", len(ins) - 1)
+    assert _same(here, align(log))  # a longer flight: the check in place, at once
+    assert len(forks) == 1
     assert any("motion says +0.200" in w.message for w in beside.warnings)
     assert beside.clock.trial_cost.shape[0] > 0
     parent = os.getpid()
