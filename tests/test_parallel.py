@@ -141,6 +141,20 @@ def _same_estimates(x: Any, y: Any) -> None:
         assert a.states.equals(b.states), model
 
 
+def _sample_run_on_one_core(allow_cores: Callable[[int], None]) -> tuple[Any, Any]:
+    """The 20-minute sample's aligned pair and its ``both`` estimates on one core; two cores
+    allowed afterwards."""
+    from align import AlignOptions, align
+    from estimate import run
+    from ingest.registry import load_flight
+
+    pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
+    allow_cores(1)
+    here = run(pair, "both")
+    allow_cores(2)
+    return pair, here
+
+
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs POSIX fork")
 def test_a_lost_channel_child_costs_time_not_the_estimate(
     allow_cores: Callable[[int], None], monkeypatch: pytest.MonkeyPatch
@@ -148,14 +162,9 @@ def test_a_lost_channel_child_costs_time_not_the_estimate(
     """The channel model's child is killed: the model then runs in this process, and its
     error (raised in the child) is raised here as it was, so ``auto`` notes it."""
     import estimate.channel
-    from align import AlignOptions, align
     from estimate import EstimationError, run
-    from ingest.registry import load_flight
 
-    pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
-    allow_cores(1)
-    here = run(pair, "both")
-    allow_cores(2)
+    pair, here = _sample_run_on_one_core(allow_cores)
     parent = os.getpid()
     real = estimate.channel.estimate_channel
 
@@ -190,17 +199,12 @@ def test_a_starved_channel_child_is_replaced_at_once_by_a_run_here(
 
     import estimate.channel
     import estimate.smoother
-    from align import AlignOptions, align
     from estimate import run
-    from ingest.registry import load_flight
     from navbase.handoff import can_watch
 
     if not can_watch():
         pytest.skip("a child's CPU time cannot be read here (no /proc): the child is not niced")
-    pair = align(load_flight(SAMPLES / "an148_20min" / "flight.bin"), AlignOptions())
-    allow_cores(1)
-    here = run(pair, "both")
-    allow_cores(2)
+    pair, here = _sample_run_on_one_core(allow_cores)
     parent = os.getpid()
     real = estimate.channel.estimate_channel
 
