@@ -617,3 +617,33 @@ def test_scan_recovers_every_record_around_garbage(junk: list[tuple[int, bytes]]
     assert names == {"GLOBAL_POSITION_INT": 20, "ATTITUDE": 20, "SYSTEM_TIME": 20}
     assert [g[0] for g in sc.garbage] == starts
     assert sc.truncated_at is None
+
+
+def test_a_signalling_nan_attitude_is_a_typed_warning_not_a_numpy_one(tmp_path: Path) -> None:
+    """A damaged ATTITUDE whose yaw is a signalling NaN (CRC valid): NumPy's cast would warn
+    "invalid value"; the reader says it in its own typed warning, and drops the record."""
+    import warnings
+
+    from pymavlink.generator.mavcrc import x25crc
+
+    recs: list[tuple[int, Any]] = []
+    for i in range(4):
+        att = mavlink.MAVLink_attitude_message(1000 + 200 * i, 0.1, 0.0, 0.5, 0.1, 0.1, 2.5)
+        recs.append((REC0 + i * 200_000, att))
+        recs.append((REC0 + i * 200_000 + 1, _gpi(1100 + 200 * i)))
+    path = tmp_path / "snan.tlog"
+    offsets = crafted_tlog(path, recs)
+    data = bytearray(path.read_bytes())
+    frame = offsets[2] + 8  # the second ATTITUDE, after its recorder stamp
+    plen = data[frame + 1]
+    yaw = frame + 10 + 12  # v2 header, then time_boot_ms, roll, pitch
+    data[yaw : yaw + 4] = struct.pack("<I", 0x7F800001)  # a signalling NaN
+    crc = x25crc(bytes(data[frame + 1 : frame + 10 + plen]))
+    crc.accumulate([mavlink.MAVLink_attitude_message.crc_extra])
+    data[frame + 10 + plen : frame + 12 + plen] = struct.pack("<H", crc.crc)
+    path.write_bytes(bytes(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        log = read_log(path)
+    said = [w.message for w in log.warnings if "NaN or infinite" in w.message]
+    assert said and "ATTITUDE: 1 of 4 records" in said[0]

@@ -105,9 +105,9 @@ def ins_columns(
             with np.errstate(invalid="ignore"):  # a damaged frame's signalling NaN: NaN
                 cols[dst] = np.where(hit, lpn[src][j].astype(np.float64), cols[dst])
     if att is not None and len(att):
-        bad = ~np.isfinite(
-            np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
-        ).all(axis=1)
+        with np.errstate(invalid="ignore"):  # a damaged frame's signalling NaN: counted below
+            euler = np.column_stack([att["yaw"], att["pitch"], att["roll"]]).astype(np.float64)
+        bad = ~np.isfinite(euler).all(axis=1)
         if bad.any():
             warnings.append(
                 IngestWarning(
