@@ -106,11 +106,11 @@ class _Beside:
 
     The child runs at the lowest priority (:data:`BESIDE_NICE`) where its CPU time can be
     watched (Linux): the 3-D model is the headline and the longer run, and its threads then
-    keep the cores they share with it (a 3-hour flight: the estimate stage ~3.4 → ~3.0 s; the
-    child finishes in the cycles they leave). When the result is asked for and the child, not
-    done, gets no CPU for :data:`STARVED_SLICE_S` (other work holds every core), it is
-    stopped and the model runs here instead: a starved child costs a quarter second, never a
-    wait on the machine's load.
+    keep the cores they share with it (a 3-hour flight: the estimate stage's median 2.71 →
+    2.42 s over 12 interleaved runs; the child finishes in the cycles they leave). When the
+    result is asked for and the child, not done, gets no CPU for :data:`STARVED_SLICE_S`
+    (other work holds every core), it is stopped and the model runs here instead: a starved
+    child costs a quarter second, never a wait on the machine's load.
     """
 
     def __init__(

@@ -123,6 +123,8 @@ class Handoff(Generic[T]):
         """The CPU time the child has used so far [s] (user + system, from Linux's
         ``/proc/<pid>/stat``); None where that cannot be read (another system, the child
         gone)."""
+        if self._fd < 0:  # collected or cancelled: the pid may already be another process's
+            return None
         try:
             stat = Path(f"/proc/{self.pid}/stat").read_bytes()
         except OSError:

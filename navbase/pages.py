@@ -6,11 +6,13 @@ hundreds of large temporaries (each a few MB to ~100 MB). glibc returns every al
 its mmap threshold to the kernel when it is freed, so each new temporary is first-touched again:
 ~80 000 page faults and ~0.9 s of kernel time for a 3-hour flight, on the stage's critical path.
 :func:`keep_freed_memory` makes glibc keep what the process frees and hand it out again (the
-process's peak memory is unchanged: it reuses, it does not add); :func:`small_pages` stops
-NumPy asking for transparent huge pages, whose first touch costs ~2 ms per 2 MiB page on a
-virtual machine whose host backs guest memory lazily (most of that kernel time) and which gain
-little once freed memory is reused. Both are process-wide: meant for a worker that exits when
-its job is done. Measured: ``benchmarks/process.py``; README "Cores, threads and memory".
+peak grows only by freed blocks that cannot be reused: the 10-hour flight's reading child
+1333 → 1513 MiB with 1 GiB kept; blocks over :data:`KEEP_BYTES` still go back);
+:func:`small_pages` stops NumPy asking for transparent huge pages, whose first touch costs
+~2 ms per 2 MiB page on a virtual machine whose host backs guest memory lazily (most of that
+kernel time) and which gain little once freed memory is reused. Both are process-wide:
+meant for a worker that exits when its job is done. Measured: ``benchmarks/process.py``;
+README "Cores, threads and memory".
 """
 
 from __future__ import annotations
