@@ -117,9 +117,8 @@ def ins_stream(
         at_pos[f.dst] = v
     if pos_src != primary:  # to the primary's times
         at_pos = dict(zip(at_pos, interp_many(t, pt, list(at_pos.values())), strict=True))
-    cols.update(at_pos)
-    if pos_src != primary:
         used.append(pos_src)
+    cols.update(at_pos)
     if q_src is not None:
         qm = first_instance(log, q_src, sources_of(QUATERNION))
         k = np.arange(len(t)) if q_src == primary else match_times(t, boot_time(qm, BOOT_TIME))
