@@ -41,7 +41,7 @@ from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import outages, select_epochs, stretch_gaps
 from align.relation import Timing, relate
-from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
+from align.resample import bracket, bracket_rows, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
 from align.streams import (
     FSP_COLS,
     RATE_COLS,
@@ -198,9 +198,11 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         # the reference sees the antenna: match its velocity, v + C_nb (ω × l)
         vel_match = vel_ins + lever_arm_offsets(C_all, lever, rate_cols)[1]
     # the INS antenna in ECEF, for the clock match on positions when the reference logs no
-    # velocity
-    pos_ins_e = ecef_from_llh(llh_ins)
-    if np.any(lever != 0) and C_all is not None:
+    # velocity (at some epochs: the match may run on a stretch of them)
+    pos_ins_e = None
+    if not np.isfinite(ref.vel_ned_mps).any(axis=1).all():
+        pos_ins_e = ecef_from_llh(llh_ins)
+    if pos_ins_e is not None and np.any(lever != 0) and C_all is not None:
         dp = lever_arm_offsets(C_all, lever, None)[0]
         pos_ins_e = pos_ins_e + ecef_from_ned_vec(
             C_en_from_latlon(llh_ins[:, 0], llh_ins[:, 1]), dp
@@ -251,12 +253,15 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     if rows_p.sum() < 2:
         raise AlignmentError(f"{_files(log)}: fewer than 2 INS records with position and velocity")
     br = bracket(ti[rows_p], tq, opt.max_interp_gap_s)
-    # position: Hermite in ECEF with the INS velocity; velocity: linear in NED
-    x_e = ecef_from_llh(llh_ins[rows_p])
-    C_en_ins = C_en_from_latlon(llh_ins[rows_p, 0], llh_ins[rows_p, 1])
-    v_e = ecef_from_ned_vec(C_en_ins, vel_ins[rows_p])
-    pos_e = hermite(x_e, v_e, br)
-    vel_n = lerp(vel_ins[rows_p], br)
+    # position: Hermite in ECEF with the INS velocity; velocity: linear in NED; both made
+    # from the INS rows the epochs fall between only (the same numbers, row by row)
+    near, br_near = bracket_rows(br)
+    at = np.flatnonzero(rows_p)[near]
+    llh_near, vel_near = llh_ins[at], vel_ins[at]
+    x_e = ecef_from_llh(llh_near)
+    v_e = ecef_from_ned_vec(C_en_from_latlon(llh_near[:, 0], llh_near[:, 1]), vel_near)
+    pos_e = hermite(x_e, v_e, br_near)
+    vel_n = lerp(vel_near, br_near)
     C_nb: np.ndarray | None = None
     att_ok = np.ones(idx.shape[0], bool)
     if q is not None:

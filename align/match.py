@@ -379,7 +379,10 @@ def match_clocks(
 
 
 def ins_error_signatures(
-    t_ins: np.ndarray, v_ins: np.ndarray, C_nb: np.ndarray | None
+    t_ins: np.ndarray,
+    v_ins: np.ndarray,
+    C_nb: np.ndarray | None,
+    C_rows: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Velocity-error shapes of the INS errors that mimic a clock offset in turns, (n, 3, q).
 
@@ -390,12 +393,14 @@ def ins_error_signatures(
     offset to what only a timing error explains (turn entries and exits, speed changes).
     Columns: ẑ × v, then ∫ C_nb e_j dt for j = x, y, z when the attitude is known. They are
     smooth, so they are formed on INS samples at least :data:`SIGNATURE_STEP_S` apart;
-    returns (their times (p,), values (p, 3, q)).
+    returns (their times (p,), values (p, 3, q)). ``C_rows``: the rows of ``C_nb`` that are
+    the samples (n,) (None: ``C_nb`` is (n, 3, 3)), so that only the rows used are gathered.
     """
     step = float(np.median(np.diff(t_ins))) if t_ins.shape[0] > 1 else 1.0
     every = max(1, int(SIGNATURE_STEP_S / step)) if step > 0 else 1
     t_ins, v_ins = t_ins[::every], v_ins[::every]
-    C_nb = C_nb[::every] if C_nb is not None else None
+    if C_nb is not None:
+        C_nb = C_nb[C_rows[::every]] if C_rows is not None else C_nb[::every]
     z_cross_v = np.stack([-v_ins[:, 1], v_ins[:, 0], np.zeros(v_ins.shape[0])], axis=1)
     cols = [z_cross_v]
     if C_nb is not None and np.isfinite(C_nb).all():

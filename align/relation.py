@@ -107,8 +107,8 @@ def match_relation(
         raise AlignmentError(f"{files}: too few INS or reference velocities to match the clocks")
     nuisance = None
     if opt.fit_ins_errors:
-        C = t.C_nb_ins[good_i] if t.C_nb_ins is not None else None
-        t_nz, val = ins_error_signatures(ti, vel_ins[good_i], C)
+        rows = np.flatnonzero(good_i)
+        t_nz, val = ins_error_signatures(ti, vel_ins[rows], t.C_nb_ins, rows)
         nuisance = (t_nz, np.nan_to_num(val)[:, axes, :])
     fine = None
     if not np.isfinite(ref.vel_ned_mps[use]).any() and t.pos_ins_e_m is not None:

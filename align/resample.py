@@ -11,7 +11,7 @@ the INS span are flagged, never bridged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -41,6 +41,22 @@ def bracket(t_ins: np.ndarray, tq: np.ndarray, max_gap_s: float) -> Bracket:
     frac = np.clip((tq - t_ins[k]) / dt, 0.0, 1.0)
     inside = (tq >= t_ins[0]) & (tq <= t_ins[-1])
     return Bracket(k, frac, dt, inside, inside & (dt <= max_gap_s))
+
+
+def bracket_rows(b: Bracket) -> tuple[np.ndarray, Bracket]:
+    """The INS rows (sorted, unique) the bracketed queries read, and ``b`` re-indexed onto them:
+    ``lerp(y[rows], b_rows)`` equals ``lerp(y, b)`` (and ``hermite`` likewise), so a quantity
+    derived row by row from the INS samples (ECEF positions, rotated velocities) need only be
+    derived at ``rows``: ~2 per query instead of every INS sample (10 per 5 Hz epoch at
+    50 Hz)."""
+    n = int(b.k.max(initial=-1)) + 2
+    read = np.zeros(n, bool)
+    read[b.k] = True
+    read[b.k + 1] = True
+    rows = np.flatnonzero(read)
+    # k + 1 follows k in ``rows`` (both are there, and no integer lies between them)
+    at = np.cumsum(read) - 1
+    return rows, replace(b, k=at[b.k])
 
 
 def lerp(y: np.ndarray, b: Bracket) -> np.ndarray:

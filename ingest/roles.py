@@ -19,11 +19,16 @@ class RoleOverrides:
     For DataFlash/tlog the names are message types (``"XKF1"``, ``"GPS2_RAW"``); for ROS and
     MCAP they are topics (``"/fix"``). Several names may form one role (a ROS INS assembled
     from a NavSatFix, an Odometry and an Imu topic).
+
+    ``read_imu`` False leaves the raw IMU unread: its messages are not decoded, ``FlightLog.imu``
+    is None and nothing is said about it (``navcert process``, whose stages never use it, sets
+    it unless an IMU is named).
     """
 
     ins: tuple[str, ...] | None = None
     gnss: tuple[str, ...] | None = None
     imu: tuple[str, ...] | None = None
+    read_imu: bool = True
 
     def for_role(self, role: Role) -> tuple[str, ...] | None:
         return {Role.INS: self.ins, Role.GNSS: self.gnss, Role.IMU: self.imu}[role]

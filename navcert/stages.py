@@ -88,13 +88,14 @@ def ingest_align(
     with stage(STAGE_FIRST, timings, progress, label):
         from ingest import RoleOverrides, load_flight
 
-        roles = cfg.roles
+        # no stage uses the raw IMU: it is read only when the run names it
+        roles = replace(cfg.roles, read_imu=cfg.roles.imu is not None)
         if two_files:
             log = load_flight(
                 ins_path,
                 gnss_path,
-                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu),
-                gnss_roles=RoleOverrides(gnss=roles.gnss),
+                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu, read_imu=roles.read_imu),
+                gnss_roles=RoleOverrides(gnss=roles.gnss, read_imu=False),
             )
             paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
         else:

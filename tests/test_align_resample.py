@@ -8,7 +8,15 @@ from scipy.spatial.transform import Rotation, Slerp
 from test_align_synth import Track
 
 from align.geodesy import C_en_from_latlon, ecef_from_ned_vec
-from align.resample import bracket, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
+from align.resample import (
+    bracket,
+    bracket_rows,
+    hermite,
+    interval_mean,
+    lerp,
+    quat_nb,
+    slerp_C_nb,
+)
 
 
 def test_hermite_position_on_a_turn_beats_linear_by_orders() -> None:
@@ -89,3 +97,20 @@ def test_interval_mean_and_interpolation_when_reference_is_faster() -> None:
     mf = interval_mean(t, y, fast)
     assert np.all(np.isfinite(mf))
     assert np.max(np.abs(mf[:, 1] - fast)) < 0.02
+
+
+def test_bracket_rows_read_only_the_rows_the_queries_need() -> None:
+    """Interpolating the rows :func:`bracket_rows` names with its re-indexed bracket gives the
+    same numbers, to the bit, as interpolating every row (queries inside, outside, in gaps,
+    several per interval and exactly on samples)."""
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.uniform(0.01, 0.03, 5000))
+    t[2000:] += 5.0  # a gap
+    tq = np.sort(np.concatenate((rng.uniform(t[0] - 1.0, t[-1] + 1.0, 700), t[[0, 10, -1]])))
+    x, xdot = rng.standard_normal((t.size, 3)), rng.standard_normal((t.size, 3))
+    b = bracket(t, tq, 1.0)
+    rows, b_rows = bracket_rows(b)
+    assert rows.size <= 2 * tq.size and np.all(np.diff(rows) > 0)
+    np.testing.assert_array_equal(hermite(x[rows], xdot[rows], b_rows), hermite(x, xdot, b))
+    np.testing.assert_array_equal(lerp(x[rows], b_rows), lerp(x, b))
+    np.testing.assert_array_equal(b_rows.ok, b.ok)

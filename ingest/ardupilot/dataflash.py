@@ -157,9 +157,11 @@ def _duration_s(result: ScanResult, used: set[str]) -> float:
 
 def _wanted(roles: RoleOverrides) -> set[str]:
     names = {*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *GNSS_DEFAULT}
-    names |= {*GNSS_ACCURACY.values(), *IMU_DEFAULT, "XKF4", "MSG", "VER", "CMD", INS_INERTIAL_MSG}
+    names |= {*GNSS_ACCURACY.values(), "XKF4", "MSG", "VER", "CMD", INS_INERTIAL_MSG}
     names |= {*EKF2_SECOND_CORE.values(), EKF2_PRIMARY[0]}
-    for r in (roles.ins, roles.gnss, roles.imu):
+    if roles.read_imu:
+        names |= {*IMU_DEFAULT, *(roles.imu or ())}
+    for r in (roles.ins, roles.gnss):
         names |= set(r or ())
     return names
 
@@ -232,7 +234,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         log = DecodedLog(path, buf, result)
         ins_names = resolve_names(log, Role.INS, roles.ins)
         gnss_names = resolve_names(log, Role.GNSS, roles.gnss)
-        imu_names = resolve_names(log, Role.IMU, roles.imu)
+        imu_names = resolve_names(log, Role.IMU, roles.imu) if roles.read_imu else None
         warns = list(result.warnings)
         if log.marker_problems:
             warns.append(
@@ -247,7 +249,11 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
         gnss, link = _guarded(
             log, Role.GNSS, gnss_names, warns, lambda: gnss_stream(log, gnss_names, warns)
         ) or (None, None)
-        imu = _guarded(log, Role.IMU, imu_names, warns, lambda: imu_stream(log, imu_names, warns))
+        imu = (
+            _guarded(log, Role.IMU, imu_names, warns, lambda: imu_stream(log, imu_names, warns))
+            if roles.read_imu
+            else None
+        )
         sha = digest.result() if digest is not None else _sha256(mm if mm is not None else buf)
         details = _details(log)
         details.update(

@@ -75,6 +75,9 @@ def _choose(roles: RoleOverrides, present: set[str], path: Path) -> dict[Role, t
     out: dict[Role, tuple[str, ...]] = {}
     for role, options in ALLOWED.items():
         asked = roles.for_role(role)
+        if role is Role.IMU and not roles.read_imu:
+            out[role] = ()  # left unread (RoleOverrides.read_imu)
+            continue
         if asked is None:
             have = tuple(t for t in options if t in present)
             if role is Role.INS:
@@ -120,8 +123,8 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
 
     spath = str(path)
     raw = path.read_bytes()
-    wanted = [*INS_TOPICS, *GNSS_TOPICS, *IMU_TOPICS]
-    for names in (roles.ins, roles.gnss, roles.imu):
+    wanted = [*INS_TOPICS, *GNSS_TOPICS, *(IMU_TOPICS if roles.read_imu else ())]
+    for names in (roles.ins, roles.gnss, roles.imu if roles.read_imu else None):
         wanted += list(names or ())
     ul = _open(path, wanted)
     data: dict[str, Any] = {}

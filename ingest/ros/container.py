@@ -227,9 +227,15 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
         )
         c = dataclasses.replace(c, topics=named)
     plan = select_roles(c.path, c.topics, roles)
-    data = _decode(c, plan.topics(), warnings)
-    ins, gnss, imu = assemble_streams(plan, data, path, c.meta, warnings)
+    if not roles.read_imu and plan.imu is not None:
+        # left unread, unless the same topic gives the INS its attitude (the plan keeps it
+        # for that decision: the raw IMU stands in only with an orientation)
+        plan = dataclasses.replace(plan, imu=None) if plan.imu != plan.ins_att else plan
     used = plan.topics()
+    data = _decode(c, used, warnings)
+    ins, gnss, imu = assemble_streams(plan, data, path, c.meta, warnings)
+    if not roles.read_imu:
+        imu = None
     ignored = tuple(
         f"{t.topic} ({t.msgtype})"
         for t in c.topics
@@ -260,7 +266,7 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
         size_bytes=size,
         duration_s=c.duration_s,
         messages={t.topic: t.count for t in c.topics},
-        roles=plan.role_topics(),
+        roles={r: t for r, t in plan.role_topics().items() if roles.read_imu or r != "imu"},
         ignored=ignored,
         sha256=sha256_files(c.files),
         details=details,
