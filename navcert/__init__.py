@@ -9,8 +9,7 @@ Public face for scripts (imported on first use, so ``navcert --help`` pays for n
 (one read-only SQL query against a batch's catalog).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from navbase.lazy import lazy_face
 
@@ -18,11 +17,6 @@ if TYPE_CHECKING:
     from navcert.batch.catalog import query
     from navcert.batch.runner import BatchOptions, run_batch
     from navcert.pipeline import FlightOutcome, ProcessOptions, process_flight, summary_text
-
-try:
-    __version__ = version("navcert")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
 
 #: public name -> the module that defines it (imported on first use: navbase.lazy)
 _WHERE = {
@@ -34,7 +28,23 @@ _WHERE = {
     "run_batch": "navcert.batch.runner",
     "query": "navcert.batch.catalog",
 }
-__getattr__, __dir__ = lazy_face("navcert", _WHERE, globals())
+_face, __dir__ = lazy_face("navcert", _WHERE, globals())
+
+
+def __getattr__(name: str) -> Any:
+    """The public names on first use; ``__version__`` looked up then too (importlib.metadata
+    costs ~40 ms, which a run pays before its first fork otherwise)."""
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            found = version("navcert")
+        except PackageNotFoundError:  # running from a source tree that is not installed
+            found = "0.0.0+unknown"
+        globals()["__version__"] = found
+        return found
+    return _face(name)
+
 
 __all__ = [
     "BatchOptions",

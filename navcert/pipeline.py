@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING, Any
 from estimate import ModelChoice, SolutionKind, VerticalMode, choices
 from navbase.cores import allowed, limit_malloc_arenas
 from navbase.errors import NavcertError
-from navcert import __version__
 from navcert import stages as front
 from navcert.stages import PipelineError, Progress, stage
 
@@ -103,6 +102,13 @@ def _same(a: str | Path, b: str | Path) -> bool:
         return str(a) == str(b)
 
 
+def _version() -> str:
+    """navcert's version, looked up when a report is made (not when this module is imported)."""
+    import navcert
+
+    return str(navcert.__version__)
+
+
 def _input_roles(paths: Mapping[str, Path], sources: Any) -> dict[str, str]:
     roles: dict[str, str] = {}
     for s in sources:
@@ -162,7 +168,7 @@ def process_flight(
             headline_reason=est.reason,
             inputs=inputs_from_sources(sources, _input_roles(paths, sources)),
             ingest_warnings=ingest_warnings,
-            navcert_version=__version__,
+            navcert_version=_version(),
             run_config=cfg.document,
             config_sha256=cfg.sha256,
         )

@@ -17,7 +17,6 @@ from typing import Any, NoReturn
 import click
 
 from navbase.errors import NavcertError, one_line
-from navcert import __version__
 
 #: command name -> "module:attribute" of its click command
 COMMANDS: dict[str, str] = {
@@ -86,8 +85,25 @@ class LazyGroup(click.Group):
         return cmd
 
 
+def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+    """``--version``: click's own message, the version looked up only when asked."""
+    if not value or ctx.resilient_parsing:
+        return
+    import navcert
+
+    click.echo(f"navcert, version {navcert.__version__}")
+    ctx.exit()
+
+
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="navcert")
+@click.option(
+    "--version",
+    is_flag=True,
+    expose_value=False,
+    is_eager=True,
+    callback=_print_version,
+    help="Show the version and exit.",
+)
 def cli() -> None:
     """navcert: how good is this INS, and which error source dominates?
 
