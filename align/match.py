@@ -125,7 +125,7 @@ def cost_curve(
     # the INS on a uniform grid once (sorted queries: fast), then gathers, not searches
     step = max(float(np.median(np.diff(t_ins))), 1e-3)
     g = np.arange(t_ins[0], t_ins[-1] + 0.5 * step, step)
-    vg = np.stack([np.interp(g, t_ins, v_ins[:, ax]) for ax in range(v_ins.shape[1])], axis=1)
+    vg = np.stack([np.interp(g, t_ins, col) for col in np.ascontiguousarray(v_ins.T)], axis=1)
     tq = t_ref[None, :] - offsets[:, None]
     inside = (tq >= t_ins[0]) & (tq <= t_ins[-1])
     x = np.clip((tq - g[0]) / step, 0.0, g.shape[0] - 1.000001)
@@ -226,6 +226,11 @@ def fine_fit(
     base, fitted alongside with free coefficients (see :func:`ins_error_signatures`).
     """
     a_ins = np.gradient(v_ins, t_ins, axis=0)
+    # the columns contiguous once: np.interp would copy a strided column at every call
+    v_cols, a_cols = np.ascontiguousarray(v_ins.T), np.ascontiguousarray(a_ins.T)
+    nz_cols = None
+    if nuisance is not None:
+        nz_cols = np.ascontiguousarray(nuisance[1].reshape(nuisance[1].shape[0], -1).T)
     off, drift = offset0, drift0_ppm
     use = np.ones(t_ref.shape[0], bool)
     cov = np.full((2, 2), np.inf)
@@ -240,14 +245,13 @@ def fine_fit(
         if sel.sum() < 10:
             raise NoMotionError("fewer than 10 reference epochs overlap the INS")
         tqs, trs = tq[sel], t_ref[sel]
-        vi = np.stack([np.interp(tqs, t_ins, v_ins[:, i]) for i in range(v_ins.shape[1])], axis=1)
-        ai = np.stack([np.interp(tqs, t_ins, a_ins[:, i]) for i in range(v_ins.shape[1])], axis=1)
+        vi = np.stack([np.interp(tqs, t_ins, col) for col in v_cols], axis=1)
+        ai = np.stack([np.interp(tqs, t_ins, col) for col in a_cols], axis=1)
         r = v_ref[sel] - vi
         J = np.stack([ai / k, ai * ((tqs - t_mid) * 1e-6 / k)[:, None]], axis=2)[:, :, :npar]
-        if nuisance is not None:
+        if nuisance is not None and nz_cols is not None:
             t_nz, val = nuisance
-            flat = val.reshape(val.shape[0], -1)
-            nz = np.stack([np.interp(tqs, t_nz, flat[:, i]) for i in range(flat.shape[1])], 1)
+            nz = np.stack([np.interp(tqs, t_nz, col) for col in nz_cols], 1)
             J = np.concatenate((J, nz.reshape(-1, val.shape[1], val.shape[2])), axis=2)
         # projecting out slow INS errors: high-pass residual and Jacobian alike
         seg = _segments(trs)

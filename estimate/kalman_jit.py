@@ -324,10 +324,12 @@ def run_compiled(
     )
 
 
-def warm_up() -> None:
+def warm_up(every_kernel: bool = True) -> None:
     """Compile the engine's kernels (or load them from numba's cache) on a tiny model, so that a
     first real run does not pay the compilation (~10-40 s, once per machine and kernel
-    version); ``setup.sh`` calls it."""
+    version); ``setup.sh`` calls it. ``every_kernel`` False: only those ``navcert process``
+    runs (not the full-storage smoother, the smoother gains' mean or the covariance-only
+    propagation of the planning tool: ~0.09 s less to load; any of them loads on first use)."""
     from estimate.ins3d_model import discretise
     from estimate.kalman import filter_smooth
     from estimate.kalman_stats import log_likelihood as log_likelihood_of
@@ -345,12 +347,12 @@ def warm_up() -> None:
         H=np.ones((n, m, k)),
         R=np.ones((n, m)),
     )
-    filter_smooth(setup)
-    lean = filter_smooth(setup, keep_filtered=False)
-    smoothed_mean(lean, setup.Phi, np.eye(k))
     rows = np.eye(k)
     smoothed_mean(filter_smooth(setup, keep_filtered=False, mean_rows=rows), setup.Phi, rows)
-    propagate_covariance(setup.Phi, setup.Qd, setup.P0, slice(0, k))
+    if every_kernel:
+        filter_smooth(setup)
+        smoothed_mean(filter_smooth(setup, keep_filtered=False), setup.Phi, np.eye(k))
+        propagate_covariance(setup.Phi, setup.Qd, setup.P0, slice(0, k))
     log_likelihood_of(setup.Phi[None], setup.Qd[None], setup.x0, setup.P0, setup.z, setup.H,
                       setup.R)  # fmt: skip
     kk = 16  # the 3-D model's discretisation series (estimate.discretise_jit)

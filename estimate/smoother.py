@@ -176,7 +176,7 @@ def preload() -> None:
     from estimate.kalman_jit import warm_up
 
     _import_kernels()
-    warm_up()
+    warm_up(every_kernel=False)
 
 
 def run(

@@ -166,3 +166,30 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
     )
     for kernel in (*kernels, discretise_jit.series, discretise_jit.compose):
         assert kernel.signatures, kernel
+
+
+def test_the_process_preload_loads_every_kernel_a_flight_uses() -> None:
+    """``estimate.preload`` (``warm_up(every_kernel=False)``) leaves no kernel to load during a
+    flight: in a fresh process, after it, an estimate of the sample flight (both models, the
+    vertical identification) adds no compiled signature to any kernel."""
+    import subprocess
+    import sys
+
+    code = f"""
+import numba
+from estimate.smoother import preload, run
+from estimate import covariance_jit, discretise_jit, jit_linalg, kalman_jit
+from align import AlignOptions, align
+from ingest.registry import load_flight
+preload()
+kernels = [getattr(m, n) for m in (kalman_jit, covariance_jit, discretise_jit, jit_linalg)
+           for n in dir(m) if isinstance(getattr(m, n), numba.core.registry.CPUDispatcher)]
+before = {{k.py_func.__qualname__: len(k.signatures) for k in kernels}}
+run(align(load_flight({str(SAMPLES / "an148_20min" / "flight.bin")!r}), AlignOptions()))
+after = {{k.py_func.__qualname__: len(k.signatures) for k in kernels}}
+print(sorted(n for n in after if after[n] != before[n]))
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True
+    )
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout + out.stderr
