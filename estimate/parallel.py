@@ -7,6 +7,9 @@ release the GIL, so with two cores chunk i + 1's matrices are made while the ker
 chunk i. The results arrive in order and are the same arrays either way; at most one job runs
 ahead (memory: one more chunk).
 
+:func:`meanwhile` runs one job beside the code that follows (the fit tests of a packed estimate
+beside the making of its tables).
+
 :func:`split_map` cuts a list of independent items (the candidate models of the vertical
 loop's identification) into one contiguous part per allowed core and maps each part in its own
 thread; the results come back in the items' order, the same as one call over the whole list.
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
 from typing import TypeVar
 
 from navbase.cores import allowed
@@ -51,6 +55,23 @@ def ahead(jobs: Iterable[Callable[[], T]], threaded: bool | None = None) -> Iter
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+@contextmanager
+def meanwhile(job: Callable[[], T]) -> Iterator[Callable[[], T]]:
+    """``job`` started in a second thread (when more than one core is allowed), while the
+    ``with`` body goes on; the body calls what this yields for its result (raising its
+    exception). Without a second core, the job runs at that call. On leaving, the thread is
+    waited for: none is left running."""
+    if allowed() < 2:
+        yield job
+        return
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="navcert-meanwhile")
+    try:
+        future = pool.submit(job)
+        yield future.result
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def split_map(fn: Callable[[Sequence[I]], Iterable[T]], items: Sequence[I]) -> list[T]:
     """``fn`` over contiguous parts of ``items`` (one per allowed core, in threads), its
     results concatenated in order: ``fn(items)`` item for item when ``fn`` treats each item
@@ -67,4 +88,4 @@ def split_map(fn: Callable[[Sequence[I]], Iterable[T]], items: Sequence[I]) -> l
     return out
 
 
-__all__ = ["ahead", "split_map"]
+__all__ = ["ahead", "meanwhile", "split_map"]

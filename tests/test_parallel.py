@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 
-from estimate.parallel import ahead, split_map
+from estimate.parallel import ahead, meanwhile, split_map
 from navbase import cores
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
@@ -99,6 +99,35 @@ def test_split_map_equals_one_call_and_raises_the_first_failing_part(two_cores: 
     with pytest.raises(ValueError, match="part with 13"):
         split_map(square, list(range(10, 20)))  # 13 in the first part, 17 in the second
     assert split_map(square, []) == []
+
+
+@pytest.mark.parametrize("n_cores", [1, 2])
+def test_meanwhile_runs_the_job_beside_the_body_and_raises_its_error(
+    allow_cores: Callable[[int], None], n_cores: int
+) -> None:
+    """With two cores the job runs in a second thread while the body goes on (the body sees it
+    start before asking for its result); with one it runs when its result is asked for. Its
+    exception is raised there; no thread is left either way."""
+    allow_cores(n_cores)
+    started = threading.Event()
+    where: list[str] = []
+
+    def job() -> int:
+        where.append(threading.current_thread().name)
+        started.set()
+        return 42
+
+    with meanwhile(job) as result:
+        assert started.wait(5.0 if n_cores > 1 else 0.05) is (n_cores > 1)  # 1 core: at result()
+        assert result() == 42
+    assert where[0].startswith("navcert-meanwhile") is (n_cores > 1)
+
+    def bad() -> int:
+        raise ValueError("the job failed")
+
+    with pytest.raises(ValueError, match="the job failed"), meanwhile(bad) as result:
+        result()
+    assert not [t for t in threading.enumerate() if t.name.startswith("navcert-meanwhile")]
 
 
 def test_the_estimates_do_not_depend_on_the_number_of_cores(
