@@ -290,8 +290,9 @@ _DRAW = {
 
 
 #: the figures the forked child draws (the rest are drawn here): about half of the drawing
-#: time each, the multi-panel figures being the slow ones
-CHILD_DRAWS = frozenset({"biases", "innovations", "contributions"})
+#: time each, the multi-panel figures being the slow ones (3-hour flight: ~0.6 s each side;
+#: with the tilt drawn here, this process's side took ~0.1 s longer, and the stage with it)
+CHILD_DRAWS = frozenset({"biases", "innovations", "contributions", "tilt"})
 #: the child may take this many times the parent's own drawing time (+10 s) before it is
 #: given up (killed) and its figures drawn here
 CHILD_TIMEOUT_FACTOR = 5.0
