@@ -116,7 +116,7 @@ def piece_offsets(
             t_ref_ns=t.t_ref_ns[sr],
             ref_usable=t.ref_usable[sr],
             t_gnss_nominal_ns=None,
-            C_nb_ins=t.C_nb_ins[si] if t.C_nb_ins is not None else None,
+            q_nb_ins=t.q_nb_ins[si] if t.q_nb_ins is not None else None,
             pos_ins_e_m=t.pos_ins_e_m[si] if t.pos_ins_e_m is not None else None,
         )
         mid_ins = int(nom[si][0] + (nom[si][-1] - nom[si][0]) // 2)

@@ -40,7 +40,7 @@ from align.nominal import nominal_clock, reference_absolute
 from align.options import AlignOptions
 from align.pair import AlignedPair, AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import outages, select_epochs, stretch_gaps
-from align.relation import Timing, relate
+from align.relation import Timing, attitude_at, relate
 from align.resample import bracket, bracket_rows, hermite, interval_mean, lerp, quat_nb, slerp_C_nb
 from align.streams import (
     FSP_COLS,
@@ -53,7 +53,6 @@ from align.streams import (
 )
 from align.timesys import gps_range_text, iso_utc_from_gps_ns, leaps_between_gps
 from ingest import T_GPS_NS, ClockKind, FlightLog, WarningKind
-from navbase import rotation
 from navbase.units import NS_PER_S
 
 #: fewer usable reference epochs than this in the overlap is an error
@@ -184,11 +183,9 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
     q = quat_nb(ins.data)
     rate_cols = ins.data[list(RATE_COLS)].to_numpy(np.float64) if ins.has(*RATE_COLS) else None
     vel_match = vel_ins
-    C_all = None
-    if q is not None:
-        good = np.isfinite(q).all(axis=1)
-        C_all = np.full((len(ins), 3, 3), np.nan)
-        C_all[good] = rotation.to_dcm(q[good])
+    C_all = None  # the attitude at every INS sample: made for a lever arm only
+    if q is not None and np.any(lever != 0):
+        C_all = attitude_at(q, np.arange(len(ins)))
     if np.any(lever != 0):
         if C_all is None:
             raise AlignmentError(
@@ -207,7 +204,7 @@ def align(log: FlightLog, options: AlignOptions | None = None) -> AlignedPair:
         pos_ins_e = pos_ins_e + ecef_from_ned_vec(
             C_en_from_latlon(llh_ins[:, 0], llh_ins[:, 1]), dp
         )
-    timing = replace(timing, C_nb_ins=C_all, pos_ins_e_m=pos_ins_e)
+    timing = replace(timing, q_nb_ins=q, pos_ins_e_m=pos_ins_e)
     clock, w4, check = relate_start(timing, llh_ins, vel_match, ref, opt, _files(log))
     checked = meanwhile(check, len(ins))  # the known clocks' motion check, beside the rest
     warns += w4

@@ -18,6 +18,7 @@ prior (their nominal conversion to GPS time). The relation fitted is
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -385,8 +386,7 @@ def match_clocks(
 def ins_error_signatures(
     t_ins: np.ndarray,
     v_ins: np.ndarray,
-    C_nb: np.ndarray | None,
-    C_rows: np.ndarray | None = None,
+    attitude: Callable[[np.ndarray], np.ndarray] | None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Velocity-error shapes of the INS errors that mimic a clock offset in turns, (n, 3, q).
 
@@ -397,14 +397,13 @@ def ins_error_signatures(
     offset to what only a timing error explains (turn entries and exits, speed changes).
     Columns: ẑ × v, then ∫ C_nb e_j dt for j = x, y, z when the attitude is known. They are
     smooth, so they are formed on INS samples at least :data:`SIGNATURE_STEP_S` apart;
-    returns (their times (p,), values (p, 3, q)). ``C_rows``: the rows of ``C_nb`` that are
-    the samples (n,) (None: ``C_nb`` is (n, 3, 3)), so that only the rows used are gathered.
+    returns (their times (p,), values (p, 3, q)). ``attitude(i)``: C_nb (p, 3, 3) at the
+    samples ``i`` (p,) of ``t_ins`` (NaN where unknown), or None: made only where used.
     """
     step = float(np.median(np.diff(t_ins))) if t_ins.shape[0] > 1 else 1.0
     every = max(1, int(SIGNATURE_STEP_S / step)) if step > 0 else 1
+    C_nb = attitude(np.arange(0, t_ins.shape[0], every)) if attitude is not None else None
     t_ins, v_ins = t_ins[::every], v_ins[::every]
-    if C_nb is not None:
-        C_nb = C_nb[C_rows[::every]] if C_rows is not None else C_nb[::every]
     z_cross_v = np.stack([-v_ins[:, 1], v_ins[:, 0], np.zeros(v_ins.shape[0])], axis=1)
     cols = [z_cross_v]
     if C_nb is not None and np.isfinite(C_nb).all():

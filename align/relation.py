@@ -25,6 +25,7 @@ from align.nominal import NominalClock, reconcile, unverified
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.timesys import gps_range_text
+from navbase import rotation
 from navbase.units import NS_PER_S
 
 if TYPE_CHECKING:
@@ -48,9 +49,20 @@ class Timing:
     ref_usable: np.ndarray  # (m,) bool
     t_gnss_nominal_ns: np.ndarray | None  # reference epochs by the GNSS stream's own clock
     shared: bool  # same recorder clock as the INS, or linked to it
-    C_nb_ins: np.ndarray | None = None  # INS attitude at its samples (n, 3, 3), if logged
+    q_nb_ins: np.ndarray | None = None  # INS attitude quaternions at its samples (n, 4), if logged
     pos_ins_e_m: np.ndarray | None = None  # INS antenna position, ECEF (n, 3) [m]
     nominal: NominalClock | None = None  # what the recording's clocks say (align.nominal)
+
+
+def attitude_at(q_nb: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """C_nb (p, 3, 3) at the INS samples ``rows`` (p,) from their quaternions ``q_nb`` (n, 4);
+    NaN where a quaternion is incomplete. Made only where it is used: the whole flight's
+    (540 000 samples at 3 h, 50 Hz) would cost ~0.05 s and 39 MB."""
+    q = q_nb[rows]
+    out = np.full((rows.shape[0], 3, 3), np.nan)
+    good = np.isfinite(q).all(axis=1)
+    out[good] = rotation.to_dcm(q[good])
+    return out
 
 
 def _mid_ns(t: Timing, prior_ns: int) -> int:
@@ -108,7 +120,9 @@ def match_relation(
     nuisance = None
     if opt.fit_ins_errors:
         rows = np.flatnonzero(good_i)
-        t_nz, val = ins_error_signatures(ti, vel_ins[rows], t.C_nb_ins, rows)
+        q_nb = t.q_nb_ins
+        att = None if q_nb is None else lambda i: attitude_at(q_nb, rows[i])
+        t_nz, val = ins_error_signatures(ti, vel_ins[rows], att)
         nuisance = (t_nz, np.nan_to_num(val)[:, axes, :])
     fine = None
     if not np.isfinite(ref.vel_ned_mps[use]).any() and t.pos_ins_e_m is not None:
