@@ -252,10 +252,19 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
         Phi, Qd = candidate_transitions(dec, options, chans)
         return log_likelihood(Phi, Qd, dec.x0, dec.P0, dec.z, dec.H, dec.R, options.kalman_engine)
 
+    known: dict[tuple[int, bytes], float] = {}  # ln L of the candidates evaluated so far
+
     def evaluate(cands: Sequence[tuple[int, np.ndarray]]) -> np.ndarray:
-        # the candidates are independent: one part per allowed core, in threads
-        chans = [_channel(o, th, psd if o else 0.0) for o, th in cands]
-        return np.array(split_map(part, chans))
+        # a candidate met again (a track's start is its order's best grid point) is not run
+        # again: its ln L is the same number. The others are independent: one part per
+        # allowed core, in threads
+        keys = [(o, np.asarray(th, np.float64).tobytes()) for o, th in cands]
+        new = list(dict.fromkeys(k for k in keys if k not in known))
+        at = dict(zip(keys, cands, strict=True))
+        chans = [_channel(at[k][0], at[k][1], psd if at[k][0] else 0.0) for k in new]
+        if chans:
+            known.update(zip(new, (float(v) for v in split_map(part, chans)), strict=True))
+        return np.array([known[k] for k in keys])
 
     grid = _grid(options)
     L_grid, tracks = optimise(evaluate, grid, BOUNDS, penalty)

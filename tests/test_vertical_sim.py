@@ -241,3 +241,31 @@ def test_noise_free_flights_are_reproduced_by_the_model(fields: dict[str, Any]) 
     for ax in "ne":
         err = est.states[f"tilt_{ax}_rad"].to_numpy() - truth[f"tilt_{ax}_rad"].to_numpy()
         assert np.max(np.abs(err)) < 0.05 * ARCSEC_TO_RAD, ax
+
+
+def test_identification_evaluates_each_candidate_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A candidate loop met again (a track starts at its order's best grid point) takes its
+    ln L from the first evaluation: no candidate's transitions are made twice, and the run
+    still identifies the sample flight's loop."""
+    from pathlib import Path
+
+    import estimate.vertical as vertical
+    from align import AlignOptions, align
+    from estimate.ins3d import prepare_inputs
+    from ingest import load_flight
+
+    sample = Path(__file__).resolve().parents[1] / "sample_logs" / "an148_20min" / "flight.bin"
+    opts = SmootherOptions()
+    inp = prepare_inputs(align(load_flight(sample), AlignOptions()), opts, with_clock=True)
+    seen: list[str] = []
+    made = vertical.candidate_transitions
+
+    def spy(dec: Any, options: SmootherOptions, chans: Any) -> Any:
+        seen.extend(repr(ch) for ch in chans)
+        return made(dec, options, chans)
+
+    monkeypatch.setattr(vertical, "candidate_transitions", spy)
+    choice = vertical.identify(inp, opts)
+    grid = [repr(ch) for ch in seen]
+    assert len(grid) > 20 and len(set(grid)) == len(grid)
+    assert choice.record.identifiable and choice.record.order in (2, 3), choice.record
