@@ -52,5 +52,11 @@ class Forked(Generic[T]):
             self.error = f"{type(err).__name__}: {err}"
         return None
 
+    def cancel(self) -> None:
+        """Stop the child (killed and collected) when its result is no longer wanted."""
+        if self._child is not None:
+            child, self._child = self._child, None
+            child.cancel()
+
 
 __all__ = ["Forked"]

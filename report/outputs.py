@@ -37,13 +37,16 @@ def estimate_parquet_bytes(r: Report) -> bytes:
 
 
 def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
-    """Every output file's name and content, rendered in memory."""
-    plots = render_plots(r)
-    files = {
-        "report.json": report_json_bytes(r),
-        "estimate.parquet": estimate_parquet_bytes(r),
-        "report.html": render_html(r, plots).encode("utf-8"),
-    }
+    """Every output file's name and content, rendered in memory (the JSON and Parquet while
+    the figures' child draws its share)."""
+    files: dict[str, bytes] = {}
+
+    def meanwhile() -> None:
+        files["report.json"] = report_json_bytes(r)
+        files["estimate.parquet"] = estimate_parquet_bytes(r)
+
+    plots = render_plots(r, while_drawing=meanwhile)
+    files["report.html"] = render_html(r, plots).encode("utf-8")
     if pdf:
         from report.pdf import render_pdf  # reportlab is imported only when a PDF is asked for
 

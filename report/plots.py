@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import io
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import matplotlib as mpl
@@ -315,7 +315,12 @@ def _render(fig: Figure, svg: bool, png: bool) -> tuple[bytes, bytes]:
 
 
 def render_plots(
-    r: Report, ids: Sequence[str] = PLOT_IDS, *, svg: bool = False, png: bool = True
+    r: Report,
+    ids: Sequence[str] = PLOT_IDS,
+    *,
+    svg: bool = False,
+    png: bool = True,
+    while_drawing: Callable[[], None] | None = None,
 ) -> list[Plot]:
     """Draw the report's figures (see :data:`PLOT_IDS`); each as PNG and/or SVG bytes.
 
@@ -324,17 +329,30 @@ def render_plots(
     core is allowed (:func:`navbase.cores.allowed`) a forked child (:mod:`navbase.forked`)
     draws :data:`CHILD_DRAWS` (or the second half of other ``ids``) meanwhile; whatever it does
     not deliver is drawn here. The figures are the same bytes either way.
+
+    ``while_drawing``: other work of the caller, done here once this process has drawn its
+    share and before it waits for the child's (or after the figures, without a child).
     """
     ids = list(ids)
     theirs = [pid for pid in ids if pid in CHILD_DRAWS] or ids[len(ids) // 2 :]
     ours = [pid for pid in ids if pid not in theirs]
     if allowed() < 2 or not ours or not theirs:
-        return _draw_all(r, ids, svg, png)
+        every = _draw_all(r, ids, svg, png)
+        if while_drawing is not None:
+            while_drawing()
+        return every
     t0 = time.perf_counter()
     child = Forked(lambda: _draw_all(r, theirs, svg, png))
-    drawn = {p.id: p for p in _draw_all(r, ours, svg, png)}
+    try:
+        drawn = {p.id: p for p in _draw_all(r, ours, svg, png)}
+        t_ours = time.perf_counter() - t0
+        if while_drawing is not None:
+            while_drawing()
+    except BaseException:
+        child.cancel()
+        raise
     # the child draws about as much as this process: far longer than that means it is stuck
-    rest = child.result(timeout_s=CHILD_TIMEOUT_FACTOR * (time.perf_counter() - t0) + 10.0)
+    rest = child.result(timeout_s=CHILD_TIMEOUT_FACTOR * t_ours + 10.0)
     if rest is None or [p.id for p in rest] != theirs:
         rest = _draw_all(r, theirs, svg, png)
     drawn |= {p.id: p for p in rest}

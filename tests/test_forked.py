@@ -102,3 +102,35 @@ def test_a_failed_fork_leaves_the_work_to_the_caller(
     allow_cores(2)
     out = plots.render_plots(_report())
     assert [p.id for p in out] == list(plots.PLOT_IDS)
+
+
+@pytest.mark.parametrize("n_cores", [1, 2])
+def test_the_callers_work_is_done_while_the_child_draws_and_its_error_stops_the_child(
+    monkeypatch: pytest.MonkeyPatch, allow_cores: Callable[[int], None], n_cores: int
+) -> None:
+    """``while_drawing`` runs once, after this process's figures (with a child, before its
+    figures are collected); its exception is raised and the child is stopped and reaped."""
+    allow_cores(n_cores)
+    r = _report()
+    calls: list[int] = []
+    out = plots.render_plots(r, while_drawing=lambda: calls.append(len(calls)))
+    assert calls == [0] and [p.id for p in out] == list(plots.PLOT_IDS)
+
+    children: list[Forked[object]] = []
+    real = plots.Forked
+
+    def spy(fn: Callable[[], object]) -> Forked[object]:
+        children.append(real(fn))
+        return children[-1]
+
+    monkeypatch.setattr(plots, "Forked", spy)
+
+    def boom() -> None:
+        raise ValueError("the caller's work failed")
+
+    with pytest.raises(ValueError, match="the caller's work failed"):
+        plots.render_plots(r, while_drawing=boom)
+    assert len(children) == (1 if n_cores > 1 else 0)
+    for child in children:
+        with pytest.raises(ChildProcessError):  # killed and reaped: no zombie left behind
+            os.waitpid(child.pid, os.WNOHANG)
