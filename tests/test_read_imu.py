@@ -99,3 +99,18 @@ def test_process_reads_imu_only_when_named(
     front = ingest_align(cfg, with_imu["flight.bin"], None, False, "flight", None)
     assert [r.read_imu for r in seen] == [named]
     assert front.pair is not None and len(front.pair) > 0
+
+
+def test_real_bag_whose_imu_topic_is_also_the_ins_attitude() -> None:
+    """robot_localization's bag takes the INS attitude from ``/imu/data``, its raw IMU topic:
+    left unread as the IMU, the topic still gives the INS its attitude (the same frame)."""
+    if not REAL.is_dir():
+        pytest.skip(f"real logs not present at {REAL} (set NAVCERT_REAL_LOGS)")
+    path = REAL / "ros1_bag" / "robot_localization_test1.bag"
+    full = _check(path)
+    assert (
+        "/imu/data" in full.sources[0].roles["ins"] and full.sources[0].roles["imu"] == "/imu/data"
+    )
+    lean = load_flight(path, ins_roles=RoleOverrides(read_imu=False))
+    assert lean.sources[0].roles["ins"] == full.sources[0].roles["ins"]
+    assert lean.warnings == full.warnings

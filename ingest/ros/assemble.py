@@ -226,9 +226,11 @@ def assemble_streams(
     path: str,
     meta: Mapping[str, Any] | None,
     warnings: list[IngestWarning],
+    imu_stream: bool = True,
 ) -> Streams:
     """The INS, GNSS and IMU streams (None where the plan has no topic with data) from the
-    decoded topics of ``plan``; ``meta`` is the file's navcert metadata, if any."""
+    decoded topics of ``plan``; ``meta`` is the file's navcert metadata, if any.
+    ``imu_stream`` False: no IMU stream (its topic may still give the INS its attitude)."""
     times = {t: topic_times(td, path, warnings) for t, td in data.items()}
     datum_of = {t: DATUM_OF_TYPE.get(td.msgtype, AltitudeDatum.UNKNOWN) for t, td in data.items()}
     ins = _ins_stream(plan, data, times, datum_of, path, meta, warnings)
@@ -256,7 +258,7 @@ def assemble_streams(
                 source += "+" + plan.gnss_time
         clock, cid, datum = stream_meta(meta, path, Role.GNSS, datum_of[plan.gnss_pos])
         gnss = make_stream(Role.GNSS, cols, path, source, clock, cid, datum, warnings)
-    if plan.imu and len(times[plan.imu]):
+    if imu_stream and plan.imu and len(times[plan.imu]):
         cols = {"t_ns": times[plan.imu], **imu_cols(data[plan.imu])}
         clock, cid, _ = stream_meta(meta, path, Role.IMU, AltitudeDatum.UNKNOWN)
         imu = make_stream(

@@ -233,9 +233,7 @@ def read_container(c: Container, roles: RoleOverrides) -> FlightLog:
         plan = dataclasses.replace(plan, imu=None) if plan.imu != plan.ins_att else plan
     used = plan.topics()
     data = _decode(c, used, warnings)
-    ins, gnss, imu = assemble_streams(plan, data, path, c.meta, warnings)
-    if not roles.read_imu:
-        imu = None
+    ins, gnss, imu = assemble_streams(plan, data, path, c.meta, warnings, roles.read_imu)
     ignored = tuple(
         f"{t.topic} ({t.msgtype})"
         for t in c.topics
