@@ -229,9 +229,10 @@ def fine_fit(
     a_ins = np.gradient(v_ins, t_ins, axis=0)
     # the columns contiguous once: np.interp would copy a strided column at every call
     v_cols, a_cols = np.ascontiguousarray(v_ins.T), np.ascontiguousarray(a_ins.T)
-    nz_cols = None
+    nz_fit = None  # the nuisance signatures' times, (k, q) and contiguous columns
     if nuisance is not None:
-        nz_cols = np.ascontiguousarray(nuisance[1].reshape(nuisance[1].shape[0], -1).T)
+        t_nz, val = nuisance
+        nz_fit = (t_nz, val.shape[1:], np.ascontiguousarray(val.reshape(val.shape[0], -1).T))
     off, drift = offset0, drift0_ppm
     use = np.ones(t_ref.shape[0], bool)
     cov = np.full((2, 2), np.inf)
@@ -250,10 +251,10 @@ def fine_fit(
         ai = np.stack([np.interp(tqs, t_ins, col) for col in a_cols], axis=1)
         r = v_ref[sel] - vi
         J = np.stack([ai / k, ai * ((tqs - t_mid) * 1e-6 / k)[:, None]], axis=2)[:, :, :npar]
-        if nuisance is not None and nz_cols is not None:
-            t_nz, val = nuisance
+        if nz_fit is not None:
+            t_nz, (k_nz, q_nz), nz_cols = nz_fit
             nz = np.stack([np.interp(tqs, t_nz, col) for col in nz_cols], 1)
-            J = np.concatenate((J, nz.reshape(-1, val.shape[1], val.shape[2])), axis=2)
+            J = np.concatenate((J, nz.reshape(-1, k_nz, q_nz)), axis=2)
         # projecting out slow INS errors: high-pass residual and Jacobian alike
         seg = _segments(trs)
         rh = highpass(r, seg, trs, highpass_s)

@@ -145,81 +145,82 @@ def pack_estimate(
 ) -> Estimate:
     """The full Estimate of one ``3d`` run (see ``estimate/result.py`` for each field);
     ``vertical``: the vertical-channel model used (``estimate.vertical``)."""
-    # the fit tests (~0.1 s at 3 h, NumPy over the epochs) in a second thread meanwhile
+    T = float(inp.t_s[-1])
+    warnings = list(inp.warnings)
+    # summed by a streamed run on its way back, else here
+    y, cov = run.flight_mean or smoothed_mean(run, setup.Phi, mean_rows(inp))
+    sig = np.sqrt(np.diag(cov))
+    bg0 = math.sqrt(
+        options.gyro_bias_sigma0_radps**2 + options.gyro_bias_rw_radps_per_sqrt_s**2 * T / 3
+    )
+    ba0 = math.sqrt(
+        options.accel_bias_sigma0_mps2**2 + options.accel_bias_rw_mps2_per_sqrt_s**2 * T / 3
+    )
+    w_h = np.abs(heading_rate_coefficients(inp)).mean(axis=0)
+    prior = [bg0] * 3 + [ba0] * 3 + [bg0] * 2 + [ba0] * 2
+    prior += [math.hypot(bg0, w_h[0] * options.heading_sigma0_rad)]
+    prior += [math.hypot(bg0, w_h[1] * options.heading_sigma0_rad)]
+    sources: dict[str, SourceEstimate] = {}
+    derived: dict[str, SourceEstimate] = {}
+    name: str
+    for q, name in enumerate(FLIGHT_MEANS):
+        unit = "rad/s" if name.startswith("gyro") else "m/s2"
+        obs = float(sig[q] / prior[q])
+        if isinstance(name, Derived):
+            axis = name[11]
+            desc = (
+                f"flight mean of the {axis.upper()}-axis gyro drift minus the rate a heading "
+                "error induces through the Earth and transport rates; determined even when "
+                "the drift itself is confounded with heading"
+            )
+            derived[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
+        else:
+            frame = "body" if name[-1] in "xyz" else "navigation-frame (C_nb · body)"
+            desc = f"flight mean of the smoothed {frame} {name.replace('_', ' ')}"
+            sources[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
+    x_end, P_end = run.x_smooth[-1], run.P_smooth[-1]
+    for name, j, s0 in (
+        (Source.TILT_N_FINAL, ATT.start, options.tilt_sigma0_rad),
+        (Source.TILT_E_FINAL, ATT.start + 1, options.tilt_sigma0_rad),
+        (Source.HEADING_ERROR_FINAL, HEADING, options.heading_sigma0_rad),
+    ):
+        s = math.sqrt(P_end[j, j])
+        desc = f"attitude error φ at the last epoch ({name.split('_')[0]} axis)"
+        sources[name] = SourceEstimate(name, float(x_end[j]), s, "rad", s / s0, desc)
+    if inp.clock is not None:
+        c_src, c_der, c_warn = clock_sources(inp.clock, x_end, P_end, N_STATES)
+        sources |= c_src
+        derived |= c_der
+        warnings += c_warn
+
+    # correlations at the end, in the navigation frame
+    Cend = inp.C_nb[-1]
+    Tm = np.zeros((7, P_end.shape[0]))
+    Tm[0:3, ATT] = np.eye(3)
+    Tm[3:5, BG] = Cend[0:2]
+    Tm[5:7, BA] = Cend[0:2]
+    P_nav = Tm @ P_end @ Tm.T
+    idx = {"tilt_n": 0, "tilt_e": 1, "heading": 2, "gyro_drift_n": 3, "gyro_drift_e": 4}
+    idx |= {"accel_bias_n": 5, "accel_bias_e": 6}
+    correlations: dict[str, float] = {}
+    confounds: list[Confound] = []
+    for a, b, why in _CONFOUNDS:
+        rho = correlation(P_nav, idx[a], idx[b])
+        correlations[f"{a}~{b}"] = rho
+        if abs(rho) >= CONFOUND_RHO:
+            confounds.append(Confound(a, b, rho, why))
+            warnings.append(
+                EstimateWarning(
+                    EstimateWarningKind.CONFOUNDED,
+                    f"{a} and {b} are confounded (ρ = {rho:+.3f})",
+                )
+            )
+
+    t_s = inp.t_gps_ns.astype(np.float64) / 1e9
+    # the fit tests (~0.1 s at 3 h, NumPy over the epochs) in a second thread while the
+    # tables are made
     with meanwhile(lambda: judge_fit(run, setup, inp.t_s, COMPONENTS, options)) as fit_result:
-        T = float(inp.t_s[-1])
-        warnings = list(inp.warnings)
-        # summed by a streamed run on its way back, else here
-        y, cov = run.flight_mean or smoothed_mean(run, setup.Phi, mean_rows(inp))
-        sig = np.sqrt(np.diag(cov))
-        bg0 = math.sqrt(
-            options.gyro_bias_sigma0_radps**2 + options.gyro_bias_rw_radps_per_sqrt_s**2 * T / 3
-        )
-        ba0 = math.sqrt(
-            options.accel_bias_sigma0_mps2**2 + options.accel_bias_rw_mps2_per_sqrt_s**2 * T / 3
-        )
-        w_h = np.abs(heading_rate_coefficients(inp)).mean(axis=0)
-        prior = [bg0] * 3 + [ba0] * 3 + [bg0] * 2 + [ba0] * 2
-        prior += [math.hypot(bg0, w_h[0] * options.heading_sigma0_rad)]
-        prior += [math.hypot(bg0, w_h[1] * options.heading_sigma0_rad)]
-        sources: dict[str, SourceEstimate] = {}
-        derived: dict[str, SourceEstimate] = {}
-        name: str
-        for q, name in enumerate(FLIGHT_MEANS):
-            unit = "rad/s" if name.startswith("gyro") else "m/s2"
-            obs = float(sig[q] / prior[q])
-            if isinstance(name, Derived):
-                axis = name[11]
-                desc = (
-                    f"flight mean of the {axis.upper()}-axis gyro drift minus the rate a heading "
-                    "error induces through the Earth and transport rates; determined even when "
-                    "the drift itself is confounded with heading"
-                )
-                derived[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
-            else:
-                frame = "body" if name[-1] in "xyz" else "navigation-frame (C_nb · body)"
-                desc = f"flight mean of the smoothed {frame} {name.replace('_', ' ')}"
-                sources[name] = SourceEstimate(name, float(y[q]), float(sig[q]), unit, obs, desc)
-        x_end, P_end = run.x_smooth[-1], run.P_smooth[-1]
-        for name, j, s0 in (
-            (Source.TILT_N_FINAL, ATT.start, options.tilt_sigma0_rad),
-            (Source.TILT_E_FINAL, ATT.start + 1, options.tilt_sigma0_rad),
-            (Source.HEADING_ERROR_FINAL, HEADING, options.heading_sigma0_rad),
-        ):
-            s = math.sqrt(P_end[j, j])
-            desc = f"attitude error φ at the last epoch ({name.split('_')[0]} axis)"
-            sources[name] = SourceEstimate(name, float(x_end[j]), s, "rad", s / s0, desc)
-        if inp.clock is not None:
-            c_src, c_der, c_warn = clock_sources(inp.clock, x_end, P_end, N_STATES)
-            sources |= c_src
-            derived |= c_der
-            warnings += c_warn
-
-        # correlations at the end, in the navigation frame
-        Cend = inp.C_nb[-1]
-        Tm = np.zeros((7, P_end.shape[0]))
-        Tm[0:3, ATT] = np.eye(3)
-        Tm[3:5, BG] = Cend[0:2]
-        Tm[5:7, BA] = Cend[0:2]
-        P_nav = Tm @ P_end @ Tm.T
-        idx = {"tilt_n": 0, "tilt_e": 1, "heading": 2, "gyro_drift_n": 3, "gyro_drift_e": 4}
-        idx |= {"accel_bias_n": 5, "accel_bias_e": 6}
-        correlations: dict[str, float] = {}
-        confounds: list[Confound] = []
-        for a, b, why in _CONFOUNDS:
-            rho = correlation(P_nav, idx[a], idx[b])
-            correlations[f"{a}~{b}"] = rho
-            if abs(rho) >= CONFOUND_RHO:
-                confounds.append(Confound(a, b, rho, why))
-                warnings.append(
-                    EstimateWarning(
-                        EstimateWarningKind.CONFOUNDED,
-                        f"{a} and {b} are confounded (ρ = {rho:+.3f})",
-                    )
-                )
-
-        t_s = inp.t_gps_ns.astype(np.float64) / 1e9
-        states = _states_frame(inp, run)  # the tables while the fit tests run
+        states = _states_frame(inp, run)
         innovations = innovations_frame(t_s, run, COMPONENTS)
         separated = separation(run, {n: j for j, n in enumerate(run.state_names)})
         resid = smoothed_residual_rms(
@@ -237,32 +238,32 @@ def pack_estimate(
         # inconsistency and model mismatch from the fit statistics (estimate.fit), not from the
         # χ² band of the mean NIS (±1 % over 10⁴ updates: it trips on any small unmodelled effect)
         fit = fit_result()
-        warnings += fit_warnings(fit)
-        observability = {name: src.observability for name, src in sources.items()}
-        observability |= {name: src.observability for name, src in derived.items()}
-        for name, src in sources.items():
-            if src.observability > WEAK_OBSERVABILITY:
-                warnings.append(
-                    EstimateWarning(
-                        EstimateWarningKind.WEAK_OBSERVABILITY,
-                        f"{name}: posterior σ is {src.observability:.0%} of the prior; "
-                        "the flight tells little about it",
-                    )
+    warnings += fit_warnings(fit)
+    observability = {name: src.observability for name, src in sources.items()}
+    observability |= {name: src.observability for name, src in derived.items()}
+    for name, src in sources.items():
+        if src.observability > WEAK_OBSERVABILITY:
+            warnings.append(
+                EstimateWarning(
+                    EstimateWarningKind.WEAK_OBSERVABILITY,
+                    f"{name}: posterior σ is {src.observability:.0%} of the prior; "
+                    "the flight tells little about it",
                 )
-        return Estimate(
-            model=Model.THREE_D,
-            t_gps_ns=inp.t_gps_ns,
-            states=states,
-            sources=sources,
-            innovations=innovations,
-            consistency=cons,
-            separation=separated,
-            observability=observability,
-            correlations=correlations,
-            confounds=tuple(confounds),
-            derived=derived,
-            residual_rms=resid,
-            warnings=tuple(warnings),
-            fit=fit,
-            vertical=vertical,
-        )
+            )
+    return Estimate(
+        model=Model.THREE_D,
+        t_gps_ns=inp.t_gps_ns,
+        states=states,
+        sources=sources,
+        innovations=innovations,
+        consistency=cons,
+        separation=separated,
+        observability=observability,
+        correlations=correlations,
+        confounds=tuple(confounds),
+        derived=derived,
+        residual_rms=resid,
+        warnings=tuple(warnings),
+        fit=fit,
+        vertical=vertical,
+    )

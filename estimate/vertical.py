@@ -259,11 +259,10 @@ def identify(inp: Inputs3d, options: SmootherOptions, *, aided: bool = False) ->
         # again: its ln L is the same number. The others are independent: one part per
         # allowed core, in threads
         keys = [(o, np.asarray(th, np.float64).tobytes()) for o, th in cands]
-        new = list(dict.fromkeys(k for k in keys if k not in known))
-        at = dict(zip(keys, cands, strict=True))
-        chans = [_channel(at[k][0], at[k][1], psd if at[k][0] else 0.0) for k in new]
+        todo = {k: c for k, c in zip(keys, cands, strict=True) if k not in known}
+        chans = [_channel(o, th, psd if o else 0.0) for o, th in todo.values()]
         if chans:
-            known.update(zip(new, (float(v) for v in split_map(part, chans)), strict=True))
+            known.update(zip(todo, (float(v) for v in split_map(part, chans)), strict=True))
         return np.array([known[k] for k in keys])
 
     grid = _grid(options)
