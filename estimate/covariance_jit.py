@@ -42,14 +42,18 @@ def log_likelihood(
     IKH = np.empty((k, k))
     T = np.empty((k, k))
     KRK = np.empty((k, k))
+    work = np.empty(2 * k * m)
+    x = np.empty(k)
+    xt = np.empty(k)
     for c in range(b):
-        x = x0.copy()
+        x[:] = x0
         P = 0.5 * (P0 + P0.T)
         total = 0.0
         for i in range(n):
             if i > 0:
                 F = Phi[c, i]
-                x = F @ x
+                np.dot(F, x, xt)  # x ← F x, into the other buffer
+                x, xt = xt, x
                 _predict(F, P, Qd[c, i], T, P)
             a = 0
             for j in range(m):
@@ -66,7 +70,7 @@ def log_likelihood(
             for r in range(a):
                 t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])
             total -= 0.5 * (t + a * log_2pi)
-            _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, P)
+            _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, work, P)
         ll[c] = total
     return 0, 0
 

@@ -91,12 +91,14 @@ def joseph_update(
     IKH: Any,
     T: Any,
     KRK: Any,
+    work: Any,
     out: Any,
 ) -> None:  # pragma: no cover - compiled
     """The measurement update of ``a`` components: ``B`` holds [S⁻¹ H P | S⁻¹ ν] (a, k + 1),
     ``Hs`` (a, k) and ``Rs`` (a,) the accepted rows and their variances; x += K ν in place and
     the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) into ``out`` (k, k; may
-    be ``P``); ``K`` (k, m), ``IKH``, ``T``, ``KRK`` (k, k) are work space."""
+    be ``P``); ``K`` (k, m), ``IKH``, ``T``, ``KRK`` (k, k) and ``work`` (≥ 2 k m) are work
+    space (nothing is allocated per call)."""
     k = x.shape[0]
     for q in range(k):
         for r in range(a):
@@ -112,11 +114,14 @@ def joseph_update(
             for r in range(a):
                 t += K[q, r] * Hs[r, p]
             IKH[q, p] = (1.0 if q == p else 0.0) - t
-    KR = np.empty((k, a))
+    # K R and K[:, :a]: contiguous (k, a) views of the flat work buffer (nothing allocated)
+    KR = work[: k * a].reshape((k, a))
+    Ka = work[k * a : 2 * k * a].reshape((k, a))
     for q in range(k):
         for r in range(a):
             KR[q, r] = K[q, r] * Rs[r]
-    np.dot(KR, np.ascontiguousarray(K[:, :a]).T, KRK)
+            Ka[q, r] = K[q, r]
+    np.dot(KR, Ka.T, KRK)
     np.dot(IKH, P, T)
     np.dot(T, IKH.T, out)
     out += KRK

@@ -91,11 +91,14 @@ def forward(
     IKH = np.empty((k, k))
     T = np.empty((k, k))
     KRK = np.empty((k, k))
+    work = np.empty(2 * k * m)
     Rs = np.empty(m)
+    xt = np.empty(k)
     for i in range(n):
         if i > 0 or predict_first:
             F = Phi[i]
-            x = F @ x
+            np.dot(F, x, xt)  # x ← F x, into the other buffer
+            x, xt = xt, x
             _predict(F, P, Qd[i], T, P)
             _symmetrise(P)
         x_pred[i] = x
@@ -154,7 +157,7 @@ def forward(
                     t += nu[r] * B[r, k]
                 nis[i] = t
                 dof[i] = a
-                _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, P)
+                _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, work, P)
         if not _chol(P, L, k):
             return 4, i
         x_filt[i] = x
@@ -219,6 +222,9 @@ def rts_lean(
     T = np.empty((k, k))
     PA = np.empty((k, q))
     AW = np.empty((q, q))
+    At = np.empty((k, q))
+    d = np.empty(k)
+    Cd = np.empty(k)
     G[G.shape[0] - 1] = 0.0
     for i in range(n - 2, -1, -1):
         F = Phi[i + 1]
@@ -234,12 +240,20 @@ def rts_lean(
         if keep_gain:
             G[i] = C
         if q > 0:  # P[i + 1] is already the smoothed covariance
-            np.dot(P[i + 1], np.ascontiguousarray(A[i + 1 if per_epoch else 0].T), PA)
+            Ai = A[i + 1 if per_epoch else 0]
+            for p in range(k):
+                for r in range(q):
+                    At[p, r] = Ai[r, p]
+            np.dot(P[i + 1], At, PA)
             PA += W
             np.dot(C, PA, W)
             np.dot(A[i if per_epoch else 0], W, AW)
             cross += AW
-        x[i] = x[i] + C @ (x[i + 1] - x_pred[i + 1])
+        for p in range(k):
+            d[p] = x[i + 1, p] - x_pred[i + 1, p]
+        np.dot(C, d, Cd)
+        for p in range(k):
+            x[i, p] += Cd[p]  # x_s = x_f + C (x_s[i+1] − x_p[i+1])
         D[:, :] = P[i + 1]
         D -= Pp
         np.dot(C, D, T)
