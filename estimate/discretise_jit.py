@@ -30,16 +30,13 @@ def _mul(A: Any, B: Any, out: Any) -> None:  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _mul_bt(A: Any, B: Any, out: Any) -> None:  # pragma: no cover - compiled
-    """out ← A Bᵀ, visiting only the non-zero entries of B."""
-    k = A.shape[0]
-    out[:, :] = 0.0
-    for j in range(k):
-        for p in range(k):
-            b = B[j, p]
-            if b != 0.0:
-                for i in range(k):
-                    out[i, j] += A[i, p] * b
+def _is_diagonal(Q: Any, e: int) -> bool:  # pragma: no cover - compiled
+    k = Q.shape[1]
+    for i in range(k):
+        for j in range(k):
+            if i != j and Q[e, i, j] != 0.0:
+                return False
+    return True
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -49,7 +46,12 @@ def series(
     """Φ = I + Fh + (Fh)²/2 + (Fh)³/6 and Q_d = Qh + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6
     per epoch into ``Phi``/``Qd`` (c, k, k); ``F`` (c, k, k), ``Q`` (c, k, k) or (1, k, k) for
     every epoch, ``h`` (c,) [s]. ``symmetrise``: Q_d ← (Q_d + Q_dᵀ)/2 here (the caller's
-    0.5 (Q_d + Q_dᵀ), the same operations), else the caller does after composing."""
+    0.5 (Q_d + Q_dᵀ), the same operations), else the caller does after composing.
+
+    Two shortcuts give the sparse products' own sums, bit for bit: a diagonal Q (the 3-D
+    model's white noises) makes FQ = F diag(Q) one product per entry (the sparse product adds
+    only zeros besides it), and F Q Fᵀ is summed into its transpose, row by row over
+    contiguous memory, in the same order over the non-zero entries of F."""
     c, k = F.shape[0], F.shape[1]
     per_epoch = Q.shape[0] > 1
     Fh = np.empty((k, k))
@@ -57,19 +59,37 @@ def series(
     F2 = np.empty((k, k))
     F3 = np.empty((k, k))
     FQ = np.empty((k, k))
-    FQFt = np.empty((k, k))
+    FQ_t = np.empty((k, k))  # (FQ)ᵀ
+    FQFt_t = np.empty((k, k))  # (F Q Fᵀ)ᵀ
     F2Q = np.empty((k, k))
+    diagonal = False
     for e in range(c):
         he = h[e]
         qe = e if per_epoch else 0
+        if e == 0 or per_epoch:
+            diagonal = _is_diagonal(Q, qe)
         for i in range(k):
             for j in range(k):
                 Fh[i, j] = F[e, i, j] * he
                 Qh[i, j] = Q[qe, i, j] * he
         _mul(Fh, Fh, F2)
         _mul(Fh, F2, F3)  # F³ = F F² (sparse left factor)
-        _mul(Fh, Qh, FQ)
-        _mul_bt(FQ, Fh, FQFt)
+        if diagonal:
+            for i in range(k):
+                for j in range(k):
+                    FQ[i, j] = 0.0 + Fh[i, j] * Qh[j, j]
+        else:
+            _mul(Fh, Qh, FQ)
+        for i in range(k):
+            for p in range(k):
+                FQ_t[p, i] = FQ[i, p]
+        FQFt_t[:, :] = 0.0  # row j: Σ over the non-zero Fh[j, p] of FQ[:, p] Fh[j, p]
+        for j in range(k):
+            for p in range(k):
+                b = Fh[j, p]
+                if b != 0.0:
+                    for i in range(k):
+                        FQFt_t[j, i] += FQ_t[p, i] * b
         _mul(Fh, FQ, F2Q)
         for i in range(k):
             for j in range(k):
@@ -77,7 +97,7 @@ def series(
                 Qd[e, i, j] = (
                     Qh[i, j]
                     + (FQ[i, j] + FQ[j, i]) / 2.0
-                    + (F2Q[i, j] + F2Q[j, i] + 2 * FQFt[i, j]) / 6.0
+                    + (F2Q[i, j] + F2Q[j, i] + 2 * FQFt_t[j, i]) / 6.0
                 )
         if symmetrise:
             for i in range(k):

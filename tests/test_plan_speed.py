@@ -81,7 +81,12 @@ def test_compiled_discretisation_equals_numpy_series() -> None:
     F = add_vertical(base_system_matrices(iv), fixed_channel(OPTIONS, inp), None)
     dt = iv.dt_s.copy()
     dt[::7] = 3.7  # some intervals long enough to be composed by squaring
-    for Q in (noise(OPTIONS), noise(OPTIONS)[None] * np.linspace(0.5, 2, dt.size)[:, None, None]):
+    diag = noise(OPTIONS)
+    full = diag + 1e-3 * np.sqrt(np.outer(np.diag(diag), np.diag(diag)))  # correlated noises
+    mixed = np.broadcast_to(diag, (dt.size, *diag.shape)).copy()
+    mixed[1::3] = full  # per epoch, some diagonal and some not (the series' two paths)
+    scaled = diag[None] * np.linspace(0.5, 2, dt.size)[:, None, None]
+    for Q in (diag, full, scaled, mixed):
         a = discretise(F, Q, dt, compiled=True)
         b = discretise(F, Q, dt, compiled=False)
         for x, y in zip(a, b, strict=True):
