@@ -130,11 +130,15 @@ def run_front(
     from navbase.handoff import ChildLostError, Handoff, can_fork
 
     if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
+        resume_collection()
         return stages(progress)
     _import_shared()
+    if _paused:  # what is imported now stays: neither process's collections scan it
+        gc.freeze()
     try:
         child = Handoff(lambda post: _child(stages, None if progress is None else _posting(post)))
     except OSError:  # no pipe or no fork: here, then
+        resume_collection()
         return stages(progress)
     # the child's first event ("ingest" started) is said here at once: the child's own copy
     # would only be read once ``meanwhile`` is done
@@ -146,7 +150,9 @@ def run_front(
     except BaseException:
         child.cancel()
         raise
-    _freeze_once()
+    finally:
+        _freeze_once()
+        resume_collection()
 
     def relay(event: tuple[str, str]) -> None:
         if progress is not None and event != first:
@@ -160,6 +166,29 @@ def run_front(
 
 #: whether this process has frozen its imported objects (:func:`_freeze_once`)
 _frozen = False
+#: whether :func:`pause_collection` turned the garbage collector off
+_paused = False
+
+
+def pause_collection() -> None:
+    """Turn the cyclic garbage collector off until :func:`resume_collection` (``navcert
+    process`` calls it first thing; :func:`run_front` resumes once the imports and the preload
+    are done and frozen, the forked child at its start). Importing creates objects by the
+    hundred thousand and almost no garbage, so its collections find nothing: ~540 of them,
+    ~0.23 s of CPU in a 3-hour flight's run, nearly all before the estimate stage. What the
+    Python documentation advises for a process that forks (``gc.freeze``)."""
+    global _paused
+    if gc.isenabled():
+        gc.disable()
+        _paused = True
+
+
+def resume_collection() -> None:
+    """Turn the collector back on if :func:`pause_collection` turned it off."""
+    global _paused
+    if _paused:
+        _paused = False
+        gc.enable()
 
 
 def _freeze_once() -> None:
@@ -179,6 +208,7 @@ def _child(stages: Callable[[Progress | None], Front], progress: Progress | None
     small pages (:mod:`navbase.pages`; ~0.9 → 0.3 s of kernel time for a 3-hour flight)."""
     from navbase.pages import keep_freed_memory, small_pages
 
+    resume_collection()
     keep_freed_memory()
     small_pages()
     return stages(progress)
@@ -218,4 +248,14 @@ def preload(pdf: bool) -> None:
         return
 
 
-__all__ = ["Front", "PipelineError", "Progress", "ingest_align", "preload", "run_front", "stage"]
+__all__ = [
+    "Front",
+    "PipelineError",
+    "Progress",
+    "ingest_align",
+    "pause_collection",
+    "preload",
+    "resume_collection",
+    "run_front",
+    "stage",
+]

@@ -383,3 +383,34 @@ def test_a_child_can_be_niced_and_watched_while_it_runs() -> None:
     assert child.collect(lambda event: None) == min(mine + 5, 19)  # niced first
     assert os.nice(0) == mine  # this process is not
     assert child.cpu_s() is None  # gone
+
+
+@pytest.mark.parametrize("cores", [2, 1])
+def test_the_paused_collector_runs_again_once_the_front_is_read(
+    cores: int, allow_cores: Callable[[int | None], None]
+) -> None:
+    """``navcert process`` pauses the garbage collector for its imports
+    (``stages.pause_collection``): off while the preload runs, on in the forked child from its
+    start, and on here once the front is read; on either path (forked or not)."""
+    import gc
+
+    from navcert import stages
+
+    allow_cores(cores)
+    seen: list[bool] = []
+
+    def front(progress: stages.Progress | None) -> stages.Front:
+        return stages.Front(gc.isenabled(), None, [], {}, {})
+
+    assert gc.isenabled()
+    stages.pause_collection()
+    try:
+        assert not gc.isenabled()
+        got = stages.run_front(front, None, lambda: seen.append(gc.isenabled()))
+        on_after = gc.isenabled()
+    finally:
+        stages.resume_collection()
+        gc.enable()
+    assert got.pair is True  # the stages ran with the collector on
+    assert seen == ([False] if cores > 1 else [])  # the preload (forked path only) with it off
+    assert on_after

@@ -142,7 +142,15 @@ def run() -> NoReturn:
     """The console entry point (``navcert``, ``python -m navcert``): :func:`main`, then exit
     with its status. After a command of :data:`FAST_EXIT_COMMANDS` the streams are flushed
     and the ``atexit`` handlers run, then the process leaves without tearing its modules down
-    (``os._exit``). :func:`main` itself (what tests and scripts call) never does that."""
+    (``os._exit``). :func:`main` itself (what tests and scripts call) never does that.
+
+    ``process`` starts with the garbage collector paused (:func:`navcert.stages.
+    pause_collection`: its imports leave no garbage to find); the pipeline resumes it."""
+    command = next((a for a in sys.argv[1:] if not a.startswith("-")), None)
+    if command == "process":
+        from navcert.stages import pause_collection
+
+        pause_collection()
     try:
         main()
         code = 0
@@ -150,7 +158,6 @@ def run() -> NoReturn:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
         if not isinstance(exc.code, int | None):
             print(exc.code, file=sys.stderr)
-    command = next((a for a in sys.argv[1:] if not a.startswith("-")), None)
     if command in FAST_EXIT_COMMANDS:
         _leave(code)
     sys.exit(code)
