@@ -84,9 +84,9 @@ def select_epochs(
         if gnss.has(c):
             vel[:, j] = df[c].to_numpy(np.float64)
     fix_i = np.nan_to_num(fix, nan=0.0).astype(np.int64)
-    defaults = np.array(
-        [DEFAULT_SIGMAS.get(int(f), DEFAULT_SIGMAS[FIX_3D]) for f in np.clip(fix_i, 3, 6)]
-    ).reshape(m, 3)
+    # σ by fix type 3 … 6 (an unknown one as a 3D fix), looked up per epoch in one step
+    by_fix = np.array([DEFAULT_SIGMAS.get(f, DEFAULT_SIGMAS[FIX_3D]) for f in range(3, 7)])
+    defaults = by_fix[np.clip(fix_i, 3, 6) - 3].reshape(m, 3)
     for j, s_user in enumerate(sigma_override):
         if s_user is not None:
             defaults[:, j] = s_user
