@@ -28,11 +28,6 @@ from ingest.ardupilot.scan import ScanResult, open_buffer, scan
 from ingest.roles import RoleOverrides
 from navbase.forked import Forked
 
-#: [s] the read waits for an index this long, plus the file's size at WAIT_BYTES_PER_S,
-#: before it stops the child and scans itself (a scan runs at ~500 MB/s: never reached but for
-#: a child that is stuck)
-WAIT_S = 30.0
-WAIT_BYTES_PER_S = 20e6
 #: file key and message types -> the child making its index
 _Key = tuple[str, int, int, int, int, frozenset[str]]
 _PENDING: dict[_Key, Forked[ScanResult]] = {}
@@ -107,11 +102,9 @@ def take_prepared(path: Path, keep: Collection[str]) -> ScanResult | None:
         return None
     key = _key(path, keep)
     child = _PENDING.pop(key, None) if key is not None else None
-    if key is None or child is None:
-        return None
     # in the reading child the link is inherited: the result is read here, the child reaped
-    # by the process that started it; one that does not deliver in time is stopped
-    return child.result(timeout_s=WAIT_S + key[3] / WAIT_BYTES_PER_S)
+    # by the process that started it
+    return child.result(timeout_s=None) if child is not None else None
 
 
 def forget() -> None:
