@@ -143,35 +143,24 @@ def run_front(
     ``meanwhile`` (:func:`preload`), when more than one core is allowed and forking is safe
     (:func:`navbase.handoff.can_fork`); else here, ``meanwhile`` not at all.
 
-    ``before``: work started ahead of the imports this process makes before the fork, which
-    the child takes up (:func:`ingest.index_ahead`: the logs indexed in children on the idle
-    core); what it returns is called once the stages are done, here (it stops what is left).
+    ``before``: work started ahead of the imports this process makes before the fork
+    (:func:`ingest.index_ahead`: the logs indexed in children on the idle core); what it
+    returns is called once they are done, before the fork (the child inherits its result).
 
     The child's progress events arrive here as they happen; its errors are raised here as they
     were raised there. A child that ends without a result (killed, out of memory) costs time,
     not the flight: the stages then run here. ``NAVCERT_DEBUG`` keeps them here, with their
     tracebacks.
     """
-    from navbase.handoff import can_fork
+    from navbase.handoff import ChildLostError, Handoff, can_fork
 
     if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
         resume_collection()
         return stages(progress)
-    release = before() if before is not None else (lambda: None)
-    try:
-        return _forked_front(stages, progress, meanwhile)
-    finally:
-        release()
-
-
-def _forked_front(
-    stages: Callable[[Progress | None], Front],
-    progress: Progress | None,
-    meanwhile: Callable[[], None],
-) -> Front:
-    from navbase.handoff import ChildLostError, Handoff
-
+    adopt = before() if before is not None else None
     _import_shared()
+    if adopt is not None:
+        adopt()
     if _paused:  # what is imported now stays: neither process's collections scan it
         gc.freeze()
     try:

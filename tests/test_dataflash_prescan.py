@@ -44,13 +44,10 @@ def _direct(path: Path, roles: RoleOverrides) -> ScanResult:
 
 
 def test_the_index_made_ahead_is_the_scan_and_is_used_once(tmp_path: Path) -> None:
-    """(Taken here, in the process that started it; the reading child takes it the same way
-    through the link it inherits: tests/test_handoff.py and the process runs.)"""
     log = tmp_path / "flight.bin"
     shutil.copy(SAMPLE, log)
-    release = prescan.index_ahead([(log, ROLES)], only_before_imports=False)
+    prescan.index_ahead([(log, ROLES)], only_before_imports=False)()
     ahead = prescan.take_prepared(log, wanted_messages(ROLES))
-    release()
     assert ahead is not None
     assert prescan.take_prepared(log, wanted_messages(ROLES)) is None  # used once
     ref = _direct(log, ROLES)
@@ -70,11 +67,10 @@ def test_the_read_takes_the_index_and_gives_the_same_log(tmp_path: Path) -> None
     log = tmp_path / "flight.bin"
     shutil.copy(SAMPLE, log)
     plain = read_log(log, ROLES)
-    release = prescan.index_ahead([(log, ROLES)], only_before_imports=False)
-    assert prescan._PENDING  # started
+    prescan.index_ahead([(log, ROLES)], only_before_imports=False)()
+    assert prescan._PREPARED  # made
     ahead = read_log(log, ROLES)
-    assert not prescan._PENDING  # and taken by the read
-    release()
+    assert not prescan._PREPARED  # and taken by the read
     assert ahead.ins is not None and plain.ins is not None
     assert ahead.ins.data.equals(plain.ins.data)
     assert ahead.gnss is not None and plain.gnss is not None
@@ -85,13 +81,12 @@ def test_the_read_takes_the_index_and_gives_the_same_log(tmp_path: Path) -> None
 def test_an_index_of_another_file_or_other_messages_is_not_used(tmp_path: Path) -> None:
     log = tmp_path / "flight.bin"
     shutil.copy(SAMPLE, log)
-    release = prescan.index_ahead([(log, ROLES)], only_before_imports=False)
+    prescan.index_ahead([(log, ROLES)], only_before_imports=False)()
     with_imu = RoleOverrides(read_imu=True)
     assert prescan.take_prepared(log, wanted_messages(with_imu)) is None  # other messages
     st = log.stat()
     os.utime(log, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))  # the file changed
     assert prescan.take_prepared(log, wanted_messages(ROLES)) is None
-    release()
 
 
 def test_a_file_that_cannot_be_indexed_leaves_no_index_and_reads_as_before(
@@ -101,42 +96,18 @@ def test_a_file_that_cannot_be_indexed_leaves_no_index_and_reads_as_before(
     damaged.write_bytes(b"\xa3\x95" + b"\x00" * 4000)  # a header, then nothing to define
     other = tmp_path / "other.bin"
     other.write_bytes(b"not a log at all\n" * 100)
-    release = prescan.index_ahead(
+    adopt = prescan.index_ahead(
         [(damaged, ROLES), (other, ROLES), (tmp_path / "absent.bin", ROLES)],
         only_before_imports=False,
     )
-    assert len(prescan._PENDING) == 1  # the one that looks like DataFlash
-    assert prescan.take_prepared(damaged, wanted_messages(ROLES)) is None  # its child failed
+    adopt()
+    assert not prescan._PREPARED
     with pytest.raises(IngestError) as err:
         read_log(damaged, ROLES)
     assert str(damaged) in str(err.value)
-    release()
 
 
 def test_nothing_is_started_once_the_imports_are_done() -> None:
     assert "pandas" in sys.modules  # (imported by this test session)
     prescan.index_ahead([(SAMPLE, ROLES)])()
-    assert not prescan._PENDING
-
-
-def test_a_forked_reader_takes_the_index_through_the_link_it_inherits(tmp_path: Path) -> None:
-    """The pipeline's case: the index child is started here, the reading child is forked
-    afterwards and takes the index (this process never reads it), then this process releases
-    (reaps) the index child."""
-    from navbase.forked import Forked
-
-    log = tmp_path / "flight.bin"
-    shutil.copy(SAMPLE, log)
-    release = prescan.index_ahead([(log, ROLES)], only_before_imports=False)
-    (child_pid,) = (c.pid for c in prescan._PENDING.values())
-
-    def reader() -> tuple[bool, int]:
-        got = prescan.take_prepared(log, wanted_messages(ROLES))
-        return got is not None, sum(int(v.size) for v in got.offsets.values()) if got else 0
-
-    took, n_offsets = Forked(reader).result(timeout_s=120.0) or (False, 0)
-    release()
-    assert took
-    assert n_offsets == sum(int(v.size) for v in _direct(log, ROLES).offsets.values())
-    with pytest.raises(ChildProcessError):
-        os.waitpid(child_pid, os.WNOHANG)  # reaped by release()
+    assert not prescan._PREPARED

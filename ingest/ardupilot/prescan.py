@@ -4,16 +4,15 @@ read the log is still importing what reading needs.
 ``navcert process`` forks its reading child only after importing pandas, NumPy's users and
 the ingest and align stages (~0.35-0.5 s on one core: the other core idle), and the child's
 read then starts with the scan of the record chain (:func:`ingest.ardupilot.scan.scan`, ~45 %
-of a DataFlash read: ~0.3 s of a 3-hour flight), which needs NumPy only. :func:`index_ahead`
-forks a child that makes that index meanwhile; the read (:func:`take_prepared`, in the
-reading child, which inherits the link to it) takes it from there, waiting for the rest of it
-if need be, instead of scanning: the same :class:`~ingest.ardupilot.scan.ScanResult` (the same
-function on the same bytes). The process that started it calls ``release()`` once the read is
-done: a child whose index was not taken is stopped then.
+of a DataFlash read: ~0.3 s of a 3-hour flight), which needs NumPy only. `index_ahead` forks
+a child that makes that index meanwhile; ``adopt()`` (called once the imports are done, before
+the reading child is forked) takes it back, and the read (:func:`take_prepared`, in the
+reading child, which inherits it) uses it instead of scanning again: the same
+:class:`~ingest.ardupilot.scan.ScanResult` (the same function on the same bytes).
 
 Purely speculative: an index is used only for the same file (path, device, inode, size and
 modification time unchanged) and the same message types; a child that fails (not a DataFlash
-log, a damaged one: its error is raised by the read, as before), is killed or is lost gives
+log, a damaged one: its error is raised by the read, as before), is killed or is lost leaves
 no index, and the read scans as it always did.
 """
 
@@ -26,11 +25,10 @@ from pathlib import Path
 from ingest.ardupilot.layout import HEADER
 from ingest.ardupilot.scan import ScanResult, open_buffer, scan
 from ingest.roles import RoleOverrides
-from navbase.forked import Forked
 
-#: file key and message types -> the child making its index
+#: file key and message types -> the index made ahead
 _Key = tuple[str, int, int, int, int, frozenset[str]]
-_PENDING: dict[_Key, Forked[ScanResult]] = {}
+_PREPARED: dict[_Key, ScanResult] = {}
 
 
 def _key(path: Path, keep: Collection[str]) -> _Key | None:
@@ -68,15 +66,17 @@ def index_ahead(
     paths: Collection[tuple[Path, RoleOverrides]], *, only_before_imports: bool = True
 ) -> Callable[[], None]:
     """Index each DataFlash log of ``paths`` (with the roles it will be read with) in a forked
-    child, for :func:`take_prepared`; returns ``release``, which stops what is left of them
-    (call it once the logs are read). Nothing is started where there is no ``fork``, nor, with
-    ``only_before_imports``, when pandas is already imported (a batch worker's later flights:
-    the reading child would start at once and only wait for the index)."""
+    child; returns ``adopt``, which waits for the children and keeps their indexes for
+    :func:`take_prepared`. Nothing is started (``adopt`` does nothing) where there is no
+    ``fork``, nor, with ``only_before_imports``, when pandas is already imported (a batch
+    worker's later flights: the reading child would start at once, and the index could only
+    be waited for)."""
     from ingest.ardupilot.fields import wanted_messages
+    from navbase.forked import Forked
 
     if only_before_imports and "pandas" in sys.modules:
         return lambda: None
-    started: list[Forked[ScanResult]] = []
+    jobs: list[tuple[_Key, Forked[ScanResult]]] = []
     for path, roles in paths:
         keep = wanted_messages(roles)
         key = _key(path, keep)
@@ -84,32 +84,28 @@ def index_ahead(
             continue
         child = Forked(_job(path, keep))
         if child.pid:
-            _PENDING[key] = child
-            started.append(child)
+            jobs.append((key, child))
 
-    def release() -> None:
-        for child in started:
-            child.cancel()  # killed if still running, and reaped
-        forget()
+    def adopt() -> None:
+        for key, child in jobs:
+            got = child.result(timeout_s=None)
+            if got is not None:
+                _PREPARED[key] = got
 
-    return release
+    return adopt
 
 
 def take_prepared(path: Path, keep: Collection[str]) -> ScanResult | None:
-    """The index made ahead for ``path`` and ``keep`` (waited for if not done yet; taken: it
-    is used once), or None: none was started, or its child failed."""
-    if not _PENDING:
+    """The index made ahead for ``path`` and ``keep`` (removed: it is used once), or None."""
+    if not _PREPARED:
         return None
     key = _key(path, keep)
-    child = _PENDING.pop(key, None) if key is not None else None
-    # in the reading child the link is inherited: the result is read here, the child reaped
-    # by the process that started it
-    return child.result(timeout_s=None) if child is not None else None
+    return _PREPARED.pop(key, None) if key is not None else None
 
 
 def forget() -> None:
-    """Drop every link to an index being made (this process does not read the logs)."""
-    _PENDING.clear()
+    """Drop every index made ahead (this process no longer reads the logs)."""
+    _PREPARED.clear()
 
 
 __all__ = ["forget", "index_ahead", "take_prepared"]
