@@ -24,8 +24,7 @@ Signs
     Errors are "INS minus reference". Accuracies (``sigma_*``) are 1-sigma.
 
 Public face: :func:`read_log`, :func:`load_flight`, :func:`detect_format`,
-:func:`write_log`, :func:`index_ahead` (DataFlash logs indexed in forked children while the
-caller imports, :mod:`ingest.ardupilot.prescan`), the record types and the error hierarchy.
+:func:`write_log`, the record types and the error hierarchy.
 
 Layout
 ------
@@ -61,7 +60,6 @@ from ingest.errors import (
 from navbase.lazy import lazy_face
 
 if TYPE_CHECKING:  # (the errors are imported eagerly above)
-    from ingest.ardupilot.prescan import index_ahead
     from ingest.flightlog import (
         FIX_2D,
         FIX_3D,
@@ -112,7 +110,6 @@ _WHERE = {
     "FORMATS": "ingest.registry",
     "RoleOverrides": "ingest.roles",
     "detect_format": "ingest.registry",
-    "index_ahead": "ingest.ardupilot.prescan",
     "load_flight": "ingest.registry",
     "read_log": "ingest.registry",
     "write_log": "ingest.registry",
@@ -150,7 +147,6 @@ __all__ = [
     "UnsupportedFormatError",
     "WarningKind",
     "detect_format",
-    "index_ahead",
     "load_flight",
     "read_log",
     "write_log",

@@ -148,7 +148,6 @@ def process_flight(
         lambda report_to: front.ingest_align(cfg, ins_path, gnss_path, two_files, label, report_to),
         progress,
         lambda: front.preload(options.pdf),
-        lambda: front.index_ahead(cfg, ins_path, gnss_path, two_files),
     )
     pair, sources, ingest_warnings, paths = done.pair, done.sources, done.warnings, done.paths
     timings.update(done.timings_s)

@@ -75,32 +75,6 @@ class Front:
     timings_s: dict[str, float]
 
 
-def _reads(
-    cfg: Any, ins_path: Path, gnss_path: Path | str | None, two_files: bool
-) -> list[tuple[Path, Any]]:
-    """Each file the ingest stage reads, with the roles it reads it with."""
-    from ingest import RoleOverrides
-
-    # no stage uses the raw IMU: it is read only when the run names it
-    roles = replace(cfg.roles, read_imu=cfg.roles.imu is not None)
-    if two_files:
-        return [
-            (ins_path, RoleOverrides(ins=roles.ins, imu=roles.imu, read_imu=roles.read_imu)),
-            (Path(str(gnss_path)), RoleOverrides(gnss=roles.gnss, read_imu=False)),
-        ]
-    return [(ins_path, roles)]
-
-
-def index_ahead(
-    cfg: Any, ins_path: Path, gnss_path: Path | str | None, two_files: bool
-) -> Callable[[], None]:
-    """:func:`ingest.index_ahead` for the files :func:`ingest_align` reads (``run_front``'s
-    ``before``)."""
-    from ingest import index_ahead as start
-
-    return start(_reads(cfg, ins_path, gnss_path, two_files))
-
-
 def ingest_align(
     cfg: Any,
     ins_path: Path,
@@ -112,14 +86,20 @@ def ingest_align(
     """The ingest and align stages of one flight (see :func:`navcert.pipeline.process_flight`)."""
     timings: dict[str, float] = {}
     with stage(STAGE_FIRST, timings, progress, label):
-        from ingest import load_flight
+        from ingest import RoleOverrides, load_flight
 
-        reads = _reads(cfg, ins_path, gnss_path, two_files)
+        # no stage uses the raw IMU: it is read only when the run names it
+        roles = replace(cfg.roles, read_imu=cfg.roles.imu is not None)
         if two_files:
-            log = load_flight(ins_path, gnss_path, ins_roles=reads[0][1], gnss_roles=reads[1][1])
-            paths = {"ins": ins_path, "gnss": reads[1][0]}
+            log = load_flight(
+                ins_path,
+                gnss_path,
+                ins_roles=RoleOverrides(ins=roles.ins, imu=roles.imu, read_imu=roles.read_imu),
+                gnss_roles=RoleOverrides(gnss=roles.gnss, read_imu=False),
+            )
+            paths = {"ins": ins_path, "gnss": Path(str(gnss_path))}
         else:
-            log = load_flight(ins_path, ins_roles=reads[0][1])
+            log = load_flight(ins_path, ins_roles=roles)
             paths = {"ins+gnss": ins_path}
 
     with stage("align", timings, progress, label):
@@ -137,15 +117,10 @@ def run_front(
     stages: Callable[[Progress | None], Front],
     progress: Progress | None,
     meanwhile: Callable[[], None],
-    before: Callable[[], Callable[[], None]] | None = None,
 ) -> Front:
     """Run ``stages`` (ingest and align) in a forked child while this process runs
     ``meanwhile`` (:func:`preload`), when more than one core is allowed and forking is safe
     (:func:`navbase.handoff.can_fork`); else here, ``meanwhile`` not at all.
-
-    ``before``: work started ahead of the imports this process makes before the fork
-    (:func:`ingest.index_ahead`: the logs indexed in children on the idle core); what it
-    returns is called once they are done, before the fork (the child inherits its result).
 
     The child's progress events arrive here as they happen; its errors are raised here as they
     were raised there. A child that ends without a result (killed, out of memory) costs time,
@@ -157,10 +132,7 @@ def run_front(
     if allowed() < 2 or os.environ.get("NAVCERT_DEBUG") or not can_fork():
         resume_collection()
         return stages(progress)
-    adopt = before() if before is not None else None
     _import_shared()
-    if adopt is not None:
-        adopt()
     if _paused:  # what is imported now stays: neither process's collections scan it
         gc.freeze()
     try:
@@ -280,7 +252,6 @@ __all__ = [
     "Front",
     "PipelineError",
     "Progress",
-    "index_ahead",
     "ingest_align",
     "pause_collection",
     "preload",

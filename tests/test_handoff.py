@@ -414,32 +414,3 @@ def test_the_paused_collector_runs_again_once_the_front_is_read(
     assert got.pair is True  # the stages ran with the collector on
     assert seen == ([False] if cores > 1 else [])  # the preload (forked path only) with it off
     assert on_after
-
-
-def test_work_started_before_the_imports_is_adopted_before_the_fork(
-    allow_cores: Callable[[int | None], None],
-) -> None:
-    """``run_front(before=...)``: started first, adopted once the shared imports are done and
-    before the child is forked (the child sees what was adopted); not started at all on the
-    path without a child."""
-    from navcert import stages
-
-    order: list[str] = []
-    adopted: list[str] = []
-
-    def before() -> Callable[[], None]:
-        order.append("started")
-        return lambda: (order.append("adopted"), adopted.append("index"))[0]
-
-    def front(progress: stages.Progress | None) -> stages.Front:
-        return stages.Front((os.getpid(), list(adopted)), None, [], {}, {})
-
-    allow_cores(2)
-    got = stages.run_front(front, None, lambda: order.append("preload"), before)
-    pid, seen = got.pair
-    assert pid != os.getpid() and seen == ["index"]
-    assert order == ["started", "adopted", "preload"]
-    order.clear()
-    allow_cores(1)
-    stages.run_front(front, None, lambda: order.append("preload"), before)
-    assert order == []

@@ -63,21 +63,21 @@ from typing import Any, TypeVar
 
 from ingest import provenance
 from ingest.ardupilot.fields import (
+    EKF2_PRIMARY,
     EKF2_SECOND_CORE,
     GNSS_ACCURACY,
     GNSS_DEFAULT,
     IMU_DEFAULT,
+    INS_INERTIAL_MSG,
     INS_POSITION,
     INS_PRIMARY,
     INS_QUATERNION,
     METADATA,
     DecodedLog,
     FieldTypeError,
-    wanted_messages,
 )
 from ingest.ardupilot.gnss import gnss_stream
 from ingest.ardupilot.layout import FMT_TYPE, HEADER
-from ingest.ardupilot.prescan import take_prepared
 from ingest.ardupilot.scan import ScanResult, open_buffer, scan
 from ingest.ardupilot.streams import imu_stream, ins_stream, resolve_names
 from ingest.errors import IngestWarning, WarningKind
@@ -155,6 +155,17 @@ def _duration_s(result: ScanResult, used: set[str]) -> float:
     ) / 1e6
 
 
+def _wanted(roles: RoleOverrides) -> set[str]:
+    names = {*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *GNSS_DEFAULT}
+    names |= {*GNSS_ACCURACY.values(), "XKF4", "MSG", "VER", "CMD", INS_INERTIAL_MSG}
+    names |= {*EKF2_SECOND_CORE.values(), EKF2_PRIMARY[0]}
+    if roles.read_imu:
+        names |= {*IMU_DEFAULT, *(roles.imu or ())}
+    for r in (roles.ins, roles.gnss):
+        names |= set(r or ())
+    return names
+
+
 _T = TypeVar("_T")
 #: the messages each role may be built from (to name the faulty FMT record)
 ROLE_DEFAULTS = {
@@ -219,8 +230,7 @@ def read(path: Path, roles: RoleOverrides) -> FlightLog:
     hasher = ThreadPoolExecutor(max_workers=1, thread_name_prefix="navcert-sha256")
     digest = hasher.submit(_sha256, mm if mm is not None else buf) if allowed() > 1 else None
     try:
-        keep = wanted_messages(roles)
-        result = take_prepared(path, keep) or scan(path, buf, keep)
+        result = scan(path, buf, _wanted(roles))
         log = DecodedLog(path, buf, result)
         ins_names = resolve_names(log, Role.INS, roles.ins)
         gnss_names = resolve_names(log, Role.GNSS, roles.gnss)

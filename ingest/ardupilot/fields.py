@@ -9,7 +9,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,9 +17,6 @@ from ingest.ardupilot.scan import ScanResult
 from ingest.flightlog import AltitudeDatum, ClockKind
 from ingest.provenance import MARKER_PREFIX
 from navbase.units import DEG_TO_RAD, NS_PER_MS, NS_PER_US
-
-if TYPE_CHECKING:
-    from ingest.roles import RoleOverrides
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,22 +101,6 @@ GPS_TIME = (("GWk", "GMS"), ("Week", "TimeMS"))
 INSTANCE_FIELDS = ("I", "C")
 #: messages with no navigation payload whose times do not count towards the data duration
 METADATA = frozenset({"FMT", "FMTU", "UNIT", "MULT", "PARM", "MSG", "VER", "FILE", "ORGN"})
-
-
-def wanted_messages(roles: RoleOverrides) -> set[str]:
-    """The message types whose record offsets a read with ``roles`` keeps (the scan's
-    ``keep``): every stream's candidates, the metadata the provenance reads, the IMU only
-    when it is read, and whatever the roles name."""
-    names = {*INS_PRIMARY, *INS_POSITION, *INS_QUATERNION.values(), *GNSS_DEFAULT}
-    names |= {*GNSS_ACCURACY.values(), "XKF4", "MSG", "VER", "CMD", INS_INERTIAL_MSG}
-    names |= {*EKF2_SECOND_CORE.values(), EKF2_PRIMARY[0]}
-    if roles.read_imu:
-        names |= {*IMU_DEFAULT, *(roles.imu or ())}
-    for r in (roles.ins, roles.gnss):
-        names |= set(r or ())
-    return names
-
-
 #: a POS/AHR2 position sample farther than this many median steps from the next is a gap
 MAX_INTERP_GAP_STEPS = 3.0
 UNKNOWN_HDOP = 655.35  # GPS_UNKNOWN_DOP (UINT16_MAX) × 0.01
