@@ -14,6 +14,12 @@ over every message, the yardstick of issue 15: target full run < 1/5 of it, peak
 all the run's processes together: the pipeline forks children) and the ratios.
 
     .venv/bin/python benchmarks/process.py [--hours 0.5,1,3,10] [--no-pdf] [--skip-long]
+        [--rounds N]
+
+``--rounds N`` repeats each flight's full run and pymavlink read N times, interleaved (this
+machine's speed drifts by tens of per cent from minute to minute: a ratio is only fair
+between runs made side by side), and prints every round's ratio, their median and how many
+rounds met the target.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import multiprocessing as mp
 import os
 import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -116,11 +123,15 @@ class _TreeMemory:
         return self.peak_mib
 
 
-def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, float, float]:
+def _cli(
+    ins: Path, out: Path, pdf: bool, tree_memory: bool = True
+) -> tuple[dict[str, float], float, float, float]:
     """``navcert process`` exactly as a user runs it (``python -m navcert``: interpreter start,
     imports and exit included): its stage timings (its ``time:`` line), wall time [s], peak
     RSS [MiB] of its largest process (``wait4``: the process and the children it waited for)
-    and the peak of all its processes together [MiB] (:class:`_TreeMemory`)."""
+    and the peak of all its processes together [MiB] (:class:`_TreeMemory`; NaN without
+    ``tree_memory``: its polling of ``/proc/<pid>/smaps_rollup``, which walks every mapping
+    of every process, takes CPU from the run it measures, so timed runs go without it)."""
     cmd = [sys.executable, "-m", "navcert", "process", "--ins", str(ins), "--out", str(out), "-q"]
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -130,10 +141,10 @@ def _cli(ins: Path, out: Path, pdf: bool) -> tuple[dict[str, float], float, floa
         stderr=subprocess.PIPE,
         text=True,
     )
-    tree = _TreeMemory(proc.pid)
+    tree = _TreeMemory(proc.pid) if tree_memory else None
     assert proc.stderr is not None
     err = proc.stderr.read()
-    tree_mib = tree.stop()
+    tree_mib = tree.stop() if tree is not None else math.nan
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -219,6 +230,12 @@ def main() -> int:
     ap.add_argument(
         "--no-imu", action="store_true", help="flights without the raw IMU stream (smaller files)"
     )
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="full runs and pymavlink reads per flight, interleaved (median ratio printed)",
+    )
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="navcert-bench-"))
     cases: list[tuple[str, Path | float, float]] = [("20-minute sample", SAMPLE, 10.0)]
@@ -233,14 +250,16 @@ def main() -> int:
             )
             print(f"\n{name}: {ins}", flush=True)
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
-            full_t, full_wall, full_rss, full_tree = _cli(
-                ins, tmp / f"{name}-full", pdf=not args.no_pdf
+            # memory in a run of its own; the time in runs without the memory monitor
+            _, _, full_rss, full_tree = _cli(ins, tmp / f"{name}-mem", pdf=not args.no_pdf)
+            full_t, full_wall, _, _ = _cli(
+                ins, tmp / f"{name}-full", pdf=not args.no_pdf, tree_memory=False
             )
             pm_t, _, pm_rss = _run("pymavlink", ins, tmp / f"{name}-pm")
             stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
             print(
-                f"  navcert process {full_wall:5.2f} s  peak RSS {full_rss:7.0f} MiB, all its "
-                f"processes {full_tree:7.0f} MiB (PSS)  ({stages})"
+                f"  navcert process {full_wall:5.2f} s  ({stages}); peak RSS {full_rss:7.0f} "
+                f"MiB, all its processes {full_tree:7.0f} MiB (PSS, another run)"
             )
             b_stages = ", ".join(f"{k} {v:.2f} s" for k, v in base_t.items())
             print(f"  baseline JSON {base_wall:7.2f} s  peak RSS {base_rss:7.0f} MiB  ({b_stages})")
@@ -255,6 +274,26 @@ def main() -> int:
                 + (verdict if math.isfinite(target) else ""),
                 flush=True,
             )
+            ratios = [full_wall / pm_t["read"]]
+            rounds = args.rounds if math.isinf(target) else 1  # (the sample has its own target)
+            for k in range(2, rounds + 1):
+                _, wall, _, _ = _cli(
+                    ins, tmp / f"{name}-full-{k}", pdf=not args.no_pdf, tree_memory=False
+                )
+                pm, _, _ = _run("pymavlink", ins, tmp / f"{name}-pm-{k}")
+                ratios.append(wall / pm["read"])
+                print(
+                    f"  round {k}: navcert process {wall:5.2f} s, pymavlink {pm['read']:5.2f} s, "
+                    f"ratio {ratios[-1]:.3f}",
+                    flush=True,
+                )
+            if len(ratios) > 1:
+                met = sum(r < 0.2 for r in ratios)
+                print(
+                    f"  {len(ratios)} rounds: ratio median {statistics.median(ratios):.3f}, "
+                    f"min {min(ratios):.3f}, max {max(ratios):.3f}; below 0.2 in {met}",
+                    flush=True,
+                )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0
