@@ -5,12 +5,19 @@ For a long flight the per-epoch Φ and Q_d are the largest arrays of the estimat
 twice only, once forward and once backward. A streamed :class:`~estimate.kalman.KalmanSetup`
 gives a function ``transitions(lo, hi)`` instead; this module runs the compiled kernels of
 :mod:`estimate.kalman_jit` over chunks of :data:`CHUNK` epochs, making each chunk's Φ and Q_d
-once on the way forward and once on the way back (the forward state, the gate's refusal streaks
-and the backward recursion of the flight mean's cross terms carried across the chunk
-boundaries). The kernels perform the same operations on the same operands as on stored arrays,
-so a streamed run gives the stored lean run's numbers (``tests/test_kalman_stream.py``); it
-costs one more making of Φ and Q_d and keeps, per epoch, only the states, the filtered →
-smoothed covariance, and the small arrays the report and the fit tests read.
+once on the way forward and, unless it was kept, once more on the way back (the forward
+state, the gate's refusal streaks and the backward recursion of the flight mean's cross terms
+carried across the chunk boundaries). The kernels perform the same operations on the same
+operands as on stored arrays, so a streamed run gives the stored lean run's numbers
+(``tests/test_kalman_stream.py``). Per epoch it keeps only the states, the filtered →
+smoothed covariance, and the small arrays the report and the fit tests read; of Φ and Q_d, the
+last chunks of the forward pass up to ``keep_bytes`` (:data:`KEEP_BYTES`), which are the first
+the backward pass needs: a flight of up to ~3.5 hours at 5 Hz (16 states) makes its
+transitions once, a longer one makes the rest of them again.
+
+The forward chunks are counted from the end of the flight, each made one epoch early, so that
+a chunk's arrays are exactly those of one backward span (whose first epoch's Φ and Q_d the
+smoother does not use).
 """
 
 from __future__ import annotations
@@ -28,6 +35,10 @@ from estimate.parallel import ahead
 #: epochs per chunk: Φ and Q_d of a chunk are 2 × 8.4 MB for 16 states (two chunks are alive
 #: when the next is made ahead in a second thread, estimate.parallel)
 CHUNK = 4096
+#: bytes of forward-pass Φ and Q_d kept for the backward pass (the last chunks; the others are
+#: made again): 14 chunks of 16 states, a 3-hour flight at 5 Hz, at most 2 × 60 s of Φ and Q_d
+#: series fewer per run, for as many bytes more at the memory peak
+KEEP_BYTES = 256 << 20
 
 
 def run_streamed(
@@ -35,11 +46,13 @@ def run_streamed(
     filtered_block: slice | None,
     mean_rows: Callable[[int, int], np.ndarray] | None,
     chunk: int = CHUNK,
+    keep_bytes: int = KEEP_BYTES,
 ) -> KalmanRun:
     """The lean run of a streamed ``setup`` (see :func:`estimate.kalman.filter_smooth`).
 
     ``mean_rows(lo, hi)``: A (hi − lo, q, k) of the flight-mean rows at epochs lo … hi − 1;
     their mean and its exact smoothed covariance land in ``KalmanRun.flight_mean``.
+    ``keep_bytes``: Φ and Q_d of the forward pass kept for the backward one (0: made again).
     """
     n, k, m = _check_setup(setup)
     make = setup.transitions
@@ -58,18 +71,23 @@ def run_streamed(
     qd_diag = np.zeros((max(n - 1, 0), k))
     unit = np.ones(k, dtype=bool)
     x, Pc = np.ascontiguousarray(setup.x0, f64), np.ascontiguousarray(setup.P0, f64)
-    bounds = [(c0, min(c0 + chunk, n)) for c0 in range(0, n, chunk)]
+    ends = range(n, 0, -chunk)  # counted from the end: each chunk is one backward span
+    bounds = [(max(0, c1 - chunk), c1) for c1 in reversed(ends)]
+    per_chunk = 2 * (chunk + 1) * k * k * 8
+    n_keep = min(len(bounds), keep_bytes // per_chunk if per_chunk else len(bounds))
+    kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # backward span start -> Φ, Q_d
 
     def made(c0: int, c1: int) -> Callable[[], _Chunk]:
         return lambda: _forward_chunk(make, c0, c1, k)
 
-    for (c0, c1), (Phi, Qd, summary) in zip(
-        bounds, ahead(made(c0, c1) for c0, c1 in bounds), strict=True
+    for j, ((c0, c1), (Phi_e, Qd_e, summary)) in enumerate(
+        zip(bounds, ahead(made(c0, c1) for c0, c1 in bounds), strict=True)
     ):
         first = 1 if c0 == 0 else 0  # epoch 0's Φ, Q_d are not a transition
         if summary is not None:
             qd_diag[c0 + first - 1 : c1 - 1] = summary[0]
             unit &= summary[1]
+        Phi, Qd = (Phi_e[1:], Qd_e[1:]) if c0 > 0 else (Phi_e, Qd_e)  # made one epoch early
         s = slice(c0, c1)
         status, epoch = forward(
             Phi, Qd, z[s], H[s], R[s], x, Pc, float(setup.gate_sigma), REACQUIRE_AFTER, c0 > 0,
@@ -79,9 +97,11 @@ def run_streamed(
         if status:
             raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=c0 + epoch)
         x, Pc = x_filt[c1 - 1].copy(), P[c1 - 1].copy()
+        if j >= len(bounds) - n_keep and c1 > 1:  # (epoch 0 alone is no backward span)
+            kept[max(c0 - 1, 0)] = (Phi_e, Qd_e)
     block = P[:, filtered_block, filtered_block].copy() if filtered_block is not None else None
     x_s = x_filt.copy()
-    mean = _smooth_backward(make, mean_rows, x_s, P, x_pred, chunk)
+    mean = _smooth_backward(make, mean_rows, x_s, P, x_pred, chunk, kept)
     return KalmanRun(
         state_names=tuple(setup.state_names),
         x_filt=x_filt,
@@ -108,9 +128,10 @@ _Chunk = tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]
 def _forward_chunk(
     make: Callable[[int, int], tuple[np.ndarray, np.ndarray]], c0: int, c1: int, k: int
 ) -> _Chunk:
-    Phi, Qd = _made(make, c0, c1, k)
-    first = 1 if c0 == 0 else 0  # epoch 0's Φ, Q_d are not a transition
-    summary = transition_summary(Phi[first:], Qd[first:]) if c1 - c0 > first else None
+    """Φ, Q_d of epochs c0 − 1 … c1 − 1 (c0 … c1 − 1 for the first chunk) and the transition
+    summary of the chunk's own epochs (epoch 0's Φ, Q_d are not a transition)."""
+    Phi, Qd = _made(make, max(c0 - 1, 0), c1, k)
+    summary = transition_summary(Phi[1:], Qd[1:]) if Phi.shape[0] > 1 else None
     return Phi, Qd, summary
 
 
@@ -136,9 +157,12 @@ def _smooth_backward(
     P: np.ndarray,
     x_pred: np.ndarray,
     chunk: int,
+    kept: dict[int, tuple[np.ndarray, np.ndarray]],
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """The RTS pass in place over chunks [lo, hi] backwards (each chunk's first epoch the next
-    one's last); returns the flight mean (y, cov) of ``mean_rows``, or None without them."""
+    one's last); returns the flight mean (y, cov) of ``mean_rows``, or None without them.
+    ``kept``: Φ, Q_d of epochs lo … hi by span start lo, from the forward pass (each is
+    dropped once used); the other spans' are made again."""
     n, k = x.shape
     rows = mean_rows if mean_rows is not None else (lambda lo, hi: np.zeros((hi - lo, 0, k)))
     A_last = np.ascontiguousarray(rows(n - 1, n), np.float64)
@@ -155,7 +179,7 @@ def _smooth_backward(
 
     def made(lo: int, hi: int) -> Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]]:
         def job() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            Phi, Qd = _made(make, lo, hi + 1, k)
+            Phi, Qd = kept.pop(lo) if lo in kept else _made(make, lo, hi + 1, k)
             return Phi, Qd, np.ascontiguousarray(rows(lo, hi + 1), np.float64)
 
         return job
@@ -174,4 +198,4 @@ def _smooth_backward(
     return y_sum / n, 0.5 * (cov + cov.T)
 
 
-__all__ = ["CHUNK", "run_streamed"]
+__all__ = ["CHUNK", "KEEP_BYTES", "run_streamed"]

@@ -18,7 +18,7 @@ from estimate.ins3d_report import mean_rows
 from estimate.ins3d_synth import linear_pair
 from estimate.kalman import KalmanSetup, filter_smooth
 from estimate.kalman_stats import smoothed_mean
-from estimate.kalman_stream import run_streamed
+from estimate.kalman_stream import KEEP_BYTES, run_streamed
 from tests.test_kalman_jit import damaged_system
 
 
@@ -32,8 +32,11 @@ def _streamed(setup: KalmanSetup) -> KalmanSetup:
     return dataclasses.replace(setup, Phi=empty, Qd=empty, transitions=make)
 
 
+@pytest.mark.parametrize("keep_chunks", [0, 3, None])
 @pytest.mark.parametrize("chunk", [1, 7, 64, 10_000])
-def test_streamed_run_equals_the_stored_lean_run(chunk: int) -> None:
+def test_streamed_run_equals_the_stored_lean_run(chunk: int, keep_chunks: int | None) -> None:
+    """Whatever the chunk size, and whether the backward pass makes its Φ and Q_d again (0
+    chunks kept), uses the forward pass's (all kept: None) or some of each (3 kept)."""
     setup = damaged_system(np.random.default_rng(5), n=300, k=8, m=4)
     A = np.random.default_rng(6).standard_normal((300, 3, 8))
     lean = filter_smooth(setup, keep_filtered=False, mean_rows=A)
@@ -42,7 +45,25 @@ def test_streamed_run_equals_the_stored_lean_run(chunk: int) -> None:
     def rows(lo: int, hi: int) -> np.ndarray:
         return A[lo:hi]
 
-    run = run_streamed(_streamed(setup), slice(0, 2), rows, chunk=chunk)
+    made: list[tuple[int, int]] = []
+    streamed = _streamed(setup)
+    make = streamed.transitions
+    assert make is not None
+
+    def counted(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        made.append((lo, hi))
+        return make(lo, hi)
+
+    per_chunk = 2 * (chunk + 1) * 8 * 8 * 8  # bytes of one chunk's Φ and Q_d (k = 8)
+    keep = KEEP_BYTES if keep_chunks is None else keep_chunks * per_chunk
+    run = run_streamed(
+        dataclasses.replace(streamed, transitions=counted), slice(0, 2), rows, chunk=chunk,
+        keep_bytes=keep,
+    )  # fmt: skip
+    n_chunks = -(-300 // chunk)  # counted from the end: the first may be epoch 0 alone
+    spans = n_chunks - (300 - chunk * (n_chunks - 1) == 1)  # backward spans
+    again = spans - min(spans, keep // per_chunk)  # spans whose Φ and Q_d are made again
+    assert len(made) == n_chunks + again
     for name in ("x_filt", "x_pred", "x_smooth", "P_smooth", "innov", "nis", "rejected"):
         np.testing.assert_array_equal(getattr(run, name), getattr(lean, name), err_msg=name)
     assert run.P_filt_block is not None
