@@ -17,7 +17,10 @@ transitions once, a longer one makes the rest of them again.
 
 The forward chunks are counted from the end of the flight, each made one epoch early, so that
 a chunk's arrays are exactly those of one backward span (whose first epoch's Φ and Q_d the
-smoother does not use).
+smoother does not use). The backward pass is split where it can be: a span's smoother gains
+need only its filtered covariances (``kalman_jit.rts_gains``), so they are computed one span
+ahead, in a second thread when one is allowed, of the recursion over the span below
+(``rts_recursion``; the two give ``rts_lean``'s numbers).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import numpy as np
 from estimate.errors import EstimationError
 from estimate.fit import transition_summary
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
-from estimate.kalman_jit import FAILURES, forward, rts_lean
+from estimate.kalman_jit import FAILURES, forward, rts_gains, rts_recursion
 from estimate.parallel import ahead
 
 #: epochs per chunk: Φ and Q_d of a chunk are 2 × 8.4 MB for 16 states (two chunks are alive
@@ -123,6 +126,8 @@ def run_streamed(
 
 #: one forward chunk: Φ, Q_d and their transition summary (None for epoch 0 alone)
 _Chunk = tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]
+#: one backward span's gains: status, epoch, P_p, Cᵀ (rts_gains) and its flight-mean rows
+_Gains = tuple[int, int, np.ndarray, np.ndarray, np.ndarray]
 
 
 def _forward_chunk(
@@ -170,23 +175,28 @@ def _smooth_backward(
     W, cross = np.zeros((k, q)), np.zeros((q, q))
     y_sum = A_last[0] @ x[n - 1]
     apa = A_last[0] @ P[n - 1] @ A_last[0].T
-    no_gain = np.empty((1, k, k))
     spans = []
     hi = n - 1
     while hi > 0:
         spans.append((max(0, hi - chunk), hi))
         hi = spans[-1][0]
 
-    def made(lo: int, hi: int) -> Callable[[], tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        def job() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def gains(lo: int, hi: int) -> Callable[[], _Gains]:
+        def job() -> _Gains:  # reads P[lo … hi − 1], still filtered while hi … is smoothed
             Phi, Qd = kept.pop(lo) if lo in kept else _made(make, lo, hi + 1, k)
-            return Phi, Qd, np.ascontiguousarray(rows(lo, hi + 1), np.float64)
+            Pp, B = np.empty_like(Phi), np.empty_like(Phi)
+            status, epoch = rts_gains(P[lo : hi + 1], Phi, Qd, Pp, B)
+            return status, epoch, Pp, B, np.ascontiguousarray(rows(lo, hi + 1), np.float64)
 
         return job
 
-    for (lo, hi), (Phi, Qd, A) in zip(spans, ahead(made(lo, hi) for lo, hi in spans), strict=True):
+    for (lo, hi), (g_status, g_epoch, Pp, B, A) in zip(
+        spans, ahead(gains(lo, hi) for lo, hi in spans), strict=True
+    ):
         s = slice(lo, hi + 1)
-        status, epoch = rts_lean(x[s], P[s], x_pred[s], Phi, Qd, no_gain, A, W, cross)
+        status, epoch = rts_recursion(x[s], P[s], x_pred[s], Pp, B, A, W, cross, g_epoch)
+        if not status:
+            status, epoch = g_status, g_epoch
         if status:
             raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=lo + epoch)
         a = A[:-1]  # epochs lo … hi − 1, smoothed now

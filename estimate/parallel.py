@@ -4,8 +4,9 @@
 (:mod:`estimate.kalman_stream`) alternates two kinds of work per chunk: making the chunk's Φ
 and Q_d (NumPy and a compiled kernel) and running the filter or smoother kernel over it. Both
 release the GIL, so with two cores chunk i + 1's matrices are made while the kernel runs over
-chunk i. The results arrive in order and are the same arrays either way; at most one job runs
-ahead (memory: one more chunk).
+chunk i; on the way back, the next span's smoother gains are computed while the recursion runs
+over the current one. The results arrive in order and are the same arrays either way; at most
+one job runs ahead (memory: one more chunk).
 
 :func:`meanwhile` runs one job beside the code that follows (the fit tests of a packed estimate
 beside the making of its tables).

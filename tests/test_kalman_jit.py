@@ -160,6 +160,8 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
         kalman_jit.forward,
         kalman_jit.rts,
         kalman_jit.rts_lean,
+        kalman_jit.rts_gains,
+        kalman_jit.rts_recursion,
         covariance_jit.mean_cross,
         covariance_jit.log_likelihood,
         covariance_jit.propagate,

@@ -117,3 +117,34 @@ def test_the_3d_model_streamed_equals_it_stored() -> None:
     assert walks.keys() == walks_ref.keys() and walks
     for j, cum in walks.items():
         np.testing.assert_array_equal(cum, walks_ref[j])
+
+
+@pytest.mark.parametrize("damage", ["gain", "gain below a smoothed one"])
+def test_the_split_smoother_fails_where_the_lean_one_does(damage: str) -> None:
+    """``rts_gains`` ahead of ``rts_recursion`` (the streamed backward pass) report the failure
+    ``rts_lean`` reports, at the same epoch: a gain that fails (a filtered covariance that lost
+    definiteness), alone or below (earlier than) a smoothed covariance that is not definite,
+    which rts_lean meets first."""
+    from estimate.kalman_jit import rts_gains, rts_lean, rts_recursion
+
+    setup = damaged_system(np.random.default_rng(2), n=120, k=4, m=2)
+    run = filter_smooth(setup, keep_filtered=True)
+    assert run.P_filt is not None
+    P, Qd = run.P_filt.copy(), setup.Qd.copy()
+    P[50] = -np.eye(4)  # the gain of epoch 50 fails: P_p is not definite
+    if damage != "gain":  # no noise into 91 and a ~0 covariance there: P_s[90] ≈ 0 fails
+        Qd[91], P[91] = 0.0, 1e-30 * np.eye(4)
+    n, k, q = 120, 4, 1
+    A = np.ones((n, q, k))
+    lean = (run.x_filt.copy(), P.copy())
+    W, cross = np.zeros((k, q)), np.zeros((q, q))
+    want = rts_lean(*lean, run.x_pred, setup.Phi, Qd, np.empty((1, k, k)), A, W, cross)
+    Pp, B = np.empty_like(P), np.empty_like(P)
+    g_status, g_epoch = rts_gains(P, setup.Phi, Qd, Pp, B)
+    W2, cross2 = np.zeros((k, q)), np.zeros((q, q))
+    x2 = run.x_filt.copy()
+    got = rts_recursion(x2, P, run.x_pred, Pp, B, A, W2, cross2, g_epoch)
+    if got == (0, 0):
+        got = (g_status, g_epoch)
+    assert want == ((5, 51) if damage == "gain" else (6, 90))
+    assert got == want
