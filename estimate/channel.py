@@ -182,10 +182,10 @@ def estimate_channel(
         H[:, j, state] = 1.0
     A = _mean_rows()
     if options.kalman_engine == "compiled":  # streamed: Φ, Q_d made per chunk from the steps
-        empty = np.zeros((0, N_STATES, N_STATES))
-        setup = KalmanSetup(STATE_NAMES, x0, P0, empty, empty, z_used, H,
+        empty = np.zeros((0, N_STATES, N_STATES))  # (copies of a few distinct steps' Φ, Q_d:
+        setup = KalmanSetup(STATE_NAMES, x0, P0, empty, empty, z_used, H,  # made again, not kept)
                             np.nan_to_num(R, nan=1.0), options.gate_sigma,
-                            transitions=steps.make)  # fmt: skip
+                            transitions=steps.make, keep_transitions=False)  # fmt: skip
 
         def rows(lo: int, hi: int) -> np.ndarray:
             return np.broadcast_to(A, (hi - lo, *A.shape))

@@ -62,6 +62,8 @@ class KalmanSetup:
     demand instead, ``transitions(lo, hi)`` → (hi − lo, k, k) each for epochs lo … hi − 1
     (``Phi``/``Qd`` then (0, k, k)): a streamed setup, run lean by the compiled engine chunk by
     chunk (:mod:`estimate.kalman_stream`) so that no (n, k, k) stack of them is ever held.
+    ``keep_transitions``: a streamed run may keep its forward pass's Φ and Q_d for the backward
+    one (up to ``kalman_stream.KEEP_BYTES``); False where they cost little to make again.
     """
 
     state_names: tuple[str, ...]
@@ -74,6 +76,7 @@ class KalmanSetup:
     R: np.ndarray
     gate_sigma: float = 5.0
     transitions: Callable[[int, int], tuple[np.ndarray, np.ndarray]] | None = None
+    keep_transitions: bool = True
 
 
 @dataclass(frozen=True)

@@ -49,13 +49,14 @@ def run_streamed(
     filtered_block: slice | None,
     mean_rows: Callable[[int, int], np.ndarray] | None,
     chunk: int = CHUNK,
-    keep_bytes: int = KEEP_BYTES,
+    keep_bytes: int | None = None,
 ) -> KalmanRun:
     """The lean run of a streamed ``setup`` (see :func:`estimate.kalman.filter_smooth`).
 
     ``mean_rows(lo, hi)``: A (hi − lo, q, k) of the flight-mean rows at epochs lo … hi − 1;
     their mean and its exact smoothed covariance land in ``KalmanRun.flight_mean``.
-    ``keep_bytes``: Φ and Q_d of the forward pass kept for the backward one (0: made again).
+    ``keep_bytes``: Φ and Q_d of the forward pass kept for the backward one (0: made again;
+    None: :data:`KEEP_BYTES`, or 0 if the setup says not to keep them).
     """
     n, k, m = _check_setup(setup)
     make = setup.transitions
@@ -77,6 +78,8 @@ def run_streamed(
     ends = range(n, 0, -chunk)  # counted from the end: each chunk is one backward span
     bounds = [(max(0, c1 - chunk), c1) for c1 in reversed(ends)]
     per_chunk = 2 * (chunk + 1) * k * k * 8
+    if keep_bytes is None:
+        keep_bytes = KEEP_BYTES if setup.keep_transitions else 0
     n_keep = min(len(bounds), keep_bytes // per_chunk if per_chunk else len(bounds))
     kept: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # backward span start -> Φ, Q_d
 

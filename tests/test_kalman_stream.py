@@ -32,11 +32,12 @@ def _streamed(setup: KalmanSetup) -> KalmanSetup:
     return dataclasses.replace(setup, Phi=empty, Qd=empty, transitions=make)
 
 
-@pytest.mark.parametrize("keep_chunks", [0, 3, None])
+@pytest.mark.parametrize("keep_chunks", [0, 3, None, "not kept by the setup"])
 @pytest.mark.parametrize("chunk", [1, 7, 64, 10_000])
-def test_streamed_run_equals_the_stored_lean_run(chunk: int, keep_chunks: int | None) -> None:
+def test_streamed_run_equals_the_stored_lean_run(chunk: int, keep_chunks: int | str | None) -> None:
     """Whatever the chunk size, and whether the backward pass makes its Φ and Q_d again (0
-    chunks kept), uses the forward pass's (all kept: None) or some of each (3 kept)."""
+    chunks kept, or a setup that says not to keep them), uses the forward pass's (all kept:
+    None, the default) or some of each (3 kept)."""
     setup = damaged_system(np.random.default_rng(5), n=300, k=8, m=4)
     A = np.random.default_rng(6).standard_normal((300, 3, 8))
     lean = filter_smooth(setup, keep_filtered=False, mean_rows=A)
@@ -55,10 +56,11 @@ def test_streamed_run_equals_the_stored_lean_run(chunk: int, keep_chunks: int | 
         return make(lo, hi)
 
     per_chunk = 2 * (chunk + 1) * 8 * 8 * 8  # bytes of one chunk's Φ and Q_d (k = 8)
-    keep = KEEP_BYTES if keep_chunks is None else keep_chunks * per_chunk
+    by_setup = isinstance(keep_chunks, str)
+    keep = 0 if by_setup else KEEP_BYTES if keep_chunks is None else int(keep_chunks) * per_chunk
     run = run_streamed(
-        dataclasses.replace(streamed, transitions=counted), slice(0, 2), rows, chunk=chunk,
-        keep_bytes=keep,
+        dataclasses.replace(streamed, transitions=counted, keep_transitions=not by_setup),
+        slice(0, 2), rows, chunk=chunk, keep_bytes=None if by_setup else keep,
     )  # fmt: skip
     n_chunks = -(-300 // chunk)  # counted from the end: the first may be epoch 0 alone
     spans = n_chunks - (300 - chunk * (n_chunks - 1) == 1)  # backward spans
