@@ -13,11 +13,10 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from estimate.jit_linalg import chol as _chol
-from estimate.jit_linalg import gain_solve as _gain_solve
-from estimate.jit_linalg import innovation as _innovation
-from estimate.jit_linalg import joseph_update as _joseph_update
+from estimate.jit_linalg import nonzeros as _nonzeros
 from estimate.jit_linalg import predict as _predict
+from estimate.jit_linalg import scalar_update as _scalar_update
+from estimate.jit_linalg import symmetrise as _symmetrise
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -25,24 +24,18 @@ def log_likelihood(
     Phi: Any, Qd: Any, x0: Any, P0: Any, z: Any, H: Any, R: Any, ll: Any
 ) -> tuple[int, int]:  # pragma: no cover - compiled
     """:func:`estimate.kalman_stats.log_likelihood` compiled: the innovation log-likelihood of each
-    of the ``b`` models (``Phi``/``Qd`` (b, n, k, k)) into ``ll`` (b,); no gate, Joseph-form
-    updates, the same operations per model as the NumPy reference. (status, epoch)."""
+    of the ``b`` models (``Phi``/``Qd`` (b, n, k, k)) into ``ll`` (b,); no gate, the components
+    of an epoch as scalar Joseph updates one after the other (the forward filter's,
+    :mod:`estimate.kalman_jit`), the NumPy reference's numbers to rounding. (status, epoch)."""
     b, n, k = Phi.shape[0], Phi.shape[1], Phi.shape[2]
     m = z.shape[1]
     log_2pi = math.log(2.0 * math.pi)
-    L = np.zeros((m, m))
-    idx = np.empty(m, dtype=np.int64)
-    nu = np.empty(m)
-    Hs = np.empty((m, k))
-    Rs = np.empty(m)
-    S = np.empty((m, m))
-    PHt = np.empty((k, m))
-    B = np.empty((m, k + 1))
-    K = np.empty((k, m))
-    IKH = np.empty((k, k))
+    nz = np.empty(k, dtype=np.int64)
+    Ph = np.empty(k)
+    K = np.empty(k)
+    Mh = np.empty(k)
+    M = np.empty((k, k))
     T = np.empty((k, k))
-    KRK = np.empty((k, k))
-    work = np.empty(2 * k * m)
     x = np.empty(k)
     xt = np.empty(k)
     for c in range(b):
@@ -55,22 +48,20 @@ def log_likelihood(
                 np.dot(F, x, xt)  # x ← F x, into the other buffer
                 x, xt = xt, x
                 _predict(F, P, Qd[c, i], T, P)
+                _symmetrise(P)
             a = 0
-            for j in range(m):
-                if math.isfinite(z[i, j]):
-                    idx[a] = j
-                    a += 1
-            if a == 0:
-                continue
-            _innovation(x, P, z[i], H[i], R[i], idx, a, nu, Hs, Rs, PHt, S)
-            if not _chol(S, L, a):
-                return 3, i
-            _gain_solve(L, a, PHt, nu, B)
             t = 0.0
-            for r in range(a):
-                t += nu[r] * B[r, k] + 2.0 * math.log(L[r, r])
-            total -= 0.5 * (t + a * log_2pi)
-            _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, work, P)
+            for j in range(m):  # the components one after the other (R is diagonal)
+                if not math.isfinite(z[i, j]):
+                    continue
+                cnt = _nonzeros(H[i, j], nz)
+                s, v = _scalar_update(x, P, H[i, j], nz, cnt, z[i, j], R[i, j], Ph, K, Mh, M)
+                if not s > 0.0:  # a pivot of S's Cholesky factorisation
+                    return 3, i
+                t += v * v / s + math.log(s)  # ν̃²/s̃ sum to νᵀS⁻¹ν, ln s̃ to ln det S
+                a += 1
+            if a > 0:
+                total -= 0.5 * (t + a * log_2pi)
         ll[c] = total
     return 0, 0
 

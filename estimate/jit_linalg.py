@@ -1,7 +1,9 @@
 """Small dense linear algebra for the compiled kernels (numba): Cholesky factor and solve of a
-leading block, symmetrisation, the Joseph-form measurement update. Written out because the
-kernels call them per epoch on 16×16 matrices, where a LAPACK call costs more in overhead than
-the arithmetic; shared by :mod:`estimate.kalman_jit` and :mod:`estimate.covariance_jit`.
+leading block, symmetrisation, the prediction, and the Joseph-form update with one scalar
+measurement (components with a diagonal R are processed one after the other). Written out
+because the kernels call them per epoch on 16×16 matrices, where a LAPACK call costs more in
+overhead than the arithmetic; shared by :mod:`estimate.kalman_jit` and
+:mod:`estimate.covariance_jit`.
 """
 
 from __future__ import annotations
@@ -79,115 +81,88 @@ def predict(F: Any, P: Any, Q: Any, T: Any, out: Any) -> None:  # pragma: no cov
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def joseph_update(
-    x: Any,
-    P: Any,
-    B: Any,
-    nu: Any,
-    Hs: Any,
-    Rs: Any,
-    a: int,
-    K: Any,
-    IKH: Any,
-    T: Any,
-    KRK: Any,
-    work: Any,
-    out: Any,
-) -> None:  # pragma: no cover - compiled
-    """The measurement update of ``a`` components: ``B`` holds [S⁻¹ H P | S⁻¹ ν] (a, k + 1),
-    ``Hs`` (a, k) and ``Rs`` (a,) the accepted rows and their variances; x += K ν in place and
-    the Joseph-form P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ (symmetrised) into ``out`` (k, k; may
-    be ``P``); ``K`` (k, m), ``IKH``, ``T``, ``KRK`` (k, k) and ``work`` (≥ 2 k m) are work
-    space (nothing is allocated per call)."""
+def nonzeros(h: Any, nz: Any) -> int:  # pragma: no cover - compiled
+    """The indices of the non-zero entries of ``h`` (k,) into ``nz``; returns their count."""
+    c = 0
+    for p in range(h.shape[0]):
+        if h[p] != 0.0:
+            nz[c] = p
+            c += 1
+    return c
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def project(P: Any, h: Any, nz: Any, c: int, Ph: Any) -> float:  # pragma: no cover
+    """Ph ← P hᵀ (k,) for a symmetric ``P`` (k, k), as the sum of the rows of P at the ``c``
+    non-zero entries ``nz`` of the measurement row ``h`` (k,); returns h P hᵀ."""
+    k = P.shape[0]
+    for q in range(k):
+        Ph[q] = 0.0
+    for e in range(c):
+        p = nz[e]
+        hp = h[p]
+        for q in range(k):
+            Ph[q] += hp * P[p, q]
+    s = 0.0
+    for e in range(c):
+        s += h[nz[e]] * Ph[nz[e]]
+    return s
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def scalar_update(
+    x: Any, P: Any, h: Any, nz: Any, c: int, z: float, r: float, Ph: Any, K: Any, Mh: Any, M: Any
+) -> tuple[float, float]:  # pragma: no cover - compiled
+    """The Joseph-form update of ``x``/``P`` (k,)/(k, k) in place with one scalar measurement
+    z = h x + v, var(v) = r (``h`` (k,) with its ``c`` non-zero entries ``nz``; ``P``
+    symmetric on entry and, exactly, on return). Returns (s, ν): the innovation variance
+    s = h P hᵀ + r and the innovation ν = z − h x; s ≤ 0 (not positive definite) updates
+    nothing. With K = P hᵀ / s:
+
+        P⁺ = (I − K h) P (I − K h)ᵀ + K r Kᵀ,
+
+    its two terms evaluated as such through the structure of I − K h: M = P − K (h P), then
+    M − (M hᵀ) Kᵀ, plus r K Kᵀ, over the upper triangle (mirrored). ``Ph``, ``K``, ``Mh``
+    (k,) and ``M`` (k, k) are work space. Components with a diagonal R updated one after
+    the other give the joint update (to rounding): the s are the squared pivots of the
+    Cholesky factorisation of the joint S, ν²/s sum to νᵀ S⁻¹ ν and ln s to ln det S."""
     k = x.shape[0]
+    s = project(P, h, nz, c, Ph) + r
+    if not s > 0.0:
+        return s, 0.0
+    nu = z
+    for e in range(c):
+        nu -= h[nz[e]] * x[nz[e]]
     for q in range(k):
-        for r in range(a):
-            K[q, r] = B[r, q]
+        K[q] = Ph[q] / s
     for q in range(k):
+        x[q] += K[q] * nu
+    for q in range(k):  # M = (I − K h) P = P − K (h P), h P = (P hᵀ)ᵀ
+        f = K[q]
+        for j in range(k):
+            M[q, j] = P[q, j] - f * Ph[j]
+    for q in range(k):  # M hᵀ
         t = 0.0
-        for r in range(a):
-            t += K[q, r] * nu[r]
-        x[q] += t
+        for e in range(c):
+            t += M[q, nz[e]] * h[nz[e]]
+        Mh[q] = t
+    for q in range(k):  # (M − (M hᵀ) Kᵀ) + r K Kᵀ
+        a = Mh[q]
+        b = r * K[q]
+        for j in range(q, k):
+            P[q, j] = (M[q, j] - a * K[j]) + b * K[j]
     for q in range(k):
-        for p in range(k):
-            t = 0.0
-            for r in range(a):
-                t += K[q, r] * Hs[r, p]
-            IKH[q, p] = (1.0 if q == p else 0.0) - t
-    # K R and K[:, :a]: contiguous (k, a) views of the flat work buffer (nothing allocated)
-    KR = work[: k * a].reshape((k, a))
-    Ka = work[k * a : 2 * k * a].reshape((k, a))
-    for q in range(k):
-        for r in range(a):
-            KR[q, r] = K[q, r] * Rs[r]
-            Ka[q, r] = K[q, r]
-    np.dot(KR, Ka.T, KRK)
-    np.dot(IKH, P, T)
-    np.dot(T, IKH.T, out)
-    out += KRK
-    symmetrise(out)
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def innovation(
-    x: Any,
-    P: Any,
-    z: Any,
-    H: Any,
-    R: Any,
-    idx: Any,
-    a: int,
-    nu: Any,
-    Hs: Any,
-    Rs: Any,
-    PHt: Any,
-    S: Any,
-) -> None:  # pragma: no cover - compiled
-    """The innovation of the ``a`` components ``idx[:a]`` of one epoch (``z`` (m,), ``H``
-    (m, k), ``R`` (m,)): their rows into ``Hs``/``Rs``, ν = z − H x into ``nu``, P Hᵀ (k, a)
-    into ``PHt`` and S = H P Hᵀ + R (a, a) into ``S``."""
-    k = x.shape[0]
-    for r in range(a):
-        j = idx[r]
-        Rs[r] = R[j]
-        t = z[j]
-        for q in range(k):
-            Hs[r, q] = H[j, q]
-            t -= H[j, q] * x[q]
-        nu[r] = t
-    for q in range(k):
-        for r in range(a):
-            t = 0.0
-            for p in range(k):
-                t += P[q, p] * Hs[r, p]
-            PHt[q, r] = t
-    for r in range(a):
-        for c in range(a):
-            t = 0.0
-            for p in range(k):
-                t += Hs[r, p] * PHt[p, c]
-            S[r, c] = t
-        S[r, r] += Rs[r]
-
-
-@njit(cache=True, fastmath=False, nogil=True)
-def gain_solve(L: Any, a: int, PHt: Any, nu: Any, B: Any) -> None:  # pragma: no cover - compiled
-    """B[:a] ← S⁻¹ [ (P Hᵀ)ᵀ | ν ] (a, k + 1) with ``L`` the Cholesky factor of S: the rows
-    the Joseph update (:func:`joseph_update`) and the NIS read."""
-    k = PHt.shape[0]
-    for r in range(a):
-        for q in range(k):
-            B[r, q] = PHt[q, r]
-        B[r, k] = nu[r]
-    chol_solve(L, a, B, k + 1)
+        for j in range(q + 1, k):
+            P[j, q] = P[q, j]
+    return s, nu
 
 
 __all__ = [
     "chol",
     "chol_solve",
-    "gain_solve",
-    "innovation",
-    "joseph_update",
+    "nonzeros",
     "predict",
+    "project",
+    "scalar_update",
     "symmetrise",
 ]

@@ -15,15 +15,19 @@ Shapes: ``n`` epochs, ``k`` states, ``m`` measurement components per epoch.
   are finite (NaN = missing) and pass the innovation gate.
 - Updates are Joseph-form with Cholesky solves (LAPACK ``potrf``/``potrs``); every covariance is
   kept symmetric and checked positive definite; a loss of definiteness raises
-  :class:`~estimate.errors.EstimationError` naming the epoch, never returns NaN.
+  :class:`~estimate.errors.EstimationError` naming the epoch, never returns NaN. (The compiled
+  kernels update the accepted components one after the other, scalar Joseph updates whose
+  innovation variances are the pivots of S's Cholesky factorisation: R is diagonal, so this is
+  the joint update to rounding.)
 - Gate: a component whose innovation exceeds ``gate_sigma`` times its predicted innovation σ
   (``sqrt(H P⁻ Hᵀ + R)`` diagonal) is rejected and counted; the others update together. After
   :data:`REACQUIRE_AFTER` consecutive rejections a component is used again (not counted) until
   it passes the gate: a step in the data is followed, isolated outliers are not.
 
 Two engines run this algebra: the compiled kernels of :mod:`estimate.kalman_jit` (numba; the
-default, ~26 µs per epoch for 16 states against ~100 µs for the NumPy loop, which is per-call
-overhead, not arithmetic) and the plain NumPy/LAPACK loop here, the reference the kernels are
+default, ~24 µs per epoch for 16 states with the full-storage smoother against ~120 µs for the
+NumPy loop, which is per-call overhead, not arithmetic; ~6 µs per epoch for the lean forward
+pass) and the plain NumPy/LAPACK loop here, the reference the kernels are
 tested against (``tests/test_kalman_jit.py``: the same numbers to rounding, the same gate
 decisions and failure epochs). filterpy's ``KalmanFilter`` gives the same numbers (checked in
 ``tests/test_kalman.py``) at several times the NumPy loop's overhead; ``benchmarks/estimate.py``

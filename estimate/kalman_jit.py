@@ -1,11 +1,16 @@
 """Compiled kernels of the Kalman engine (numba): the forward filter and the RTS pass.
 
-The same algebra as the NumPy reference in :mod:`estimate.kalman` (which documents it), step for
-step: Joseph-form updates, Cholesky factorisations of every innovation, predicted, filtered and
-smoothed covariance (a failed one is a loss of definiteness), the per-component innovation gate
-with re-acquisition after ``REACQUIRE_AFTER`` refusals. What differs is only where the loop runs:
-a Python loop over epochs costs ~200 µs per epoch in call overhead whatever the matrix size, the
-compiled loop ~10-20 µs for 16 states. Results agree with the NumPy engine to rounding
+The same algebra as the NumPy reference in :mod:`estimate.kalman` (which documents it): Joseph-form
+updates, definiteness checks of every innovation, predicted, filtered and smoothed covariance
+(a failed one is a loss of definiteness; Cholesky factorisations, and the smoother's Cholesky
+solves), the per-component innovation gate with re-acquisition after ``REACQUIRE_AFTER``
+refusals. The gate is judged on each component's innovation against the prediction, as there;
+the accepted components then update one after the other, each a scalar Joseph update
+(:func:`estimate.jit_linalg.scalar_update`; R is diagonal): the joint update to rounding, its
+innovation variances the pivots of the joint S's Cholesky factorisation (a non-positive one is
+S's loss of definiteness), without a solve or a k × k product per component. A Python loop over
+epochs costs ~200 µs per epoch in call overhead whatever the matrix size, the compiled loop
+~6-8 µs for 16 states. Results agree with the NumPy engine to rounding
 (``tests/test_kalman_jit.py``), and both with filterpy (``tests/test_kalman.py``).
 
 Kernels return a status code and an epoch instead of raising (compiled code cannot build the
@@ -26,10 +31,10 @@ from numba import njit
 from estimate.errors import EstimationError
 from estimate.jit_linalg import chol as _chol
 from estimate.jit_linalg import chol_solve as _chol_solve
-from estimate.jit_linalg import gain_solve as _gain_solve
-from estimate.jit_linalg import innovation as _innovation
-from estimate.jit_linalg import joseph_update as _joseph_update
+from estimate.jit_linalg import nonzeros as _nonzeros
 from estimate.jit_linalg import predict as _predict
+from estimate.jit_linalg import project as _project
+from estimate.jit_linalg import scalar_update as _scalar_update
 from estimate.jit_linalg import symmetrise as _symmetrise
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
 
@@ -77,23 +82,20 @@ def forward(
     k = x0.shape[0]
     x = x0.copy()
     P = 0.5 * (P0 + P0.T)
-    L = np.zeros((max(k, m), max(k, m)))
+    L = np.zeros((k, k))
     if not _chol(P, L, k):
         return 1, 0
     idx = np.empty(m, dtype=np.int64)
+    nz = np.empty((m, k), dtype=np.int64)  # non-zero entries of each available row of H
+    cnt = np.empty(m, dtype=np.int64)
     nu = np.empty(m)
     sd = np.empty(m)
     ok = np.empty(m, dtype=np.bool_)
-    Hs = np.empty((m, k))
-    S = np.empty((m, m))
-    PHt = np.empty((k, m))
-    B = np.empty((m, k + 1))
-    K = np.empty((k, m))
-    IKH = np.empty((k, k))
+    Ph = np.empty(k)
+    K = np.empty(k)
+    Mh = np.empty(k)
+    M = np.empty((k, k))
     T = np.empty((k, k))
-    KRK = np.empty((k, k))
-    work = np.empty(2 * k * m)
-    Rs = np.empty(m)
     xt = np.empty(k)
     for i in range(n):
         if i > 0 or predict_first:
@@ -108,15 +110,21 @@ def forward(
         for j in range(m):
             if math.isfinite(z[i, j]):
                 idx[a] = j
+                cnt[a] = _nonzeros(H[i, j], nz[a])
                 a += 1
         if a > 0:
-            _innovation(x, P, z[i], H[i], R[i], idx, a, nu, Hs, Rs, PHt, S)
-            for r in range(a):
-                sd[r] = S[r, r]
+            for r in range(a):  # each component against the prediction: the gate's inputs
+                j = idx[r]
+                hPh = _project(P, H[i, j], nz[r], cnt[r], Ph)
+                t = z[i, j]
+                for e in range(cnt[r]):
+                    t -= H[i, j, nz[r, e]] * x[nz[r, e]]
+                nu[r] = t
+                sd[r] = hPh + R[i, j]  # the diagonal of S = H P Hᵀ + R
                 if not sd[r] > 0.0:
                     return 2, i
-                innov[i, idx[r]] = nu[r]
-                innov_var[i, idx[r]] = sd[r]
+                innov[i, j] = nu[r]
+                innov_var[i, j] = sd[r]
             n_ok = 0
             for r in range(a):
                 good = abs(nu[r]) <= gate * math.sqrt(sd[r])
@@ -132,33 +140,19 @@ def forward(
                     n_ok += 1
                 else:
                     rejected[i, j] = True
-            if n_ok > 0:
-                # compact the accepted components (order kept)
-                b = 0
-                for r in range(a):
-                    if ok[r]:
-                        for c in range(k):
-                            Hs[b, c] = Hs[r, c]
-                        for q in range(k):
-                            PHt[q, b] = PHt[q, r]
-                        nu[b] = nu[r]
-                        Rs[b] = Rs[r]
-                        bb = 0
-                        for c in range(a):
-                            if ok[c]:
-                                S[b, bb] = S[r, c]
-                                bb += 1
-                        b += 1
-                a = n_ok
-                if not _chol(S, L, a):
-                    return 3, i
-                _gain_solve(L, a, PHt, nu, B)
+            if n_ok > 0:  # the accepted components one after the other (R is diagonal)
                 t = 0.0
                 for r in range(a):
-                    t += nu[r] * B[r, k]
+                    if ok[r]:
+                        j = idx[r]
+                        sr, v = _scalar_update(
+                            x, P, H[i, j], nz[r], cnt[r], z[i, j], R[i, j], Ph, K, Mh, M
+                        )
+                        if not sr > 0.0:  # a pivot of S's Cholesky factorisation
+                            return 3, i
+                        t += v * v / sr
                 nis[i] = t
-                dof[i] = a
-                _joseph_update(x, P, B, nu, Hs, Rs, a, K, IKH, T, KRK, work, P)
+                dof[i] = n_ok
         if not _chol(P, L, k):
             return 4, i
         x_filt[i] = x
