@@ -6,6 +6,7 @@ from a log (file names, topic names, warning texts) is HTML-escaped.
 from __future__ import annotations
 
 import base64
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -51,10 +52,17 @@ def _environment() -> jinja2.Environment:
     )
 
 
+@functools.cache
+def page_template() -> jinja2.Template:
+    """The page's template, compiled once per process (~0.1 s: ``report.preload`` compiles it
+    while the log is read, so that a report does not wait for it)."""
+    text = Path(__file__).with_name(TEMPLATE).read_text(encoding="utf-8")
+    return _environment().from_string(text)
+
+
 def render_html(r: Report, plots: Sequence[Plot]) -> str:
     """The report page as a string (UTF-8 when written)."""
-    text = Path(__file__).with_name(TEMPLATE).read_text(encoding="utf-8")
-    template = _environment().from_string(text)
+    template = page_template()
     shown = [
         _ShownPlot(p.id, p.title, p.caption, base64.b64encode(p.png).decode("ascii")) for p in plots
     ]

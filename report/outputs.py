@@ -13,7 +13,7 @@ from pathlib import Path
 from report.atomic import atomic_write_dir
 from report.build import Report
 from report.errors import ReportError
-from report.html import render_html
+from report.html import page_template, render_html
 from report.jsonout import report_json_bytes
 from report.plots import render_plots
 
@@ -55,9 +55,12 @@ def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
 
 
 def preload(pdf: bool = True) -> None:
-    """Import what :func:`write_outputs` imports on first use (reportlab only with ``pdf``),
-    so that writing pays none of it; the pipeline calls it while a forked child reads the log."""
+    """Import what :func:`write_outputs` imports on first use (reportlab only with ``pdf``)
+    and compile the page's template, so that writing pays none of it; the pipeline calls it
+    while a forked child reads the log."""
     import pyarrow.parquet  # noqa: F401  (pandas imports it on the first to_parquet)
+
+    page_template()
 
     if pdf:
         import report.pdf  # noqa: F401

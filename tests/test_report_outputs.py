@@ -182,3 +182,23 @@ def test_clock_uncertainty_beyond_reference_accuracy_is_warned() -> None:
     assert clock_warning(given) is None
     d = report_dict(build_report(loose, make_estimate(loose), {}, load_criteria()))
     assert any(x["kind"] == "clock_uncertainty" for x in d["warnings"])
+
+
+def test_the_preload_compiles_the_page_template_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``report.preload`` compiles the HTML template (~0.1 s) while the log is read; a report
+    rendered afterwards compiles nothing (and is the page it was)."""
+    import jinja2
+
+    from report.html import page_template, render_html
+    from report.outputs import preload
+
+    r = _report()
+    want = render_html(r, [])
+    page_template.cache_clear()
+    preload(pdf=False)
+
+    def no_compile(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the template was compiled after the preload")
+
+    monkeypatch.setattr(jinja2.Environment, "from_string", no_compile)
+    assert render_html(r, []) == want
