@@ -113,26 +113,29 @@ def compose(Phi: Any, Qd: Any, j: Any) -> None:  # pragma: no cover - compiled
     series on dt / 2^j composed back to dt), then Q_d ← (Q_d + Q_dᵀ)/2; ``Phi``/``Qd``
     (c, k, k), ``j`` (c,) int."""
     c, k = Phi.shape[0], Phi.shape[1]
-    P = np.empty((k, k))
-    Q = np.empty((k, k))
+    A = np.empty((k, k))
+    B = np.empty((k, k))
     T = np.empty((k, k))
     U = np.empty((k, k))
     for e in range(c):
         if j[e] == 0:
             continue
-        P[:, :] = Phi[e]
-        Q[:, :] = Qd[e]
-        for _ in range(j[e]):
+        P = Phi[e]  # Φ squared from Φ[e] itself, into two buffers in turn (no copies)
+        Q = Qd[e]
+        for level in range(j[e]):
             # Q ← (P Q) Pᵀ + Q, P ← P P: the products into preallocated arrays
             np.dot(P, Q, T)
             np.dot(T, P.T, U)
             Q += U
-            np.dot(P, P, T)
-            P[:, :] = T
+            P2 = A if level % 2 == 0 else B
+            np.dot(P, P, P2)
+            P = P2
         Phi[e] = P
         for a in range(k):
-            for b in range(k):
-                Qd[e, a, b] = 0.5 * (Q[a, b] + Q[b, a])
+            for b in range(a, k):
+                v = 0.5 * (Q[a, b] + Q[b, a])
+                Q[a, b] = v
+                Q[b, a] = v
 
 
 __all__ = ["compose", "series"]

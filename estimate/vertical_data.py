@@ -180,9 +180,13 @@ def candidate_transitions(
     k = dec.x0.size
     nb = dec.n_epochs
     b = len(channels)
-    Phi = np.zeros((b, nb, k, k))
-    Qd = np.zeros((b, nb, k, k))
-    Phi[:, :] = np.eye(k)
+    if k != N_STATES or nb < 2:  # (the clock block: identity/zero around the series)
+        Phi = np.zeros((b, nb, k, k))
+        Qd = np.zeros((b, nb, k, k))
+        Phi[:, :] = np.eye(k)
+    else:  # the series fills epochs 1 … in place: only epoch 0 is set here
+        Phi, Qd = np.empty((b, nb, k, k)), np.empty((b, nb, k, k))
+        Phi[:, 0], Qd[:, 0] = np.eye(k), 0.0
     if nb < 2:
         return Phi, Qd
     Q = noise(options)
@@ -192,9 +196,15 @@ def candidate_transitions(
         F = add_vertical(dec.F0.copy(), ch, on)
         Qv = vertical_noise_density(ch)
         Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
-        Phi[q, 1:, :N_STATES, :N_STATES], Qd[q, 1:, :N_STATES, :N_STATES] = discretise(
-            F, Qc, iv.dt_s
-        )
+        if k == N_STATES:
+            dst = (Phi[q, 1:], Qd[q, 1:])
+            got = discretise(F, Qc, iv.dt_s, out=dst)
+            if got[0] is not dst[0]:  # (an engine that does not fill in place)
+                dst[0][...], dst[1][...] = got
+        else:
+            Phi[q, 1:, :N_STATES, :N_STATES], Qd[q, 1:, :N_STATES, :N_STATES] = discretise(
+                F, Qc, iv.dt_s
+            )
     return Phi, Qd
 
 
