@@ -32,8 +32,9 @@ import numpy as np
 from estimate.errors import EstimationError
 from estimate.fit import transition_summary
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
-from estimate.kalman_jit import FAILURES, forward, rts_gains, rts_recursion
+from estimate.kalman_jit import FAILURES, forward
 from estimate.parallel import ahead
+from estimate.rts_jit import rts_gains, rts_recursion
 
 #: epochs per chunk: Φ and Q_d of a chunk are 2 × 8.4 MB for 16 states (two chunks are alive
 #: when the next is made ahead in a second thread, estimate.parallel)

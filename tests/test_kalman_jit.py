@@ -180,11 +180,11 @@ def test_the_process_preload_loads_every_kernel_a_flight_uses() -> None:
     code = f"""
 import numba
 from estimate.smoother import preload, run
-from estimate import covariance_jit, discretise_jit, jit_linalg, kalman_jit
+from estimate import covariance_jit, discretise_jit, jit_linalg, kalman_jit, rts_jit
 from align import AlignOptions, align
 from ingest.registry import load_flight
 preload()
-kernels = [getattr(m, n) for m in (kalman_jit, covariance_jit, discretise_jit, jit_linalg)
+kernels = [getattr(m, n) for m in (kalman_jit, rts_jit, covariance_jit, discretise_jit, jit_linalg)
            for n in dir(m) if isinstance(getattr(m, n), numba.core.registry.CPUDispatcher)]
 before = {{k.py_func.__qualname__: len(k.signatures) for k in kernels}}
 run(align(load_flight({str(SAMPLES / "an148_20min" / "flight.bin")!r}), AlignOptions()))
