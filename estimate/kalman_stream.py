@@ -18,7 +18,7 @@ transitions once, a longer one makes the rest of them again.
 The forward chunks are counted from the end of the flight, each made one epoch early, so that
 a chunk's arrays are exactly those of one backward span (whose first epoch's Φ and Q_d the
 smoother does not use). The backward pass is split where it can be: a span's smoother gains
-need only its filtered covariances (``kalman_jit.rts_gains``), so they are computed one span
+need only its filtered covariances (``rts_jit.rts_gains``), so they are computed one span
 ahead, in a second thread when one is allowed, of the recursion over the span below
 (``rts_recursion``; the two give ``rts_lean``'s numbers).
 """
@@ -40,8 +40,9 @@ from estimate.rts_jit import rts_gains, rts_recursion
 #: when the next is made ahead in a second thread, estimate.parallel)
 CHUNK = 4096
 #: bytes of forward-pass Φ and Q_d kept for the backward pass (the last chunks; the others are
-#: made again): 14 chunks of 16 states, a 3-hour flight at 5 Hz, at most 2 × 60 s of Φ and Q_d
-#: series fewer per run, for as many bytes more at the memory peak
+#: made again): every chunk of a 16-state run of up to ~3.5 h at 5 Hz (a 3-hour flight: 14
+#: chunks of 2 × 8.4 MB). Each kept chunk saves making it again (~20 ms of CPU) for its bytes
+#: at the memory peak
 KEEP_BYTES = 256 << 20
 
 
