@@ -151,12 +151,17 @@ def transitions(
         on = iv.loop_on[c0:c1] if vertical.aid_psd_m2_s > 0.0 else None
         F = add_vertical(base_system_matrices(iv, c0, c1), vertical, on)
         Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
-        dst = (Phi[c0:c1], Qd[c0:c1])
-        got = discretise(F, Qc, iv.dt_s[c0:c1], out=dst if _contiguous(*dst) else None)
-        if got[0] is not dst[0]:
-            Phi[c0:c1], Qd[c0:c1] = got
+        discretise_into(F, Qc, iv.dt_s[c0:c1], Phi[c0:c1], Qd[c0:c1])
     return Phi, Qd
 
 
-def _contiguous(*arrays: np.ndarray) -> bool:
-    return all(a.flags.c_contiguous and a.dtype == np.float64 for a in arrays)
+def discretise_into(
+    F: np.ndarray, Q: np.ndarray, dt_s: np.ndarray, Phi: np.ndarray, Qd: np.ndarray
+) -> None:
+    """:func:`~estimate.ins3d_model.discretise` of ``F``, ``Q`` over ``dt_s`` into ``Phi``,
+    ``Qd`` (c, 16, 16) arrays or views: filled in place by the compiled series when they are
+    C-contiguous float64, else copied in."""
+    direct = all(a.flags.c_contiguous and a.dtype == np.float64 for a in (Phi, Qd))
+    got = discretise(F, Q, dt_s, out=(Phi, Qd) if direct else None)
+    if got[0] is not Phi:
+        Phi[...], Qd[...] = got

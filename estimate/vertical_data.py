@@ -27,7 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimate.ins3d import Inputs3d, Measurements, measurements
-from estimate.ins3d_dynamics import Intervals, base_system_matrices, intervals, noise
+from estimate.ins3d_dynamics import (
+    Intervals,
+    base_system_matrices,
+    discretise_into,
+    intervals,
+    noise,
+)
 from estimate.ins3d_model import (
     ATT,
     BA,
@@ -37,7 +43,6 @@ from estimate.ins3d_model import (
     N_STATES,
     VerticalChannel,
     add_vertical,
-    discretise,
     earth_rates,
     vertical_noise_density,
 )
@@ -196,15 +201,8 @@ def candidate_transitions(
         F = add_vertical(dec.F0.copy(), ch, on)
         Qv = vertical_noise_density(ch)
         Qc = Q + Qv if on is None else Q + Qv * (on**2)[:, None, None]
-        if k == N_STATES:
-            dst = (Phi[q, 1:], Qd[q, 1:])
-            got = discretise(F, Qc, iv.dt_s, out=dst)
-            if got[0] is not dst[0]:  # (an engine that does not fill in place)
-                dst[0][...], dst[1][...] = got
-        else:
-            Phi[q, 1:, :N_STATES, :N_STATES], Qd[q, 1:, :N_STATES, :N_STATES] = discretise(
-                F, Qc, iv.dt_s
-            )
+        blocks = np.s_[q, 1:, :N_STATES, :N_STATES]  # all of each epoch without clock states
+        discretise_into(F, Qc, iv.dt_s, Phi[blocks], Qd[blocks])
     return Phi, Qd
 
 
