@@ -11,7 +11,7 @@ import click
 from navcert.batch.campaign import write_campaign
 from navcert.batch.catalog import query
 from navcert.batch.runner import BatchOptions, run_batch
-from navcert.cli.process_cmd import _gains, _lever_arm
+from navcert.cli.values import parse_gains, parse_lever_arm
 from navcert.pipeline import INS_KINDS, MODELS, VERTICAL_MODELS
 
 
@@ -57,7 +57,7 @@ from navcert.pipeline import INS_KINDS, MODELS, VERTICAL_MODELS
 )
 @click.option(
     "--lever-arm",
-    callback=_lever_arm,
+    callback=parse_lever_arm,
     default=None,
     help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD, of every flight (a manifest "
     "entry's [flight.alignment] lever_arm_b_m wins).",
@@ -78,7 +78,7 @@ from navcert.pipeline import INS_KINDS, MODELS, VERTICAL_MODELS
 )
 @click.option(
     "--vertical-gains",
-    callback=_gains,
+    callback=parse_gains,
     default=None,
     help="Stated vertical-loop gains K1,K2,K3 of every flight, as for process (a manifest "
     "entry's vertical_gains wins).",

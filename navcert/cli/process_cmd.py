@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from navcert.cli.values import parse_gains, parse_lever_arm
 from navcert.pipeline import (
     INS_KINDS,
     MODELS,
@@ -16,37 +17,6 @@ from navcert.pipeline import (
     process_flight,
     summary_text,
 )
-
-
-def _lever_arm(
-    ctx: click.Context, param: click.Parameter, value: str | None
-) -> tuple[float, ...] | None:
-    if value is None:
-        return None  # the configuration's ([alignment] lever_arm_b_m)
-    parts = value.split(",")
-    try:
-        xyz = tuple(float(p) for p in parts)
-    except ValueError:
-        xyz = ()
-    if len(xyz) != 3:
-        raise click.BadParameter(f"expected X,Y,Z in metres (body FRD), got {value!r}")
-    return xyz
-
-
-def _gains(
-    ctx: click.Context, param: click.Parameter, value: str | None
-) -> tuple[float, float, float] | None:
-    if value is None:
-        return None
-    try:
-        k = tuple(float(p) for p in value.split(","))
-    except ValueError:
-        k = ()
-    if len(k) != 3 or min(k) < 0.0:
-        raise click.BadParameter(
-            f"expected K1,K2,K3 (k1 [1/s], k2 [1/s²], k3 [1/s³], each ≥ 0), got {value!r}"
-        )
-    return (k[0], k[1], k[2])
 
 
 def _names(values: tuple[str, ...]) -> tuple[str, ...] | None:
@@ -122,7 +92,7 @@ class _StageBar:
 )
 @click.option(
     "--lever-arm",
-    callback=_lever_arm,
+    callback=parse_lever_arm,
     default=None,
     help="INS → GNSS antenna lever arm X,Y,Z [m], body FRD ([alignment] lever_arm_b_m).",
 )
@@ -154,7 +124,7 @@ class _StageBar:
 )
 @click.option(
     "--vertical-gains",
-    callback=_gains,
+    callback=parse_gains,
     default=None,
     help="Stated vertical-loop gains K1,K2,K3 (δṙ_D −= k1 δr_D; δv̇_D += −k2 δr_D + a; "
     "ȧ = −k3 δr_D), e.g. 0.0283,4e-4,0 for a 2nd-order loop ω0 = 0.02 rad/s, ζ = 0.707.",
