@@ -44,6 +44,7 @@ from ingest.ardupilot.layout import (
     record_dtype,
 )
 from ingest.ardupilot.start import first_fmt_offset
+from ingest.ardupilot.walk import leading_times, lengths, walk
 from ingest.errors import (
     CorruptRecordError,
     EmptyLogError,
@@ -139,17 +140,9 @@ class _Scanner:
     def run(self, formats: dict[int, MessageFormat], start: int = 0) -> ScanResult:
         buf = self.buf
         n = len(buf)
-        lens = np.zeros(257, np.int64)
-        for t, f in formats.items():
-            lens[t] = f.length
-        lens[FMT_TYPE] = FMT_LEN
+        lens = lengths(formats)
         keep_ids = {t for t, f in formats.items() if f.name in self.keep} | {FMT_TYPE}
-        lead = np.zeros(256, np.int8)  # 1: leading TimeUS (Q), 2: leading TimeMS (I)
-        for t, f in formats.items():
-            if f.columns and f.columns[0] == "TimeUS" and f.format[:1] == "Q":
-                lead[t] = 1
-            elif f.columns and f.columns[0] == "TimeMS" and f.format[:1] == "I":
-                lead[t] = 2
+        lead = leading_times(formats)  # 1: leading TimeUS (Q), 2: leading TimeMS (I)
         counts = np.zeros(256, np.int64)
         tmin = np.full(256, np.iinfo(np.int64).max, np.int64)
         tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
@@ -288,7 +281,9 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
     excluded: set[int] = set()
     for _ in range(4):
         formats = first_definitions(found, excluded)
-        result = _Scanner(path, buf, keep).run(formats, start)
+        result = _walked(path, buf, formats, keep, start) or _Scanner(path, buf, keep).run(
+            formats, start
+        )
         fmt_offsets = _fmt_chain_offsets(path, buf, result, formats)
         stray = {
             f.offset for t, f in formats.items() if t != FMT_TYPE and f.offset not in fmt_offsets
@@ -321,6 +316,31 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
                 )
             )
     return result
+
+
+def _walked(
+    path: Path,
+    buf: np.ndarray,
+    formats: dict[int, MessageFormat],
+    keep: Collection[str],
+    start: int,
+) -> ScanResult | None:
+    """The scan of an undamaged log by the compiled walk (:mod:`ingest.ardupilot.walk`), the
+    same result as :meth:`_Scanner.run`; None where the walk gives up (damage: the NumPy
+    scanner then reads the file and reports it)."""
+    w = walk(buf, formats, keep, start)
+    if w is None:
+        return None
+    return ScanResult(
+        path=path,
+        size_bytes=len(buf),
+        formats=formats,
+        counts=w.counts,
+        offsets=w.offsets,
+        first_time=w.first_time,
+        last_time=w.last_time,
+        end_offset=w.end_offset,
+    )
 
 
 def _redefinitions(

@@ -1,0 +1,174 @@
+/* The record chain of an undamaged DataFlash log, walked record by record (the fast path of
+ * ingest.ardupilot.scan; see ingest/ardupilot/walk.py, which calls it and checks it).
+ *
+ * The NumPy scanner finds every candidate header of the file and links them chunk by chunk,
+ * so that damage anywhere is found and skipped (~0.5 s for a 144 MB log). In a log without
+ * damage each record's successor is simply at offset + length[type]; this walk follows that
+ * chain and gives up (status > 0) at the first thing that is not a complete record of a known
+ * type: the NumPy scanner then does the whole file, with its warnings. So this code never
+ * decides anything about damage, it only proves there is none.
+ *
+ *   count(buf, start, lens, lead, counts, tmin, tmax) -> (status, end)
+ *       pass 1: records per type (counts, int64[256], added to), min/max of the leading time
+ *       field per type (tmin/tmax, int64[256]; lead[t] 1: TimeUS uint64, 2: TimeMS uint32
+ *       x 1000) and the offset just past the last record.
+ *   fill(buf, start, lens, slot, cursor, out) -> status
+ *       pass 2: the offset of each record whose type has slot[t] >= 0, written at
+ *       out[cursor[slot[t]]++] (cursor: int64, one per kept type, set by the caller to each
+ *       type's first index in out; out: int64, its size bounds every write).
+ *
+ * Every read is bounds-checked against the buffer and every write against out; the GIL is
+ * released while walking (arguments of the wrong size raise ValueError). Status: 0 complete,
+ * 1 not a record header at `end`, 2 a record runs past the end of the file (truncated), 3 a
+ * record shorter than its leading time field, 4 more records of a kept type than out has room
+ * for (the file changed between the passes).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stdint.h>
+#include <string.h>
+
+#define HEAD1 0xA3
+#define HEAD2 0x95
+
+/* one step: the record at pos; returns its length (> 0), or 0 with *status set */
+static inline Py_ssize_t record_at(const uint8_t *b, Py_ssize_t n, Py_ssize_t pos,
+                                   const int64_t *lens, int *status) {
+    if (pos + 3 > n || b[pos] != HEAD1 || b[pos + 1] != HEAD2) {
+        *status = 1;
+        return 0;
+    }
+    int64_t len = lens[b[pos + 2]];
+    if (len < 3) {
+        *status = 1;
+        return 0;
+    }
+    if (len > n - pos) {
+        *status = 2;
+        return 0;
+    }
+    return (Py_ssize_t)len;
+}
+
+static int sized(Py_buffer *v, Py_ssize_t bytes, const char *what) {
+    if (v->len != bytes) {
+        PyErr_Format(PyExc_ValueError, "%s: %zd bytes, expected %zd", what, v->len, bytes);
+        return 0;
+    }
+    return 1;
+}
+
+static PyObject *walk_count(PyObject *self, PyObject *args) {
+    Py_buffer buf, lens, lead, counts, tmin, tmax;
+    Py_ssize_t start;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*ny*y*w*w*w*", &buf, &start, &lens, &lead, &counts, &tmin,
+                          &tmax))
+        return NULL;
+    PyObject *res = NULL;
+    if (!sized(&lens, 257 * 8, "lens") || !sized(&lead, 256, "lead") ||
+        !sized(&counts, 256 * 8, "counts") || !sized(&tmin, 256 * 8, "tmin") ||
+        !sized(&tmax, 256 * 8, "tmax"))
+        goto done;
+    {
+        const uint8_t *b = (const uint8_t *)buf.buf;
+        const int64_t *L = (const int64_t *)lens.buf;
+        const int8_t *ld = (const int8_t *)lead.buf;
+        int64_t *cnt = (int64_t *)counts.buf, *lo = (int64_t *)tmin.buf, *hi = (int64_t *)tmax.buf;
+        Py_ssize_t n = buf.len, pos = start < 0 ? n : start;
+        int status = 0;
+        Py_BEGIN_ALLOW_THREADS
+        while (pos < n) {
+            Py_ssize_t len = record_at(b, n, pos, L, &status);
+            if (!len)
+                break;
+            uint8_t t = b[pos + 2];
+            cnt[t] += 1;
+            if (ld[t]) {
+                int64_t v;
+                if (ld[t] == 1 && len >= 11) {
+                    uint64_t u;
+                    memcpy(&u, b + pos + 3, 8); /* little-endian hosts (checked by the caller) */
+                    v = (int64_t)u;
+                } else if (ld[t] == 2 && len >= 7) {
+                    uint32_t u;
+                    memcpy(&u, b + pos + 3, 4);
+                    v = (int64_t)u * 1000;
+                } else {
+                    status = 3; /* a leading time field longer than its record: NumPy's case */
+                    break;
+                }
+                if (v < lo[t])
+                    lo[t] = v;
+                if (v > hi[t])
+                    hi[t] = v;
+            }
+            pos += len;
+        }
+        Py_END_ALLOW_THREADS
+        res = Py_BuildValue("in", status, pos);
+    }
+done:
+    PyBuffer_Release(&buf);
+    PyBuffer_Release(&lens);
+    PyBuffer_Release(&lead);
+    PyBuffer_Release(&counts);
+    PyBuffer_Release(&tmin);
+    PyBuffer_Release(&tmax);
+    return res;
+}
+
+static PyObject *walk_fill(PyObject *self, PyObject *args) {
+    Py_buffer buf, lens, slot, cursor, out;
+    Py_ssize_t start;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*ny*y*w*w*", &buf, &start, &lens, &slot, &cursor, &out))
+        return NULL;
+    PyObject *res = NULL;
+    if (!sized(&lens, 257 * 8, "lens") || !sized(&slot, 256 * 8, "slot"))
+        goto done;
+    {
+        const uint8_t *b = (const uint8_t *)buf.buf;
+        const int64_t *L = (const int64_t *)lens.buf, *sl = (const int64_t *)slot.buf;
+        int64_t *cur = (int64_t *)cursor.buf, *o = (int64_t *)out.buf;
+        Py_ssize_t n = buf.len, pos = start < 0 ? n : start;
+        Py_ssize_t n_cur = cursor.len / 8, n_out = out.len / 8;
+        int status = 0;
+        Py_BEGIN_ALLOW_THREADS
+        while (pos < n) {
+            Py_ssize_t len = record_at(b, n, pos, L, &status);
+            if (!len)
+                break;
+            int64_t s = sl[b[pos + 2]];
+            if (s >= 0) {
+                if (s >= n_cur || cur[s] < 0 || cur[s] >= n_out) {
+                    status = 4;
+                    break;
+                }
+                o[cur[s]++] = (int64_t)pos;
+            }
+            pos += len;
+        }
+        Py_END_ALLOW_THREADS
+        res = PyLong_FromLong(status);
+    }
+done:
+    PyBuffer_Release(&buf);
+    PyBuffer_Release(&lens);
+    PyBuffer_Release(&slot);
+    PyBuffer_Release(&cursor);
+    PyBuffer_Release(&out);
+    return res;
+}
+
+static PyMethodDef methods[] = {
+    {"count", walk_count, METH_VARARGS, "pass 1 of the record walk (see the module source)"},
+    {"fill", walk_fill, METH_VARARGS, "pass 2 of the record walk (see the module source)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_walk", "The record walk of an undamaged DataFlash log.", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__walk(void) { return PyModule_Create(&module); }

@@ -1,0 +1,114 @@
+"""The fast path of :func:`ingest.ardupilot.scan.scan`: the record chain of an undamaged log,
+walked record by record in compiled code (``ingest/ardupilot/_walk.c``, built with the package).
+
+In a log without damage each record's successor is at offset + length[type], so the chain is
+one walk over the records (~3.4 million in a 3-hour flight's 144 MB: ~30 ms against ~0.45 s for
+the NumPy scanner, which links every candidate header chunk by chunk so that it can skip
+damage). :func:`walk` gives up at the first thing that is not a complete record of a known type
+(garbage, a truncated last record, bytes before the first FMT record, a record too short for its
+leading time field) and returns None: the NumPy scanner then reads the whole file, with its
+warnings. On a log it completes, it gives exactly the NumPy scanner's counts, offsets, first and
+last leading times and end offset (``tests/test_dataflash_walk.py``). Without the compiled module
+(no C compiler at install, ``NAVCERT_NO_WALK`` set, a big-endian host) the NumPy scanner does
+every file.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Collection
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from ingest.ardupilot.layout import FMT_LEN, FMT_TYPE, MessageFormat
+
+#: set (to anything) to leave every file to the NumPy scanner
+NO_WALK_ENV = "NAVCERT_NO_WALK"
+
+
+def _load() -> ModuleType | None:
+    try:
+        from ingest.ardupilot import _walk  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return _walk  # type: ignore[no-any-return]
+
+
+_WALK = _load() if sys.byteorder == "little" else None  # the C code reads little-endian times
+
+
+def available() -> bool:
+    """True when the compiled walk is built and not switched off (:data:`NO_WALK_ENV`)."""
+    return _WALK is not None and not os.environ.get(NO_WALK_ENV)
+
+
+def lengths(formats: dict[int, MessageFormat]) -> np.ndarray:
+    """Record length [bytes] per type id (int64, 257; 0: unknown type), FMT's own included."""
+    lens = np.zeros(257, np.int64)
+    for t, f in formats.items():
+        lens[t] = f.length
+    lens[FMT_TYPE] = FMT_LEN
+    return lens
+
+
+def leading_times(formats: dict[int, MessageFormat]) -> np.ndarray:
+    """Per type id (int8, 256): 1 a leading TimeUS (uint64 µs), 2 a leading TimeMS (uint32 ms),
+    0 neither."""
+    lead = np.zeros(256, np.int8)
+    for t, f in formats.items():
+        if f.columns and f.columns[0] == "TimeUS" and f.format[:1] == "Q":
+            lead[t] = 1
+        elif f.columns and f.columns[0] == "TimeMS" and f.format[:1] == "I":
+            lead[t] = 2
+    return lead
+
+
+@dataclass(frozen=True, slots=True)
+class Walked:
+    """What a complete walk found (the fields of ``ScanResult`` it fills)."""
+
+    counts: dict[int, int]  # type id -> records
+    offsets: dict[int, np.ndarray]  # kept type id -> int64 record offsets, in file order
+    first_time: dict[int, int]  # type id -> min leading time [µs]
+    last_time: dict[int, int]  # type id -> max leading time [µs]
+    end_offset: int  # just past the last record
+
+
+def walk(
+    buf: np.ndarray, formats: dict[int, MessageFormat], keep: Collection[str], start: int
+) -> Walked | None:
+    """The record chain of ``buf`` (uint8, the whole file) from byte 0, keeping the offsets of
+    the types named in ``keep`` (and FMT's); None where the log is not one undamaged chain from
+    its first byte to its last (or the compiled walk is unavailable)."""
+    if not available() or start != 0 or len(buf) == 0:
+        return None
+    assert _WALK is not None
+    lens, lead = lengths(formats), leading_times(formats)
+    counts = np.zeros(256, np.int64)
+    tmin = np.full(256, np.iinfo(np.int64).max, np.int64)
+    tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
+    status, end = _WALK.count(buf, 0, lens, lead, counts, tmin, tmax)
+    if status or end != len(buf):
+        return None
+    kept = sorted({t for t, f in formats.items() if f.name in keep} | {FMT_TYPE})
+    slot = np.full(256, -1, np.int64)
+    slot[kept] = np.arange(len(kept))
+    sizes = counts[kept]
+    ends = np.cumsum(sizes)
+    cursor = ends - sizes
+    out = np.empty(int(ends[-1]), np.int64)
+    if _WALK.fill(buf, 0, lens, slot, cursor, out) or not np.array_equal(cursor, ends):
+        return None  # the file changed between the two passes
+    return Walked(
+        counts={t: int(c) for t, c in enumerate(counts) if c},
+        offsets={t: out[e - s : e].copy() for t, s, e in zip(kept, sizes, ends, strict=True)},
+        first_time={t: int(v) for t, v in enumerate(tmin) if counts[t] and lead[t]},
+        last_time={t: int(v) for t, v in enumerate(tmax) if counts[t] and lead[t]},
+        end_offset=int(end),
+    )
+
+
+__all__ = ["NO_WALK_ENV", "Walked", "available", "leading_times", "lengths", "walk"]

@@ -1,0 +1,177 @@
+"""The DataFlash scanner's compiled fast path (ingest.ardupilot.walk) against the NumPy scanner:
+on every undamaged log it completes and gives the same scan; on damage it gives up, so that the
+NumPy scanner's result (and warnings) stand; random damage never makes it disagree or crash."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ingest import RoleOverrides, load_flight
+from ingest.ardupilot import walk as walk_mod
+from ingest.ardupilot.dataflash import _wanted
+from ingest.ardupilot.layout import read_formats
+from ingest.ardupilot.scan import ScanResult, open_buffer, scan
+from tests.conftest import REAL_LOGS
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLES = sorted((REPO / "sample_logs").glob("*/*.bin"))
+KEEP = _wanted(RoleOverrides(read_imu=True))
+
+
+@contextmanager
+def _numpy_only() -> Iterator[None]:
+    old = os.environ.get(walk_mod.NO_WALK_ENV)
+    os.environ[walk_mod.NO_WALK_ENV] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[walk_mod.NO_WALK_ENV]
+        else:
+            os.environ[walk_mod.NO_WALK_ENV] = old
+
+
+def _same(a: ScanResult, b: ScanResult) -> None:
+    assert a.counts == b.counts
+    assert a.first_time == b.first_time and a.last_time == b.last_time
+    assert a.end_offset == b.end_offset and a.size_bytes == b.size_bytes
+    assert a.formats.keys() == b.formats.keys()
+    assert a.offsets.keys() == b.offsets.keys()
+    for t in a.offsets:
+        assert a.offsets[t].dtype == b.offsets[t].dtype == np.int64
+        assert np.array_equal(a.offsets[t], b.offsets[t]), t
+    assert [(w.kind, w.message, w.offset, w.count) for w in a.warnings] == [
+        (w.kind, w.message, w.offset, w.count) for w in b.warnings
+    ]
+
+
+def _both(path: Path) -> tuple[ScanResult, ScanResult]:
+    buf, _ = open_buffer(path)
+    fast = scan(path, buf, KEEP)
+    with _numpy_only():
+        slow = scan(path, buf, KEEP)
+    return fast, slow
+
+
+def _formats(path: Path) -> dict[int, object]:
+    buf, _ = open_buffer(path)
+    return scan(path, buf, KEEP).formats  # type: ignore[return-value]
+
+
+def test_the_walk_is_built_where_a_compiler_is() -> None:
+    """setup.sh builds it with the package (pyproject: optional, so a machine without a C
+    compiler still installs); where a compiler exists it must have been built."""
+    if not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("no C compiler on this machine: the NumPy scanner reads every log")
+    assert walk_mod.available(), "ingest.ardupilot._walk was not built (pip install -e .)"
+
+
+@pytest.mark.parametrize("path", SAMPLES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_the_walk_completes_on_undamaged_samples_and_agrees(path: Path) -> None:
+    if not walk_mod.available():
+        pytest.skip("the compiled walk is not built here")
+    buf, _ = open_buffer(path)
+    assert walk_mod.walk(buf, _formats(path), KEEP, 0) is not None  # type: ignore[arg-type]
+    fast, slow = _both(path)
+    _same(fast, slow)
+    assert not slow.warnings
+
+
+def test_the_walk_agrees_on_real_logs() -> None:
+    """Third-party logs (../shared/real_logs): where the walk completes, the same scan; where it
+    gives up (a truncated or damaged real log), the NumPy scanner's result stands."""
+    if not REAL_LOGS.is_dir():
+        pytest.skip(f"real logs folder {REAL_LOGS} is absent (set NAVCERT_REAL_LOGS)")
+    if not walk_mod.available():
+        pytest.skip("the compiled walk is not built here")
+    paths = sorted(REAL_LOGS.rglob("*.bin")) + sorted(REAL_LOGS.rglob("*.BIN"))
+    assert paths, f"no DataFlash logs under {REAL_LOGS}"
+    completed = 0
+    for path in paths:
+        buf, _ = open_buffer(path)
+        fast, slow = _both(path)
+        _same(fast, slow)
+        completed += walk_mod.walk(buf, slow.formats, KEEP, 0) is not None
+    assert completed >= 1  # dronekit_la_log171.bin is undamaged
+
+
+def _damaged(tmp_path: Path, name: str, data: bytes) -> Path:
+    p = tmp_path / f"{name}.bin"
+    p.write_bytes(data)
+    return p
+
+
+def test_the_walk_gives_up_on_damage_and_the_numpy_scan_stands(tmp_path: Path) -> None:
+    if not walk_mod.available():
+        pytest.skip("the compiled walk is not built here")
+    src = next(p for p in SAMPLES if p.name == "flight.bin")
+    data = src.read_bytes()
+    buf, _ = open_buffer(src)
+    fmts, _problems = read_formats(src, buf)
+    mid = len(data) // 2
+    cut = mid + 1  # inside a record, almost surely: checked by the warning below
+    cases = {
+        "truncated": data[:cut],
+        "garbage": data[:mid] + b"\x00\x01garbage\xff" + data[mid:],
+        "prefix": b"\x00" * 7 + data,
+        "header": data[:mid] + bytes([data[mid] ^ 0xFF]) + data[mid + 1 :],
+    }
+    for name, blob in cases.items():
+        path = _damaged(tmp_path, name, blob)
+        b2, _ = open_buffer(path)
+        fast, slow = _both(path)
+        _same(fast, slow)
+        if name != "header":  # a flipped byte may fall inside a payload: then nothing is lost
+            assert slow.warnings, name
+            assert walk_mod.walk(b2, slow.formats, KEEP, 0) is None, name
+    assert fmts
+
+
+def test_random_damage_never_makes_the_walk_disagree(tmp_path: Path) -> None:
+    """Truncations and byte flips anywhere (also inside headers and FMT records): the scan with
+    the walk equals the NumPy scan, warnings included, and nothing crashes."""
+    if not walk_mod.available():
+        pytest.skip("the compiled walk is not built here")
+    src = next(p for p in SAMPLES if p.name == "flight.bin")
+    data = bytearray(src.read_bytes())
+    rng = np.random.default_rng(15)
+    for trial in range(40):
+        blob = bytearray(data)
+        for _ in range(int(rng.integers(1, 6))):
+            at = int(rng.integers(0, len(blob)))
+            blob[at] = int(rng.integers(0, 256))
+        if trial % 3 == 0:
+            blob = blob[: int(rng.integers(len(blob) // 2, len(blob)))]
+        path = _damaged(tmp_path, f"t{trial}", bytes(blob))
+        try:
+            fast, slow = _both(path)
+        except Exception as err:  # a typed ingest error: the same with and without the walk
+            with pytest.raises(type(err)):
+                with _numpy_only():
+                    scan(path, open_buffer(path)[0], KEEP)
+            continue
+        _same(fast, slow)
+
+
+def test_a_flight_reads_the_same_with_and_without_the_walk() -> None:
+    """End to end through the reader: the same streams, bit for bit."""
+    if not walk_mod.available():
+        pytest.skip("the compiled walk is not built here")
+    src = next(p for p in SAMPLES if p.name == "flight.bin")
+    a = load_flight(src)
+    with _numpy_only():
+        b = load_flight(src)
+    for role in ("ins", "gnss", "imu"):
+        sa, sb = getattr(a, role), getattr(b, role)
+        assert (sa is None) == (sb is None), role
+        if sa is not None:
+            assert sa.data.equals(sb.data), role
+    assert a.sources[0].messages == b.sources[0].messages
+    assert a.sources[0].sha256 == b.sources[0].sha256
