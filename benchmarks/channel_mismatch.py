@@ -17,6 +17,7 @@ import argparse
 import dataclasses
 import time
 
+import _path  # noqa: F401  (first: the packages, not the benchmarks of the same names)
 import numpy as np
 import scipy.linalg
 

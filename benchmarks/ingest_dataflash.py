@@ -8,6 +8,8 @@ the same run:
   allocations included), next to the file size and the size of the streams it returns;
 * navcert's record index alone (no streams kept): its peak memory is bounded by the scan
   chunk, whatever the file size;
+* both again with the NumPy scanner only (``NAVCERT_NO_WALK=1``: what a log the compiled walk of
+  ``ingest.ardupilot.walk`` gives up on, or a machine without it, costs);
 * pymavlink ``DFReader_binary`` + ``recv_match()`` over every message (the baseline), with
   its messages/s and peak traced memory;
 
@@ -21,17 +23,21 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import os
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Iterator
 from pathlib import Path
 
+import _path  # noqa: F401  (first: the packages, not the benchmarks of the same names)
 import numpy as np
 import pandas as pd
 from pymavlink.DFReader import DFReader_binary
 
 from ingest import ClockKind, FlightLog, Role, Stream, read_log, write_log
 from ingest.ardupilot.scan import open_buffer, scan
+from ingest.ardupilot.walk import NO_WALK_ENV, available
 
 IMU_HZ, INS_HZ, GNSS_HZ = 100, 10, 5
 MSGS_PER_S = IMU_HZ + 4 * INS_HZ + 2 * GNSS_HZ  # IMU; XKF1+XKQ+POS+NCF1; GPS+GPA
@@ -113,6 +119,20 @@ def bench_index_only(path: Path) -> tuple[float, int]:
     return dt, peak
 
 
+@contextlib.contextmanager
+def _numpy_scanner() -> Iterator[None]:
+    """Every log read by the NumPy scanner (the compiled walk switched off) meanwhile."""
+    old = os.environ.get(NO_WALK_ENV)
+    os.environ[NO_WALK_ENV] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[NO_WALK_ENV]
+        else:
+            os.environ[NO_WALK_ENV] = old
+
+
 def bench_pymavlink(path: Path, limit: int | None) -> tuple[float, float, int, int]:
     """(index seconds, loop seconds, messages read, peak traced bytes) of pymavlink's
     ``DFReader_binary`` (its constructor builds the index) + a ``recv_match()`` loop."""
@@ -146,6 +166,7 @@ def main() -> None:
         size = path.stat().st_size
         n_data = sum(len(s) for s in (log.ins, log.gnss, log.imu) if s) + 2 * len(log.ins or [])
         print(f"file: {size / 1e6:.1f} MB, written in {t_write:.2f} s")
+        read_log(path)  # once untimed: the file's pages mapped and cached for every case
         dt, n_msgs, peak, kept = bench_navcert(path)
         rate = n_msgs / dt
         print(
@@ -159,6 +180,15 @@ def main() -> None:
             f"navcert  index only: {idt:7.2f} s, peak traced {ipeak / 1e6:7.1f} MB "
             f"(chunk-bounded: the part of the cost that does not grow with the streams kept)"
         )
+        with _numpy_scanner():
+            ndt, _, npeak, _ = bench_navcert(path)
+            nidt, _ = bench_index_only(path)
+        print(
+            f"navcert  NumPy scanner only ({NO_WALK_ENV}=1): read_log {ndt:7.2f} s, peak traced "
+            f"{npeak / 1e6:7.1f} MB; index only {nidt:7.2f} s"
+            + ("" if available() else "  (the compiled walk is not built: both rows alike)")
+        )
+        print(f"ratio (read_log, compiled walk / NumPy scanner): {dt / ndt:.2f}")
         p_index, p_loop, pcount, ppeak = bench_pymavlink(path, args.pymavlink_limit)
         if args.pymavlink_limit is None:
             prate = pcount / (p_index + p_loop)

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import _path  # noqa: F401  (first: the packages, not the benchmarks of the same names)
 import numpy as np
 import pandas as pd
 
