@@ -19,7 +19,10 @@ all the run's processes together: the pipeline forks children) and the ratios.
 ``--rounds N`` repeats each flight's full run and pymavlink read N times, interleaved (this
 machine's speed drifts by tens of per cent from minute to minute: a ratio is only fair
 between runs made side by side), and prints every round's ratio, their median and how many
-rounds met the target.
+rounds met the target. On Linux each ratio is printed with the CPU steal time of the machine
+during the run and during the read (the share of its CPU time the hypervisor gave to other
+guests: a virtual machine's speed drifts with it, and a run on two cores loses more to it than a
+one-core read).
 """
 
 from __future__ import annotations
@@ -171,6 +174,31 @@ def _pymavlink(ins: str) -> dict[str, float]:
     return {"messages": float(n), "read": time.perf_counter() - t0}
 
 
+def _cpu_ticks() -> tuple[int, int] | None:
+    """(steal, all) CPU ticks of the machine so far (Linux ``/proc/stat``; None elsewhere)."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:9]
+        ticks = [int(x) for x in fields]
+    except (OSError, ValueError):
+        return None
+    return (ticks[7], sum(ticks)) if len(ticks) == 8 else None
+
+
+def _steal(before: tuple[int, int] | None) -> str:
+    """The share of the machine's CPU time its hypervisor gave to others since ``before``
+    (steal time): a virtual machine's speed drifts with it, and a run on two cores loses more
+    to it than a one-core read. Empty where it cannot be read."""
+    after = _cpu_ticks()
+    if before is None or after is None or after[1] <= before[1]:
+        return ""
+    return f"{(after[0] - before[0]) / (after[1] - before[1]):.0%}"
+
+
+def _steals(run: str, read: str) -> str:
+    """`` (CPU steal <during the run> / <during the read>)``, or empty."""
+    return f" (CPU steal {run} / {read})" if run and read else ""
+
+
 def _peak_rss_mib() -> float:
     """This process's peak RSS (VmHWM: reset by exec, unlike ru_maxrss which a spawned child
     inherits from the parent it was forked from)."""
@@ -252,10 +280,13 @@ def main() -> int:
             base_t, base_wall, base_rss = _run("json", ins, tmp / f"{name}-json")
             # memory in a run of its own; the time in runs without the memory monitor
             _, _, full_rss, full_tree = _cli(ins, tmp / f"{name}-mem", pdf=not args.no_pdf)
+            t0 = _cpu_ticks()
             full_t, full_wall, _, _ = _cli(
                 ins, tmp / f"{name}-full", pdf=not args.no_pdf, tree_memory=False
             )
+            steal_full, t0 = _steal(t0), _cpu_ticks()
             pm_t, _, pm_rss = _run("pymavlink", ins, tmp / f"{name}-pm")
+            steal_pm = _steal(t0)
             stages = ", ".join(f"{k} {v:.2f} s" for k, v in full_t.items())
             print(
                 f"  navcert process {full_wall:5.2f} s  ({stages}); peak RSS {full_rss:7.0f} "
@@ -271,20 +302,24 @@ def main() -> int:
             print(
                 f"  full / baseline = {full_wall / base_wall:.2f}; full / pymavlink read = "
                 f"{full_wall / pm_t['read']:.2f} (issue 15 target < 0.2)"
-                + (verdict if math.isfinite(target) else ""),
+                + (verdict if math.isfinite(target) else "")
+                + _steals(steal_full, steal_pm),
                 flush=True,
             )
             ratios = [full_wall / pm_t["read"]]
             rounds = args.rounds if math.isinf(target) else 1  # (the sample has its own target)
             for k in range(2, rounds + 1):
+                t0 = _cpu_ticks()
                 _, wall, _, _ = _cli(
                     ins, tmp / f"{name}-full-{k}", pdf=not args.no_pdf, tree_memory=False
                 )
+                steal_full, t0 = _steal(t0), _cpu_ticks()
                 pm, _, _ = _run("pymavlink", ins, tmp / f"{name}-pm-{k}")
+                steal_pm = _steal(t0)
                 ratios.append(wall / pm["read"])
                 print(
                     f"  round {k}: navcert process {wall:5.2f} s, pymavlink {pm['read']:5.2f} s, "
-                    f"ratio {ratios[-1]:.3f}",
+                    f"ratio {ratios[-1]:.3f}{_steals(steal_full, steal_pm)}",
                     flush=True,
                 )
             if len(ratios) > 1:

@@ -15,6 +15,10 @@ The file is memory-mapped and scanned in chunks (no Python object per record):
 
 Only the offsets of the message types asked for are kept (plus per-type counts and
 first/last leading time), so memory grows with the streams kept, not with the file.
+
+Step 2 on an undamaged log is first tried by the compiled walk of :mod:`ingest.ardupilot.walk`
+(one pass over the records, the same result); at the first sign of damage it gives up and the
+chunked NumPy chain above reads the file.
 """
 
 from __future__ import annotations
