@@ -50,6 +50,11 @@ static inline Py_ssize_t record_at(const uint8_t *b, Py_ssize_t n, Py_ssize_t po
     return (Py_ssize_t)len;
 }
 
+static void release(Py_buffer *v, int n) {
+    for (int i = 0; i < n; i++)
+        PyBuffer_Release(&v[i]);
+}
+
 static int sized(Py_buffer *v, Py_ssize_t bytes, const char *what) {
     if (v->len != bytes) {
         PyErr_Format(PyExc_ValueError, "%s: %zd bytes, expected %zd", what, v->len, bytes);
@@ -58,106 +63,103 @@ static int sized(Py_buffer *v, Py_ssize_t bytes, const char *what) {
     return 1;
 }
 
-static PyObject *walk_count(PyObject *self, PyObject *args) {
-    Py_buffer buf, lens, lead, counts, tmin, tmax;
-    Py_ssize_t start;
-    (void)self;
-    if (!PyArg_ParseTuple(args, "y*ny*y*w*w*w*", &buf, &start, &lens, &lead, &counts, &tmin,
-                          &tmax))
-        return NULL;
-    PyObject *res = NULL;
-    if (!sized(&lens, 257 * 8, "lens") || !sized(&lead, 256, "lead") ||
-        !sized(&counts, 256 * 8, "counts") || !sized(&tmin, 256 * 8, "tmin") ||
-        !sized(&tmax, 256 * 8, "tmax"))
-        goto done;
-    {
-        const uint8_t *b = (const uint8_t *)buf.buf;
-        const int64_t *L = (const int64_t *)lens.buf;
-        const int8_t *ld = (const int8_t *)lead.buf;
-        int64_t *cnt = (int64_t *)counts.buf, *lo = (int64_t *)tmin.buf, *hi = (int64_t *)tmax.buf;
-        Py_ssize_t n = buf.len, pos = start < 0 ? n : start;
-        int status = 0;
-        Py_BEGIN_ALLOW_THREADS
-        while (pos < n) {
-            Py_ssize_t len = record_at(b, n, pos, L, &status);
-            if (!len)
-                break;
-            uint8_t t = b[pos + 2];
-            cnt[t] += 1;
-            if (ld[t]) {
-                int64_t v;
-                if (ld[t] == 1 && len >= 11) {
+/* what one pass does at each record: pass 1 counts (counts != NULL), pass 2 fills */
+typedef struct {
+    const int8_t *lead;
+    int64_t *counts, *tmin, *tmax;                /* pass 1 */
+    const int64_t *slot;                          /* pass 2 */
+    int64_t *cursor, *out;
+    Py_ssize_t n_cursor, n_out;
+} Visit;
+
+/* one pass over the records from *pos; returns the status, *pos where it stopped */
+static int walk(const uint8_t *b, Py_ssize_t n, Py_ssize_t *at, const int64_t *L, Visit *v) {
+    int status = 0;
+    Py_ssize_t pos = *at;
+    while (pos < n) {
+        Py_ssize_t len = record_at(b, n, pos, L, &status);
+        if (!len)
+            break;
+        uint8_t t = b[pos + 2];
+        if (v->counts) {
+            v->counts[t] += 1;
+            int8_t kind = v->lead[t];
+            if (kind) {
+                int64_t val;
+                if (kind == 1 && len >= 11) {
                     uint64_t u;
                     memcpy(&u, b + pos + 3, 8); /* little-endian hosts (checked by the caller) */
-                    v = (int64_t)u;
-                } else if (ld[t] == 2 && len >= 7) {
+                    val = (int64_t)u;
+                } else if (kind == 2 && len >= 7) {
                     uint32_t u;
                     memcpy(&u, b + pos + 3, 4);
-                    v = (int64_t)u * 1000;
+                    val = (int64_t)u * 1000;
                 } else {
                     status = 3; /* a leading time field longer than its record: NumPy's case */
                     break;
                 }
-                if (v < lo[t])
-                    lo[t] = v;
-                if (v > hi[t])
-                    hi[t] = v;
+                if (val < v->tmin[t])
+                    v->tmin[t] = val;
+                if (val > v->tmax[t])
+                    v->tmax[t] = val;
             }
-            pos += len;
+        } else {
+            int64_t s = v->slot[t];
+            if (s >= 0) {
+                if (s >= v->n_cursor || v->cursor[s] < 0 || v->cursor[s] >= v->n_out) {
+                    status = 4;
+                    break;
+                }
+                v->out[v->cursor[s]++] = (int64_t)pos;
+            }
         }
+        pos += len;
+    }
+    *at = pos;
+    return status;
+}
+
+static PyObject *walk_count(PyObject *self, PyObject *args) {
+    Py_buffer v[6]; /* buf, lens, lead, counts, tmin, tmax */
+    Py_ssize_t start;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*ny*y*w*w*w*", &v[0], &start, &v[1], &v[2], &v[3], &v[4],
+                          &v[5]))
+        return NULL;
+    PyObject *res = NULL;
+    if (sized(&v[1], 257 * 8, "lens") && sized(&v[2], 256, "lead") &&
+        sized(&v[3], 256 * 8, "counts") && sized(&v[4], 256 * 8, "tmin") &&
+        sized(&v[5], 256 * 8, "tmax")) {
+        Visit visit = {v[2].buf, v[3].buf, v[4].buf, v[5].buf, NULL, NULL, NULL, 0, 0};
+        Py_ssize_t pos = start < 0 ? v[0].len : start;
+        int status;
+        Py_BEGIN_ALLOW_THREADS
+        status = walk(v[0].buf, v[0].len, &pos, v[1].buf, &visit);
         Py_END_ALLOW_THREADS
         res = Py_BuildValue("in", status, pos);
     }
-done:
-    PyBuffer_Release(&buf);
-    PyBuffer_Release(&lens);
-    PyBuffer_Release(&lead);
-    PyBuffer_Release(&counts);
-    PyBuffer_Release(&tmin);
-    PyBuffer_Release(&tmax);
+    release(v, 6);
     return res;
 }
 
 static PyObject *walk_fill(PyObject *self, PyObject *args) {
-    Py_buffer buf, lens, slot, cursor, out;
+    Py_buffer v[5]; /* buf, lens, slot, cursor, out */
     Py_ssize_t start;
     (void)self;
-    if (!PyArg_ParseTuple(args, "y*ny*y*w*w*", &buf, &start, &lens, &slot, &cursor, &out))
+    if (!PyArg_ParseTuple(args, "y*ny*y*w*w*", &v[0], &start, &v[1], &v[2], &v[3], &v[4]))
         return NULL;
     PyObject *res = NULL;
-    if (!sized(&lens, 257 * 8, "lens") || !sized(&slot, 256 * 8, "slot"))
-        goto done;
-    {
-        const uint8_t *b = (const uint8_t *)buf.buf;
-        const int64_t *L = (const int64_t *)lens.buf, *sl = (const int64_t *)slot.buf;
-        int64_t *cur = (int64_t *)cursor.buf, *o = (int64_t *)out.buf;
-        Py_ssize_t n = buf.len, pos = start < 0 ? n : start;
-        Py_ssize_t n_cur = cursor.len / 8, n_out = out.len / 8;
-        int status = 0;
+    if (sized(&v[1], 257 * 8, "lens") && sized(&v[2], 256 * 8, "slot")) {
+        Visit visit = {NULL, NULL, NULL, NULL, v[2].buf, v[3].buf, v[4].buf, v[3].len / 8,
+                       v[4].len / 8};
+        Py_ssize_t pos = start < 0 ? v[0].len : start;
+        int status;
         Py_BEGIN_ALLOW_THREADS
-        while (pos < n) {
-            Py_ssize_t len = record_at(b, n, pos, L, &status);
-            if (!len)
-                break;
-            int64_t s = sl[b[pos + 2]];
-            if (s >= 0) {
-                if (s >= n_cur || cur[s] < 0 || cur[s] >= n_out) {
-                    status = 4;
-                    break;
-                }
-                o[cur[s]++] = (int64_t)pos;
-            }
-            pos += len;
-        }
+        status = walk(v[0].buf, v[0].len, &pos, v[1].buf, &visit);
         Py_END_ALLOW_THREADS
         res = PyLong_FromLong(status);
     }
-done:
-    PyBuffer_Release(&buf);
-    PyBuffer_Release(&lens);
-    PyBuffer_Release(&slot);
-    PyBuffer_Release(&cursor);
-    PyBuffer_Release(&out);
+    release(v, 5);
     return res;
 }
 
@@ -169,6 +171,7 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_walk", "The record walk of an undamaged DataFlash log.", -1, methods,
+    NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC PyInit__walk(void) { return PyModule_Create(&module); }
