@@ -1,0 +1,17 @@
+"""The one C extension, built with the package (everything else is in ``pyproject.toml``):
+the DataFlash scanner's fast path, ``ingest.ardupilot._walk`` (see ``ingest/ardupilot/walk.py``).
+Optional: where it cannot be compiled the package installs without it, and the NumPy scanner
+reads every log."""
+
+from setuptools import Extension, setup
+
+setup(
+    ext_modules=[
+        Extension(
+            "ingest.ardupilot._walk",
+            ["ingest/ardupilot/_walk.c"],
+            optional=True,
+            extra_compile_args=["-O2"],
+        )
+    ]
+)
