@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ingest import RoleOverrides, load_flight
+from ingest import IngestError, RoleOverrides, load_flight
 from ingest.ardupilot import walk as walk_mod
 from ingest.ardupilot.dataflash import _wanted
 from ingest.ardupilot.layout import read_formats
@@ -58,6 +58,18 @@ def _both(path: Path) -> tuple[ScanResult, ScanResult]:
     with _numpy_only():
         slow = scan(path, buf, KEEP)
     return fast, slow
+
+
+def _outcome(path: Path, walk: bool) -> ScanResult | Exception:
+    """The scan of ``path`` (with the walk, or the NumPy scanner only), or what it raised."""
+    try:
+        buf, _ = open_buffer(path)
+        if walk:
+            return scan(path, buf, KEEP)
+        with _numpy_only():
+            return scan(path, buf, KEEP)
+    except Exception as err:  # compared below, not swallowed
+        return err
 
 
 def _formats(path: Path) -> dict[int, object]:
@@ -150,14 +162,12 @@ def test_random_damage_never_makes_the_walk_disagree(tmp_path: Path) -> None:
         if trial % 3 == 0:
             blob = blob[: int(rng.integers(len(blob) // 2, len(blob)))]
         path = _damaged(tmp_path, f"t{trial}", bytes(blob))
-        try:
-            fast, slow = _both(path)
-        except Exception as err:  # a typed ingest error: the same with and without the walk
-            with pytest.raises(type(err)):
-                with _numpy_only():
-                    scan(path, open_buffer(path)[0], KEEP)
-            continue
-        _same(fast, slow)
+        fast, slow = _outcome(path, walk=True), _outcome(path, walk=False)
+        if isinstance(fast, ScanResult) and isinstance(slow, ScanResult):
+            _same(fast, slow)
+        else:  # a typed ingest error: the same one with and without the walk
+            assert type(fast) is type(slow), (trial, fast, slow)
+            assert isinstance(fast, IngestError), (trial, fast)
 
 
 def test_a_flight_reads_the_same_with_and_without_the_walk() -> None:
