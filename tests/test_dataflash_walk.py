@@ -16,8 +16,8 @@ import pytest
 from ingest import IngestError, RoleOverrides, load_flight
 from ingest.ardupilot import walk as walk_mod
 from ingest.ardupilot.dataflash import _wanted
-from ingest.ardupilot.layout import read_formats
-from ingest.ardupilot.scan import ScanResult, open_buffer, scan
+from ingest.ardupilot.layout import MessageFormat
+from ingest.ardupilot.scan import ScanResult, _tables, open_buffer, scan
 from tests.conftest import REAL_LOGS
 
 REPO = Path(__file__).resolve().parents[1]
@@ -72,9 +72,15 @@ def _outcome(path: Path, walk: bool) -> ScanResult | Exception:
         return err
 
 
-def _formats(path: Path) -> dict[int, object]:
+def _formats(path: Path) -> dict[int, MessageFormat]:
     buf, _ = open_buffer(path)
-    return scan(path, buf, KEEP).formats  # type: ignore[return-value]
+    return scan(path, buf, KEEP).formats
+
+
+def _walks(buf: np.ndarray, formats: dict[int, MessageFormat]) -> bool:
+    """Whether the compiled walk completes on ``buf`` with the scan's final formats."""
+    lens, lead, keep_ids = _tables(formats, KEEP)
+    return walk_mod.walk(buf, lens, lead, keep_ids, 0, walk_mod.tallies()) is not None
 
 
 def test_the_walk_is_built_where_a_compiler_is() -> None:
@@ -90,7 +96,7 @@ def test_the_walk_completes_on_undamaged_samples_and_agrees(path: Path) -> None:
     if not walk_mod.available():
         pytest.skip("the compiled walk is not built here")
     buf, _ = open_buffer(path)
-    assert walk_mod.walk(buf, _formats(path), KEEP, 0) is not None  # type: ignore[arg-type]
+    assert _walks(buf, _formats(path))
     fast, slow = _both(path)
     _same(fast, slow)
     assert not slow.warnings
@@ -110,7 +116,7 @@ def test_the_walk_agrees_on_real_logs() -> None:
         buf, _ = open_buffer(path)
         fast, slow = _both(path)
         _same(fast, slow)
-        completed += walk_mod.walk(buf, slow.formats, KEEP, 0) is not None
+        completed += _walks(buf, slow.formats)
     assert completed >= 1  # dronekit_la_log171.bin is undamaged
 
 
@@ -125,8 +131,6 @@ def test_the_walk_gives_up_on_damage_and_the_numpy_scan_stands(tmp_path: Path) -
         pytest.skip("the compiled walk is not built here")
     src = next(p for p in SAMPLES if p.name == "flight.bin")
     data = src.read_bytes()
-    buf, _ = open_buffer(src)
-    fmts, _problems = read_formats(src, buf)
     mid = len(data) // 2
     cut = mid + 1  # inside a record, almost surely: checked by the warning below
     cases = {
@@ -142,8 +146,7 @@ def test_the_walk_gives_up_on_damage_and_the_numpy_scan_stands(tmp_path: Path) -
         _same(fast, slow)
         if name != "header":  # a flipped byte may fall inside a payload: then nothing is lost
             assert slow.warnings, name
-            assert walk_mod.walk(b2, slow.formats, KEEP, 0) is None, name
-    assert fmts
+            assert not _walks(b2, slow.formats), name
 
 
 def test_random_damage_never_makes_the_walk_disagree(tmp_path: Path) -> None:

@@ -48,7 +48,7 @@ from ingest.ardupilot.layout import (
     record_dtype,
 )
 from ingest.ardupilot.start import first_fmt_offset
-from ingest.ardupilot.walk import leading_times, lengths, walk
+from ingest.ardupilot.walk import leading_times, lengths, tallies, walk
 from ingest.errors import (
     CorruptRecordError,
     EmptyLogError,
@@ -144,12 +144,8 @@ class _Scanner:
     def run(self, formats: dict[int, MessageFormat], start: int = 0) -> ScanResult:
         buf = self.buf
         n = len(buf)
-        lens = lengths(formats)
-        keep_ids = {t for t, f in formats.items() if f.name in self.keep} | {FMT_TYPE}
-        lead = leading_times(formats)  # 1: leading TimeUS (Q), 2: leading TimeMS (I)
-        counts = np.zeros(256, np.int64)
-        tmin = np.full(256, np.iinfo(np.int64).max, np.int64)
-        tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
+        lens, lead, keep_ids = _tables(formats, self.keep)
+        counts, tmin, tmax = tallies()
         kept: dict[int, list[np.ndarray]] = {t: [] for t in keep_ids}
         pos = start
         if start > 0:  # bytes before the first FMT record (ingest.ardupilot.start)
@@ -213,19 +209,9 @@ class _Scanner:
                     count=self.garbage_bytes,
                 )
             )
-        return ScanResult(
-            path=self.path,
-            size_bytes=n,
-            formats=formats,
-            counts={t: int(c) for t, c in enumerate(counts) if c},
-            offsets={
-                t: (np.concatenate(v) if v else np.zeros(0, np.int64)) for t, v in kept.items()
-            },
-            warnings=self.warnings,
-            first_time={t: int(v) for t, v in enumerate(tmin) if counts[t] and lead[t]},
-            last_time={t: int(v) for t, v in enumerate(tmax) if counts[t] and lead[t]},
-            end_offset=end,
-        )
+        offsets = {t: (np.concatenate(v) if v else np.zeros(0, np.int64)) for t, v in kept.items()}
+        tally = (counts, tmin, tmax)
+        return _result(self.path, buf, formats, offsets, end, lead, tally, self.warnings)
 
     def _times(
         self,
@@ -322,6 +308,40 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
     return result
 
 
+def _tables(
+    formats: dict[int, MessageFormat], keep: Collection[str]
+) -> tuple[np.ndarray, np.ndarray, set[int]]:
+    """Record length and leading-time kind per type id, and the type ids whose offsets are kept
+    (those named in ``keep``, and FMT's)."""
+    keep_ids = {t for t, f in formats.items() if f.name in keep} | {FMT_TYPE}
+    return lengths(formats), leading_times(formats), keep_ids
+
+
+def _result(
+    path: Path,
+    buf: np.ndarray,
+    formats: dict[int, MessageFormat],
+    offsets: dict[int, np.ndarray],
+    end: int,
+    lead: np.ndarray,
+    tally: tuple[np.ndarray, np.ndarray, np.ndarray],
+    warnings: list[IngestWarning] | None = None,
+) -> ScanResult:
+    """A :class:`ScanResult` from a scan's per-type tallies (counts, min and max leading time)."""
+    counts, tmin, tmax = tally
+    return ScanResult(
+        path=path,
+        size_bytes=len(buf),
+        formats=formats,
+        counts={t: int(c) for t, c in enumerate(counts) if c},
+        offsets=offsets,
+        warnings=warnings if warnings is not None else [],
+        first_time={t: int(v) for t, v in enumerate(tmin) if counts[t] and lead[t]},
+        last_time={t: int(v) for t, v in enumerate(tmax) if counts[t] and lead[t]},
+        end_offset=end,
+    )
+
+
 def _walked(
     path: Path,
     buf: np.ndarray,
@@ -332,19 +352,13 @@ def _walked(
     """The scan of an undamaged log by the compiled walk (:mod:`ingest.ardupilot.walk`), the
     same result as :meth:`_Scanner.run`; None where the walk gives up (damage: the NumPy
     scanner then reads the file and reports it)."""
-    w = walk(buf, formats, keep, start)
-    if w is None:
+    lens, lead, keep_ids = _tables(formats, keep)
+    tally = tallies()
+    walked = walk(buf, lens, lead, keep_ids, start, tally)
+    if walked is None:
         return None
-    return ScanResult(
-        path=path,
-        size_bytes=len(buf),
-        formats=formats,
-        counts=w.counts,
-        offsets=w.offsets,
-        first_time=w.first_time,
-        last_time=w.last_time,
-        end_offset=w.end_offset,
-    )
+    offsets, end = walked
+    return _result(path, buf, formats, offsets, end, lead, tally)
 
 
 def _redefinitions(

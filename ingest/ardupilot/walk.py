@@ -18,7 +18,6 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Collection
-from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
@@ -66,49 +65,48 @@ def leading_times(formats: dict[int, MessageFormat]) -> np.ndarray:
     return lead
 
 
-@dataclass(frozen=True, slots=True)
-class Walked:
-    """What a complete walk found (the fields of ``ScanResult`` it fills)."""
-
-    counts: dict[int, int]  # type id -> records
-    offsets: dict[int, np.ndarray]  # kept type id -> int64 record offsets, in file order
-    first_time: dict[int, int]  # type id -> min leading time [µs]
-    last_time: dict[int, int]  # type id -> max leading time [µs]
-    end_offset: int  # just past the last record
+def tallies() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Empty per-type tallies (int64, 256 each): record counts, and the min and max leading
+    time [µs] (at the int64 extremes until a record sets them)."""
+    return (
+        np.zeros(256, np.int64),
+        np.full(256, np.iinfo(np.int64).max, np.int64),
+        np.full(256, np.iinfo(np.int64).min, np.int64),
+    )
 
 
 def walk(
-    buf: np.ndarray, formats: dict[int, MessageFormat], keep: Collection[str], start: int
-) -> Walked | None:
-    """The record chain of ``buf`` (uint8, the whole file) from byte 0, keeping the offsets of
-    the types named in ``keep`` (and FMT's); None where the log is not one undamaged chain from
-    its first byte to its last (or the compiled walk is unavailable)."""
+    buf: np.ndarray,
+    lens: np.ndarray,
+    lead: np.ndarray,
+    keep_ids: Collection[int],
+    start: int,
+    tally: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[dict[int, np.ndarray], int] | None:
+    """The record chain of ``buf`` (uint8, the whole file) from byte 0, with ``lens``
+    (:func:`lengths`) and ``lead`` (:func:`leading_times`): the int64 offsets of each type of
+    ``keep_ids`` in file order, and the offset just past the last record; the counts and
+    leading-time bounds added to ``tally`` (:func:`tallies`). None where the log is not one
+    undamaged chain from its first byte to its last, or the compiled walk is unavailable
+    (``tally`` is then to be thrown away)."""
     if not available() or start != 0 or len(buf) == 0:
         return None
     assert _WALK is not None
-    lens, lead = lengths(formats), leading_times(formats)
-    counts = np.zeros(256, np.int64)
-    tmin = np.full(256, np.iinfo(np.int64).max, np.int64)
-    tmax = np.full(256, np.iinfo(np.int64).min, np.int64)
+    counts, tmin, tmax = tally
     status, end = _WALK.count(buf, 0, lens, lead, counts, tmin, tmax)
-    if status or end != len(buf):
+    if status:
         return None
-    kept = sorted({t for t, f in formats.items() if f.name in keep} | {FMT_TYPE})
+    kept = sorted(keep_ids)
     slot = np.full(256, -1, np.int64)
     slot[kept] = np.arange(len(kept))
     sizes = counts[kept]
     ends = np.cumsum(sizes)
     cursor = ends - sizes
-    out = np.empty(int(ends[-1]), np.int64)
+    out = np.empty(int(ends[-1]) if len(kept) else 0, np.int64)
     if _WALK.fill(buf, 0, lens, slot, cursor, out) or not np.array_equal(cursor, ends):
         return None  # the file changed between the two passes
-    return Walked(
-        counts={t: int(c) for t, c in enumerate(counts) if c},
-        offsets={t: out[e - s : e].copy() for t, s, e in zip(kept, sizes, ends, strict=True)},
-        first_time={t: int(v) for t, v in enumerate(tmin) if counts[t] and lead[t]},
-        last_time={t: int(v) for t, v in enumerate(tmax) if counts[t] and lead[t]},
-        end_offset=int(end),
-    )
+    offsets = {t: out[e - s : e].copy() for t, s, e in zip(kept, sizes, ends, strict=True)}
+    return offsets, int(end)
 
 
-__all__ = ["NO_WALK_ENV", "Walked", "available", "leading_times", "lengths", "walk"]
+__all__ = ["NO_WALK_ENV", "available", "leading_times", "lengths", "tallies", "walk"]
