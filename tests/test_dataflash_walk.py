@@ -1,6 +1,7 @@
 """The DataFlash scanner's compiled fast path (ingest.ardupilot.walk) against the NumPy scanner:
 on every undamaged log it completes and gives the same scan; on damage it gives up, so that the
-NumPy scanner's result (and warnings) stand; random damage never makes it disagree or crash."""
+NumPy scanner's result (and warnings) stand; random damage never makes it disagree or crash.
+The compiled header search (ingest.ardupilot.native.find) gives NumPy's offsets."""
 
 from __future__ import annotations
 
@@ -14,9 +15,10 @@ import numpy as np
 import pytest
 
 from ingest import IngestError, RoleOverrides, load_flight
+from ingest.ardupilot import native
 from ingest.ardupilot import walk as walk_mod
 from ingest.ardupilot.dataflash import _wanted
-from ingest.ardupilot.layout import MessageFormat
+from ingest.ardupilot.layout import FMT_TYPE, HEAD1, HEAD2, MessageFormat, find_headers
 from ingest.ardupilot.scan import ScanResult, _tables, open_buffer, scan
 from tests.conftest import REAL_LOGS
 
@@ -188,3 +190,29 @@ def test_a_flight_reads_the_same_with_and_without_the_walk() -> None:
             assert sa.data.equals(sb.data), role
     assert a.sources[0].messages == b.sources[0].messages
     assert a.sources[0].sha256 == b.sources[0].sha256
+
+
+def test_the_compiled_header_search_agrees_with_numpy() -> None:
+    """native.find (SSE2 compares, 16 positions at a time, and a byte-by-byte tail) against
+    NumPy's comparisons: random bytes with planted headers, some in the last bytes and some cut
+    short by the buffer's end; one type byte or any; ranges at the edges and past them."""
+    if not native.available():
+        pytest.skip("the compiled walk is not built here")
+    rng = np.random.default_rng(15)
+    checked = 0
+    for n in (0, 1, 2, 3, 15, 16, 17, 18, 19, 40, 1_000, 70_003):
+        buf = rng.integers(0, 256, n, dtype=np.uint8)
+        for at in {*rng.integers(0, max(n, 1), max(n // 20, 1)).tolist(), n - 3, n - 2, n - 1}:
+            if 0 <= at < n:
+                head = bytes((HEAD1, HEAD2, FMT_TYPE))[: n - at]
+                buf[at : at + len(head)] = np.frombuffer(head, np.uint8)
+        ranges = [(0, n), (1, n - 1), (5, 21), (max(n - 20, 0), n + 5), (3, 3), (7, 2), (0, 10**9)]
+        for third in (None, FMT_TYPE, 0):
+            for lo, hi in ranges:
+                fast = find_headers(buf, lo, hi, third)
+                with _numpy_only():
+                    slow = find_headers(buf, lo, hi, third)
+                assert fast.dtype == slow.dtype == np.int64
+                assert np.array_equal(fast, slow), (n, third, lo, hi)
+                checked += len(slow)
+    assert checked > 1_000  # the planted headers were found, not only empty ranges compared

@@ -17,6 +17,11 @@
  *       out[cursor[slot[t]]++] (cursor: int64, one per kept type, set by the caller to each
  *       type's first index in out; out: int64, its size bounds every write).
  *
+ *   find(buf, lo, hi, third, out) -> n
+ *       the offsets p in [lo, hi) where the bytes A3 95 third start (third < 0: any third byte,
+ *       which must still lie in buf), in order: n in all, the first len(out) of them written to
+ *       out (int64; the caller asks again with room for n when n is larger).
+ *
  * Every read is bounds-checked against the buffer and every write against out; the GIL is
  * released while walking (arguments of the wrong size raise ValueError). Status: 0 complete,
  * 1 not a record header at `end`, 2 a record runs past the end of the file (truncated), 3 a
@@ -27,6 +32,9 @@
 #include <Python.h>
 #include <stdint.h>
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #define HEAD1 0xA3
 #define HEAD2 0x95
@@ -163,9 +171,71 @@ static PyObject *walk_fill(PyObject *self, PyObject *args) {
     return res;
 }
 
+/* the positions in [lo, end) of A3 95 third (third < 0: any), end <= n - 2; returns how many,
+ * the first cap of them written to out */
+static Py_ssize_t find_headers(const uint8_t *b, Py_ssize_t lo, Py_ssize_t end, int third,
+                               int64_t *out, Py_ssize_t cap) {
+    Py_ssize_t found = 0, p = lo;
+#if defined(__SSE2__)
+    /* 16 positions at a time: the three bytes compared at p, p + 1, p + 2 (p + 18 <= n) */
+    const __m128i h1 = _mm_set1_epi8((char)HEAD1), h2 = _mm_set1_epi8((char)HEAD2);
+    const __m128i h3 = _mm_set1_epi8((char)(third < 0 ? 0 : third));
+    for (; p + 16 <= end; p += 16) {
+        __m128i m = _mm_and_si128(
+            _mm_cmpeq_epi8(_mm_loadu_si128((const __m128i *)(b + p)), h1),
+            _mm_cmpeq_epi8(_mm_loadu_si128((const __m128i *)(b + p + 1)), h2));
+        if (third >= 0)
+            m = _mm_and_si128(m,
+                              _mm_cmpeq_epi8(_mm_loadu_si128((const __m128i *)(b + p + 2)), h3));
+        unsigned bits = (unsigned)_mm_movemask_epi8(m);
+        while (bits) {
+            int i = __builtin_ctz(bits);
+            if (found < cap)
+                out[found] = (int64_t)(p + i);
+            found++;
+            bits &= bits - 1;
+        }
+    }
+#endif
+    for (; p < end; p++) {
+        if (b[p] == HEAD1 && b[p + 1] == HEAD2 && (third < 0 || b[p + 2] == third)) {
+            if (found < cap)
+                out[found] = (int64_t)p;
+            found++;
+        }
+    }
+    return found;
+}
+
+static PyObject *walk_find(PyObject *self, PyObject *args) {
+    Py_buffer v[2]; /* buf, out */
+    Py_ssize_t lo, hi;
+    int third;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*nniw*", &v[0], &lo, &hi, &third, &v[1]))
+        return NULL;
+    PyObject *res = NULL;
+    if (third > 255) {
+        PyErr_SetString(PyExc_ValueError, "third: a byte (0-255) or negative for any");
+    } else {
+        Py_ssize_t n = v[0].len, end = hi < n - 2 ? hi : n - 2, found = 0;
+        if (lo < 0)
+            lo = 0;
+        if (end > lo) {
+            Py_BEGIN_ALLOW_THREADS
+            found = find_headers(v[0].buf, lo, end, third, v[1].buf, v[1].len / 8);
+            Py_END_ALLOW_THREADS
+        }
+        res = PyLong_FromSsize_t(found);
+    }
+    release(v, 2);
+    return res;
+}
+
 static PyMethodDef methods[] = {
     {"count", walk_count, METH_VARARGS, "pass 1 of the record walk (see the module source)"},
     {"fill", walk_fill, METH_VARARGS, "pass 2 of the record walk (see the module source)"},
+    {"find", walk_find, METH_VARARGS, "offsets of record headers (see the module source)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from ingest.ardupilot import native
+
 HEAD1 = 0xA3
 HEAD2 = 0x95
 HEADER = bytes((HEAD1, HEAD2))
@@ -139,7 +141,11 @@ def parse_fmt(buf: np.ndarray, off: int) -> MessageFormat | str:
 
 
 def find_headers(buf: np.ndarray, lo: int, hi: int, third: int | None = None) -> np.ndarray:
-    """Offsets in [lo, hi) where a record header starts (optionally of one type), int64."""
+    """Offsets in [lo, hi) where a record header starts (optionally of one type), int64 (the
+    compiled search where it is built: :func:`ingest.ardupilot.native.find`)."""
+    found = native.find(buf, lo, hi, third)
+    if found is not None:
+        return found
     n = len(buf)
     hi = min(hi, n - 2)
     if hi <= lo:

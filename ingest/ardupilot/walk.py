@@ -15,33 +15,13 @@ every file.
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Collection
-from types import ModuleType
 
 import numpy as np
 
 from ingest.ardupilot.layout import FMT_LEN, FMT_TYPE, MessageFormat
-
-#: set (to anything) to leave every file to the NumPy scanner
-NO_WALK_ENV = "NAVCERT_NO_WALK"
-
-
-def _load() -> ModuleType | None:
-    try:
-        from ingest.ardupilot import _walk  # type: ignore[attr-defined]
-    except ImportError:
-        return None
-    return _walk  # type: ignore[no-any-return]
-
-
-_WALK = _load() if sys.byteorder == "little" else None  # the C code reads little-endian times
-
-
-def available() -> bool:
-    """True when the compiled walk is built and not switched off (:data:`NO_WALK_ENV`)."""
-    return _WALK is not None and not os.environ.get(NO_WALK_ENV)
+from ingest.ardupilot.native import MODULE as _WALK
+from ingest.ardupilot.native import NO_WALK_ENV, available
 
 
 def lengths(formats: dict[int, MessageFormat]) -> np.ndarray:
