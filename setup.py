@@ -1,5 +1,6 @@
 """The one C extension, built with the package (everything else is in ``pyproject.toml``):
-the DataFlash scanner's fast path, ``ingest.ardupilot._walk`` (see ``ingest/ardupilot/walk.py``).
+the DataFlash reader's fast paths, ``ingest.ardupilot._walk`` (the record walk and the header
+search; see ``ingest/ardupilot/walk.py`` and ``native.py``).
 Optional: where it cannot be compiled the package installs without it, and the NumPy scanner
 reads every log."""
 
