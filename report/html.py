@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import base64
 import functools
+import hashlib
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import jinja2
 
@@ -26,6 +29,8 @@ from report.sections import (
 )
 
 TEMPLATE = "report.html.j2"
+#: the folder of compiled page templates kept between runs (see :func:`_bytecode_cache`)
+TEMPLATE_CACHE_ENV = "NAVCERT_TEMPLATE_CACHE"
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,18 +51,54 @@ def num(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
-def _environment() -> jinja2.Environment:
+#: the environment's options (a compiled template is only valid for the options it was compiled
+#: with: they name its files in the bytecode cache)
+_OPTIONS: dict[str, Any] = {
+    "autoescape": True,
+    "undefined": jinja2.StrictUndefined,
+    "trim_blocks": True,
+    "lstrip_blocks": True,
+}
+
+
+def _environment(cache: jinja2.BytecodeCache | None) -> jinja2.Environment:
     return jinja2.Environment(
-        autoescape=True, undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True
+        loader=jinja2.FileSystemLoader(Path(__file__).parent), bytecode_cache=cache, **_OPTIONS
     )
+
+
+def _bytecode_cache() -> jinja2.BytecodeCache | None:
+    """jinja2's own cache of compiled templates (``FileSystemBytecodeCache``): in the folder
+    :data:`TEMPLATE_CACHE_ENV` names (set but empty: no cache), else jinja2's per-user folder in
+    the temporary directory (created private, refused when it is not). Its files are named by
+    jinja2's version and these options, and checked against the template's source checksum, so
+    an edited template or a changed environment is compiled again. None where it cannot be
+    used."""
+    folder = os.environ.get(TEMPLATE_CACHE_ENV)
+    if folder == "":
+        return None
+    key = hashlib.sha256(f"{jinja2.__version__} {_OPTIONS}".encode()).hexdigest()[:16]
+    try:
+        return jinja2.FileSystemBytecodeCache(folder, pattern=f"navcert-{key}-%s.cache")
+    except (OSError, RuntimeError):  # no private folder to be had: compiled every time
+        return None
 
 
 @functools.cache
 def page_template() -> jinja2.Template:
-    """The page's template, compiled once per process (~0.1 s: ``report.preload`` compiles it
-    while the log is read, so that a report does not wait for it)."""
-    text = Path(__file__).with_name(TEMPLATE).read_text(encoding="utf-8")
-    return _environment().from_string(text)
+    """The page's template, once per process (``report.preload`` loads it while the log is
+    read, so that a report does not wait for it): from jinja2's bytecode cache
+    (:func:`_bytecode_cache`; ~5 ms), else compiled (~50 ms) and stored there. A cache that
+    cannot be read or written is passed over: the template is then compiled here."""
+    cache = _bytecode_cache()
+    if cache is not None:
+        try:
+            return _environment(cache).get_template(TEMPLATE)
+        except jinja2.TemplateError:
+            raise
+        except Exception:  # (a damaged or unwritable cache file)
+            pass
+    return _environment(None).get_template(TEMPLATE)
 
 
 def render_html(r: Report, plots: Sequence[Plot]) -> str:

@@ -56,7 +56,8 @@ def render_outputs(r: Report, *, pdf: bool = True) -> dict[str, bytes]:
 
 def preload(pdf: bool = True) -> None:
     """Import what :func:`write_outputs` imports on first use (reportlab only with ``pdf``)
-    and compile the page's template, so that writing pays none of it; the pipeline calls it
+    and load the page's template (from jinja2's bytecode cache, or compiled:
+    :func:`report.html.page_template`), so that writing pays none of it; the pipeline calls it
     while a forked child reads the log."""
     import pyarrow.parquet  # noqa: F401  (pandas imports it on the first to_parquet)
 

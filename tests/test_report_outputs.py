@@ -198,7 +198,51 @@ def test_the_preload_compiles_the_page_template_once(monkeypatch: pytest.MonkeyP
     preload(pdf=False)
 
     def no_compile(*args: object, **kwargs: object) -> None:
-        raise AssertionError("the template was compiled after the preload")
+        raise AssertionError("the template was loaded after the preload")
 
-    monkeypatch.setattr(jinja2.Environment, "from_string", no_compile)
+    monkeypatch.setattr(jinja2.Environment, "get_template", no_compile)
+    monkeypatch.setattr(jinja2.Environment, "compile", no_compile)
     assert render_html(r, []) == want
+
+
+def test_the_page_template_is_kept_compiled_between_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """jinja2's bytecode cache in the folder NAVCERT_TEMPLATE_CACHE names: the first load
+    compiles and stores the template, a later process's load compiles nothing, and the page is
+    the same either way; a damaged cache file, an unusable folder or no cache (set but empty)
+    cost a compile, never the page."""
+    import jinja2
+
+    from report.html import TEMPLATE_CACHE_ENV, page_template, render_html
+
+    r = _report()
+    monkeypatch.setenv(TEMPLATE_CACHE_ENV, "")
+    page_template.cache_clear()
+    want = render_html(r, [])  # compiled, no cache
+    folder = tmp_path / "templates"
+    folder.mkdir()
+    monkeypatch.setenv(TEMPLATE_CACHE_ENV, str(folder))
+    page_template.cache_clear()
+    assert render_html(r, []) == want
+    (stored,) = folder.iterdir()  # compiled and stored
+    compiles: list[object] = []
+    real_compile = jinja2.Environment.compile
+
+    def counted(self: jinja2.Environment, *args: object, **kwargs: object) -> object:
+        compiles.append(args)
+        return real_compile(self, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(jinja2.Environment, "compile", counted)
+    page_template.cache_clear()
+    assert render_html(r, []) == want and not compiles  # loaded from the cache
+    stored.write_bytes(b"j2\x00damaged" + bytes(range(256)))
+    page_template.cache_clear()
+    assert render_html(r, []) == want and len(compiles) == 1  # compiled again (and re-stored)
+    page_template.cache_clear()
+    assert render_html(r, []) == want and len(compiles) == 1
+    monkeypatch.setenv(TEMPLATE_CACHE_ENV, str(tmp_path / "a file, not a folder"))
+    (tmp_path / "a file, not a folder").write_text("x")
+    page_template.cache_clear()
+    assert render_html(r, []) == want and len(compiles) == 2
+    page_template.cache_clear()
