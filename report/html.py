@@ -69,8 +69,9 @@ def _environment(cache: jinja2.BytecodeCache | None) -> jinja2.Environment:
 
 def _bytecode_cache() -> jinja2.BytecodeCache | None:
     """jinja2's own cache of compiled templates (``FileSystemBytecodeCache``): in the folder
-    :data:`TEMPLATE_CACHE_ENV` names (set but empty: no cache), else jinja2's per-user folder in
-    the temporary directory (created private, refused when it is not). Its files are named by
+    :data:`TEMPLATE_CACHE_ENV` names (set but empty: no cache; its files are code the report
+    runs, so it must be writable by the user alone), else jinja2's per-user folder in the
+    temporary directory (created private, refused when it is not). Its files are named by
     jinja2's version and these options, and checked against the template's source checksum, so
     an edited template or a changed environment is compiled again. None where it cannot be
     used."""
