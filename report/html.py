@@ -89,7 +89,7 @@ def _bytecode_cache() -> jinja2.BytecodeCache | None:
 def page_template() -> jinja2.Template:
     """The page's template, once per process (``report.preload`` loads it while the log is
     read, so that a report does not wait for it): from jinja2's bytecode cache
-    (:func:`_bytecode_cache`; ~5 ms), else compiled (~50 ms) and stored there. A cache that
+    (:func:`_bytecode_cache`; ~2 ms), else compiled (~50 ms) and stored there. A cache that
     cannot be read or written is passed over: the template is then compiled here."""
     cache = _bytecode_cache()
     if cache is not None:
