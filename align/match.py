@@ -18,7 +18,6 @@ prior (their nominal conversion to GPS time). The relation fitted is
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,8 +30,6 @@ COARSE_STEP_S = 0.05
 COARSE_MAX_EPOCHS = 2000
 #: at most this many reference epochs enter the fine fit (evenly picked; long flights)
 FINE_MAX_EPOCHS = 30_000
-#: the INS error signatures are integrated on samples at least this far apart (s)
-SIGNATURE_STEP_S = 0.1
 #: the match is refused when the offset's 1σ exceeds this (s): no usable motion
 MAX_SIGMA_OFFSET_S = 0.2
 #: drift is estimated only when its 1σ would be below this (ppm); else it is held at 0
@@ -224,7 +221,8 @@ def fine_fit(
     """Gauss–Newton on (δ, d); returns δ, σδ, d_ppm, σd_ppm, epochs used, rms, drift fitted.
 
     ``nuisance`` (times (p,), values (p, k, q)): velocity-error signatures on the INS time
-    base, fitted alongside with free coefficients (see :func:`ins_error_signatures`).
+    base, fitted alongside with free coefficients (see
+    :func:`align.signatures.ins_error_signatures`).
     """
     a_ins = np.gradient(v_ins, t_ins, axis=0)
     # the columns contiguous once: np.interp would copy a strided column at every call
@@ -382,43 +380,3 @@ def match_clocks(
             f"{coarse:+.3f} s, fine {off:+.3f} s); the flight needs speed or heading changes"
         )
     return MatchResult(off, sig_off, drift, sig_d, fitted, amb, offsets, cost, n_used, rms, coarse)
-
-
-def ins_error_signatures(
-    t_ins: np.ndarray,
-    v_ins: np.ndarray,
-    attitude: Callable[[np.ndarray], np.ndarray] | None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity-error shapes of the INS errors that mimic a clock offset in turns, (n, 3, q).
-
-    A heading error ψ makes the INS velocity error ψ·(ẑ × v) and an accelerometer bias b
-    (body) the error ∫ C_nb b dt; in a steady turn both are proportional to the
-    acceleration, exactly like a timing error v(t − τ) − v(t) ≈ −a τ (a 35 µg bias in a
-    rate-one-half turn at 230 m/s equals 2 ms). Fitting them alongside the offset leaves the
-    offset to what only a timing error explains (turn entries and exits, speed changes).
-    Columns: ẑ × v, then ∫ C_nb e_j dt for j = x, y, z when the attitude is known. They are
-    smooth, so they are formed on INS samples at least :data:`SIGNATURE_STEP_S` apart;
-    returns (their times (p,), values (p, 3, q)). ``attitude(i)``: C_nb (p, 3, 3) at the
-    samples ``i`` (p,) of ``t_ins`` (NaN where unknown), or None: made only where used.
-    """
-    step = float(np.median(np.diff(t_ins))) if t_ins.shape[0] > 1 else 1.0
-    every = max(1, int(SIGNATURE_STEP_S / step)) if step > 0 else 1
-    C_nb = attitude(np.arange(0, t_ins.shape[0], every)) if attitude is not None else None
-    t_ins, v_ins = t_ins[::every], v_ins[::every]
-    z_cross_v = np.stack([-v_ins[:, 1], v_ins[:, 0], np.zeros(v_ins.shape[0])], axis=1)
-    cols = [z_cross_v]
-    if C_nb is not None and np.isfinite(C_nb).all():
-        dt = np.diff(t_ins)[:, None, None]
-        mid = 0.5 * (C_nb[1:] + C_nb[:-1]) * dt
-        integ = np.concatenate((np.zeros((1, 3, 3)), np.cumsum(mid, axis=0)))
-        cols += [integ[:, :, j] for j in range(3)]
-    out: np.ndarray = np.stack(cols, axis=2)
-    return t_ins, out
-
-
-def integrate_signatures(t: np.ndarray, sig: np.ndarray) -> np.ndarray:
-    """Time integrals (trapezoid, from 0) of velocity signatures (p, k, q): position ones."""
-    dt = np.diff(t)[:, None, None]
-    steps = 0.5 * (sig[1:] + sig[:-1]) * dt
-    out: np.ndarray = np.concatenate((np.zeros((1, *sig.shape[1:])), np.cumsum(steps, axis=0)))
-    return out

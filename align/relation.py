@@ -13,17 +13,11 @@ import numpy as np
 
 from align.errors import AlignmentError
 from align.geodesy import C_en_from_latlon, ecef_from_llh, ned_from_ecef_vec
-from align.match import (
-    COARSE_MAX_EPOCHS,
-    NoMotionError,
-    ins_error_signatures,
-    integrate_signatures,
-    match_clocks,
-    wide_search,
-)
+from align.match import COARSE_MAX_EPOCHS, NoMotionError, match_clocks, wide_search
 from align.nominal import NominalClock, reconcile, unverified
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
+from align.signatures import ins_error_signatures, integrate_signatures
 from align.timesys import gps_range_text
 from navbase import rotation
 from navbase.units import NS_PER_S
