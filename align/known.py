@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from align.clock import fit_link
 from align.errors import AlignmentError
+from align.linkfit import fit_link
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.reference import RefEpochs
 from align.relation import VERIFY_TOLERANCE_S, Timing, _mid_ns, match_relation, relate

@@ -32,7 +32,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from align.clock import ABSOLUTE, Conversion, chain_sigma, link_path, map_along
+from align.clock import ABSOLUTE, Conversion, link_path, map_along
+from align.linkfit import chain_sigma
 from align.pair import AlignWarning, AlignWarningKind, ClockRelation
 from align.timesys import gps_ns_from_utc_ns
 from ingest import ClockKind, ClockLink, Stream

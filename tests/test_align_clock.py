@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 from test_align_synth import Track
 
-from align.clock import fit_link, link_path, nominal_gps_ns
+from align.clock import link_path, nominal_gps_ns
+from align.linkfit import fit_link
 from align.match import ambiguity_of, match_clocks, wide_search
 from align.pair import AlignWarningKind
 from align.timesys import gps_ns_from_utc_ns
