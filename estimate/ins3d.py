@@ -400,7 +400,7 @@ def estimate_3d(
     ``options.vertical`` (``estimate.vertical``): ``Estimate.vertical`` records which, with the
     identified gains; their uncertainty is in the sources' σ.
     """
-    from estimate.vertical import inflate
+    from estimate.vertical_inflate import inflate
 
     opts = options if options is not None else SmootherOptions()
     inp, setup, run, choice = _run(pair, opts, clock_states, keep_filtered=False)

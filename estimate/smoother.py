@@ -67,7 +67,8 @@ def _import_kernels() -> None:
     import estimate.discretise_jit
     import estimate.kalman_jit
     import estimate.kalman_stream
-    import estimate.vertical  # noqa: F401
+    import estimate.vertical
+    import estimate.vertical_inflate  # noqa: F401
 
 
 #: how far the channel model's child lowers its priority (``os.nice``; 19 = the lowest)
