@@ -21,7 +21,7 @@ from types import ModuleType
 
 import numpy as np
 
-#: set (to anything) to leave every file to the NumPy code (the scanner, search and gather)
+#: set (to anything) to leave every file to the NumPy code (the scanner and the header search)
 NO_WALK_ENV = "NAVCERT_NO_WALK"
 #: find()'s first guess of how many headers it meets (asked again with room for all)
 _FIRST_ROOM = 4096

@@ -274,7 +274,7 @@ def scan(path: Path, buf: np.ndarray, keep: Collection[str]) -> ScanResult:
         result = _walked(path, buf, formats, keep, start) or _Scanner(path, buf, keep).run(
             formats, start
         )
-        fmt_offsets = _fmt_chain_offsets(path, buf, result, formats)
+        fmt_offsets = _fmt_chain_offsets(result)
         stray = {
             f.offset for t, f in formats.items() if t != FMT_TYPE and f.offset not in fmt_offsets
         }
@@ -388,8 +388,6 @@ def _redefinitions(
             )
 
 
-def _fmt_chain_offsets(
-    path: Path, buf: np.ndarray, result: ScanResult, formats: dict[int, MessageFormat]
-) -> set[int]:
-    """Offsets of the FMT records that lie on the record chain (a second, FMT-only pass)."""
+def _fmt_chain_offsets(result: ScanResult) -> set[int]:
+    """Offsets of the FMT records that lie on the record chain (the scan keeps FMT's offsets)."""
     return {int(o) for o in result.offsets.get(FMT_TYPE, np.zeros(0, np.int64))}
