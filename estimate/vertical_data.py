@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimate.ins3d import Inputs3d, Measurements, measurements
+from estimate.ins3d import Inputs3d
 from estimate.ins3d_dynamics import (
     Intervals,
     base_system_matrices,
@@ -34,6 +34,7 @@ from estimate.ins3d_dynamics import (
     intervals,
     noise,
 )
+from estimate.ins3d_measure import Measurements, measurements
 from estimate.ins3d_model import (
     ATT,
     BA,
