@@ -32,3 +32,8 @@ class RoleOverrides:
 
     def for_role(self, role: Role) -> tuple[str, ...] | None:
         return {Role.INS: self.ins, Role.GNSS: self.gnss, Role.IMU: self.imu}[role]
+
+    def unread(self, role: Role) -> bool:
+        """True when ``role``'s messages are to be left unread (the raw IMU, ``read_imu``
+        False): a reader then chooses no message for it."""
+        return role is Role.IMU and not self.read_imu

@@ -249,8 +249,8 @@ def _choose_roles(
     out: dict[Role, tuple[str, ...]] = {}
     for role, options in allowed.items():
         asked = roles.for_role(role)
-        if role is Role.IMU and not roles.read_imu:
-            out[role] = ()  # left unread (RoleOverrides.read_imu)
+        if roles.unread(role):
+            out[role] = ()
             continue
         if asked is None:
             present = [m for m in options if m in counts]

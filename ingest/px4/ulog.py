@@ -75,8 +75,8 @@ def _choose(roles: RoleOverrides, present: set[str], path: Path) -> dict[Role, t
     out: dict[Role, tuple[str, ...]] = {}
     for role, options in ALLOWED.items():
         asked = roles.for_role(role)
-        if role is Role.IMU and not roles.read_imu:
-            out[role] = ()  # left unread (RoleOverrides.read_imu)
+        if roles.unread(role):
+            out[role] = ()
             continue
         if asked is None:
             have = tuple(t for t in options if t in present)
