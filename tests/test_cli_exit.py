@@ -8,6 +8,9 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import NoReturn
+
+import pytest
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "an148_20min" / "flight.bin"
 
@@ -48,3 +51,36 @@ def test_errors_keep_their_status_and_message() -> None:
     assert done.returncode == 0 and "navcert" in done.stdout
     done = _navcert("no-such-command")
     assert done.returncode == 2 and "No such command" in done.stderr
+
+
+def test_the_process_command_keeps_freed_memory_and_takes_small_pages(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """From the console (``run``), ``process``, whose process exits after its one flight,
+    pauses the collector, keeps freed memory and gives NumPy ordinary pages in its own
+    process; other commands leave the process as it is."""
+    import navcert.cli as cli
+    from navbase import pages
+    from navcert import stages
+
+    calls: list[str] = []
+
+    def leave(code: int) -> NoReturn:
+        raise SystemExit(code)
+
+    monkeypatch.setattr(pages, "keep_freed_memory", lambda *a, **k: calls.append("keep"))
+    monkeypatch.setattr(pages, "small_pages", lambda: calls.append("small"))
+    monkeypatch.setattr(stages, "pause_collection", lambda: calls.append("pause"))
+    monkeypatch.setattr(cli, "main", lambda argv=None: calls.append("main"))
+    monkeypatch.setattr(cli, "_leave", leave)
+    for argv, want in (
+        (["navcert", "process", "--ins", "f.bin"], ["pause", "keep", "small", "main"]),
+        (["navcert", "inspect", "f.bin"], ["main"]),
+        (["navcert", "simulate", "--out", "d"], ["main"]),
+    ):
+        calls.clear()
+        monkeypatch.setattr(sys, "argv", argv)
+        with pytest.raises(SystemExit) as done:
+            cli.run()
+        assert done.value.code == 0
+        assert calls == want, argv
