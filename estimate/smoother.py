@@ -139,8 +139,10 @@ class _Beside:
     def _run_child(self) -> Estimate:
         """The run in the child, which exits when done: freed memory kept for reuse
         (:func:`navbase.pages.keep_freed_memory`; a 3-hour flight: ~65 000 → ~22 000 page
-        faults, ~0.1 s less kernel time). Huge pages stay: with small pages as well, the
-        child faulted ~44 000 times."""
+        faults, ~0.1 s less kernel time). NumPy's page size is the parent's: huge pages in a
+        library caller's process (small pages as well gave the child ~44 000 faults), small
+        pages under ``navcert process`` (:func:`navcert.cli.run`), whose whole run measured
+        less kernel time with them."""
         from navbase.pages import keep_freed_memory
 
         keep_freed_memory()
