@@ -12,8 +12,8 @@ peak grows only by freed blocks that cannot be reused: the 10-hour flight's read
 ~2 ms per 2 MiB page on a virtual machine whose host backs guest memory lazily (most of that
 kernel time) and which gain little once freed memory is reused. Both are process-wide:
 meant for a worker that exits when its job is done (the forked readers and models, and the
-``navcert process`` console command's own process: :func:`navcert.cli.run`). Measured: ``benchmarks/process.py``;
-README "Cores, threads and memory".
+``navcert process`` console command's own process: :func:`navcert.cli.run`). Measured:
+``benchmarks/process.py``; README "Cores, threads and memory".
 """
 
 from __future__ import annotations
