@@ -7,8 +7,10 @@ run is the command line itself (``python -m navcert process``, start and exit in
      made as issue 15 makes its flight: ``navcert simulate --profile an148 --duration 3h
      --formats dataflash --seed 5`` (DataFlash, raw IMU included; ``--no-imu`` leaves it out).
 For each, the full run (HTML + JSON + Parquet, PDF too unless ``--no-pdf``) is timed beside
-baselines measured in the same run: the same pipeline writing ``report.json`` only (no
-figures, HTML or PDF), and pymavlink reading the same file (``DFReader_binary.recv_match``
+baselines measured in the same run: the stages called one after the other in one process,
+as a library user calls them (no forked front, no preload: the estimate stage pays numba's
+import and the kernels' loading; the raw IMU read), writing ``report.json`` only (no figures,
+HTML or PDF), and pymavlink reading the same file (``DFReader_binary.recv_match``
 over every message, the yardstick of issue 15: target full run < 1/5 of it, peak RSS < 1 GB at
 3 h, < 2 GB at 10 h). Prints stage timings, wall time, peak RSS (of the largest process, and of
 all the run's processes together: the pipeline forks children) and the ratios.
@@ -50,7 +52,8 @@ SAMPLE = REPO / "sample_logs" / "an148_20min" / "flight.bin"
 
 
 def _json_only(ins: str, out: str) -> dict[str, Any]:
-    """Baseline: ingest → align → estimate → report.json only."""
+    """Baseline: ingest → align → estimate → report.json only, the stages called in turn in
+    this process (the library path: no forked front, no preload, the raw IMU read)."""
     from align import AlignOptions, align
     from estimate import run
     from ingest import load_flight
