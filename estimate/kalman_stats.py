@@ -16,6 +16,15 @@ from estimate.errors import EstimationError
 from estimate.kalman import ENGINES, KalmanRun
 
 
+def summed_quadratic(a: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Σ_n a_n P_n a_nᵀ (q, q) of ``a`` (n, q, k) and ``P`` (n, k, k), as two batched products
+    summed over the epochs: ``np.einsum("nqk,nrk->qr", a @ P, a)`` to rounding, whose own loop
+    is ~5x slower for these shapes (4096 epochs, 12 rows, 18 states: ~14 against ~3 ms; the
+    streamed run's backward pass does it once per span on its main thread)."""
+    out: np.ndarray = np.matmul(a @ P, np.swapaxes(a, 1, 2)).sum(axis=0)
+    return out
+
+
 def smoothed_mean(
     run: KalmanRun, Phi: np.ndarray, A: np.ndarray, chunk: int = 4096
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -36,7 +45,7 @@ def smoothed_mean(
     cov = np.zeros((q, q))
     for c0 in range(0, n, chunk):  # Σ A P Aᵀ (batched matmul first), in chunks
         a3 = A3[c0 : c0 + chunk]
-        cov += np.einsum("nqk,nrk->qr", a3 @ run.P_smooth[c0 : c0 + chunk], a3)
+        cov += summed_quadratic(a3, run.P_smooth[c0 : c0 + chunk])
     A_k = np.ascontiguousarray(A[None] if A.ndim == 2 else A, dtype=np.float64)
     if run.mean_cross is not None and run.mean_rows is A:
         cross = run.mean_cross

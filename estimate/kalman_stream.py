@@ -33,6 +33,7 @@ from estimate.errors import EstimationError
 from estimate.fit import transition_summary
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
 from estimate.kalman_jit import FAILURES, forward
+from estimate.kalman_stats import summed_quadratic
 from estimate.parallel import ahead
 from estimate.rts_jit import rts_gains, rts_recursion
 
@@ -206,7 +207,7 @@ def _smooth_backward(
             raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=lo + epoch)
         a = A[:-1]  # epochs lo … hi − 1, smoothed now
         y_sum += np.einsum("nqk,nk->q", a, x[lo:hi])
-        apa += np.einsum("nqk,nrk->qr", a @ P[lo:hi], a)
+        apa += summed_quadratic(a, P[lo:hi])
     if mean_rows is None:
         return None
     cov = (apa + cross + cross.T) / (n * n)

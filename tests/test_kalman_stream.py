@@ -150,3 +150,19 @@ def test_the_split_smoother_fails_where_the_lean_one_does(damage: str) -> None:
         got = (g_status, g_epoch)
     assert want == ((5, 51) if damage == "gain" else (6, 90))
     assert got == want
+
+
+def test_the_summed_quadratic_is_numpys_einsum_to_rounding() -> None:
+    """Σ_n a_n P_n a_nᵀ as batched products equals the einsum it replaces (and a plain loop)."""
+    from estimate.kalman_stats import summed_quadratic
+
+    rng = np.random.default_rng(7)
+    for n, q, k in ((1, 1, 1), (5, 3, 4), (300, 12, 18)):
+        a = rng.standard_normal((n + 1, q, k))[:-1]  # a view, as the callers pass
+        P = rng.standard_normal((n, k, k))
+        got = summed_quadratic(a, P)
+        want = np.einsum("nqk,nrk->qr", a @ P, a)
+        loop = sum(a[i] @ P[i] @ a[i].T for i in range(n))
+        assert got.shape == (q, q)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+        np.testing.assert_allclose(got, loop, rtol=1e-12, atol=1e-12 * np.abs(want).max())
