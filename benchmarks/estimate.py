@@ -1,8 +1,8 @@
 """Benchmark: the ``3d`` smoother on a 3-hour flight with a 10 Hz reference (108 k epochs).
 
 Prints wall time and peak traced memory of ``estimate_3d`` (target < 20 s, < 2 GB) and, in the
-same run on the same KalmanSetup, the recursion's time per epoch with the compiled engine, the
-plain NumPy loop engine and the plain filterpy route (``KalmanFilter.predict/update`` per epoch
+same run on the same KalmanSetup, the recursion's time per epoch with the compiled engine (on
+both kernel sets, C and numba, where the C ones are built), the plain NumPy loop engine and the plain filterpy route (``KalmanFilter.predict/update`` per epoch
 + ``KalmanFilter.rts_smoother``), with the ratios.
 
     .venv/bin/python benchmarks/estimate.py                  # 3 h, 10 Hz, synthetic linear flight
@@ -89,6 +89,30 @@ def filterpy_plain(s: KalmanSetup) -> tuple[np.ndarray, np.ndarray]:
     return x_s, P_s
 
 
+def _kernel_sets(setup: KalmanSetup, us: float, rounds: int = 3) -> None:
+    """The compiled engine on each kernel set (``estimate.kernels``: C, numba), interleaved,
+    the best CPU time of ``rounds`` each, and their ratio."""
+    from estimate import kernels
+
+    before = kernels.BACKEND
+    sets = ["c", "numba"] if kernels.available() else ["numba"]
+    best: dict[str, float] = {}
+    try:
+        for b in sets:  # numba's compile or cache load, outside the timing
+            kernels.use(b)
+            filter_smooth(setup, keep_filtered=False)
+        for _ in range(rounds):
+            for b in sets:
+                kernels.use(b)
+                _measure(lambda: filter_smooth(setup, keep_filtered=False), False)
+                best[b] = min(best.get(b, np.inf), _CPU[-1])
+    finally:
+        kernels.use(before)
+    line = ", ".join(f"{b} {t:.2f} s CPU ({t * us:.1f} µs/epoch)" for b, t in best.items())
+    ratio = f": C {best['c'] / best['numba']:.2f}x numba's time" if len(best) == 2 else ""
+    print(f"  kernel sets, best of {rounds} interleaved: {line}{ratio}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--hours", type=float, default=3.0)
@@ -118,6 +142,7 @@ def main() -> None:
         f"  of which engine filter_smooth (compiled):   {t_eng:7.2f} s (CPU {cpu_eng:.2f} s, "
         f"{cpu_eng * us:.1f} µs/epoch)"
     )
+    _kernel_sets(setup, us)
     _, t_np, _ = _measure(lambda: filter_smooth(setup, engine="numpy"), False)
     cpu_np = _CPU[-1]
     print(

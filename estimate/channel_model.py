@@ -206,7 +206,7 @@ def fit_constants(
     This is the "no choice of its parameters removes it" residual of MODEL.md §5: whatever the
     model cannot follow with constant parameters is model mismatch (plus measurement noise).
     """
-    from estimate.covariance_jit import transition_rows
+    from estimate import kernels
 
     n, m, k = H.shape
     A = np.empty((n, m, k))
@@ -216,7 +216,7 @@ def fit_constants(
         Phi_u, step = np.ascontiguousarray(Phi.Phi_u, f64), np.asarray(Phi.step, np.int64)
     else:
         Phi_u, step = np.ascontiguousarray(Phi, f64), np.arange(1, n, dtype=np.int64)
-    transition_rows(Phi_u, step, np.ascontiguousarray(H, f64), A)
+    kernels.transition_rows(Phi_u, step, np.ascontiguousarray(H, f64), A)
     A *= scale[None, None, :]
     used = np.isfinite(z)
     w = 1.0 / np.sqrt(R[used])

@@ -371,7 +371,7 @@ def discretise(
     h = dt_s / 2.0**j
     levels = int(j.max(initial=0))
     if compiled:
-        from estimate.discretise_jit import compose, series
+        from estimate import kernels
 
         if out is not None:
             Phi, Qd = out  # filled in place, symmetrised by the kernels
@@ -379,9 +379,9 @@ def discretise(
             Phi, Qd = np.empty((c, k, k)), np.empty((c, k, k))
         Q3 = np.ascontiguousarray(Q[None] if Q.ndim == 2 else Q, dtype=np.float64)
         F64 = np.ascontiguousarray(F, dtype=np.float64)
-        series(F64, Q3, h.astype(np.float64), Phi, Qd, levels == 0)
+        kernels.series(F64, Q3, h.astype(np.float64), Phi, Qd, levels == 0)
         if levels:
-            compose(Phi, Qd, j)
+            kernels.compose(Phi, Qd, j)
         return Phi, Qd
     Phi, Qd = _series_numpy(F, Q, h[:, None, None])
     for level in range(levels):

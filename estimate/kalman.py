@@ -211,7 +211,7 @@ def filter_smooth(
 
         return run_streamed(setup, filtered_block, mean_rows)
     if engine == "compiled":
-        from estimate.kalman_jit import run_compiled
+        from estimate.kalman_compiled import run_compiled
 
         rows = mean_rows(0, setup.z.shape[0]) if callable(mean_rows) else mean_rows
         return run_compiled(setup, keep_filtered, filtered_block, rows)

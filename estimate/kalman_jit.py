@@ -1,5 +1,7 @@
-"""Compiled kernels of the Kalman engine (numba): the forward filter, and the run of both passes
-(the RTS pass's kernels are in :mod:`estimate.rts_jit`, re-exported here).
+"""numba's kernels of the Kalman engine: the forward filter (the RTS pass's kernels are in
+:mod:`estimate.rts_jit`, re-exported here), and the warm-up that compiles them. The engine runs
+the C kernels of the package's extension where it is built, these where it is not or where
+``NAVCERT_KERNELS=numba`` asks (:mod:`estimate.kernels`: the same arguments and results).
 
 The same algebra as the NumPy reference in :mod:`estimate.kalman` (which documents it): Joseph-form
 updates, definiteness checks of every innovation, predicted, filtered and smoothed covariance
@@ -15,7 +17,7 @@ epochs costs ~200 µs per epoch in call overhead whatever the matrix size, the c
 (``tests/test_kalman_jit.py``), and both with filterpy (``tests/test_kalman.py``).
 
 Kernels return a status code and an epoch instead of raising (compiled code cannot build the
-project's exceptions); :mod:`estimate.kalman` turns them into
+project's exceptions; the codes are :data:`estimate.kernels.FAILURES`); the runs turn them into
 :class:`~estimate.errors.EstimationError` with the same messages. Compiled once per machine
 (``cache=True``: the machine code is kept beside this file in ``__pycache__``).
 """
@@ -29,25 +31,14 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from estimate.errors import EstimationError
 from estimate.jit_linalg import chol as _chol
 from estimate.jit_linalg import nonzeros as _nonzeros
 from estimate.jit_linalg import predict as _predict
 from estimate.jit_linalg import project as _project
 from estimate.jit_linalg import scalar_update as _scalar_update
 from estimate.jit_linalg import symmetrise as _symmetrise
-from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
+from estimate.kalman import KalmanSetup
 from estimate.rts_jit import rts, rts_gains, rts_lean, rts_recursion  # the smoother's kernels
-
-#: status codes of the kernels (0 = fine) -> what lost definiteness
-FAILURES = {
-    1: "prior covariance P0 lost positive definiteness",
-    2: "innovation variance is not positive",
-    3: "innovation covariance lost positive definiteness",
-    4: "filtered covariance lost positive definiteness",
-    5: "predicted covariance (smoother) lost positive definiteness",
-    6: "smoothed covariance lost positive definiteness",
-}
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -161,84 +152,26 @@ def forward(
     return 0, 0
 
 
-def run_compiled(
-    setup: KalmanSetup,
-    keep_filtered: bool,
-    filtered_block: slice | None = None,
-    mean_rows: np.ndarray | None = None,
-) -> KalmanRun:
-    """:func:`estimate.kalman.filter_smooth` with the compiled kernels (see there)."""
-    n, k, m = _check_setup(setup)
-    lean = not keep_filtered
-    f64 = np.float64
-    Phi, Qd = np.ascontiguousarray(setup.Phi, f64), np.ascontiguousarray(setup.Qd, f64)
-    z, H = np.ascontiguousarray(setup.z, f64), np.ascontiguousarray(setup.H, f64)
-    R = np.ascontiguousarray(setup.R, f64)
-    x_pred, x_filt = np.empty((n, k)), np.empty((n, k))
-    # a lean run keeps no predicted covariance (its smoother recomputes each one)
-    P_pred, P_filt = np.empty((1 if lean else n, k, k)), np.empty((n, k, k))
-    innov = np.full((n, m), np.nan)
-    innov_var = np.full((n, m), np.nan)
-    nis = np.full(n, np.nan)
-    dof = np.zeros(n, dtype=np.int64)
-    rejected = np.zeros((n, m), dtype=bool)
-    status, epoch = forward(
-        Phi, Qd, z, H, R,
-        np.ascontiguousarray(setup.x0, f64), np.ascontiguousarray(setup.P0, f64),
-        float(setup.gate_sigma), REACQUIRE_AFTER, False, np.zeros(m, dtype=np.int64),
-        x_pred, P_pred, x_filt, P_filt, innov, innov_var, nis, dof, rejected,
-    )  # fmt: skip
-    gain: np.ndarray | None = None
-    cross: np.ndarray | None = None
-    block: np.ndarray | None = None
-    if status == 0 and filtered_block is not None:
-        block = P_filt[:, filtered_block, filtered_block].copy()
-    kept_filt: np.ndarray | None = P_filt
-    kept_pred: np.ndarray | None = P_pred
-    if status == 0 and keep_filtered:
-        x_smooth, P_smooth, gain = np.empty((n, k)), np.empty((n, k, k)), np.empty((n, k, k))
-        status, epoch = rts(x_filt, P_filt, x_pred, P_pred, Phi, x_smooth, P_smooth, gain)
-    elif status == 0:
-        kept_pred = kept_filt = None
-        x_smooth, P_smooth = x_filt.copy(), P_filt
-        if mean_rows is None:  # the gains kept for smoothed_mean
-            gain, A = np.empty((n, k, k)), np.zeros((1, 0, k))
-        else:  # the flight mean's cross terms summed on the way: no gains kept
-            A = np.ascontiguousarray(mean_rows[None] if mean_rows.ndim == 2 else mean_rows, f64)
-        cross = np.zeros((A.shape[1], A.shape[1]))
-        G = gain if gain is not None else np.empty((1, k, k))
-        W = np.zeros((k, A.shape[1]))
-        status, epoch = rts_lean(x_smooth, P_smooth, x_pred, Phi, Qd, G, A, W, cross)
-        if mean_rows is None:
-            cross = None
-    if status:
-        raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=epoch)
-    return KalmanRun(
-        state_names=tuple(setup.state_names),
-        x_filt=x_filt,
-        P_filt=kept_filt,
-        x_pred=x_pred,
-        P_pred=kept_pred,
-        x_smooth=x_smooth,
-        P_smooth=P_smooth,
-        innov=innov,
-        innov_var=innov_var,
-        nis=nis,
-        dof=dof,
-        rejected=rejected,
-        gain=gain,
-        P_filt_block=block,
-        mean_rows=mean_rows if cross is not None else None,
-        mean_cross=cross,
-    )
-
-
 def warm_up(every_kernel: bool = True) -> None:
     """Compile the engine's kernels (or load them from numba's cache) on a tiny model, so that a
     first real run does not pay the compilation (~10-40 s, once per machine and kernel
     version); ``setup.sh`` calls it. ``every_kernel`` False: only those ``navcert process``
     runs (not the full-storage smoother, the smoother gains' mean or the covariance-only
-    propagation of the planning tool: ~0.09 s less to load; any of them loads on first use)."""
+    propagation of the planning tool: ~0.09 s less to load; any of them loads on first use).
+    The public functions below run numba's kernels for the while (:func:`estimate.kernels.use`),
+    whichever set the process otherwise uses."""
+    from estimate import kernels
+
+    before = kernels.BACKEND
+    kernels.use("numba")
+    try:
+        _warm_up(every_kernel)
+    finally:
+        kernels.use(before)
+
+
+def _warm_up(every_kernel: bool) -> None:
+    from estimate import kernels
     from estimate.ins3d_model import discretise
     from estimate.kalman import filter_smooth
     from estimate.kalman_stats import log_likelihood as log_likelihood_of
@@ -274,12 +207,10 @@ def warm_up(every_kernel: bool = True) -> None:
                       setup.R)  # fmt: skip
     kk = 16  # the 3-D model's discretisation series (estimate.discretise_jit)
     discretise(np.zeros((2, kk, kk)), np.eye(kk), np.array([0.1, 3.0]))
-    from estimate.covariance_jit import transition_rows  # the channel model's constant fit
-
-    transition_rows(setup.Phi, np.arange(1, n, dtype=np.int64), setup.H, np.empty((n, m, k)))
+    steps = np.arange(1, n, dtype=np.int64)  # the channel model's constant fit
+    kernels.transition_rows(setup.Phi, steps, setup.H, np.empty((n, m, k)))
 
 
 __all__ = [
-    "FAILURES", "forward", "rts", "rts_gains", "rts_lean", "rts_recursion", "run_compiled",
-    "warm_up",
+    "forward", "rts", "rts_gains", "rts_lean", "rts_recursion", "warm_up",
 ]  # fmt: skip

@@ -36,7 +36,7 @@ def smoothed_mean(
     summed, ``run.mean_cross``, when ``A`` is the run's ``mean_rows``; ``run.gain`` when the
     run kept them, else recomputed here in chunks of ``chunk`` epochs).
     """
-    from estimate import covariance_jit
+    from estimate import kernels
 
     n, k = run.x_smooth.shape
     A3 = np.broadcast_to(A, (n, *A.shape[-2:])) if A.ndim == 2 else A
@@ -50,7 +50,7 @@ def smoothed_mean(
     if run.mean_cross is not None and run.mean_rows is A:
         cross = run.mean_cross
     elif run.gain is not None:
-        cross = covariance_jit.mean_cross(A_k, run.gain, run.P_smooth)
+        cross = kernels.mean_cross(A_k, run.gain, run.P_smooth)
     else:  # the gains recomputed from the kept covariances, in chunks (U carried across)
         if run.P_pred is None or run.P_filt is None:
             raise EstimationError(
@@ -80,14 +80,14 @@ def propagate_covariance(
     """The covariance of a model run without any data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from
     ``P0`` at epoch 0 (``Phi``/``Qd`` (n, k, k), index 0 ignored as in :class:`KalmanSetup`):
     the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``covariance_jit.propagate``)."""
-    from estimate import covariance_jit
+    from estimate import kernels
 
     lo, hi, step = block.indices(P0.shape[0])
     if step != 1 or hi <= lo:
         raise EstimationError(f"propagate_covariance: block must be a contiguous slice, {block}")
     out = np.empty((Phi.shape[0], hi - lo, hi - lo))
     f64 = np.float64
-    covariance_jit.propagate(
+    kernels.propagate(
         np.ascontiguousarray(Phi, f64),
         np.ascontiguousarray(Qd, f64),
         np.ascontiguousarray(P0, f64),
@@ -120,12 +120,12 @@ def log_likelihood(
     ``"numpy"`` (the batched loop below, the reference it is tested against).
     """
     if engine == "compiled":
-        from estimate import covariance_jit
+        from estimate import kernels
 
         f64 = np.float64
         out = np.zeros(Phi.shape[0])
         c = [np.ascontiguousarray(a, f64) for a in (Phi, Qd, x0, P0, z, H, R)]
-        status, epoch = covariance_jit.log_likelihood(c[0], c[1], c[2], c[3], c[4], c[5], c[6], out)
+        status, epoch = kernels.log_likelihood(c[0], c[1], c[2], c[3], c[4], c[5], c[6], out)
         if status:
             raise EstimationError(
                 "innovation covariance lost positive definiteness (likelihood)", epoch=epoch

@@ -4,7 +4,7 @@ For a long flight the per-epoch Φ and Q_d are the largest arrays of the estimat
 (n, k, k) stacks: 2 × 370 MB for 16 states over a 10-hour flight at 5 Hz), yet each is used
 twice only, once forward and once backward. A streamed :class:`~estimate.kalman.KalmanSetup`
 gives a function ``transitions(lo, hi)`` instead; this module runs the compiled kernels of
-:mod:`estimate.kalman_jit` over chunks of :data:`CHUNK` epochs, making each chunk's Φ and Q_d
+:mod:`estimate.kernels` over chunks of :data:`CHUNK` epochs, making each chunk's Φ and Q_d
 once on the way forward and, unless it was kept, once more on the way back (the forward
 state, the gate's refusal streaks and the backward recursion of the flight mean's cross terms
 carried across the chunk boundaries). The kernels perform the same operations on the same
@@ -18,7 +18,7 @@ transitions once, a longer one makes the rest of them again.
 The forward chunks are counted from the end of the flight, each made one epoch early, so that
 a chunk's arrays are exactly those of one backward span (whose first epoch's Φ and Q_d the
 smoother does not use). The backward pass is split where it can be: a span's smoother gains
-need only its filtered covariances (``rts_jit.rts_gains``), so they are computed one span
+need only its filtered covariances (``kernels.rts_gains``), so they are computed one span
 ahead, in a second thread when one is allowed, of the recursion over the span below
 (``rts_recursion``; the two give ``rts_lean``'s numbers).
 """
@@ -29,13 +29,12 @@ from collections.abc import Callable
 
 import numpy as np
 
+from estimate import kernels
 from estimate.errors import EstimationError
 from estimate.fit import transition_summary
 from estimate.kalman import REACQUIRE_AFTER, KalmanRun, KalmanSetup, _check_setup
-from estimate.kalman_jit import FAILURES, forward
 from estimate.kalman_stats import summed_quadratic
 from estimate.parallel import ahead
-from estimate.rts_jit import rts_gains, rts_recursion
 
 #: epochs per chunk: Φ and Q_d of a chunk are 2 × 8.4 MB for 16 states (two chunks are alive
 #: when the next is made ahead in a second thread, estimate.parallel)
@@ -98,13 +97,13 @@ def run_streamed(
             unit &= summary[1]
         Phi, Qd = (Phi_e[1:], Qd_e[1:]) if c0 > 0 else (Phi_e, Qd_e)  # made one epoch early
         s = slice(c0, c1)
-        status, epoch = forward(
+        status, epoch = kernels.forward(
             Phi, Qd, z[s], H[s], R[s], x, Pc, float(setup.gate_sigma), REACQUIRE_AFTER, c0 > 0,
             streak, x_pred[s], no_pred, x_filt[s], P[s], innov[s], innov_var[s], nis[s],
             dof[s], rejected[s],
         )  # fmt: skip
         if status:
-            raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=c0 + epoch)
+            raise EstimationError(f"{kernels.FAILURES[status]} (compiled engine)", epoch=c0 + epoch)
         x, Pc = x_filt[c1 - 1].copy(), P[c1 - 1].copy()
         if j >= len(bounds) - n_keep and c1 > 1:  # (epoch 0 alone is no backward span)
             kept[max(c0 - 1, 0)] = (Phi_e, Qd_e)
@@ -191,7 +190,7 @@ def _smooth_backward(
         def job() -> _Gains:  # reads P[lo … hi − 1], still filtered while hi … is smoothed
             Phi, Qd = kept.pop(lo) if lo in kept else _made(make, lo, hi + 1, k)
             Pp, B = np.empty_like(Phi), np.empty_like(Phi)
-            status, epoch = rts_gains(P[lo : hi + 1], Phi, Qd, Pp, B)
+            status, epoch = kernels.rts_gains(P[lo : hi + 1], Phi, Qd, Pp, B)
             return status, epoch, Pp, B, np.ascontiguousarray(rows(lo, hi + 1), np.float64)
 
         return job
@@ -200,11 +199,11 @@ def _smooth_backward(
         spans, ahead(gains(lo, hi) for lo, hi in spans), strict=True
     ):
         s = slice(lo, hi + 1)
-        status, epoch = rts_recursion(x[s], P[s], x_pred[s], Pp, B, A, W, cross, g_epoch)
+        status, epoch = kernels.rts_recursion(x[s], P[s], x_pred[s], Pp, B, A, W, cross, g_epoch)
         if not status:
             status, epoch = g_status, g_epoch
         if status:
-            raise EstimationError(f"{FAILURES[status]} (compiled engine)", epoch=lo + epoch)
+            raise EstimationError(f"{kernels.FAILURES[status]} (compiled engine)", epoch=lo + epoch)
         a = A[:-1]  # epochs lo … hi − 1, smoothed now
         y_sum += np.einsum("nqk,nk->q", a, x[lo:hi])
         apa += summed_quadratic(a, P[lo:hi])

@@ -5,7 +5,7 @@ that pass split in two for the streamed run (:mod:`estimate.kalman_stream`): the
 need only the filtered covariances (``rts_gains``), and the recursion over them
 (``rts_recursion``), the same numbers as rts_lean. Every predicted and smoothed covariance is
 checked positive definite (its Cholesky factorisation), the gains are Cholesky solves.
-Status codes as :data:`estimate.kalman_jit.FAILURES` (5: predicted, 6: smoothed covariance).
+Status codes as :data:`estimate.kernels.FAILURES` (5: predicted, 6: smoothed covariance).
 """
 
 from __future__ import annotations

@@ -63,9 +63,7 @@ def _import_kernels() -> None:
     """Import what both models' runs import lazily (the compiled engine, the streamed run, the
     vertical identification), so that the two threads never import a module for the first time
     at once."""
-    import estimate.covariance_jit
-    import estimate.discretise_jit
-    import estimate.kalman_jit
+    import estimate.kalman_compiled
     import estimate.kalman_stream
     import estimate.vertical
     import estimate.vertical_inflate  # noqa: F401
@@ -173,13 +171,17 @@ class _Beside:
 
 
 def preload() -> None:
-    """Import everything a run imports lazily and load the compiled kernels from numba's cache
-    (compiling those it lacks), so that the run that follows pays neither (~0.4-0.6 s per
-    process). The pipeline calls it while a forked child reads the log."""
-    from estimate.kalman_jit import warm_up
+    """Import everything a run imports lazily and, on numba's kernels (where the C ones are not
+    built, :mod:`estimate.kernels`), load them from numba's cache (compiling those it lacks), so
+    that the run that follows pays neither (~0.4-0.6 s per process with numba; the C kernels
+    load with their module). The pipeline calls it while a forked child reads the log."""
+    from estimate import kernels
 
     _import_kernels()
-    warm_up(every_kernel=False)
+    if kernels.BACKEND == "numba":
+        from estimate.kalman_jit import warm_up
+
+        warm_up(every_kernel=False)
 
 
 def run(

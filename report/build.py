@@ -29,6 +29,7 @@ from estimate import (
     Source,
     SourceEstimate,
     VerticalModel,
+    kernels,
     observability_table,
 )
 from ingest import IngestWarning, SourceInfo
@@ -132,6 +133,9 @@ class Report:
     #: per estimate: observability, main confounds, what would have separated it
     #: (``estimate.observability``, the table ``navcert plan`` predicts)
     observability: tuple[ObservabilityRow, ...] = ()
+    #: the set of compiled kernels the estimates were computed with (``estimate.kernels``:
+    #: ``"c"`` or ``"numba"``; they agree to rounding), that of the process writing the report
+    kalman_kernels: str = ""
 
 
 def shown(e: SourceEstimate) -> ShownEstimate:
@@ -325,6 +329,7 @@ def build_report(
     return Report(
         inputs=tuple(inputs),
         navcert_version=navcert_version,
+        kalman_kernels=kernels.BACKEND,
         criteria=criteria,
         flight_start_gps_s=float(pair.t_gps_ns[0]) / 1e9,
         duration_s=pair.duration_s,

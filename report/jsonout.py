@@ -164,6 +164,7 @@ def report_dict(r: Report) -> dict[str, Any]:
             for i in r.inputs
         ],
         "navcert_version": r.navcert_version,
+        "kalman_kernels": r.kalman_kernels,
         "config_sha256": r.config_sha256 or r.criteria.sha256,
         "config": {
             "path": r.criteria.path,

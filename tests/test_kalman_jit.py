@@ -171,9 +171,12 @@ def test_warm_up_compiles_every_kernel_a_run_uses() -> None:
 
 
 def test_the_process_preload_loads_every_kernel_a_flight_uses() -> None:
-    """``estimate.preload`` (``warm_up(every_kernel=False)``) leaves no kernel to load during a
-    flight: in a fresh process, after it, an estimate of the sample flight (both models, the
-    vertical identification) adds no compiled signature to any kernel."""
+    """On numba's kernels (``NAVCERT_KERNELS=numba``, or no C extension), ``estimate.preload``
+    (``warm_up(every_kernel=False)``) leaves no kernel to load during a flight: in a fresh
+    process, after it, an estimate of the sample flight (both models, the vertical
+    identification) adds no compiled signature to any kernel. (On the C kernels numba is not
+    imported at all: ``tests/test_kernels_c.py``.)"""
+    import os
     import subprocess
     import sys
 
@@ -191,7 +194,9 @@ run(align(load_flight({str(SAMPLES / "an148_20min" / "flight.bin")!r}), AlignOpt
 after = {{k.py_func.__qualname__: len(k.signatures) for k in kernels}}
 print(sorted(n for n in after if after[n] != before[n]))
 """
+    env = {**os.environ, "NAVCERT_KERNELS": "numba"}
     out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True
-    )
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=True,
+        env=env,
+    )  # fmt: skip
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout + out.stderr

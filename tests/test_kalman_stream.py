@@ -121,13 +121,19 @@ def test_the_3d_model_streamed_equals_it_stored() -> None:
         np.testing.assert_array_equal(cum, walks_ref[j])
 
 
+@pytest.mark.parametrize("backend", ["c", "numba"])
 @pytest.mark.parametrize("damage", ["gain", "gain below a smoothed one"])
-def test_the_split_smoother_fails_where_the_lean_one_does(damage: str) -> None:
+def test_the_split_smoother_fails_where_the_lean_one_does(damage: str, backend: str) -> None:
     """``rts_gains`` ahead of ``rts_recursion`` (the streamed backward pass) report the failure
     ``rts_lean`` reports, at the same epoch: a gain that fails (a filtered covariance that lost
     definiteness), alone or below (earlier than) a smoothed covariance that is not definite,
-    which rts_lean meets first."""
-    from estimate.kalman_jit import rts_gains, rts_lean, rts_recursion
+    which rts_lean meets first. Both kernel sets (``estimate.kernels``)."""
+    from estimate import kalman_jit, kernels
+
+    if backend == "c" and not kernels.available():
+        pytest.skip("estimate._kernels is not built here")
+    m = kernels._c_module() if backend == "c" else kalman_jit
+    rts_gains, rts_lean, rts_recursion = m.rts_gains, m.rts_lean, m.rts_recursion
 
     setup = damaged_system(np.random.default_rng(2), n=120, k=4, m=2)
     run = filter_smooth(setup, keep_filtered=True)
