@@ -2,8 +2,9 @@
 
 Prints wall time and peak traced memory of ``estimate_3d`` (target < 20 s, < 2 GB) and, in the
 same run on the same KalmanSetup, the recursion's time per epoch with the compiled engine (on
-both kernel sets, C and numba, where the C ones are built), the plain NumPy loop engine and the plain filterpy route (``KalmanFilter.predict/update`` per epoch
-+ ``KalmanFilter.rts_smoother``), with the ratios.
+both kernel sets, C and numba, where the C ones are built), the plain NumPy loop engine and the
+plain filterpy route (``KalmanFilter.predict/update`` per epoch + ``KalmanFilter.rts_smoother``),
+with the ratios.
 
     .venv/bin/python benchmarks/estimate.py                  # 3 h, 10 Hz, synthetic linear flight
     .venv/bin/python benchmarks/estimate.py --sim            # the simulator's racetrack + align
@@ -36,6 +37,7 @@ from estimate import (  # noqa: E402
     SmootherOptions,
     estimate_3d,
     filter_smooth,
+    kalman_kernels,
     linear_pair,
 )
 from estimate.ins3d import build_setup, prepare_inputs  # noqa: E402
@@ -92,22 +94,20 @@ def filterpy_plain(s: KalmanSetup) -> tuple[np.ndarray, np.ndarray]:
 def _kernel_sets(setup: KalmanSetup, us: float, rounds: int = 3) -> None:
     """The compiled engine on each kernel set (``estimate.kernels``: C, numba), interleaved,
     the best CPU time of ``rounds`` each, and their ratio."""
-    from estimate import kernels
-
-    before = kernels.BACKEND
-    sets = ["c", "numba"] if kernels.available() else ["numba"]
+    before = kalman_kernels()
+    sets = ["c", "numba"] if kalman_kernels("c") == "c" else ["numba"]
     best: dict[str, float] = {}
     try:
         for b in sets:  # numba's compile or cache load, outside the timing
-            kernels.use(b)
+            kalman_kernels(b)
             filter_smooth(setup, keep_filtered=False)
         for _ in range(rounds):
             for b in sets:
-                kernels.use(b)
+                kalman_kernels(b)
                 _measure(lambda: filter_smooth(setup, keep_filtered=False), False)
                 best[b] = min(best.get(b, np.inf), _CPU[-1])
     finally:
-        kernels.use(before)
+        kalman_kernels(before)
     line = ", ".join(f"{b} {t:.2f} s CPU ({t * us:.1f} µs/epoch)" for b, t in best.items())
     ratio = f": C {best['c'] / best['numba']:.2f}x numba's time" if len(best) == 2 else ""
     print(f"  kernel sets, best of {rounds} interleaved: {line}{ratio}")

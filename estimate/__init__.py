@@ -5,7 +5,8 @@ Public face (everything other packages use; ``from estimate import run, Source``
 - the smoothers: :func:`run` (an AlignedPair → :class:`EstimateSet`: the ``3d`` and/or
   ``channel`` models, :class:`SmootherOptions`), :func:`estimate_3d`, :func:`estimate_channel`,
   and the :class:`Estimate` they return with its parts; the Kalman engine
-  (:class:`KalmanSetup`, :func:`filter_smooth`); :func:`preload` (imports and loads the
+  (:class:`KalmanSetup`, :func:`filter_smooth`, :func:`kalman_kernels`: the compiled kernel
+  set, C or numba); :func:`preload` (imports and loads the
   compiled kernels ahead of a run);
 - the names the stages share (:mod:`estimate.names`): :class:`Source`, :class:`Derived`,
   :class:`ModelSource`, :class:`Model`, :class:`ModelChoice`, :class:`VerticalMode`,
@@ -33,6 +34,7 @@ if TYPE_CHECKING:
     from estimate.ins3d_covariance import CovarianceRun, covariance_run, free_position_cov
     from estimate.ins3d_synth import LinearFlight, linear_pair, zero_difference_pair
     from estimate.kalman import KalmanRun, KalmanSetup, filter_smooth
+    from estimate.kernels import kalman_kernels
     from estimate.model import (
         FREE_INERTIAL,
         OUTPUT_UNITS,
@@ -103,6 +105,7 @@ _WHERE = {
     "KalmanRun": "estimate.kalman",
     "KalmanSetup": "estimate.kalman",
     "filter_smooth": "estimate.kalman",
+    "kalman_kernels": "estimate.kernels",
     # the names the stages share
     "Derived": "estimate.names",
     "Model": "estimate.names",
@@ -191,6 +194,7 @@ __all__ = [
     "estimate_channel",
     "filter_smooth",
     "free_position_cov",
+    "kalman_kernels",
     "linear_pair",
     "observability_table",
     "paper_conclusion",

@@ -331,7 +331,7 @@ def noise_density(
 
 def _series_numpy(F: np.ndarray, Q: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The series of :func:`discretise` on h (c, 1, 1) [s], as batched dense products (the
-    reference of the compiled ``estimate.discretise_jit.series``)."""
+    reference of the compiled ``series`` kernel, ``estimate.kernels``)."""
     k = F.shape[-1]
     Fh = F * h
     F2 = Fh @ Fh
@@ -361,7 +361,7 @@ def discretise(
     Q_d = Q h + (FQ + QFᵀ)h²/2 + (F²Q + 2FQFᵀ + QFᵀ²)h³/6 on h = dt / 2^j ≤ MAX_SERIES_DT_S,
     composed j times by squaring. For this model's spectrum (Schuler 1.2e-3 rad/s) the series
     is exact to ~1e-6 relative at h = 1 s; the bias → velocity → position chain is exact.
-    ``compiled``: the numba kernel (``estimate.discretise_jit``, the sparse products of F;
+    ``compiled``: the compiled kernel (``estimate.kernels.series``, the sparse products of F;
     default) or the batched NumPy products; the two agree to rounding.
     """
     c, k, _ = F.shape

@@ -24,10 +24,11 @@ Shapes: ``n`` epochs, ``k`` states, ``m`` measurement components per epoch.
   :data:`REACQUIRE_AFTER` consecutive rejections a component is used again (not counted) until
   it passes the gate: a step in the data is followed, isolated outliers are not.
 
-Two engines run this algebra: the compiled kernels of :mod:`estimate.kalman_jit` (numba; the
-default, ~24 µs per epoch for 16 states with the full-storage smoother against ~120 µs for the
-NumPy loop, which is per-call overhead, not arithmetic; ~6 µs per epoch for the lean forward
-pass) and the plain NumPy/LAPACK loop here, the reference the kernels are
+Two engines run this algebra: the compiled kernels of :mod:`estimate.kernels` (the default: the
+package's C extension, or numba's kernels where it is not built; ~24 µs per epoch for 16 states
+with numba's full-storage smoother against ~120 µs for the NumPy loop, which is per-call
+overhead, not arithmetic; ~6 µs per epoch for numba's lean forward pass, ~4 µs for C's) and the
+plain NumPy/LAPACK loop here, the reference the kernels are
 tested against (``tests/test_kalman_jit.py``: the same numbers to rounding, the same gate
 decisions and failure epochs). filterpy's ``KalmanFilter`` gives the same numbers (checked in
 ``tests/test_kalman.py``) at several times the NumPy loop's overhead; ``benchmarks/estimate.py``
@@ -190,13 +191,13 @@ def filter_smooth(
 ) -> KalmanRun:
     """Run the forward Kalman filter and the RTS smoother over ``setup``; see the module doc.
 
-    ``engine``: ``"compiled"`` (numba kernels, ~4x faster per epoch) or ``"numpy"`` (the plain
-    NumPy/LAPACK loop below); the two agree to rounding. ``keep_filtered=False`` (compiled
-    engine): a lean run, the filtered covariances smoothed in place and the predicted ones not
-    kept, the smoother gains kept instead (what ``kalman_stats.smoothed_mean`` needs): the same
-    numbers with two (n, k, k) stacks fewer. ``filtered_block``: also keep that block of the
-    filtered covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known at t from a lean
-    run.
+    ``engine``: ``"compiled"`` (the C or numba kernels, ~4-6x faster per epoch) or ``"numpy"``
+    (the plain NumPy/LAPACK loop below); the two agree to rounding. ``keep_filtered=False``
+    (compiled engine): a lean run, the filtered covariances smoothed in place and the predicted
+    ones not kept, the smoother gains kept instead (what ``kalman_stats.smoothed_mean``
+    needs): the same numbers with two (n, k, k) stacks fewer. ``filtered_block``: also keep
+    that block of the filtered covariance (``KalmanRun.P_filt_block``), e.g. for σ(t) as known
+    at t from a lean run.
     ``mean_rows`` A (n, q, k) or (q, k) (or a function of (lo, hi) giving A's epochs lo … hi − 1,
     what a streamed setup needs), with a lean compiled run: the rows of the flight mean
     the caller will ask ``kalman_stats.smoothed_mean`` for; the smoother sums its cross-epoch

@@ -97,6 +97,12 @@ def use(backend: str | None = None) -> str:
     return BACKEND
 
 
+def kalman_kernels(switch_to: str | None = None) -> str:
+    """The compiled kernel set in use, ``"c"`` or ``"numba"`` (what a report records); with
+    ``switch_to``, :func:`use` it first (``"c"`` where it is not built gives ``"numba"``)."""
+    return use(switch_to) if switch_to else BACKEND
+
+
 def mean_cross(A: np.ndarray, G: np.ndarray, Ps: np.ndarray) -> np.ndarray:
     """Σ_{i<j} A_i cov(x_i, x_j) A_jᵀ (q, q) of the smoothed states from kept gains ``G``
     (:func:`estimate.covariance_jit.mean_cross`); ``A`` (n, q, k) or (1, q, k)."""
@@ -111,6 +117,6 @@ use()
 
 __all__ = [
     "BACKEND", "BACKENDS", "FAILURES", "KERNELS_ENV", "available", "compose", "forward",
-    "log_likelihood", "mean_cross", "propagate", "rts", "rts_gains", "rts_lean", "rts_recursion",
-    "series", "transition_rows", "use",
+    "kalman_kernels", "log_likelihood", "mean_cross", "propagate", "rts", "rts_gains",
+    "rts_lean", "rts_recursion", "series", "transition_rows", "use",
 ]  # fmt: skip

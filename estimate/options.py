@@ -71,8 +71,9 @@ class SmootherOptions:
     #: largest move of a random-walk state (bias) in σ of its own random walk, |Δx̂| / (q√Δt),
     #: beyond which it absorbs an unmodelled error (a correct model stays below ~√(2 ln n) ≈ 5)
     fit_max_excursion_sigma: float = 8.0
-    #: the Kalman engine (``estimate.kalman.ENGINES``): ``"compiled"`` (numba kernels) or
-    #: ``"numpy"`` (the reference loop); the same numbers to rounding
+    #: the Kalman engine (``estimate.kalman.ENGINES``): ``"compiled"`` (the C kernels, or numba's
+    #: where they are not built: ``estimate.kernels``) or ``"numpy"`` (the reference loop); the
+    #: same numbers to rounding
     kalman_engine: str = "compiled"
     # the INS under test
     #: time constant of the INS's barometric vertical-channel loop (third order, poles at −1/τ)

@@ -29,7 +29,7 @@ from estimate import (
     Source,
     SourceEstimate,
     VerticalModel,
-    kernels,
+    kalman_kernels,
     observability_table,
 )
 from ingest import IngestWarning, SourceInfo
@@ -329,7 +329,7 @@ def build_report(
     return Report(
         inputs=tuple(inputs),
         navcert_version=navcert_version,
-        kalman_kernels=kernels.BACKEND,
+        kalman_kernels=kalman_kernels(),
         criteria=criteria,
         flight_start_gps_s=float(pair.t_gps_ns[0]) / 1e9,
         duration_s=pair.duration_s,

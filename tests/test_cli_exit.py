@@ -33,6 +33,9 @@ def test_process_leaves_fast_with_its_status_its_summary_and_its_outputs(tmp_pat
     assert "overall: PASS" in done.stdout
     report = json.loads((out / "report.json").read_text())
     assert report["overall"] == "pass"
+    from estimate import kalman_kernels  # the kernel set this environment runs, recorded
+
+    assert report["kalman_kernels"] == kalman_kernels()
     assert sorted(p.name for p in out.iterdir()) == [
         "estimate.parquet",
         "report.html",

@@ -201,7 +201,7 @@ ESTIMATOR: tuple[Key, ...] = (
         "kalman_engine",
         "kalman_engine",
         "str",
-        "compiled (numba) or numpy (reference loop)",
+        "compiled (C kernels, or numba's: NAVCERT_KERNELS) or numpy (reference loop)",
         choices=KALMAN_ENGINES,
     ),
     Key(
