@@ -8,8 +8,9 @@ run is the command line itself (``python -m navcert process``, start and exit in
      --formats dataflash --seed 5`` (DataFlash, raw IMU included; ``--no-imu`` leaves it out).
 For each, the full run (HTML + JSON + Parquet, PDF too unless ``--no-pdf``) is timed beside
 baselines measured in the same run: the stages called one after the other in one process,
-as a library user calls them (no forked front, no preload: the estimate stage pays numba's
-import and the kernels' loading; the raw IMU read), writing ``report.json`` only (no figures,
+as a library user calls them (no forked front, no preload: the estimate stage pays its lazy
+imports, and numba's import and kernel loading where the C kernels are not built; the raw IMU
+read), writing ``report.json`` only (no figures,
 HTML or PDF), and pymavlink reading the same file (``DFReader_binary.recv_match``
 over every message, the yardstick of issue 15: target full run < 1/5 of it, peak RSS < 1 GB at
 3 h, < 2 GB at 10 h). Prints stage timings, wall time, peak RSS (of the largest process, and of

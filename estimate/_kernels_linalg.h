@@ -1,12 +1,16 @@
 /* Small dense linear algebra of the C kernels (estimate/_kernels.c): k × k row-major matrices,
- * k the number of states (10-18 here), where a LAPACK or BLAS call costs more in overhead than
- * the arithmetic. The same algebra as estimate/jit_linalg.py (the numba kernels), written so
- * that the compiler vectorises the inner loops: they run along a row (j), the sums over p are
- * made in the order p = 0, 1, ... as a plain loop makes them.
+ * k the number of states (10-18 here, k ≤ MAXK), where a LAPACK or BLAS call costs more in
+ * overhead than the arithmetic. The same algebra as estimate/jit_linalg.py (the numba kernels).
  *
- * predict() uses two facts of a Kalman prediction P ← F P Fᵀ + Q: F's zero entries contribute
- * nothing to F P (they are skipped), and F P Fᵀ is symmetric (only its upper triangle is summed,
- * then mirrored: the result is symmetric to the bit, which the numba kernel reaches by
+ * Every product is made row by row: out[i, :] = Σ_p A[i, p] B[p, :], the sum over p in the
+ * order p = 0, 1, ... (as a plain loop makes it), in a local accumulator row, skipping the
+ * zero entries of A. The inner loop runs along a row, which the compiler vectorises; the
+ * zero test (F of the 3-D model is ~75 % zeros, Φ ~40 %, the flight-mean rows ~85 %) also keeps
+ * GCC from vectorising across p instead, with transposing permutes, which measured ~4x slower
+ * for a dense 16 × 16 product. Adding 0 · b is exact, so the skip changes no number.
+ *
+ * predict() uses that a Kalman prediction P ← F P Fᵀ + Q is symmetric: its upper triangle is
+ * taken for both (the result is symmetric to the bit, which the numba kernel reaches by
  * symmetrising a full product). The numbers differ from the numba kernels' at rounding only.
  */
 #ifndef NAVCERT_KERNELS_LINALG_H
@@ -76,20 +80,23 @@ static inline void mat_mul_rect(const double *restrict A, const double *restrict
     }
 }
 
-/* out ← A B + C for a product known to be symmetric (A B = (A B)ᵀ, C symmetric): the upper
- * triangle summed, mirrored, so that out is symmetric to the bit. out must not alias A or B
- * (it may be C). */
+/* out ← A B + C for a product known to be symmetric (A B = (A B)ᵀ, C symmetric): the rows
+ * summed as mat_mul's, the upper triangle plus C's kept and mirrored, so that out is symmetric
+ * to the bit. out must not alias A or B (it may be C: only its upper triangle is read, each
+ * entry before it is written). */
 static inline void mat_mul_sym(const double *restrict A, const double *restrict B,
                                const double *C, double *out, int k) {
     for (int i = 0; i < k; i++) {
         double acc[MAXK];
-        for (int j = i; j < k; j++)
+        for (int j = 0; j < k; j++)
             acc[j] = 0.0;
         for (int p = 0; p < k; p++) {
-            const double t = A[i * k + p];
+            const double a = A[i * k + p];
+            if (a == 0.0)
+                continue;
             const double *b = B + (Py_ssize_t)p * k;
-            for (int j = i; j < k; j++)
-                acc[j] += t * b[j];
+            for (int j = 0; j < k; j++)
+                acc[j] += a * b[j];
         }
         for (int j = i; j < k; j++)
             out[i * k + j] = acc[j] + C[i * k + j];
@@ -152,31 +159,42 @@ static inline int chol(const double *A, double *L, int a, int k) {
     return 1;
 }
 
-/* B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place, row by row (row stride k). */
-static inline void chol_solve(const double *L, int a, double *B, int c, int k) {
+/* B[:a, :c] ← (L Lᵀ)⁻¹ B[:a, :c] in place (forward then back substitution, c ≤ MAXK), row by
+ * row: each row is summed in a local accumulator (the rows of B would otherwise alias each
+ * other for the compiler, ~3x slower), L's zero entries skipped. */
+static inline void chol_solve(const double *restrict L, int a, double *restrict B, int c, int k) {
+    double acc[MAXK];
     for (int i = 0; i < a; i++) {
         double *bi = B + (Py_ssize_t)i * k;
+        for (int col = 0; col < c; col++)
+            acc[col] = bi[col];
         for (int p = 0; p < i; p++) {
             const double f = L[i * k + p];
+            if (f == 0.0)
+                continue;
             const double *bp = B + (Py_ssize_t)p * k;
             for (int col = 0; col < c; col++)
-                bi[col] -= f * bp[col];
+                acc[col] -= f * bp[col];
         }
         const double d = L[i * k + i];
         for (int col = 0; col < c; col++)
-            bi[col] /= d;
+            bi[col] = acc[col] / d;
     }
     for (int i = a - 1; i >= 0; i--) {
         double *bi = B + (Py_ssize_t)i * k;
+        for (int col = 0; col < c; col++)
+            acc[col] = bi[col];
         for (int p = i + 1; p < a; p++) {
             const double f = L[p * k + i];
+            if (f == 0.0)
+                continue;
             const double *bp = B + (Py_ssize_t)p * k;
             for (int col = 0; col < c; col++)
-                bi[col] -= f * bp[col];
+                acc[col] -= f * bp[col];
         }
         const double d = L[i * k + i];
         for (int col = 0; col < c; col++)
-            bi[col] /= d;
+            bi[col] = acc[col] / d;
     }
 }
 

@@ -19,6 +19,7 @@ fallback and the tests).
 from __future__ import annotations
 
 import os
+import warnings
 from types import ModuleType
 from typing import Any
 
@@ -61,12 +62,38 @@ _NAMES = (
 )  # fmt: skip
 
 
+class KernelCheckWarning(UserWarning):
+    """The built C kernels disagree with the NumPy engine (a miscompiled extension): numba's
+    kernels run instead."""
+
+
+_CHECKED: dict[str, ModuleType | None] = {}
+
+
 def _c_module() -> ModuleType | None:
+    """The C extension, checked once per process against the NumPy engine
+    (:func:`estimate.kernels_check.disagreement`); None where it is not built or disagrees
+    (with a :class:`KernelCheckWarning` naming the kernel)."""
+    if "c" in _CHECKED:
+        return _CHECKED["c"]
     try:
         from estimate import _kernels  # type: ignore[attr-defined]
     except ImportError:
+        _CHECKED["c"] = None
         return None
-    return _kernels  # type: ignore[no-any-return]
+    from estimate.kernels_check import disagreement
+
+    bad = disagreement(_kernels)
+    if bad:
+        warnings.warn(
+            f"estimate._kernels ({_kernels.__file__}) disagrees with the NumPy engine ({bad}): "
+            "the extension is miscompiled; numba's kernels run instead (rebuild with "
+            "NAVCERT_PORTABLE_BUILD=1 pip install -e .)",
+            KernelCheckWarning,
+            stacklevel=2,
+        )
+    _CHECKED["c"] = None if bad else _kernels
+    return _CHECKED["c"]
 
 
 def available() -> bool:
@@ -116,7 +143,7 @@ def mean_cross(A: np.ndarray, G: np.ndarray, Ps: np.ndarray) -> np.ndarray:
 use()
 
 __all__ = [
-    "BACKEND", "BACKENDS", "FAILURES", "KERNELS_ENV", "available", "compose", "forward",
-    "kalman_kernels", "log_likelihood", "mean_cross", "propagate", "rts", "rts_gains",
-    "rts_lean", "rts_recursion", "series", "transition_rows", "use",
+    "BACKEND", "BACKENDS", "FAILURES", "KERNELS_ENV", "KernelCheckWarning", "available",
+    "compose", "forward", "kalman_kernels", "log_likelihood", "mean_cross", "propagate", "rts",
+    "rts_gains", "rts_lean", "rts_recursion", "series", "transition_rows", "use",
 ]  # fmt: skip

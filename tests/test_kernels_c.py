@@ -283,3 +283,57 @@ print("numba" in sys.modules)
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "False", out.stdout + out.stderr
+
+
+#: an output argument of each kernel (x_filt, Ps, P, P, Phi, Qd, ll)
+_OUTPUT = {"forward": 13, "rts": 6, "rts_lean": 1, "rts_recursion": 1, "series": 3, "compose": 1,
+           "log_likelihood": 7}  # fmt: skip
+
+
+class _Perturbed:
+    """The C extension with one kernel's output nudged by 1e-6 relative: a miscompile."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __getattr__(self, attr: str) -> Any:
+        fn = getattr(C, attr)
+        if attr != self.name:
+            return fn
+
+        def nudged(*args: Any) -> Any:
+            got = fn(*args)
+            args[_OUTPUT[attr]][...] *= 1.0 + 1e-6
+            return got
+
+        return nudged
+
+
+@pytest.mark.parametrize(
+    "name", ["forward", "rts", "rts_lean", "rts_recursion", "series", "compose", "log_likelihood"]
+)
+def test_the_load_check_finds_a_miscompiled_kernel(name: str) -> None:
+    """The check ``estimate.kernels`` runs on loading the extension passes on the build and
+    names the kernel whose numbers are off by 1e-6 (far above rounding, far below anything a
+    flight's report would show)."""
+    from estimate.kernels_check import disagreement
+
+    assert disagreement(C) is None
+    bad = disagreement(_Perturbed(name))
+    assert bad is not None and bad.startswith(name.split("_recursion")[0]), bad
+
+
+def test_a_disagreeing_build_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where the check fails, numba's kernels run, with a typed warning naming the kernel."""
+    import estimate.kernels_check
+
+    monkeypatch.setattr(estimate.kernels_check, "disagreement", lambda c: "rts, 16 states")
+    monkeypatch.setattr(kernels, "_CHECKED", {})
+    try:
+        with pytest.warns(kernels.KernelCheckWarning, match=r"disagrees .*\(rts, 16 states\)"):
+            assert kernels.use("c") == "numba"
+        assert not kernels.available()
+    finally:
+        monkeypatch.undo()
+        kernels.use()
+    assert kernels.BACKEND == "c"
