@@ -68,7 +68,7 @@ setup(
         Extension(
             "estimate._kernels",
             ["estimate/_kernels.c"],
-            depends=["estimate/_kernels_linalg.h"],
+            depends=[f"estimate/_kernels_{h}.h" for h in ("filter", "linalg", "model", "smooth")],
             optional=True,
             extra_compile_args=list(PORTABLE),
         ),

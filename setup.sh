@@ -18,7 +18,7 @@ for arg in "$@"; do
   esac
 done
 STAMP=.venv/.navcert-setup
-WANT="$(cat requirements.lock pyproject.toml setup.py ingest/ardupilot/_walk.c estimate/_kernels.c estimate/_kernels_linalg.h | sha256sum | cut -d' ' -f1) pinned=$PINNED"
+WANT="$(cat requirements.lock pyproject.toml setup.py ingest/ardupilot/_walk.c estimate/_kernels.c estimate/_kernels_*.h | sha256sum | cut -d' ' -f1) pinned=$PINNED"
 if [ -x .venv/bin/python ] && [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$WANT" ]; then
   :  # up to date
 else
