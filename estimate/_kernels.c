@@ -111,6 +111,28 @@ static int small_enough(Py_ssize_t k) {
 #define SPECIALISE(body, k, ...) \
     ((k) == 16 ? body(__VA_ARGS__, 16) : (k) == 10 ? body(__VA_ARGS__, 10) : body(__VA_ARGS__, (k)))
 
+/* a kernel: its arguments (a struct of the kernel's own), work space; returns its status (0
+ * fine) and sets *epoch where it failed */
+typedef int (*Kernel)(const void *ctx, double *work, Py_ssize_t *epoch);
+
+/* run(ctx) with `bytes` of work space, the GIL released, then the arrays released: (status,
+ * epoch), or None for a kernel without a status (`none`); NULL out of memory */
+static PyObject *call(Arrays *a, Kernel run, const void *ctx, size_t bytes, int none) {
+    double *work = malloc(bytes ? bytes : sizeof(double));
+    if (!work)
+        return no_memory(a);
+    Py_ssize_t epoch = 0;
+    int status;
+    Py_BEGIN_ALLOW_THREADS
+    status = run(ctx, work, &epoch);
+    Py_END_ALLOW_THREADS
+    free(work);
+    release(a);
+    if (none)
+        Py_RETURN_NONE;
+    return Py_BuildValue("(in)", status, epoch);
+}
+
 #include "_kernels_filter.h"
 #include "_kernels_smooth.h"
 #include "_kernels_model.h"

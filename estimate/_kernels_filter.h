@@ -122,7 +122,8 @@ INLINE int forward_body(const Forward *f, double *work, Py_ssize_t *epoch, const
     return 0;
 }
 
-static int forward_run(const Forward *f, double *work, Py_ssize_t *epoch) {
+static int forward_run(const void *ctx, double *work, Py_ssize_t *epoch) {
+    const Forward *f = ctx;
     return SPECIALISE(forward_body, f->k, f, work, epoch);
 }
 
@@ -169,17 +170,7 @@ static PyObject *py_forward(PyObject *self, PyObject *args) {
         goto fail;
     }
     size_t bytes = sizeof(double) * (5 * k + 5 * KK(k) + 2 * m) + sizeof(int64_t) * (2 * m + m * k) + m;
-    double *work = malloc(bytes);
-    if (!work)
-        return no_memory(&a);
-    Py_ssize_t epoch = 0;
-    int status;
-    Py_BEGIN_ALLOW_THREADS
-    status = forward_run(&f, work, &epoch);
-    Py_END_ALLOW_THREADS
-    free(work);
-    release(&a);
-    return Py_BuildValue("(in)", status, epoch);
+    return call(&a, forward_run, &f, bytes, 0);
 fail:
     release(&a);
     return NULL;
@@ -245,7 +236,8 @@ INLINE int likelihood_body(const Likelihood *a, double *w, Py_ssize_t *epoch, co
     return 0;
 }
 
-static int likelihood_run(const Likelihood *a, double *w, Py_ssize_t *e) {
+static int likelihood_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const Likelihood *a = ctx;
     return SPECIALISE(likelihood_body, a->k, a, w, e);
 }
 
@@ -278,17 +270,8 @@ static PyObject *py_log_likelihood(PyObject *self, PyObject *args) {
         !(l.R = take(&a, o[6], 'd', 0, "R", 2, n, l.m, 0, 0)) ||
         !(l.ll = take(&a, o[7], 'd', 1, "ll", 1, b, 0, 0, 0)))
         goto fail;
-    double *w = malloc(sizeof(double) * (5 * k + 4 * KK(k)) + sizeof(int64_t) * k);
-    if (!w)
-        return no_memory(&a);
-    Py_ssize_t epoch = 0;
-    int status;
-    Py_BEGIN_ALLOW_THREADS
-    status = likelihood_run(&l, w, &epoch);
-    Py_END_ALLOW_THREADS
-    free(w);
-    release(&a);
-    return Py_BuildValue("(in)", status, epoch);
+    return call(&a, likelihood_run, &l, sizeof(double) * (5 * k + 4 * KK(k)) + sizeof(int64_t) * k,
+                0);
 fail:
     release(&a);
     return NULL;

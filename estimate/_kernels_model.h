@@ -62,7 +62,12 @@ INLINE void series_body(const Series *a, double *w, const int k) {
     }
 }
 
-static void series_run(const Series *a, double *w) { SPECIALISE(series_body, a->k, a, w); }
+static int series_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const Series *a = ctx;
+    (void)e;
+    SPECIALISE(series_body, a->k, a, w);
+    return 0;
+}
 
 static PyObject *py_series(PyObject *self, PyObject *args) {
     PyObject *o[5];
@@ -93,15 +98,7 @@ static PyObject *py_series(PyObject *self, PyObject *args) {
         !(s.Phi = take(&a, o[3], 'd', 1, "Phi", 3, c, k, k, 0)) ||
         !(s.Qd = take(&a, o[4], 'd', 1, "Qd", 3, c, k, k, 0)))
         goto fail;
-    double *w = malloc(sizeof(double) * 8 * KK(k));
-    if (!w)
-        return no_memory(&a);
-    Py_BEGIN_ALLOW_THREADS
-    series_run(&s, w);
-    Py_END_ALLOW_THREADS
-    free(w);
-    release(&a);
-    Py_RETURN_NONE;
+    return call(&a, series_run, &s, sizeof(double) * 8 * KK(k), 1);
 fail:
     release(&a);
     return NULL;
@@ -136,7 +133,12 @@ INLINE void compose_body(const Compose *a, double *w, const int k) {
     }
 }
 
-static void compose_run(const Compose *a, double *w) { SPECIALISE(compose_body, a->k, a, w); }
+static int compose_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const Compose *a = ctx;
+    (void)e;
+    SPECIALISE(compose_body, a->k, a, w);
+    return 0;
+}
 
 static PyObject *py_compose(PyObject *self, PyObject *args) {
     PyObject *o[3];
@@ -163,15 +165,7 @@ static PyObject *py_compose(PyObject *self, PyObject *args) {
             PyErr_Format(PyExc_ValueError, "j: %lld squarings at epoch %zd", (long long)s.j[e], e);
             goto fail;
         }
-    double *w = malloc(sizeof(double) * 5 * KK(k));
-    if (!w)
-        return no_memory(&a);
-    Py_BEGIN_ALLOW_THREADS
-    compose_run(&s, w);
-    Py_END_ALLOW_THREADS
-    free(w);
-    release(&a);
-    Py_RETURN_NONE;
+    return call(&a, compose_run, &s, sizeof(double) * 5 * KK(k), 1);
 fail:
     release(&a);
     return NULL;

@@ -87,6 +87,7 @@ INLINE int smooth_step(double *x, double *P, const double *x_pred, Py_ssize_t i,
 typedef struct {
     double *x, *P;
     const double *x_pred, *Phi, *Qd, *A;
+    const double *x_filt, *P_filt; /* rts only: the filtered states, kept */
     double *Pp, *B, *G, *W, *cross;
     Py_ssize_t n, lowest;
     int q, per_epoch, keep_gain;
@@ -146,8 +147,8 @@ INLINE int rts_recursion_body(const Smooth *r, double *work, Py_ssize_t *epoch, 
 }
 
 /* rts_jit.rts: the full-storage pass (kept predicted covariances Pp, n × k × k), gains into G */
-INLINE int rts_body(const Smooth *r, const double *x_filt, const double *P_filt, double *work,
-                    Py_ssize_t *epoch, const int k) {
+INLINE int rts_body(const Smooth *r, double *work, Py_ssize_t *epoch, const int k) {
+    const double *x_filt = r->x_filt, *P_filt = r->P_filt;
     double *L = work, *B = L + KK(k);
     SmoothWork s = smooth_work(B + KK(k), k, 0);
     const Py_ssize_t n = r->n;
@@ -174,17 +175,17 @@ INLINE int rts_body(const Smooth *r, const double *x_filt, const double *P_filt,
     return 0;
 }
 
-static int rts_lean_run(const Smooth *r, double *w, Py_ssize_t *e) {
-    return SPECIALISE(rts_lean_body, r->k, r, w, e);
+static int rts_lean_run(const void *r, double *w, Py_ssize_t *e) {
+    return SPECIALISE(rts_lean_body, ((const Smooth *)r)->k, r, w, e);
 }
-static int rts_gains_run(const Smooth *r, double *w, Py_ssize_t *e) {
-    return SPECIALISE(rts_gains_body, r->k, r, w, e);
+static int rts_gains_run(const void *r, double *w, Py_ssize_t *e) {
+    return SPECIALISE(rts_gains_body, ((const Smooth *)r)->k, r, w, e);
 }
-static int rts_recursion_run(const Smooth *r, double *w, Py_ssize_t *e) {
-    return SPECIALISE(rts_recursion_body, r->k, r, w, e);
+static int rts_recursion_run(const void *r, double *w, Py_ssize_t *e) {
+    return SPECIALISE(rts_recursion_body, ((const Smooth *)r)->k, r, w, e);
 }
-static int rts_run(const Smooth *r, const double *xf, const double *Pf, double *w, Py_ssize_t *e) {
-    return SPECIALISE(rts_body, r->k, r, xf, Pf, w, e);
+static int rts_run(const void *r, double *w, Py_ssize_t *e) {
+    return SPECIALISE(rts_body, ((const Smooth *)r)->k, r, w, e);
 }
 
 /* the flight-mean rows A ((n or 1) × q × k), W (k × q) and cross (q × q) of a smoothing pass */
@@ -200,22 +201,6 @@ static int take_mean_rows(Arrays *a, Smooth *r, PyObject *A, PyObject *W, PyObje
     r->q = (int)q;
     return (r->W = take(a, W, 'd', 1, "W", 2, r->k, q, 0, 0)) &&
            (r->cross = take(a, cross, 'd', 1, "cross", 2, q, q, 0, 0));
-}
-
-typedef int (*SmoothRun)(const Smooth *, double *, Py_ssize_t *);
-
-static PyObject *run_smooth(Arrays *a, Smooth *r, SmoothRun run, size_t doubles) {
-    double *work = malloc(sizeof(double) * doubles);
-    if (!work)
-        return no_memory(a);
-    Py_ssize_t epoch = 0;
-    int status = 0;
-    Py_BEGIN_ALLOW_THREADS
-    status = run(r, work, &epoch);
-    Py_END_ALLOW_THREADS
-    free(work);
-    release(a);
-    return Py_BuildValue("(in)", status, epoch);
 }
 
 static PyObject *py_rts_lean(PyObject *self, PyObject *args) {
@@ -249,7 +234,7 @@ static PyObject *py_rts_lean(PyObject *self, PyObject *args) {
         return Py_BuildValue("(in)", 0, (Py_ssize_t)0);
     }
     memset(r.G + (r.keep_gain ? n - 1 : 0) * KK(k), 0, sizeof(double) * KK(k));
-    return run_smooth(&a, &r, rts_lean_run, 4 * KK(k) + smooth_work_doubles(k, r.q));
+    return call(&a, rts_lean_run, &r, sizeof(double) * (4 * KK(k) + smooth_work_doubles(k, r.q)), 0);
 fail:
     release(&a);
     return NULL;
@@ -277,7 +262,7 @@ static PyObject *py_rts_gains(PyObject *self, PyObject *args) {
         !(r.Pp = take(&a, o[3], 'd', 1, "Pp", 3, n, k, k, 0)) ||
         !(r.B = take(&a, o[4], 'd', 1, "B", 3, n, k, k, 0)))
         goto fail;
-    return run_smooth(&a, &r, rts_gains_run, 2 * KK(k));
+    return call(&a, rts_gains_run, &r, sizeof(double) * 2 * KK(k), 0);
 fail:
     release(&a);
     return NULL;
@@ -303,7 +288,7 @@ static PyObject *py_rts_recursion(PyObject *self, PyObject *args) {
         !(r.B = take(&a, o[4], 'd', 0, "B", 3, n, k, k, 0)) ||
         !take_mean_rows(&a, &r, o[5], o[6], o[7]))
         goto fail;
-    return run_smooth(&a, &r, rts_recursion_run, smooth_work_doubles(k, r.q));
+    return call(&a, rts_recursion_run, &r, sizeof(double) * smooth_work_doubles(k, r.q), 0);
 fail:
     release(&a);
     return NULL;
@@ -335,17 +320,9 @@ static PyObject *py_rts(PyObject *self, PyObject *args) {
         release(&a);
         return Py_BuildValue("(in)", 0, (Py_ssize_t)0);
     }
-    double *work = malloc(sizeof(double) * (2 * KK(k) + smooth_work_doubles(k, 0)));
-    if (!work)
-        return no_memory(&a);
-    Py_ssize_t epoch = 0;
-    int status = 0;
-    Py_BEGIN_ALLOW_THREADS
-    status = rts_run(&r, xf, Pf, work, &epoch);
-    Py_END_ALLOW_THREADS
-    free(work);
-    release(&a);
-    return Py_BuildValue("(in)", status, epoch);
+    r.x_filt = xf;
+    r.P_filt = Pf;
+    return call(&a, rts_run, &r, sizeof(double) * (2 * KK(k) + smooth_work_doubles(k, 0)), 0);
 fail:
     release(&a);
     return NULL;
