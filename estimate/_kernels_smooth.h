@@ -17,7 +17,7 @@ INLINE int gain_step(const double *F, const double *Q, const double *Pf, double 
 }
 
 typedef struct {
-    double *C, *D, *T, *L, *PA, *At, *AW, *d, *Cd;
+    double *C, *D, *T, *L, *Wt, *At, *AW, *d, *Cd;
 } SmoothWork;
 
 static size_t smooth_work_doubles(Py_ssize_t k, Py_ssize_t q) {
@@ -30,8 +30,8 @@ static SmoothWork smooth_work(double *w, Py_ssize_t k, Py_ssize_t q) {
     s.D = s.C + k * k;
     s.T = s.D + k * k;
     s.L = s.T + k * k;
-    s.PA = s.L + k * k;
-    s.At = s.PA + k * q;
+    s.Wt = s.L + k * k;
+    s.At = s.Wt + k * q;
     s.AW = s.At + k * q;
     s.d = s.AW + q * q;
     s.Cd = s.d + k;
@@ -40,11 +40,13 @@ static SmoothWork smooth_work(double *w, Py_ssize_t k, Py_ssize_t q) {
 
 /* The RTS step of epoch i in place (rts_jit._smooth_step): x[i]/P[i] filtered on entry and
  * smoothed on return, x[i+1]/P[i+1] smoothed, from the gain's Pp and B = Cᵀ; the flight mean's
- * cross terms W (k × q), cross (q × q) carried (A: (n or 1) × q × k); 0 when the smoothed
- * covariance is not positive definite. */
+ * cross terms carried in s->Wt = Wᵀ (q × k) and cross (q × q) (A: (n or 1) × q × k); 0 when the
+ * smoothed covariance is not positive definite. W is kept transposed, so that its recursion
+ * Wᵀ ← (A[i+1] P_s[i+1] + Wᵀ) Cᵀ runs along rows of k (the kernel's constant) instead of q
+ * (~2.5x faster for the 3-D model's 12 rows); the callers transpose it in and out. */
 INLINE int smooth_step(double *x, double *P, const double *x_pred, Py_ssize_t i, const double *Pp,
-                       const double *B, const double *A, int per_epoch, int q, double *W,
-                       double *cross, const SmoothWork *s, const int k) {
+                       const double *B, const double *A, int per_epoch, int q, double *cross,
+                       const SmoothWork *s, const int k) {
     double *Pi = P + i * KK(k);
     const double *Pn = Pi + KK(k);
     for (int a = 0; a < k; a++)
@@ -53,14 +55,25 @@ INLINE int smooth_step(double *x, double *P, const double *x_pred, Py_ssize_t i,
     if (q > 0) { /* W ← C (P_s[i+1] A[i+1]ᵀ + W), cross += A[i] W; P_s[i+1] is smoothed now */
         const double *An = A + (per_epoch ? i + 1 : 0) * (Py_ssize_t)q * k;
         const double *Ai = A + (per_epoch ? i : 0) * (Py_ssize_t)q * k;
-        mat_mul_rect(An, Pn, s->At, q, k, k); /* (P_s A[i+1]ᵀ)ᵀ = A[i+1] P_s: A is sparse */
-        for (int p = 0; p < k; p++)
-            for (int r = 0; r < q; r++)
-                s->PA[p * q + r] = s->At[r * k + p] + W[p * q + r];
-        mat_mul_rect(s->C, s->PA, W, k, k, q);
-        mat_mul_rect(Ai, W, s->AW, q, k, q);
+        double *Wt = s->Wt, *At = s->At, *AW = s->AW;
+        mat_mul_rect(An, Pn, At, q, k, k); /* (P_s A[i+1]ᵀ)ᵀ = A[i+1] P_s: A is sparse */
+        for (Py_ssize_t e = 0; e < (Py_ssize_t)q * k; e++)
+            At[e] += Wt[e];
+        mat_mul_rect(At, B, Wt, q, k, k); /* Wᵀ = (…)ᵀ Cᵀ, B = Cᵀ */
+        for (int r = 0; r < q; r++) {     /* A[i] W, over A's non-zero entries */
+            double *aw = AW + (Py_ssize_t)r * q;
+            for (int c = 0; c < q; c++)
+                aw[c] = 0.0;
+            for (int p = 0; p < k; p++) {
+                const double a = Ai[r * k + p];
+                if (a == 0.0)
+                    continue;
+                for (int c = 0; c < q; c++)
+                    aw[c] += a * Wt[c * k + p];
+            }
+        }
         for (Py_ssize_t e = 0; e < (Py_ssize_t)q * q; e++)
-            cross[e] += s->AW[e];
+            cross[e] += AW[e];
     }
     const double *xn = x + (i + 1) * k, *xp = x_pred + (i + 1) * k;
     double *xi = x + i * k;
@@ -109,8 +122,8 @@ INLINE int rts_lean_body(const Smooth *r, double *work, Py_ssize_t *epoch, const
             for (int a = 0; a < k; a++)
                 for (int b = 0; b < k; b++)
                     r->G[i * KK(k) + a * k + b] = B[b * k + a];
-        if (!smooth_step(r->x, r->P, r->x_pred, i, Pp, B, r->A, r->per_epoch, r->q, r->W,
-                         r->cross, &s, k)) {
+        if (!smooth_step(r->x, r->P, r->x_pred, i, Pp, B, r->A, r->per_epoch, r->q, r->cross,
+                         &s, k)) {
             *epoch = i;
             return 6;
         }
@@ -138,7 +151,7 @@ INLINE int rts_recursion_body(const Smooth *r, double *work, Py_ssize_t *epoch, 
     for (Py_ssize_t i = r->n - 2; i >= r->lowest; i--) {
         const Py_ssize_t e = i * KK(k);
         if (!smooth_step(r->x, r->P, r->x_pred, i, r->Pp + e, r->B + e, r->A, r->per_epoch, r->q,
-                         r->W, r->cross, &s, k)) {
+                         r->cross, &s, k)) {
             *epoch = i;
             return 6;
         }
@@ -167,7 +180,7 @@ INLINE int rts_body(const Smooth *r, double *work, Py_ssize_t *epoch, const int 
         for (int a = 0; a < k; a++)
             for (int b = 0; b < k; b++)
                 r->G[i * KK(k) + a * k + b] = B[b * k + a];
-        if (!smooth_step(r->x, r->P, r->x_pred, i, Pp, B, NULL, 0, 0, NULL, NULL, &s, k)) {
+        if (!smooth_step(r->x, r->P, r->x_pred, i, Pp, B, NULL, 0, 0, NULL, &s, k)) {
             *epoch = i;
             return 6;
         }
@@ -175,14 +188,35 @@ INLINE int rts_body(const Smooth *r, double *work, Py_ssize_t *epoch, const int 
     return 0;
 }
 
-static int rts_lean_run(const void *r, double *w, Py_ssize_t *e) {
-    return SPECIALISE(rts_lean_body, ((const Smooth *)r)->k, r, w, e);
+/* W (k × q) into the work space's Wᵀ (q × k) (in), or back (out) */
+static void transpose_w(const Smooth *r, double *Wt, int in) {
+    for (int p = 0; p < r->k; p++)
+        for (int c = 0; c < r->q; c++) {
+            if (in)
+                Wt[c * r->k + p] = r->W[p * r->q + c];
+            else
+                r->W[p * r->q + c] = Wt[c * r->k + p];
+        }
+}
+
+static int rts_lean_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const Smooth *r = ctx;
+    double *Wt = smooth_work(w + 4 * KK(r->k), r->k, r->q).Wt;
+    transpose_w(r, Wt, 1);
+    const int status = SPECIALISE(rts_lean_body, r->k, r, w, e);
+    transpose_w(r, Wt, 0);
+    return status;
 }
 static int rts_gains_run(const void *r, double *w, Py_ssize_t *e) {
     return SPECIALISE(rts_gains_body, ((const Smooth *)r)->k, r, w, e);
 }
-static int rts_recursion_run(const void *r, double *w, Py_ssize_t *e) {
-    return SPECIALISE(rts_recursion_body, ((const Smooth *)r)->k, r, w, e);
+static int rts_recursion_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const Smooth *r = ctx;
+    double *Wt = smooth_work(w, r->k, r->q).Wt;
+    transpose_w(r, Wt, 1);
+    const int status = SPECIALISE(rts_recursion_body, r->k, r, w, e);
+    transpose_w(r, Wt, 0);
+    return status;
 }
 static int rts_run(const void *r, double *w, Py_ssize_t *e) {
     return SPECIALISE(rts_body, ((const Smooth *)r)->k, r, w, e);
