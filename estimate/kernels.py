@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from estimate.errors import EstimationError
+
 #: set to ``numba`` to run numba's kernels even where the C ones are built (``c``, or unset:
 #: the C kernels where built)
 KERNELS_ENV = "NAVCERT_KERNELS"
@@ -104,11 +106,13 @@ def available() -> bool:
 def use(backend: str | None = None) -> str:
     """Switch to the kernel set ``backend`` (``"c"`` or ``"numba"``; None: what
     :data:`KERNELS_ENV` asks for, else the C kernels where built); returns the set now in use.
-    ``"c"`` where the extension is not built gives numba's (the caller can read the return)."""
+    ``"c"`` where the extension is not built gives numba's (the caller can read the return).
+    An unknown set raises :class:`~estimate.errors.EstimationError` (the command line reports
+    it as the user's error, not an internal one)."""
     global BACKEND, _mean_cross
     wanted = backend or os.environ.get(KERNELS_ENV, "").strip().lower() or "c"
     if wanted not in BACKENDS:
-        raise ValueError(f"{KERNELS_ENV}={wanted!r}: choose one of {BACKENDS}")
+        raise EstimationError(f"{KERNELS_ENV}={wanted!r}: choose one of {', '.join(BACKENDS)}")
     c = _c_module() if wanted == "c" else None
     if c is not None:
         found = {name: getattr(c, name) for name in _NAMES}

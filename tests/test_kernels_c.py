@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from estimate import covariance_jit, discretise_jit, kalman_jit, kernels
+from estimate.errors import EstimationError
 from estimate.kalman import REACQUIRE_AFTER, KalmanSetup
 from tests.test_kalman_jit import damaged_system
 
@@ -257,7 +258,7 @@ def test_the_set_can_be_switched_and_an_unknown_one_is_refused(
         assert kernels.use("numba") == "numba" and kernels.forward is kalman_jit.forward
         assert kernels.use("c") == "c" and kernels.forward is C.forward
         monkeypatch.setenv(kernels.KERNELS_ENV, "cuda")
-        with pytest.raises(ValueError, match="NAVCERT_KERNELS='cuda'"):
+        with pytest.raises(EstimationError, match="NAVCERT_KERNELS='cuda': choose one of c, numba"):
             kernels.use()
     finally:
         monkeypatch.delenv(kernels.KERNELS_ENV, raising=False)
