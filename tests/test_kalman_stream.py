@@ -172,3 +172,29 @@ def test_the_summed_quadratic_is_numpys_einsum_to_rounding() -> None:
         assert got.shape == (q, q)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
         np.testing.assert_allclose(got, loop, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def test_the_transition_summary_is_the_direct_formula_to_the_bit() -> None:
+    """``fit.transition_summary``'s unit rows from two reductions over the epochs equal
+    max_c |Φ_c − I| <= tolerance computed directly, on rows that are exactly, nearly (within
+    and beyond the tolerance) and not unit rows, with a NaN, and for 0 and 1 epochs."""
+    from estimate.fit import _UNIT_ROW_TOL, transition_summary
+
+    rng = np.random.default_rng(3)
+    for c in (0, 1, 7, 300):
+        k = 6
+        Phi = np.broadcast_to(np.eye(k), (c, k, k)).copy()
+        Phi[:, 0] += rng.standard_normal((c, k)) * 0.1  # not a unit row
+        Phi[:, 1, 4] += 0.5 * _UNIT_ROW_TOL  # within the tolerance
+        if c:
+            Phi[c // 2, 2, 2] += 2.0 * _UNIT_ROW_TOL  # beyond it, at one epoch only
+            Phi[-1, 3, 0] = -3.0 * _UNIT_ROW_TOL
+        if c > 1:
+            Phi[1, 5, 5] = np.nan
+        Qd = rng.random((c, k, k))
+        qd, unit = transition_summary(Phi, Qd)
+        want = (np.abs(Phi - np.eye(k)).max(axis=(0, 2)) if c else np.zeros(k)) <= _UNIT_ROW_TOL
+        np.testing.assert_array_equal(unit, want)
+        np.testing.assert_array_equal(qd, np.einsum("ckk->ck", Qd))
+        if c:
+            assert unit.tolist() == [False, True, False, False, True, c <= 1]
