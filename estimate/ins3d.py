@@ -259,9 +259,17 @@ def streamed_setup(
     iv = intervals(inp)
 
     def make(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        a = max(lo, 1)  # epoch 0: identity, no noise (not a transition)
+        if k == k0:  # no clock states: the series writes straight into the chunk's arrays
+            Phi, Qd = np.empty((hi - lo, k, k)), np.empty((hi - lo, k, k))
+            if lo == 0:
+                Phi[0], Qd[0] = np.eye(k), 0.0
+            if hi > a:
+                out = (Phi[a - lo :], Qd[a - lo :])
+                transitions(interval_slice(iv, a - 1, hi - 1), options, vertical, out=out)
+            return Phi, Qd
         Phi, Qd = np.zeros((hi - lo, k, k)), np.zeros((hi - lo, k, k))
         Phi[:, k0:, k0:] = np.eye(k - k0)  # the clock states: random constants
-        a = max(lo, 1)  # epoch 0: identity, no noise (not a transition)
         if lo == 0:
             Phi[0] = np.eye(k)
         if hi > a:

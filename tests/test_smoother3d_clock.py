@@ -230,3 +230,24 @@ def test_sign_a_too_small_offset_gives_a_positive_residual(
     assert r.value > 10 * r.sigma
     zo, zd = _refined_z(est)
     assert abs(zo) < 3.0 and abs(zd) < 3.0, (zo, zd)
+
+
+def test_streamed_transitions_equal_the_stored_ones_with_and_without_clock_states() -> None:
+    """The streamed setup's chunks, 18 states (the clock states: identity, no noise) and 16
+    (the series writing straight into the chunk's arrays), equal build_setup's Φ and Q_d
+    epoch for epoch, from epoch 0 (identity, no noise) and from a later epoch."""
+    from estimate.ins3d import streamed_setup
+    from estimate.ins3d_dynamics import fixed_channel
+
+    pair, _ = _linear(0)
+    opts = SmootherOptions()
+    for with_clock, k in ((True, 18), (False, 16)):
+        inp = prepare_inputs(pair, opts, with_clock=with_clock)
+        ch = fixed_channel(opts, inp)
+        stored, streamed = build_setup(inp, opts, ch), streamed_setup(inp, opts, ch)
+        assert stored.Phi.shape[1] == k and streamed.transitions is not None
+        n = inp.t_s.size
+        for lo, hi in ((0, n), (0, 1), (37, 301)):
+            Phi, Qd = streamed.transitions(lo, hi)
+            np.testing.assert_array_equal(Phi, stored.Phi[lo:hi], err_msg=f"{k} {lo}:{hi}")
+            np.testing.assert_array_equal(Qd, stored.Qd[lo:hi], err_msg=f"{k} {lo}:{hi}")
