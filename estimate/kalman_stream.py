@@ -25,7 +25,7 @@ ahead, in a second thread when one is allowed, of the recursion over the span be
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -131,8 +131,9 @@ def run_streamed(
 
 #: one forward chunk: Φ, Q_d and their transition summary (None for epoch 0 alone)
 _Chunk = tuple[np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]
-#: one backward span's gains: status, epoch, P_p, Cᵀ (rts_gains) and its flight-mean rows
-_Gains = tuple[int, int, np.ndarray, np.ndarray, np.ndarray]
+#: one backward span's gains: status, epoch, P_p, Cᵀ (rts_gains), its flight-mean rows, and the
+#: flight-mean sums (Σ A x, Σ A P Aᵀ) of the span smoothed two spans before (None: none)
+_Gains = tuple[int, int, np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, np.ndarray] | None]
 
 
 def _forward_chunk(
@@ -186,17 +187,32 @@ def _smooth_backward(
         spans.append((max(0, hi - chunk), hi))
         hi = spans[-1][0]
 
-    def gains(lo: int, hi: int) -> Callable[[], _Gains]:
+    def sums(lo: int, hi: int, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a = A[:-1]  # epochs lo … hi − 1, smoothed
+        return np.einsum("nqk,nk->q", a, x[lo:hi]), summed_quadratic(a, P[lo:hi])
+
+    def gains(lo: int, hi: int, done: tuple[int, int, np.ndarray] | None) -> Callable[[], _Gains]:
         def job() -> _Gains:  # reads P[lo … hi − 1], still filtered while hi … is smoothed
             Phi, Qd = kept.pop(lo) if lo in kept else _made(make, lo, hi + 1, k)
             Pp, B = np.empty_like(Phi), np.empty_like(Phi)
             status, epoch = kernels.rts_gains(P[lo : hi + 1], Phi, Qd, Pp, B)
-            return status, epoch, Pp, B, np.ascontiguousarray(rows(lo, hi + 1), np.float64)
+            part = sums(*done) if done is not None else None  # a span smoothed two spans back
+            return status, epoch, Pp, B, np.ascontiguousarray(rows(lo, hi + 1), np.float64), part
 
         return job
 
-    for (lo, hi), (g_status, g_epoch, Pp, B, A) in zip(
-        spans, ahead(gains(lo, hi) for lo, hi in spans), strict=True
+    # span j's flight-mean sums are made in span j + 2's gains job, in the second thread (the
+    # recursion, in this one, bounds the backward pass): the job is made once span j is
+    # smoothed (ahead() makes job j + 2 when result j + 1 is asked for), and its sums are added
+    # in span order, so the flight mean is the same to the bit
+    smoothed: dict[int, tuple[int, int, np.ndarray]] = {}
+
+    def jobs() -> Iterator[Callable[[], _Gains]]:
+        for j, (lo, hi) in enumerate(spans):
+            yield gains(lo, hi, smoothed.pop(j - 2, None))
+
+    for j, ((lo, hi), (g_status, g_epoch, Pp, B, A, part)) in enumerate(
+        zip(spans, ahead(jobs()), strict=True)
     ):
         s = slice(lo, hi + 1)
         status, epoch = kernels.rts_recursion(x[s], P[s], x_pred[s], Pp, B, A, W, cross, g_epoch)
@@ -204,9 +220,14 @@ def _smooth_backward(
             status, epoch = g_status, g_epoch
         if status:
             raise EstimationError(f"{kernels.FAILURES[status]} (compiled engine)", epoch=lo + epoch)
-        a = A[:-1]  # epochs lo … hi − 1, smoothed now
-        y_sum += np.einsum("nqk,nk->q", a, x[lo:hi])
-        apa += summed_quadratic(a, P[lo:hi])
+        if part is not None:
+            y_sum += part[0]
+            apa += part[1]
+        smoothed[j] = (lo, hi, A)
+    for lo, hi, A in (smoothed[j] for j in sorted(smoothed)):  # the last spans' sums
+        y, quad = sums(lo, hi, A)
+        y_sum += y
+        apa += quad
     if mean_rows is None:
         return None
     cov = (apa + cross + cross.T) / (n * n)

@@ -198,3 +198,24 @@ def test_the_transition_summary_is_the_direct_formula_to_the_bit() -> None:
         np.testing.assert_array_equal(qd, np.einsum("ckk->ck", Qd))
         if c:
             assert unit.tolist() == [False, True, False, False, True, c <= 1]
+
+
+def test_the_streamed_flight_mean_does_not_depend_on_the_threads(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The backward pass's flight-mean sums are made in the second thread two spans late and
+    added in span order: the same bits as one thread making everything in turn."""
+    import estimate.parallel
+
+    setup = damaged_system(np.random.default_rng(8), n=300, k=8, m=4)
+    A = np.random.default_rng(9).standard_normal((300, 3, 8))
+
+    def mean(cores: int) -> tuple[np.ndarray, np.ndarray]:
+        monkeypatch.setattr(estimate.parallel, "allowed", lambda: cores)
+        run = run_streamed(_streamed(setup), None, lambda lo, hi: A[lo:hi], chunk=16)
+        assert run.flight_mean is not None
+        return run.flight_mean
+
+    (y1, c1), (y2, c2) = mean(1), mean(2)
+    np.testing.assert_array_equal(y1, y2)
+    np.testing.assert_array_equal(c1, c2)
