@@ -24,22 +24,19 @@
 #define MAXK 64
 #endif
 
-/* out ← A B (k × k); A's zero entries skipped. out must not alias A or B. */
-static inline void mat_mul(const double *restrict A, const double *restrict B, double *restrict out, int k) {
-    for (int i = 0; i < k; i++) {
-        double acc[MAXK];
-        for (int j = 0; j < k; j++)
-            acc[j] = 0.0;
-        for (int p = 0; p < k; p++) {
-            const double a = A[i * k + p];
-            if (a == 0.0)
-                continue;
-            const double *b = B + (Py_ssize_t)p * k;
-            for (int j = 0; j < k; j++)
-                acc[j] += a * b[j];
-        }
-        for (int j = 0; j < k; j++)
-            out[i * k + j] = acc[j];
+/* acc[:c] ← Σ_p a[p] B[p, :c] over p < s, in that order, skipping a's zero entries: one row
+ * of every product here (B row-major with c columns; acc must not alias a or B). */
+static inline void row_times(const double *restrict a, const double *restrict B,
+                             double *restrict acc, int s, int c) {
+    for (int j = 0; j < c; j++)
+        acc[j] = 0.0;
+    for (int p = 0; p < s; p++) {
+        const double x = a[p];
+        if (x == 0.0)
+            continue;
+        const double *b = B + (Py_ssize_t)p * c;
+        for (int j = 0; j < c; j++)
+            acc[j] += x * b[j];
     }
 }
 
@@ -48,36 +45,22 @@ static inline void mat_mul(const double *restrict A, const double *restrict B, d
 static inline void mat_mul_rect(const double *restrict A, const double *restrict B,
                                 double *restrict out, int r, int s, int c) {
     if (c > MAXK) { /* rows too long for the accumulator: summed in out itself */
-        for (int i = 0; i < r; i++) {
-            double *o = out + (Py_ssize_t)i * c;
-            for (int j = 0; j < c; j++)
-                o[j] = 0.0;
-            for (int p = 0; p < s; p++) {
-                const double a = A[i * s + p];
-                if (a == 0.0)
-                    continue;
-                const double *b = B + (Py_ssize_t)p * c;
-                for (int j = 0; j < c; j++)
-                    o[j] += a * b[j];
-            }
-        }
+        for (int i = 0; i < r; i++)
+            row_times(A + (Py_ssize_t)i * s, B, out + (Py_ssize_t)i * c, s, c);
         return;
     }
     for (int i = 0; i < r; i++) {
         double acc[MAXK];
-        for (int j = 0; j < c; j++)
-            acc[j] = 0.0;
-        for (int p = 0; p < s; p++) {
-            const double a = A[i * s + p];
-            if (a == 0.0)
-                continue;
-            const double *b = B + (Py_ssize_t)p * c;
-            for (int j = 0; j < c; j++)
-                acc[j] += a * b[j];
-        }
+        row_times(A + (Py_ssize_t)i * s, B, acc, s, c);
         for (int j = 0; j < c; j++)
             out[i * c + j] = acc[j];
     }
+}
+
+/* out ← A B (k × k); A's zero entries skipped. out must not alias A or B. */
+static inline void mat_mul(const double *restrict A, const double *restrict B,
+                           double *restrict out, int k) {
+    mat_mul_rect(A, B, out, k, k, k);
 }
 
 /* out ← A B + C for a product known to be symmetric (A B = (A B)ᵀ, C symmetric): the rows
@@ -88,16 +71,7 @@ static inline void mat_mul_sym(const double *restrict A, const double *restrict 
                                const double *C, double *out, int k) {
     for (int i = 0; i < k; i++) {
         double acc[MAXK];
-        for (int j = 0; j < k; j++)
-            acc[j] = 0.0;
-        for (int p = 0; p < k; p++) {
-            const double a = A[i * k + p];
-            if (a == 0.0)
-                continue;
-            const double *b = B + (Py_ssize_t)p * k;
-            for (int j = 0; j < k; j++)
-                acc[j] += a * b[j];
-        }
+        row_times(A + (Py_ssize_t)i * k, B, acc, k, k);
         for (int j = i; j < k; j++)
             out[i * k + j] = acc[j] + C[i * k + j];
     }

@@ -176,7 +176,7 @@ def _chol_or_raise(A: np.ndarray, what: str, epoch: int) -> np.ndarray:
     return np.asarray(c)
 
 
-#: the engines of :func:`filter_smooth`: the compiled kernels (``estimate.kalman_jit``, the
+#: the engines of :func:`filter_smooth`: the compiled kernels (``estimate.kernels``, the
 #: default) and this module's NumPy loop (the reference they are tested against)
 ENGINES = ("compiled", "numpy")
 

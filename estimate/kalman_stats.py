@@ -2,8 +2,8 @@
 states with its exact smoothed covariance (:func:`smoothed_mean`), covariance propagation
 without data (:func:`propagate_covariance`, the planning tool) and the innovation
 log-likelihood of candidate models at once (:func:`log_likelihood`, the vertical loop's
-identification). Each has a compiled kernel (:mod:`estimate.covariance_jit`) and, where it
-is the reference, a NumPy form beside it.
+identification). Each has a compiled kernel (:mod:`estimate.kernels`: C, or numba's
+:mod:`estimate.covariance_jit`) and, where it is the reference, a NumPy form beside it.
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ def propagate_covariance(
 ) -> np.ndarray:
     """The covariance of a model run without any data, P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i from
     ``P0`` at epoch 0 (``Phi``/``Qd`` (n, k, k), index 0 ignored as in :class:`KalmanSetup`):
-    the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``covariance_jit.propagate``)."""
+    the ``block`` (start:stop) of every P_i, (n, b, b). Compiled (``kernels.propagate``)."""
     from estimate import kernels
 
     lo, hi, step = block.indices(P0.shape[0])
@@ -116,7 +116,7 @@ def log_likelihood(
     candidate model is judged on every measurement; a gate would let a wrong model discard the
     data that refute it), Joseph-form updates. Returns (b,): Σᵢ −½ (νᵢᵀ Sᵢ⁻¹ νᵢ + ln det 2πSᵢ).
     Raises :class:`EstimationError` when an innovation covariance is not positive definite.
-    ``engine``: ``"compiled"`` (``estimate.covariance_jit.log_likelihood``, the default) or
+    ``engine``: ``"compiled"`` (``estimate.kernels.log_likelihood``, the default) or
     ``"numpy"`` (the batched loop below, the reference it is tested against).
     """
     if engine == "compiled":

@@ -58,10 +58,13 @@ transition_rows: Any
 _mean_cross: Any
 #: the set in use: ``"c"`` or ``"numba"``
 BACKEND: str
-_NAMES = (
-    "forward", "rts", "rts_lean", "rts_gains", "rts_recursion", "series", "compose",
-    "log_likelihood", "propagate", "transition_rows",
-)  # fmt: skip
+#: the kernels by the numba module that holds each (the C extension holds them all)
+_NUMBA = {
+    "kalman_jit": ("forward", "rts", "rts_lean", "rts_gains", "rts_recursion"),
+    "discretise_jit": ("series", "compose"),
+    "covariance_jit": ("log_likelihood", "propagate", "transition_rows"),
+}
+_NAMES = tuple(name for names in _NUMBA.values() for name in names)
 
 
 class KernelCheckWarning(UserWarning):
@@ -118,12 +121,11 @@ def use(backend: str | None = None) -> str:
         found = {name: getattr(c, name) for name in _NAMES}
         _mean_cross, BACKEND = c.mean_cross, "c"
     else:
-        from estimate import covariance_jit, discretise_jit, kalman_jit
+        import importlib
 
-        found = {name: getattr(kalman_jit, name) for name in _NAMES[:5]}
-        found.update(series=discretise_jit.series, compose=discretise_jit.compose)
-        found.update({name: getattr(covariance_jit, name) for name in _NAMES[7:]})
-        _mean_cross, BACKEND = covariance_jit.mean_cross, "numba"
+        modules = {m: importlib.import_module(f"estimate.{m}") for m in _NUMBA}
+        found = {name: getattr(modules[m], name) for m, names in _NUMBA.items() for name in names}
+        _mean_cross, BACKEND = modules["covariance_jit"].mean_cross, "numba"
     globals().update(found)
     return BACKEND
 

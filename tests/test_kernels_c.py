@@ -164,10 +164,8 @@ def test_the_covariance_kernels_equal_numbas(k: int) -> None:
     G = rng.standard_normal((n, k, k)) * (0.3 / k)
     for A in (rng.standard_normal((1, 2, k)), rng.standard_normal((n, 3, k))):
         want = covariance_jit.mean_cross(A, G, f[14])
-        np.testing.assert_allclose(
-            kernels.mean_cross(A, G, f[14]) if kernels.BACKEND == "c" else want, want,
-            rtol=1e-9, atol=1e-12 * np.abs(want).max(),
-        )  # fmt: skip
+        got = kernels.mean_cross(A, G, f[14])  # the set in use, through its wrapper
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
         out = np.full((A.shape[1], A.shape[1]), np.nan)
         C.mean_cross(A, G, f[14], out)
         np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
