@@ -173,47 +173,84 @@ fail:
 
 /* ---- covariance propagation, flight-mean cross terms, transition rows (covariance_jit) ---- */
 
+typedef struct {
+    const double *Phi, *Qd, *P0;
+    double *out;
+    Py_ssize_t n, k, lo, bsz;
+} Propagate;
+
+static int propagate_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const Propagate *a = ctx;
+    const Py_ssize_t k = a->k, bsz = a->bsz;
+    double *P = w, *T = P + KK(k), *Ft = T + KK(k);
+    (void)e;
+    memcpy(P, a->P0, sizeof(double) * KK(k));
+    for (Py_ssize_t i = 0; i < a->n; i++) {
+        if (i > 0)
+            predict(a->Phi + i * KK(k), P, a->Qd + i * KK(k), T, Ft, P, (int)k);
+        for (Py_ssize_t r = 0; r < bsz; r++)
+            memcpy(a->out + (i * bsz + r) * bsz, P + (a->lo + r) * k + a->lo, sizeof(double) * bsz);
+    }
+    return 0;
+}
+
 /* covariance_jit.propagate: P_i = Φ_i P_{i−1} Φ_iᵀ + Q_d,i, the block lo:hi of each into out */
 static PyObject *py_propagate(PyObject *self, PyObject *args) {
     PyObject *o[4];
-    Py_ssize_t lo, hi;
+    Py_ssize_t hi;
     (void)self;
-    if (!PyArg_ParseTuple(args, "OOOnnO", &o[0], &o[1], &o[2], &lo, &hi, &o[3]))
+    Propagate s;
+    if (!PyArg_ParseTuple(args, "OOOnnO", &o[0], &o[1], &o[2], &s.lo, &hi, &o[3]))
         return NULL;
     Arrays a = {.n = 0};
-    const double *Phi, *Qd, *P0;
-    double *out;
-    if (!(Phi = take(&a, o[0], 'd', 0, "Phi", 3, ANY, ANY, ANY, 0)))
+    if (!(s.Phi = take(&a, o[0], 'd', 0, "Phi", 3, ANY, ANY, ANY, 0)))
         goto fail;
-    const Py_ssize_t n = dim(&a, 0), k = dim(&a, 1), bsz = hi - lo;
-    if (!small_enough(k) || dim(&a, 2) != k || lo < 0 || hi > k || bsz <= 0) {
+    const Py_ssize_t n = s.n = dim(&a, 0), k = s.k = dim(&a, 1), bsz = s.bsz = hi - s.lo;
+    if (!small_enough(k) || dim(&a, 2) != k || s.lo < 0 || hi > k || bsz <= 0) {
         if (!PyErr_Occurred())
             PyErr_SetString(PyExc_ValueError, "Phi: (n, k, k) and 0 <= lo < hi <= k expected");
         goto fail;
     }
-    if (!(Qd = take(&a, o[1], 'd', 0, "Qd", 3, n, k, k, 0)) ||
-        !(P0 = take(&a, o[2], 'd', 0, "P0", 2, k, k, 0, 0)) ||
-        !(out = take(&a, o[3], 'd', 1, "out", 3, n, bsz, bsz, 0)))
+    if (!(s.Qd = take(&a, o[1], 'd', 0, "Qd", 3, n, k, k, 0)) ||
+        !(s.P0 = take(&a, o[2], 'd', 0, "P0", 2, k, k, 0, 0)) ||
+        !(s.out = take(&a, o[3], 'd', 1, "out", 3, n, bsz, bsz, 0)))
         goto fail;
-    double *w = malloc(sizeof(double) * 3 * KK(k));
-    if (!w)
-        return no_memory(&a);
-    Py_BEGIN_ALLOW_THREADS
-    double *P = w, *T = P + KK(k), *Ft = T + KK(k);
-    memcpy(P, P0, sizeof(double) * KK(k));
-    for (Py_ssize_t i = 0; i < n; i++) {
-        if (i > 0)
-            predict(Phi + i * KK(k), P, Qd + i * KK(k), T, Ft, P, (int)k);
-        for (Py_ssize_t r = 0; r < bsz; r++)
-            memcpy(out + (i * bsz + r) * bsz, P + (lo + r) * k + lo, sizeof(double) * bsz);
-    }
-    Py_END_ALLOW_THREADS
-    free(w);
-    release(&a);
-    Py_RETURN_NONE;
+    return call(&a, propagate_run, &s, sizeof(double) * 3 * KK(k), 1);
 fail:
     release(&a);
     return NULL;
+}
+
+typedef struct {
+    const double *A, *G, *Ps;
+    double *cross;
+    Py_ssize_t n, k, q;
+    int per_epoch;
+} MeanCross;
+
+static int mean_cross_run(const void *ctx, double *w, Py_ssize_t *e_) {
+    const MeanCross *a = ctx;
+    const Py_ssize_t k = a->k, q = a->q;
+    double *U = w, *V = U + q * k, *UP = V + q * k, *At = UP + q * k, *UPA = At + q * k;
+    const int qi = (int)q, ki = (int)k;
+    (void)e_;
+    memset(U, 0, sizeof(double) * q * k);
+    memset(a->cross, 0, sizeof(double) * q * q);
+    for (Py_ssize_t j = 1; j < a->n; j++) {
+        const double *Aj1 = a->A + (a->per_epoch ? j - 1 : 0) * q * k;
+        const double *Aj = a->A + (a->per_epoch ? j : 0) * q * k;
+        for (Py_ssize_t e = 0; e < q * k; e++)
+            V[e] = U[e] + Aj1[e];
+        mat_mul_rect(V, a->G + (j - 1) * k * k, U, qi, ki, ki); /* U = (U + A_{j−1}) G_{j−1} */
+        mat_mul_rect(U, a->Ps + j * k * k, UP, qi, ki, ki);
+        for (Py_ssize_t p = 0; p < k; p++)
+            for (Py_ssize_t r = 0; r < q; r++)
+                At[p * q + r] = Aj[r * k + p];
+        mat_mul_rect(UP, At, UPA, qi, ki, qi);
+        for (Py_ssize_t e = 0; e < q * q; e++)
+            a->cross[e] += UPA[e];
+    }
+    return 0;
 }
 
 /* covariance_jit.mean_cross, into out (q × q): Σ_{i<j} A_i G_i ⋯ G_{j−1} P_s[j] A_jᵀ */
@@ -223,52 +260,57 @@ static PyObject *py_mean_cross(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "OOOO", &o[0], &o[1], &o[2], &o[3]))
         return NULL;
     Arrays a = {.n = 0};
-    const double *A, *G, *Ps;
-    double *cross;
-    if (!(Ps = take(&a, o[2], 'd', 0, "Ps", 3, ANY, ANY, ANY, 0)))
+    MeanCross s;
+    if (!(s.Ps = take(&a, o[2], 'd', 0, "Ps", 3, ANY, ANY, ANY, 0)))
         goto fail;
-    const Py_ssize_t n = dim(&a, 0), k = dim(&a, 1);
+    const Py_ssize_t n = s.n = dim(&a, 0), k = s.k = dim(&a, 1);
     if (!small_enough(k) || dim(&a, 2) != k) {
         if (!PyErr_Occurred())
             PyErr_SetString(PyExc_ValueError, "Ps: (n, k, k) expected");
         goto fail;
     }
-    if (!(G = take(&a, o[1], 'd', 0, "G", 3, n, k, k, 0)) ||
-        !(A = take(&a, o[0], 'd', 0, "A", 3, ANY, ANY, k, 0)))
+    if (!(s.G = take(&a, o[1], 'd', 0, "G", 3, n, k, k, 0)) ||
+        !(s.A = take(&a, o[0], 'd', 0, "A", 3, ANY, ANY, k, 0)))
         goto fail;
-    const Py_ssize_t rows = dim(&a, 0), q = dim(&a, 1);
-    if ((rows != 1 && rows != n) || !(cross = take(&a, o[3], 'd', 1, "out", 2, q, q, 0, 0))) {
+    const Py_ssize_t rows = dim(&a, 0), q = s.q = dim(&a, 1);
+    s.per_epoch = rows > 1;
+    if ((rows != 1 && rows != n) || !(s.cross = take(&a, o[3], 'd', 1, "out", 2, q, q, 0, 0))) {
         if (!PyErr_Occurred())
             PyErr_SetString(PyExc_ValueError, "A: (n, q, k) or (1, q, k) expected");
         goto fail;
     }
-    double *w = calloc((size_t)(3 * q * k + q * k + q * q), sizeof(double));
-    if (!w)
-        return no_memory(&a);
-    Py_BEGIN_ALLOW_THREADS
-    double *U = w, *V = U + q * k, *UP = V + q * k, *At = UP + q * k, *UPA = At + q * k;
-    const int per_epoch = rows > 1, qi = (int)q, ki = (int)k;
-    memset(cross, 0, sizeof(double) * q * q);
-    for (Py_ssize_t j = 1; j < n; j++) {
-        const double *Aj1 = A + (per_epoch ? j - 1 : 0) * q * k, *Aj = A + (per_epoch ? j : 0) * q * k;
-        for (Py_ssize_t e = 0; e < q * k; e++)
-            V[e] = U[e] + Aj1[e];
-        mat_mul_rect(V, G + (j - 1) * k * k, U, qi, ki, ki); /* U = (U + A_{j−1}) G_{j−1} */
-        mat_mul_rect(U, Ps + j * k * k, UP, qi, ki, ki);
-        for (Py_ssize_t p = 0; p < k; p++)
-            for (Py_ssize_t r = 0; r < q; r++)
-                At[p * q + r] = Aj[r * k + p];
-        mat_mul_rect(UP, At, UPA, qi, ki, qi);
-        for (Py_ssize_t e = 0; e < q * q; e++)
-            cross[e] += UPA[e];
-    }
-    Py_END_ALLOW_THREADS
-    free(w);
-    release(&a);
-    Py_RETURN_NONE;
+    return call(&a, mean_cross_run, &s, sizeof(double) * (size_t)(4 * q * k + q * q), 1);
 fail:
     release(&a);
     return NULL;
+}
+
+typedef struct {
+    const double *Phi_u, *H;
+    const int64_t *step;
+    double *A;
+    Py_ssize_t n, m, k;
+} TransitionRows;
+
+static int transition_rows_run(const void *ctx, double *w, Py_ssize_t *e) {
+    const TransitionRows *a = ctx;
+    const Py_ssize_t k = a->k, m = a->m;
+    double *cum = w, *nxt = w + KK(k);
+    const int mi = (int)m, ki = (int)k;
+    (void)e;
+    memset(cum, 0, sizeof(double) * KK(k));
+    for (Py_ssize_t p = 0; p < k; p++)
+        cum[p * k + p] = 1.0;
+    for (Py_ssize_t i = 0; i < a->n; i++) {
+        if (i > 0) {
+            mat_mul_rect(a->Phi_u + a->step[i - 1] * KK(k), cum, nxt, ki, ki, ki);
+            double *t = cum;
+            cum = nxt;
+            nxt = t;
+        }
+        mat_mul_rect(a->H + i * m * k, cum, a->A + i * m * k, mi, ki, ki);
+    }
+    return 0;
 }
 
 /* covariance_jit.transition_rows: A[i] = H[i] Φ(t_i), Φ(t_i) = Phi_u[step[i − 1]] Φ(t_{i−1}) */
@@ -278,46 +320,23 @@ static PyObject *py_transition_rows(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "OOOO", &o[0], &o[1], &o[2], &o[3]))
         return NULL;
     Arrays a = {.n = 0};
-    const double *Phi_u, *H;
-    const int64_t *step;
-    double *A;
-    if (!(H = take(&a, o[2], 'd', 0, "H", 3, ANY, ANY, ANY, 0)))
+    TransitionRows s;
+    if (!(s.H = take(&a, o[2], 'd', 0, "H", 3, ANY, ANY, ANY, 0)))
         goto fail;
-    const Py_ssize_t n = dim(&a, 0), m = dim(&a, 1), k = dim(&a, 2);
-    if (!small_enough(k) || !(Phi_u = take(&a, o[0], 'd', 0, "Phi_u", 3, ANY, k, k, 0)))
+    const Py_ssize_t n = s.n = dim(&a, 0), m = s.m = dim(&a, 1), k = s.k = dim(&a, 2);
+    if (!small_enough(k) || !(s.Phi_u = take(&a, o[0], 'd', 0, "Phi_u", 3, ANY, k, k, 0)))
         goto fail;
     const Py_ssize_t u = dim(&a, 0);
-    if (!(step = take(&a, o[1], 'q', 0, "step", 1, n > 0 ? n - 1 : 0, 0, 0, 0)) ||
-        !(A = take(&a, o[3], 'd', 1, "A", 3, n, m, k, 0)))
+    if (!(s.step = take(&a, o[1], 'q', 0, "step", 1, n > 0 ? n - 1 : 0, 0, 0, 0)) ||
+        !(s.A = take(&a, o[3], 'd', 1, "A", 3, n, m, k, 0)))
         goto fail;
     for (Py_ssize_t i = 0; i + 1 < n; i++)
-        if (step[i] < 0 || step[i] >= u) {
+        if (s.step[i] < 0 || s.step[i] >= u) {
             PyErr_Format(PyExc_ValueError, "step[%zd] = %lld: not an index of Phi_u (%zd)", i,
-                         (long long)step[i], u);
+                         (long long)s.step[i], u);
             goto fail;
         }
-    double *w = malloc(sizeof(double) * 2 * KK(k));
-    if (!w)
-        return no_memory(&a);
-    Py_BEGIN_ALLOW_THREADS
-    double *cum = w, *nxt = w + KK(k);
-    const int mi = (int)m, ki = (int)k;
-    memset(cum, 0, sizeof(double) * KK(k));
-    for (Py_ssize_t p = 0; p < k; p++)
-        cum[p * k + p] = 1.0;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        if (i > 0) {
-            mat_mul_rect(Phi_u + step[i - 1] * KK(k), cum, nxt, ki, ki, ki);
-            double *t = cum;
-            cum = nxt;
-            nxt = t;
-        }
-        mat_mul_rect(H + i * m * k, cum, A + i * m * k, mi, ki, ki);
-    }
-    Py_END_ALLOW_THREADS
-    free(w);
-    release(&a);
-    Py_RETURN_NONE;
+    return call(&a, transition_rows_run, &s, sizeof(double) * 2 * KK(k), 1);
 fail:
     release(&a);
     return NULL;
